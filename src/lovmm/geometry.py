@@ -1,0 +1,124 @@
+"""Workspace geometry shared by the simulator, the data pipeline and the model.
+
+A workspace is observed as a top-down orthographic heightmap of ``IMAGE_SHAPE`` = (320, 160)
+pixels (rows, cols) at ``PIXEL_SIZE`` = 3.125 mm: 1.0 m along the workspace's x axis (rows) and
+0.5 m along its y axis (cols). ``bounds`` is a (3, 2) array ``[[x0, x1], [y0, y1], [z0, z1]]``
+in the *workspace frame*; heights are ``z - z0`` clipped to ``[0, z1 - z0]`` (0.28 m).
+
+Poses are ``(position (3,), quaternion (4,) as x, y, z, w)``, the PyBullet convention.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+IMAGE_SHAPE: tuple[int, int] = (320, 160)
+PIXEL_SIZE: float = 0.003125
+WORKSPACE_SIZE: tuple[float, float] = (IMAGE_SHAPE[0] * PIXEL_SIZE, IMAGE_SHAPE[1] * PIXEL_SIZE)  # (1.0, 0.5) m
+HEIGHT_RANGE: float = 0.28
+
+
+def default_bounds(center_xy: tuple[float, float] = (0.5, 0.0), z0: float = 0.0) -> np.ndarray:
+    """Bounds of a 1.0 m x 0.5 m workspace centred at ``center_xy`` whose surface is at ``z0``."""
+    cx, cy = center_xy
+    hx, hy = WORKSPACE_SIZE[0] / 2, WORKSPACE_SIZE[1] / 2
+    return np.array([[cx - hx, cx + hx], [cy - hy, cy + hy], [z0, z0 + HEIGHT_RANGE]], dtype=np.float64)
+
+
+def xyz_to_pixel(xyz: np.ndarray, bounds: np.ndarray, pixel_size: float = PIXEL_SIZE) -> tuple[int, int]:
+    """World (workspace-frame) position to the (row, col) pixel that contains it."""
+    row = int(math.floor((float(xyz[0]) - bounds[0, 0]) / pixel_size))
+    col = int(math.floor((float(xyz[1]) - bounds[1, 0]) / pixel_size))
+    return row, col
+
+
+def pixel_to_xyz(
+    pixel: tuple[int, int], height: np.ndarray | float, bounds: np.ndarray, pixel_size: float = PIXEL_SIZE
+) -> np.ndarray:
+    """(row, col) pixel to the position at its centre; ``height`` is a heightmap or a height in metres."""
+    row, col = int(pixel[0]), int(pixel[1])
+    x = bounds[0, 0] + (row + 0.5) * pixel_size
+    y = bounds[1, 0] + (col + 0.5) * pixel_size
+    h = float(height[row, col]) if isinstance(height, np.ndarray) else float(height)
+    return np.array([x, y, bounds[2, 0] + h], dtype=np.float64)
+
+
+def in_image(pixel: tuple[int, int], shape: tuple[int, int] = IMAGE_SHAPE) -> bool:
+    """Whether a (row, col) pixel lies inside an image of ``shape``."""
+    return 0 <= pixel[0] < shape[0] and 0 <= pixel[1] < shape[1]
+
+
+# --- rotations (quaternions x, y, z, w; extrinsic XYZ Euler = PyBullet's getQuaternionFromEuler) ---
+
+
+def quat_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Quaternion (x, y, z, w) of extrinsic X-Y-Z rotations, as ``p.getQuaternionFromEuler``."""
+    cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+    cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+    cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+    return np.array(
+        [
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+            cr * cp * cy + sr * sp * sy,
+        ]
+    )
+
+
+def euler_from_quat(q: np.ndarray) -> np.ndarray:
+    """(roll, pitch, yaw) of a quaternion (x, y, z, w), as ``p.getEulerFromQuaternion``."""
+    x, y, z, w = (float(v) for v in q)
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    sinp = max(-1.0, min(1.0, 2 * (w * y - z * x)))
+    pitch = math.asin(sinp)
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return np.array([roll, pitch, yaw])
+
+
+def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a * b`` of quaternions (x, y, z, w)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return np.array(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ]
+    )
+
+
+def quat_inverse(q: np.ndarray) -> np.ndarray:
+    """Inverse of a unit quaternion (x, y, z, w)."""
+    return np.array([-q[0], -q[1], -q[2], q[3]])
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """3x3 rotation matrix of a quaternion (x, y, z, w)."""
+    x, y, z, w = (float(v) for v in q)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
+    """Wrap an angle to [-pi, pi)."""
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def yaw_to_bin(yaw: float, n_rotations: int) -> int:
+    """Index of the nearest of ``n_rotations`` yaw bins spanning [0, 2 pi)."""
+    return int(round((float(yaw) % (2 * np.pi)) / (2 * np.pi / n_rotations))) % n_rotations
+
+
+def bin_to_yaw(index: int, n_rotations: int) -> float:
+    """Yaw in radians of a rotation bin, in [0, 2 pi)."""
+    return (int(index) % n_rotations) * 2 * np.pi / n_rotations
