@@ -8,6 +8,7 @@ not pay for importing torch.
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 # verb -> (module, function, one-line help)
@@ -23,7 +24,7 @@ VERBS: dict[str, tuple[str, str, str]] = {
     "run": ("lovmm.agent", "main", "run one instruction end to end in a household scene"),
     "eval": ("lovmm.eval.cli", "main", "evaluate a checkpoint on tasks, write TSR tables"),
     "sweep": ("lovmm.eval.sweep", "main", "train and evaluate ablations and the n=1,10,100 grid"),
-    "demo": ("lovmm.eval.main_job", "main", "the README's main job: demos, train, eval, OVMM run, report"),
+    "quickstart": ("lovmm.eval.quickstart", "main", "the README's main job: demos, train, eval, OVMM run, report"),
 }
 
 
@@ -50,9 +51,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f"lovmm: unknown verb '{verb}'; known verbs: {', '.join(VERBS)}", file=sys.stderr)
         return 2
     module, func, _ = VERBS[verb]
-    entry = getattr(importlib.import_module(module), func)
-    # LightningCLI verbs keep the verb in argv; tool verbs get only their own arguments.
-    rc = entry(argv) if module == "lovmm.models.cli" else entry(argv[1:])
+    from lovmm.data.episode import EpisodeFileError
+    from lovmm.registry import RegistryError
+
+    try:
+        entry = getattr(importlib.import_module(module), func)
+        # LightningCLI verbs keep the verb in argv; tool verbs get only their own arguments.
+        rc = entry(argv) if module == "lovmm.models.cli" else entry(argv[1:])
+    except (RegistryError, EpisodeFileError, FileNotFoundError) as exc:
+        # User errors the verb did not handle itself: one line, no traceback (LOVMM_DEBUG=1 shows it).
+        if os.environ.get("LOVMM_DEBUG"):
+            raise
+        print(f"lovmm {verb}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"lovmm {verb}: interrupted", file=sys.stderr)
+        return 130
     return int(rc or 0)
 
 
