@@ -1,0 +1,215 @@
+"""DemoDataModule: demo folders of several tasks, n per task, uniform vs task-balanced, clear errors, on the fly."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from lovmm import geometry as g
+from lovmm.data.datasets import (
+    DemoConfigError,
+    DemoDataModule,
+    DemoDataset,
+    EpochDataLoader,
+    OnTheFlyDemoDataset,
+    expected_task_shares,
+)
+from lovmm.data.episode import EpisodeFileError, Observation, Step, atomic_write_json, save_episode
+
+SHAPE = (32, 16)  # small images: the module does not care about the size
+
+
+def random_steps(n_steps: int, seed: int, lang: str) -> list[Step]:
+    rng = np.random.default_rng(seed)
+    b = g.default_bounds((0.5, 0.0), z0=0.0)
+    steps = []
+    for _ in range(n_steps):
+        obs = Observation(
+            color=rng.integers(0, 255, (*SHAPE, 3), dtype=np.uint8),
+            height=(rng.random(SHAPE) * 0.05).astype(np.float32),
+            bounds=b,
+        )
+        pick_px = (int(rng.integers(SHAPE[0])), int(rng.integers(SHAPE[1])))
+        place_px = (int(rng.integers(SHAPE[0])), int(rng.integers(SHAPE[1])))
+        pick = np.r_[g.pixel_to_xyz(pick_px, 0.02, b), g.quat_from_euler(0, 0, rng.uniform(-3, 3))]
+        place = np.r_[g.pixel_to_xyz(place_px, 0.05, b), g.quat_from_euler(0.1, -0.1, rng.uniform(-3, 3))]
+        steps.append(Step(obs, obs, pick, place, lang))
+    return steps
+
+
+def write_demos(root: Path, task: str, split: str, n: int, n_steps: int, first_seed: int = 0) -> None:
+    folder = root / task / split
+    episodes = []
+    for i in range(n):
+        seed = first_seed + i
+        lang = f"{task} instruction {seed}"
+        steps = random_steps(n_steps, seed, lang)
+        name = f"{seed:06d}.npz"
+        save_episode(folder / name, steps, {"task": task, "split": split, "seed": seed, "tsr": 1.0, "lang": lang})
+        episodes.append({"seed": seed, "file": name, "lang": lang, "tsr": 1.0, "n_steps": n_steps})
+    atomic_write_json(folder / "index.json", {"task": task, "split": split, "episodes": episodes})
+
+
+@pytest.fixture()
+def demo_root(tmp_path: Path) -> Path:
+    # task-a: 4 demos x 3 steps = 12 samples; task-b: 2 demos x 1 step = 2 samples (imbalanced)
+    write_demos(tmp_path, "task-a", "train", 4, 3)
+    write_demos(tmp_path, "task-b", "train", 2, 1, first_seed=100)
+    write_demos(tmp_path, "task-a", "val", 1, 2, first_seed=1000)
+    write_demos(tmp_path, "task-b", "val", 1, 2, first_seed=1100)
+    return tmp_path
+
+
+def test_one_sample_per_episode_step_and_n_per_task(demo_root):
+    ds = DemoDataset(demo_root, ["task-a", "task-b"])
+    assert len(ds) == 4 * 3 + 2 * 1 and ds.samples_per_task() == [12, 2]
+    s = ds[0]
+    assert s["pick_img"].shape == (4, *SHAPE) and s["pick_img"].dtype == np.float32
+    assert s["task"] == "task-a" and s["lang"] == "task-a instruction 0"
+    ds2 = DemoDataset(demo_root, ["task-a", "task-b"], n_demos=1)
+    assert len(ds2) == 3 + 1
+    with pytest.raises(DemoConfigError, match="has 2 demos, 5 asked for"):
+        DemoDataset(demo_root, ["task-b"], n_demos=5)
+
+
+def test_labels_match_the_stored_poses(demo_root):
+    ds = DemoDataset(demo_root, ["task-a"])
+    steps = random_steps(3, 0, "x")
+    for t in range(3):
+        s = ds[t]
+        b = steps[t].pick_obs.bounds
+        assert tuple(s["pick_px"]) == g.xyz_to_pixel(steps[t].pick_pose[:3], b)
+        assert tuple(s["place_px"]) == g.xyz_to_pixel(steps[t].place_pose[:3], b)
+        assert float(s["place_roll"]) == pytest.approx(0.1, abs=1e-5)
+
+
+@pytest.mark.parametrize("sampling", ["uniform", "task-balanced"])
+def test_sampling_modes_give_the_intended_task_shares(demo_root, sampling):
+    dm = DemoDataModule(
+        root=str(demo_root), tasks=["task-a", "task-b"], sampling=sampling, samples_per_epoch=2000, batch_size=50
+    )
+    dm.setup("fit")
+    counts = Counter()
+    for batch in dm.train_dataloader():
+        counts.update(batch["task"])
+    share_b = counts["task-b"] / sum(counts.values())
+    expected = expected_task_shares([12, 2], sampling)[1]
+    assert sum(counts.values()) == 2000
+    assert share_b == pytest.approx(expected, abs=0.04)
+    assert expected == pytest.approx(0.5 if sampling == "task-balanced" else 2 / 14)
+
+
+def test_uniform_without_samples_per_epoch_is_one_shuffled_pass(demo_root):
+    dm = DemoDataModule(root=str(demo_root), tasks=["task-a", "task-b"], batch_size=4)
+    dm.setup("fit")
+    seen = [lang for batch in dm.train_dataloader() for lang in batch["lang"]]
+    assert len(seen) == 14
+    val = list(dm.val_dataloader())
+    assert sum(len(b["lang"]) for b in val) == 4
+    assert {t for b in val for t in b["task"]} == {"task-a", "task-b"}
+
+
+def test_no_val_folders_skip_validation(tmp_path):
+    write_demos(tmp_path, "task-a", "train", 1, 2)
+    dm = DemoDataModule(root=str(tmp_path), tasks="task-a")
+    dm.setup("fit")
+    assert dm.val_dataloader() == []
+
+
+def test_missing_and_corrupt_files_are_named(demo_root):
+    with pytest.raises(EpisodeFileError, match=r"task-c/train/index\.json does not exist"):
+        DemoDataset(demo_root, ["task-a", "task-c"])
+    bad = demo_root / "task-a" / "train" / "000001.npz"
+    bad.write_bytes(b"not a zip file")
+    ds = DemoDataset(demo_root, ["task-a"])
+    with pytest.raises(EpisodeFileError, match="000001.npz is corrupt"):
+        for i in range(len(ds)):
+            ds[i]
+    (demo_root / "task-a" / "train" / "000002.npz").unlink()
+    with pytest.raises(EpisodeFileError, match="000002.npz is listed"):
+        DemoDataset(demo_root, ["task-a"])
+    (demo_root / "task-b" / "train" / "index.json").write_text("{not json")
+    with pytest.raises(EpisodeFileError, match="malformed"):
+        DemoDataset(demo_root, ["task-b"])
+
+
+def test_unknown_sampling_mode():
+    with pytest.raises(DemoConfigError, match="known: uniform, task-balanced"):
+        DemoDataModule(root="x", tasks=["a"], sampling="balanced")
+
+
+# --- on the fly ------------------------------------------------------------------------------
+
+
+def fake_generator(task: str, split: str, seed: int):
+    """A stand-in oracle: 2 steps, seeds that are multiples of 7 fail."""
+    if seed % 7 == 0 and seed > 0:
+        return None
+    steps = random_steps(2, seed, f"{task} {split} {seed}")
+    return steps, {"task": task, "split": split, "seed": seed, "tsr": 1.0, "lang": steps[0].lang}
+
+
+def fake_split_seed(split: str, i: int) -> int:
+    return {"train": 0, "val": 10_000, "test": 20_000}[split] + i
+
+
+def on_the_fly(**kw) -> OnTheFlyDemoDataset:
+    return OnTheFlyDemoDataset(
+        ["task-a", "task-b"], generator=fake_generator, split_seed=fake_split_seed, **kw
+    )
+
+
+def test_worker_seed_ranges_are_disjoint_and_cover_the_epoch():
+    ds = on_the_fly(episodes_per_epoch=10)
+    for epoch in (0, 1, 2):
+        ds.set_epoch(epoch)
+        ranges = [set(ds.episode_indices(w, 3)) for w in range(3)]
+        assert sum(len(r) for r in ranges) == 10
+        assert set().union(*ranges) == set(range(epoch * 10, epoch * 10 + 10))
+    ds.rank, ds.world_size = 1, 2
+    ds.set_epoch(0)
+    mine = set().union(*(ds.episode_indices(w, 2) for w in range(2)))
+    ds.rank = 0
+    theirs = set().union(*(ds.episode_indices(w, 2) for w in range(2)))
+    assert not mine & theirs and mine | theirs == set(range(10))
+    assert ds.task_and_seed(5) == ("task-b", 2)
+
+
+def test_on_the_fly_loader_generates_new_episodes_each_epoch_in_workers():
+    ds = on_the_fly(episodes_per_epoch=8, augmentations=["se2"])
+    loader = EpochDataLoader(ds, batch_size=4, num_workers=2)
+    epochs = []
+    for _ in range(2):
+        langs = [lang for batch in loader for lang in batch["lang"]]
+        epochs.append(langs)
+    # epoch 0: seeds 0..3 per task, all succeed -> 8 episodes x 2 steps
+    assert len(epochs[0]) == 16
+    # epoch 1: seeds 4..7 per task; seed 7 fails for both tasks -> 6 episodes
+    assert len(epochs[1]) == 12
+    assert not set(epochs[0]) & set(epochs[1])
+    assert Counter(lang.split()[0] for lang in epochs[0]) == {"task-a": 8, "task-b": 8}
+
+
+def test_on_the_fly_datamodule_validates_on_fixed_val_episodes(monkeypatch):
+    import lovmm.data.datasets as datasets
+
+    monkeypatch.setattr(datasets, "_default_generator", fake_generator)
+    monkeypatch.setattr(datasets, "_default_split_seed", fake_split_seed)
+    dm = DemoDataModule(tasks=["task-a", "task-b"], on_the_fly=True, episodes_per_epoch=4, n_val_demos=1, batch_size=2)
+    dm.setup("fit")
+    v1 = [lang for b in dm.val_dataloader() for lang in b["lang"]]
+    v2 = [lang for b in dm.val_dataloader() for lang in b["lang"]]
+    assert v1 == v2 and all(" val " in lang for lang in v1) and len(v1) == 4
+    train = [lang for b in dm.train_dataloader() for lang in b["lang"]]
+    assert len(train) == 8 and all(" train " in lang for lang in train)
+    assert isinstance(next(iter(dm.train_dataloader()))["pick_img"], torch.Tensor)
+
+
+def test_index_roundtrip_is_json(demo_root):
+    index = json.loads((demo_root / "task-a" / "train" / "index.json").read_text())
+    assert index["task"] == "task-a" and len(index["episodes"]) == 4
