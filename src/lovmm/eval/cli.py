@@ -1,0 +1,139 @@
+"""``lovmm eval``: run episodes of a checkpoint, select the best checkpoint, assemble the paper's tables.
+
+Examples::
+
+    lovmm eval --checkpoint runs/lovmm/best.ckpt --tasks seen --episodes 100 --out results/lovmm
+    lovmm eval --checkpoint runs/cliport/best.ckpt --tasks unseen --nav fnr --episodes 100 --out results/fnr-cliport
+    lovmm eval --checkpoint oracle --tasks tabletop-seen --episodes 5 --out results/oracle
+    lovmm eval --checkpoint untrained:configs/tiny.yaml --tasks sofa-pack-boxes --episodes 20 --out results/untrained
+    lovmm eval --select runs/lovmm/ --tasks seen --split val --episodes 10 --out results/select
+    lovmm eval --tables results/lovmm results/fnr-cliport results/oracle --out results/tables
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+from lovmm.eval.episodes import EvalError
+from lovmm.eval.runner import NAV_MODES, SPLITS, evaluate, mean_tsr
+from lovmm.eval.tables import ResultsError, write_tables
+from lovmm.eval.tasks import TASK_SETS, UnknownTaskError, resolve_tasks
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``lovmm eval``."""
+    p = argparse.ArgumentParser(
+        prog="lovmm eval",
+        description="Evaluate a checkpoint on tasks (one JSON per episode, resumable) and write the paper's TSR tables.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="task sets: " + "; ".join(f"{k} = {v}" for k, v in TASK_SETS.items()),
+    )
+    what = p.add_mutually_exclusive_group(required=True)
+    what.add_argument("--checkpoint", help="a .ckpt file, 'oracle', or 'untrained:CONFIG[+CONFIG2]'")
+    what.add_argument("--select", metavar="CKPT_DIR", help="evaluate every checkpoint under a run folder; link the best")
+    what.add_argument("--tables", nargs="+", metavar="RESULT_DIR", help="only assemble tables from result folders")
+    p.add_argument("--tasks", default="seen", help="seen | unseen | tabletop | tabletop-seen | NAME,... | letters A-P")
+    p.add_argument("--episodes", type=int, default=100, help="episodes per task (default 100, as the paper)")
+    p.add_argument("--split", default="test", choices=SPLITS, help="seeds of this split (val for selection)")
+    p.add_argument("--nav", default="map", choices=NAV_MODES, help="OVMM navigation: the map, or fixed routes (FNR)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1: in this process)")
+    p.add_argument("--device", default="auto", help="auto | cpu | cuda[:i]")
+    p.add_argument("--method", default=None, help="method name in the tables (default: from the run's metadata)")
+    p.add_argument("--n", type=int, default=None, help="demonstrations per task the model was trained on")
+    p.add_argument("--max-steps", type=int, default=None, help="cap the step budget of each episode")
+    p.add_argument("--out", required=True, help="result folder (episodes/, run.json, tables/)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def _write_run_tables(out: Path, folders: list[Path]) -> list[Path]:
+    return write_tables(folders, out / "tables")
+
+
+def select_checkpoint(
+    ckpt_dir: str | Path, tasks: list[str], episodes: int, out: str | Path, split: str = "val",
+    workers: int = 1, device: str = "auto", progress: bool = True, method: str | None = None,
+    n: int | None = None,
+) -> dict[str, Any]:
+    """Evaluate every ``*.ckpt`` under ``ckpt_dir``; write selection.json/.md and link ``out/best.ckpt``."""
+    ckpt_dir, out = Path(ckpt_dir), Path(out)
+    if not ckpt_dir.is_dir():
+        raise EvalError(f"--select {ckpt_dir} is not a folder; give the run folder that holds the .ckpt files")
+    ckpts = sorted(p for p in ckpt_dir.rglob("*.ckpt") if not p.is_symlink() and p.name != "best.ckpt")
+    if not ckpts:
+        raise EvalError(f"no .ckpt files under {ckpt_dir}; train with `lovmm fit` first")
+    scores = []
+    for ckpt in ckpts:
+        rel = ckpt.relative_to(ckpt_dir).with_suffix("")
+        sub = out / "select" / "__".join(rel.parts)
+        records = evaluate(str(ckpt), tasks, episodes, sub, split=split, workers=workers, device=device,
+                           progress=progress, method=method, n=n)
+        scores.append({"checkpoint": str(ckpt.resolve()), "mean_tsr": mean_tsr(records), "results": str(sub)})
+        print(f"lovmm eval: {ckpt}: mean TSR {scores[-1]['mean_tsr']:.3f} on {split}", file=sys.stderr)
+    # ties go to the later checkpoint (more training at the same validation score)
+    best = max(reversed(scores), key=lambda s: s["mean_tsr"])
+    link = out / "best.ckpt"
+    if link.is_symlink() or link.exists():
+        link.unlink()
+    try:
+        os.symlink(best["checkpoint"], link)
+    except OSError:  # filesystems without symlinks get a copy
+        import shutil
+
+        shutil.copyfile(best["checkpoint"], link)
+    summary = {"best": best, "scores": scores, "split": split, "tasks": tasks, "episodes": episodes}
+    atomic_write_json(out / "selection.json", summary)
+    lines = [f"### Checkpoint selection on {split} ({episodes} episodes per task)", "", "| checkpoint | mean TSR % |", "|:---|:---:|"]
+    for s in scores:
+        mark = " **(best)**" if s is best else ""
+        lines.append(f"| {s['checkpoint']}{mark} | {100 * s['mean_tsr']:.1f} |")
+    atomic_write_bytes(out / "selection.md", ("\n".join(lines) + "\n").encode())
+    return summary
+
+
+def run(args: argparse.Namespace) -> int:
+    """Carry out a parsed ``lovmm eval`` command."""
+    out = Path(args.out)
+    if args.tables:
+        written = write_tables([Path(f) for f in args.tables], out)
+        print(f"lovmm eval: wrote {len(written)} table files to {out}")
+        print(next(p for p in written if p.name == "tables.md").read_text())
+        return 0
+    tasks = resolve_tasks(args.tasks)
+    if args.select:
+        summary = select_checkpoint(
+            args.select, tasks, args.episodes, out, split=args.split, workers=args.workers, device=args.device,
+            progress=not args.no_progress, method=args.method, n=args.n,
+        )
+        print((out / "selection.md").read_text())
+        print(f"lovmm eval: best checkpoint {summary['best']['checkpoint']} -> {out / 'best.ckpt'}")
+        return 0
+    records = evaluate(
+        args.checkpoint, tasks, args.episodes, out, split=args.split, nav=args.nav, workers=args.workers,
+        device=args.device, method=args.method, n=args.n, max_steps=args.max_steps, progress=not args.no_progress,
+    )
+    written = _write_run_tables(out, [out])
+    print(next(p for p in written if p.name == "tables.md").read_text())
+    print(f"lovmm eval: {len(records)} episodes, mean TSR {mean_tsr(records):.3f}; results in {out}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``lovmm eval`` (argv without the verb)."""
+    args = build_parser().parse_args(argv)
+    try:
+        return run(args)
+    except (EvalError, UnknownTaskError, ResultsError) as exc:
+        if os.environ.get("LOVMM_DEBUG"):
+            raise
+        print(f"lovmm eval: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,507 @@
+"""TSR tables shaped like the paper's Tables I, II, III, IV and VI, from any set of result folders.
+
+A *result folder* is what ``lovmm eval --out DIR`` writes: ``DIR/run.json`` (method, n, nav,
+checkpoint, ...) and one JSON per episode under ``DIR/episodes/<task>/<seed>.json``. Tables
+are assembled from every episode found under the folders given, grouped by (method, n, nav)
+and keyed by the paper's task letters, so any mix of runs (a sweep, a baseline, the FNR runs)
+lands in the right rows and columns. Values are mean TSR in percent with one decimal, as in
+the paper; the best value of each column is bold in Markdown.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections import defaultdict
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from lovmm.data.episode import atomic_write_bytes
+from lovmm.eval.tasks import BY_LETTER, NAME_INDEX, SEEN_LETTERS, UNSEEN_LETTERS
+
+METHOD_LABELS: dict[str, str] = {
+    "lovmm": "LOVMM",
+    "cliport": "CLIPort",
+    "transporter6dof": "Transporter6DoF",
+    "oracle": "Oracle",
+    "untrained": "Untrained",
+}
+
+# Table III: the ablation runs' method names and the paper's row labels, in the paper's order.
+ABLATION_LABELS: dict[str, str] = {
+    "no_aug": "W/o data augmentation",
+    "input_crop": "Crop for input observation",
+    "no_bottleneck": "No additional bottleneck layers",
+    "3dof": "3-DoF manipulation",
+    "lovmm": "Original",
+}
+
+PAPER_NS = (1, 10, 100)
+
+
+class ResultsError(ValueError):
+    """A result folder that holds no episode results or a malformed result file."""
+
+
+@dataclass(frozen=True)
+class RunKey:
+    """What a table row stands for: the method, its number of demonstrations and the navigation."""
+
+    method: str
+    n: int | None
+    nav: str  # "map" (the vision-language map), "fnr" (fixed routes) or "none" (tabletop)
+
+
+@dataclass
+class Cell:
+    """Mean TSR of one (run, task) over its episodes."""
+
+    total: float = 0.0
+    count: int = 0
+
+    def add(self, tsr: float) -> None:
+        self.total += float(tsr)
+        self.count += 1
+
+    @property
+    def mean(self) -> float:
+        return self.total / self.count if self.count else math.nan
+
+
+@dataclass
+class Summary:
+    """Mean TSR per (run, kind, letter-or-task); ``tasks`` maps a letter to the task names seen."""
+
+    cells: dict[tuple[RunKey, str, str], Cell] = field(default_factory=lambda: defaultdict(Cell))
+    names: dict[tuple[str, str], str] = field(default_factory=dict)
+
+    def runs(self, kind: str, letters: Iterable[str] | None = None) -> list[RunKey]:
+        wanted = set(letters) if letters is not None else None
+        keys = {k for (k, kd, letter) in self.cells if kd == kind and (wanted is None or letter in wanted)}
+        return sorted(keys, key=_run_order)
+
+    def get(self, run: RunKey, kind: str, letter: str) -> Cell | None:
+        return self.cells.get((run, kind, letter))
+
+
+def _run_order(k: RunKey) -> tuple:
+    order = list(METHOD_LABELS)
+    base = k.method.split("-")[0]
+    return (
+        0 if k.nav == "fnr" else 1,
+        order.index(base) if base in order else len(order),
+        k.method,
+        -1 if k.n is None else k.n,
+    )
+
+
+def method_label(method: str, nav: str = "map") -> str:
+    """The paper's display name of a method (``cliport`` -> ``CLIPort``; FNR runs get ``FNR+``)."""
+    base, _, rest = method.partition("-")
+    label = METHOD_LABELS.get(base, base)
+    if rest:
+        label = f"{label} ({rest})"
+    return f"FNR+{label}" if nav == "fnr" else label
+
+
+# --- reading results ---------------------------------------------------------------------------
+
+
+def load_run_meta(folder: Path) -> dict[str, Any]:
+    """The run.json of a result folder ({} when absent)."""
+    path = folder / "run.json"
+    if not path.is_file():
+        return {}
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ResultsError(f"{path} is not valid JSON ({exc}); delete it and rerun `lovmm eval`") from None
+
+
+def collect_episodes(folders: Iterable[str | Path]) -> list[dict[str, Any]]:
+    """Every episode record under the folders, with method, n and nav filled in from its run.json."""
+    records: list[dict[str, Any]] = []
+    for folder in map(Path, folders):
+        if not folder.exists():
+            raise ResultsError(f"result folder {folder} does not exist")
+        files = sorted(folder.rglob("episodes/*/*.json")) if folder.is_dir() else [folder]
+        for path in files:
+            run_dir = path.parent.parent.parent
+            meta = load_run_meta(run_dir)
+            try:
+                rec = json.loads(path.read_text())
+            except json.JSONDecodeError as exc:
+                raise ResultsError(f"episode result {path} is not valid JSON ({exc}); delete it and rerun") from None
+            if "task" not in rec or "tsr" not in rec:
+                raise ResultsError(f"episode result {path} lacks 'task' or 'tsr'; it is not a lovmm eval result")
+            rec.setdefault("method", meta.get("method", "unknown"))
+            rec.setdefault("n", meta.get("n"))
+            rec.setdefault("nav", meta.get("nav", "map"))
+            rec["_path"] = str(path)
+            records.append(rec)
+    return records
+
+
+def summarise(records: Iterable[dict[str, Any]]) -> Summary:
+    """Group episode records into mean-TSR cells keyed by run, task kind and paper letter."""
+    summary = Summary()
+    for rec in records:
+        task = str(rec["task"])
+        hit = NAME_INDEX.get(task)
+        letter, kind = (hit[0].letter, hit[1]) if hit else (task, rec.get("kind", "tabletop"))
+        nav = str(rec.get("nav") or "map") if kind == "ovmm" else "none"
+        n = rec.get("n")
+        key = RunKey(str(rec.get("method") or "unknown"), None if n is None else int(n), nav)
+        summary.cells[(key, kind, letter)].add(float(rec["tsr"]))
+        summary.names[(kind, letter)] = task
+    return summary
+
+
+# --- table model and rendering -----------------------------------------------------------------
+
+
+@dataclass
+class Block:
+    """One Markdown table: a header row and rows of cells (values are TSR % or None)."""
+
+    columns: list[str]
+    rows: list[tuple[str, list[float | None]]]
+
+
+@dataclass
+class Table:
+    """A paper-shaped table: a title, one or more blocks (the paper wraps wide tables) and a caption."""
+
+    name: str
+    title: str
+    blocks: list[Block]
+    caption: str = ""
+
+    def is_empty(self) -> bool:
+        return not any(b.rows for b in self.blocks)
+
+    def to_markdown(self) -> str:
+        """Markdown with the best value of each column in bold."""
+        lines = [f"### {self.title}", ""]
+        for block in self.blocks:
+            lines.append("| " + " | ".join(["Method", *block.columns]) + " |")
+            lines.append("|" + "|".join([":---"] + [":---:"] * len(block.columns)) + "|")
+            best = _column_best(block)
+            for label, values in block.rows:
+                cells = []
+                for j, v in enumerate(values):
+                    text = _fmt(v)
+                    if v is not None and best[j] is not None and len(block.rows) > 1 and _fmt(v) == _fmt(best[j]):
+                        text = f"**{text}**"
+                    cells.append(text)
+                lines.append("| " + " | ".join([label, *cells]) + " |")
+            lines.append("")
+        if self.caption:
+            lines += [self.caption, ""]
+        return "\n".join(lines)
+
+    def to_csv(self) -> str:
+        """One CSV row per method; the blocks' columns side by side; empty cells where no result."""
+        rows: dict[str, dict[str, str]] = {}
+        columns: list[str] = []
+        for block in self.blocks:
+            columns += [c for c in block.columns if c not in columns]
+            for label, values in block.rows:
+                row = rows.setdefault(label, {})
+                for c, v in zip(block.columns, values):
+                    row[c] = "" if v is None else f"{v:.1f}"
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(["method", *columns])
+        for label, row in rows.items():
+            writer.writerow([label, *[row.get(c, "") for c in columns]])
+        return buf.getvalue()
+
+
+def _fmt(v: float | None) -> str:
+    return "–" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.1f}"
+
+
+def _column_best(block: Block) -> list[float | None]:
+    best: list[float | None] = []
+    for j in range(len(block.columns)):
+        vals = [
+            vals_[j]
+            for label, vals_ in block.rows
+            if vals_[j] is not None and not label.startswith("Oracle")
+        ]
+        best.append(max(vals) if vals else None)
+    return best
+
+
+def _pct(cell: Cell | None) -> float | None:
+    return None if cell is None or not cell.count else 100.0 * cell.mean
+
+
+def _mean(values: list[float | None]) -> float | None:
+    vals = [v for v in values if v is not None]
+    return sum(vals) / len(vals) if vals else None
+
+
+def _ns(runs: list[RunKey]) -> list[int | None]:
+    ns = sorted({r.n for r in runs if r.n is not None})
+    return ns + ([None] if any(r.n is None for r in runs) else [])
+
+
+def _n_label(n: int | None) -> str:
+    return f"n={n}" if n is not None else "n=–"
+
+
+def _methods(runs: list[RunKey]) -> list[tuple[str, str]]:
+    out: list[tuple[str, str]] = []
+    for r in runs:
+        if (r.method, r.nav) not in out:
+            out.append((r.method, r.nav))
+    return out
+
+
+def _task_by_n_table(
+    summary: Summary, name: str, title: str, kind: str, letters: tuple[str, ...], column_names: list[str],
+    per_block: int, caption: str, nav_filter: tuple[str, ...],
+) -> Table:
+    """Methods as rows, (task x n) as columns, wrapped into blocks of ``per_block`` tasks + an average."""
+    runs = [r for r in summary.runs(kind, letters) if r.nav in nav_filter]
+    ns = _ns(runs)
+    methods = _methods(runs)
+    groups = [list(range(i, min(i + per_block, len(letters)))) for i in range(0, len(letters), per_block)]
+    values: dict[tuple[str, str], dict[tuple[str, int | None], float | None]] = {}
+    for method, nav in methods:
+        v: dict[tuple[str, int | None], float | None] = {}
+        for n in ns:
+            key = RunKey(method, n, nav)
+            for letter in letters:
+                v[(letter, n)] = _pct(summary.get(key, kind, letter))
+            v[("avg", n)] = _mean([v[(letter, n)] for letter in letters])
+        values[(method, nav)] = v
+    blocks = []
+    for gi, group in enumerate(groups):
+        cols: list[str] = []
+        keys: list[tuple[str, int | None]] = []
+        for i in group:
+            for n in ns:
+                cols.append(f"{column_names[i]} {_n_label(n)}")
+                keys.append((letters[i], n))
+        if gi == len(groups) - 1:
+            for n in ns:
+                cols.append(f"Average {_n_label(n)}")
+                keys.append(("avg", n))
+        rows = []
+        for method, nav in methods:
+            row = [values[(method, nav)].get(k) for k in keys]
+            rows.append((method_label(method, nav), row))
+        # keep only (method) rows that have at least one value somewhere in the table
+        blocks.append(Block(cols, rows))
+    keep = [any(b.rows[i][1][j] is not None for b in blocks for j in range(len(b.columns))) for i in range(len(methods))]
+    for b in blocks:
+        b.rows = [row for row, k in zip(b.rows, keep) if k]
+    return Table(name, title, blocks, caption)
+
+
+def _task_table(
+    summary: Summary, name: str, title: str, kind: str, letters: tuple[str, ...], column_names: list[str],
+    per_block: int, caption: str, nav_filter: tuple[str, ...],
+) -> Table:
+    """(method, n) as rows, one column per task, wrapped into blocks of ``per_block`` tasks + an average."""
+    runs = [r for r in summary.runs(kind, letters) if r.nav in nav_filter]
+    rows_all: list[tuple[str, list[float | None]]] = []
+    for r in runs:
+        vals = [_pct(summary.get(r, kind, letter)) for letter in letters]
+        label = method_label(r.method, r.nav)
+        if _same_method_many_n(runs, r):
+            label = f"{label} ({_n_label(r.n)})"
+        rows_all.append((label, vals + [_mean(vals)]))
+    blocks = []
+    groups = [list(range(i, min(i + per_block, len(letters)))) for i in range(0, len(letters), per_block)]
+    for gi, group in enumerate(groups):
+        cols = [column_names[i] for i in group]
+        idx = list(group)
+        if gi == len(groups) - 1:
+            cols.append("Average")
+            idx.append(len(letters))
+        blocks.append(Block(cols, [(label, [vals[i] for i in idx]) for label, vals in rows_all]))
+    return Table(name, title, blocks, caption)
+
+
+def _same_method_many_n(runs: list[RunKey], r: RunKey) -> bool:
+    return sum(1 for x in runs if x.method == r.method and x.nav == r.nav) > 1
+
+
+def table_i(summary: Summary) -> Table:
+    """Table I: seen OVMM tasks A-H, methods x n."""
+    return _task_by_n_table(
+        summary, "table1_seen_ovmm", "Table I: seen OVMM tasks (TSR %)", "ovmm", SEEN_LETTERS,
+        [f"Task-{x}" for x in SEEN_LETTERS], 4,
+        "Mean task success rate (%) over the test episodes of each seen OVMM task; columns are the number of "
+        "training demonstrations per task.", ("map",),
+    )
+
+
+def table_ii(summary: Summary) -> Table:
+    """Table II: unseen OVMM tasks I-P with the vision-language map."""
+    return _task_table(
+        summary, "table2_unseen_ovmm", "Table II: unseen OVMM tasks (TSR %)", "ovmm", UNSEEN_LETTERS,
+        [f"Task-{x}" for x in UNSEEN_LETTERS], 4,
+        "Mean task success rate (%) on the unseen OVMM tasks, navigating with the vision-language map.", ("map",),
+    )
+
+
+def table_iv(summary: Summary) -> Table:
+    """Table IV: tabletop versions of the unseen tasks, methods x n in {1, 10, 100}."""
+    return _task_by_n_table(
+        summary, "table4_tabletop", "Table IV: tabletop manipulation tasks (TSR %)", "tabletop", UNSEEN_LETTERS,
+        [BY_LETTER[x].tabletop for x in UNSEEN_LETTERS], 3,
+        "Mean task success rate (%) on the tabletop versions of the unseen tasks (the target workspace's "
+        "observation is given; no navigation).", ("none",),
+    )
+
+
+def table_tabletop_seen(summary: Summary) -> Table:
+    """The tabletop versions of the seen (training) tasks A-H, methods x n (not in the paper)."""
+    return _task_by_n_table(
+        summary, "tabletop_seen", "Tabletop versions of the seen tasks (TSR %)", "tabletop", SEEN_LETTERS,
+        [BY_LETTER[x].tabletop for x in SEEN_LETTERS], 4,
+        "Mean task success rate (%) on the tabletop versions of the seen (training) tasks.", ("none",),
+    )
+
+
+def table_vi(summary: Summary) -> Table:
+    """Table VI: FNR + baselines against LOVMM (with the map) on the unseen OVMM tasks I-P."""
+    return _task_table(
+        summary, "table6_fnr", "Table VI: unseen OVMM tasks, FNR baselines vs LOVMM (TSR %)", "ovmm",
+        UNSEEN_LETTERS, [f"Task-{x}" for x in UNSEEN_LETTERS], 4,
+        "FNR = fixed, annotated navigation routes (the scene's ground-truth standing poses in the task's "
+        "order) instead of the vision-language map.", ("fnr", "map"),
+    )
+
+
+def table_iii(summary: Summary, n: int | None = None) -> Table:
+    """Table III: the ablations' average TSR (each run's mean over the tasks it was evaluated on)."""
+    rows: list[tuple[str, list[float | None]]] = []
+    per_task: list[str] = []
+    for kind in ("ovmm", "tabletop"):
+        for (_, kd, letter) in summary.cells:
+            if kd == kind and f"{kind}:{letter}" not in per_task:
+                per_task.append(f"{kind}:{letter}")
+    per_task.sort()
+    for method, label in ABLATION_LABELS.items():
+        runs = [k for (k, _, _) in summary.cells if k.method == method and k.nav != "fnr"]
+        if not runs:
+            continue
+        ns = sorted({r.n for r in runs if r.n is not None})
+        chosen_n = n if n is not None else (ns[-1] if ns else None)
+        chosen = [r for r in runs if r.n == chosen_n]
+        if not chosen:
+            continue
+        vals: list[float | None] = []
+        for col in per_task:
+            kind, letter = col.split(":", 1)
+            cells = [summary.get(r, kind, letter) for r in chosen]
+            vals.append(_mean([_pct(c) for c in cells if c is not None]))
+        rows.append((label, [_mean(vals), *vals]))
+    columns = ["Average TSR"] + [_column_name(summary, c) for c in per_task]
+    # drop task columns no ablation row has
+    keep = [0] + [j + 1 for j in range(len(per_task)) if any(r[1][j + 1] is not None for r in rows)]
+    block = Block([columns[j] for j in keep], [(label, [vals[j] for j in keep]) for label, vals in rows])
+    return Table(
+        "table3_ablations", "Table III: ablation study (TSR %)", [block],
+        "Average task success rate (%) of each ablation, trained from scratch with the same demonstrations and "
+        "evaluated on the same tasks; per-task columns follow the average.",
+    )
+
+
+def _column_name(summary: Summary, col: str) -> str:
+    kind, letter = col.split(":", 1)
+    if letter in BY_LETTER:
+        return f"Task-{letter}" if kind == "ovmm" else BY_LETTER[letter].tabletop
+    return summary.names.get((kind, letter), letter)
+
+
+def table_other(summary: Summary) -> Table:
+    """Tasks outside the paper's 16 (a user's own tasks), one column per task."""
+    letters = tuple(sorted({letter for (_, _, letter) in summary.cells if letter not in BY_LETTER}))
+    kinds = {kd for (_, kd, letter) in summary.cells if letter in letters}
+    tables = []
+    for kind in sorted(kinds):
+        tables.append(
+            _task_table(summary, f"other_{kind}", f"Other {kind} tasks (TSR %)", kind, letters, list(letters), 6, "",
+                        ("map", "fnr", "none"))
+        )
+    blocks = [b for t in tables for b in t.blocks]
+    return Table("other_tasks", "Other tasks (TSR %)", blocks)
+
+
+ALL_TABLES = (table_i, table_ii, table_iii, table_iv, table_vi, table_tabletop_seen, table_other)
+
+
+def build_tables(folders: Iterable[str | Path]) -> list[Table]:
+    """Every non-empty paper table assembled from the episode results under ``folders``."""
+    records = collect_episodes(folders)
+    if not records:
+        raise ResultsError(
+            f"no episode results under {', '.join(map(str, folders))}; run `lovmm eval --out DIR` first"
+        )
+    summary = summarise(records)
+    tables = [t for t in (f(summary) for f in ALL_TABLES) if not t.is_empty()]
+    return tables
+
+
+def long_csv(records: Iterable[dict[str, Any]]) -> str:
+    """Tidy CSV, one row per (method, n, nav, task): episodes, mean TSR, fraction fully solved."""
+    groups: dict[tuple, list[float]] = defaultdict(list)
+    for rec in records:
+        hit = NAME_INDEX.get(str(rec["task"]))
+        kind = hit[1] if hit else rec.get("kind", "tabletop")
+        letter = hit[0].letter if hit else ""
+        nav = rec.get("nav", "map") if kind == "ovmm" else "none"
+        groups[(rec.get("method"), rec.get("n"), nav, kind, rec["task"], letter)].append(float(rec["tsr"]))
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["method", "n", "nav", "kind", "task", "letter", "episodes", "tsr_mean", "solved_rate"])
+    for key in sorted(groups, key=lambda k: tuple("" if x is None else str(x) for x in k)):
+        vals = groups[key]
+        solved = sum(1 for v in vals if v >= 1.0 - 1e-6) / len(vals)
+        writer.writerow([*("" if x is None else x for x in key), len(vals), f"{sum(vals) / len(vals):.4f}", f"{solved:.4f}"])
+    return buf.getvalue()
+
+
+def write_tables(folders: Iterable[str | Path], out: str | Path) -> list[Path]:
+    """Write every table as ``<name>.md`` and ``<name>.csv`` plus ``tables.md`` and ``results_long.csv``."""
+    folders = list(folders)
+    out = Path(out)
+    records = collect_episodes(folders)
+    if not records:
+        raise ResultsError(
+            f"no episode results under {', '.join(map(str, folders))}; run `lovmm eval --out DIR` first"
+        )
+    summary = summarise(records)
+    tables = [t for t in (f(summary) for f in ALL_TABLES) if not t.is_empty()]
+    written: list[Path] = []
+    for t in tables:
+        for suffix, text in ((".md", t.to_markdown()), (".csv", t.to_csv())):
+            path = out / f"{t.name}{suffix}"
+            atomic_write_bytes(path, text.encode())
+            written.append(path)
+    combined = "\n".join(t.to_markdown() for t in tables)
+    atomic_write_bytes(out / "tables.md", combined.encode())
+    atomic_write_bytes(out / "results_long.csv", long_csv(records).encode())
+    written += [out / "tables.md", out / "results_long.csv"]
+    return written
+
+
+def average_tsr(folders: Iterable[str | Path], kind: str | None = None) -> dict[RunKey, float]:
+    """Mean over tasks of the per-task mean TSR (0-1), per run; used by the Fig. 5 plot and selection."""
+    summary = summarise(collect_episodes(folders))
+    per_run: dict[RunKey, list[float]] = defaultdict(list)
+    for (key, kd, _), cell in summary.cells.items():
+        if kind is None or kd == kind:
+            per_run[key].append(cell.mean)
+    return {k: sum(v) / len(v) for k, v in per_run.items() if v}
