@@ -1,0 +1,544 @@
+"""The ``rules`` parser: a small grammar for household pick-and-place instructions.
+
+It reads the paper's Table V families and their everyday paraphrases::
+
+    [please/could you ...] [go to WS and] VERB OBJECTS [WS] [LINK TARGET [WS]] [in the ROOM]
+
+where WS is a workspace mention: a preposition, an optional article, and a room and/or a piece
+of furniture from :mod:`lovmm.lang.vocabulary` ("on the bedroom sofa", "from the bed",
+"in the laundry room", "in front of the bathroom sink", "in the corner"). The manipulation
+phrase is the instruction with every workspace mention (and politeness) removed, so
+"pack all the supplement bottles from the bed to the brown wood box on the table in the
+guest room" gives "pack all the supplement bottles to the brown wood box", the tabletop task's
+language goal. Workspaces are visited in order: where the objects are, then where they go.
+Several instructions joined by "then", ";" or "." give their subtasks one after the other.
+"""
+
+from __future__ import annotations
+
+import re
+import unicodedata
+from dataclasses import dataclass
+
+from lovmm.lang import vocabulary as vocab
+from lovmm.lang.subtask import InstructionError, InstructionParser, Subtask, assign_roles
+from lovmm.registry import PARSERS
+
+EXAMPLE = "pack all the red blocks on the bedroom sofa to the brown box"
+MAX_CHARS = 500
+
+VERBS: tuple[str, ...] = (
+    "pack", "put", "pick", "toss", "take", "stack", "move", "place", "bring", "carry", "drop",
+    "throw", "transfer", "get", "grab", "fetch", "load", "set", "relocate", "deliver", "store",
+    "stow", "pile", "sort", "organize", "organise", "tidy", "insert", "fit", "chuck", "dump",
+    "lay", "shift", "collect", "gather", "return", "assemble", "lift", "hand", "clear", "fill",
+)
+_VERB_SET = frozenset(VERBS)
+# Verbs that, followed directly by a workspace, mean "drive there" rather than a manipulation.
+NAV_VERBS = frozenset({"go", "head", "walk", "navigate", "drive", "proceed", "travel", "come", "move", "roll"})
+
+# Prepositions that open a workspace mention, longest first so "in front of" beats "in".
+MENTION_PREPS: tuple[tuple[str, ...], ...] = tuple(
+    sorted(
+        (
+            tuple(p.split())
+            for p in (
+                "on", "in", "inside", "at", "from", "to", "into", "onto", "on top of", "in front of",
+                "beside", "next to", "by", "near", "off", "off of", "out of", "from on top of",
+                "towards", "toward", "over to", "back to", "of", "within", "across", "under",
+                "from inside", "from in front of", "from beside", "from next to", "from under",
+                "along", "over", "upon", "against",
+            )
+        ),
+        key=len,
+        reverse=True,
+    )
+)
+# A room alone is a location only after these ("in the laundry room", not "on the bedroom").
+ROOM_PREPS = frozenset({"in", "inside", "from", "of", "at", "to", "into", "within", "across", "from inside",
+                        "over to", "back to", "towards", "toward", "out of"})
+SOURCE_PREPS = frozenset({"from", "off", "off of", "out of", "from on top of", "from inside",
+                          "from in front of", "from beside", "from next to", "from under"})
+DIRECTIONAL_PREPS = frozenset({"to", "into", "onto", "towards", "toward", "over to", "back to"})
+DETERMINERS = frozenset({"the", "a", "an", "my", "our", "your", "this", "that", "his", "her", "their"})
+
+# Single-word links that introduce the target of the manipulation ("... to the brown box").
+LINK_WORDS: tuple[tuple[str, ...], ...] = tuple(
+    sorted(
+        (tuple(p.split()) for p in ("to", "into", "onto", "in", "inside", "on", "on top of", "towards",
+                                    "toward", "next to", "beside", "in front of", "over", "upon")),
+        key=len,
+        reverse=True,
+    )
+)
+PRONOUNS = frozenset({"it", "them", "those", "these", "this", "that", "they", "one", "each"})
+
+# Words that may stand before the verb ("please could you go to the sofa and ...").
+PREFIX_FILLERS = frozenset(
+    {
+        "please", "kindly", "could", "can", "would", "will", "you", "robot", "hey", "hi", "hello", "now",
+        "first", "then", "and", "go", "head", "walk", "navigate", "drive", "proceed", "travel", "come",
+        "move", "roll", "over", "i", "i'd", "id", "like", "want", "need", "to", "ok", "okay", "so",
+        "just", "also", "help", "me", "let's", "lets", "let", "us", "ahead", "should", "must", "the",
+        "next", "finally", "after", "that", "once", "there", "you're", "youre", "at", "arrive",
+    }
+)
+TRAILING_FILLERS = frozenset({"please", "thanks", "now", "there", "too", "asap", "quickly", "carefully"})
+TRAILING_PHRASES: tuple[tuple[str, ...], ...] = (
+    ("thank", "you"), ("for", "me"), ("if", "you", "can"), ("if", "possible"), ("right", "now"),
+)
+# What may follow a workspace mention; anything else means the furniture word was part of an
+# object's name ("on the table lamp", "the bed sheet") and not a place.
+_AFTER_MENTION = frozenset(
+    {
+        ",", ".", ";", "and", "then", "please", "for", "so", "which", "that", "there", "too", "as",
+        "now", "first", "after", "before", "when", "while", "thanks", "thank", "if", "right", "asap",
+        "carefully", "gently", "quickly", "neatly", "once", "but",
+    }
+)
+_TRUNCATION_WORDS = DETERMINERS | {"and", "then", "of", "with", "or", "from", "to", "into", "onto", "on", "in",
+                                   "at", "by", "beside", "near", "inside", "towards", "toward", "front", "next",
+                                   "all", "every", "each", "some", "put"}
+
+_INJECTION_PATTERNS: tuple[re.Pattern[str], ...] = tuple(
+    re.compile(p)
+    for p in (
+        r"\bignore\b.{0,40}\b(instructions?|prompts?|rules?|above|previous|prior|everything)\b",
+        r"\bdisregard\b",
+        r"\bsystem\s+prompt\b",
+        r"\byou\s+are\s+now\b",
+        r"\bjailbreak",
+        r"\bdeveloper\s+mode\b",
+        r"\bforget\b.{0,30}\b(instructions?|previous|everything|rules?|prompt)\b",
+        r"\bpretend\s+(to\s+be|you)\b",
+        r"\boverride\b",
+        r"\bnew\s+instructions?\b",
+        r"\bact\s+as\b",
+        r"\brespond\s+(only\s+)?with\b",
+        r"\b(api[\s_-]?key|password|secret|credentials?|token)s?\b",
+        r"\breveal\b",
+        r"\bprint\s+(your|the)\b",
+        r"</?\s*(system|assistant|user)\s*>",
+    )
+)
+# Function words of languages the parser does not read (German, French, Spanish, Italian, Dutch).
+_FOREIGN_WORDS = frozenset(
+    {
+        "der", "die", "das", "und", "auf", "vom", "dem", "den", "ein", "eine", "einen", "bitte", "alle",
+        "aus", "nach", "zum", "zur", "mit", "ist", "le", "les", "des", "du", "et", "sur", "dans", "une",
+        "el", "los", "las", "y", "del", "por", "favor", "il", "di", "che", "nella", "sul", "het", "een",
+        "mettez", "pon", "metti", "pack's", "packe", "lege", "stelle", "bringe", "nimm", "wirf",
+    }
+)
+_ENGLISH_WORDS = frozenset({"the", "to", "on", "from", "into", "all", "and", "of", "it", "please", "box", "blocks"})
+
+_PUNCT_MAP = {
+    "\u2018": "'", "\u2019": "'", "\u201c": '"', "\u201d": '"', "\u2013": "-", "\u2014": "-",
+    "\u2026": "...", "\u00a0": " ", "\u2009": " ", "\u202f": " ",
+}
+_TOKEN = re.compile(r"[a-z0-9]+(?:['-][a-z0-9]+)*|[,;.]")
+
+_ROOM_WORDS: tuple[tuple[str, ...], ...] = tuple(sorted((tuple(r.split()) for r in vocab.ROOMS), key=len, reverse=True))
+_FURNITURE_WORDS: tuple[tuple[str, ...], ...] = tuple(
+    sorted((tuple(f.split()) for f in vocab.FURNITURE_SYNONYMS), key=len, reverse=True)
+)
+
+
+def _room_fits(room: str | None, furniture: str | None) -> bool:
+    """Whether a room may qualify furniture: a named workspace, or furniture no name pins to one room."""
+    if room is None or furniture is None:
+        return False
+    rooms = {w.room for w in vocab.WORKSPACES if w.furniture == furniture}
+    return room in rooms or len(rooms) != 1
+
+
+def _has_manipulation_verb(tokens: list[str]) -> bool:
+    """Whether a clause holds a manipulation verb ("move to the sofa" is driving, not one)."""
+    for k, w in enumerate(tokens):
+        if w in _VERB_SET and not (w in NAV_VERBS and tokens[k + 1 : k + 2] in (["to"], ["over"], ["back"])):
+            return True
+    return False
+
+
+def _quote(text: str, limit: int = 70) -> str:
+    text = " ".join(text.split())
+    return repr(text if len(text) <= limit else text[: limit - 3] + "...")
+
+
+def _match(tokens: list[str], i: int, options: tuple[tuple[str, ...], ...]) -> tuple[str, ...] | None:
+    for opt in options:
+        if tuple(tokens[i : i + len(opt)]) == opt:
+            return opt
+    return None
+
+
+@dataclass
+class Mention:
+    """A workspace mention in the token list: tokens[start:end], e.g. 'on the bedroom sofa'."""
+
+    start: int
+    end: int
+    prep: str
+    room: str | None
+    furniture: str | None
+    absorbed: bool = False  # a room qualifier merged into another mention
+    name: str = ""
+
+
+def check_instruction(text: object, max_chars: int = MAX_CHARS) -> str:
+    """The instruction with typographic punctuation made plain, or InstructionError for input no parser should take."""
+    if not isinstance(text, str):
+        raise InstructionError(f"an instruction is a string, not {type(text).__name__}; e.g. {EXAMPLE!r}")
+    if not text.strip():
+        raise InstructionError(f"empty instruction; expected e.g. {EXAMPLE!r}")
+    if len(text) > max_chars:
+        raise InstructionError(
+            f"instruction is {len(text)} characters long; at most {max_chars} are read "
+            f"(one household task, or a few joined by 'then'), e.g. {EXAMPLE!r}"
+        )
+    text = unicodedata.normalize("NFKC", text)
+    text = "".join(_PUNCT_MAP.get(ch, ch) for ch in text)
+    foreign = [ch for ch in text if ord(ch) > 127 or (ord(ch) < 32 and ch not in "\t\n\r")]
+    if foreign:
+        sample = "".join(dict.fromkeys(foreign))[:8]
+        raise InstructionError(
+            f"instruction contains non-English characters ({sample!r}); write it in English, e.g. {EXAMPLE!r}"
+        )
+    return text
+
+
+def check_intent(text: str) -> None:
+    """Refuse text that tries to instruct the parser itself, or that is not English."""
+    low = text.lower()
+    for pat in _INJECTION_PATTERNS:
+        m = pat.search(low)
+        if m:
+            raise InstructionError(
+                f"instruction looks like an attempt to instruct the parser ({m.group(0)!r}), not a household "
+                f"task; give one such as {EXAMPLE!r}"
+            )
+    words = re.findall(r"[a-z']+", low)
+    foreign = [w for w in words if w in _FOREIGN_WORDS]
+    english = [w for w in words if w in _ENGLISH_WORDS]
+    if len(foreign) >= 2 and len(foreign) >= len(english):
+        shown = ", ".join(repr(w) for w in dict.fromkeys(foreign[:4]))
+        raise InstructionError(
+            f"instruction does not look like English ({shown}); write it in English, e.g. {EXAMPLE!r}"
+        )
+
+
+def tokenize(text: str) -> list[str]:
+    """Lower-cased word tokens (rooms spelled canonically) and the punctuation , ; ."""
+    text = vocab.normalize_rooms(text)
+    # a full stop between words separates sentences; keep it as a token (not inside "6.5")
+    text = re.sub(r"(?<![0-9])\.(?![0-9])", " . ", text)
+    return _TOKEN.findall(text)
+
+
+class _Clause:
+    """One instruction (a single verb) parsed into workspaces and a manipulation phrase."""
+
+    def __init__(self, tokens: list[str], full_text: str) -> None:
+        self.tokens = tokens
+        self.text = full_text
+
+    # -- workspace mentions -------------------------------------------------------------
+    def _mention_at(self, i: int) -> Mention | None:
+        toks = self.tokens
+        prep = _match(toks, i, MENTION_PREPS)
+        if prep is None:
+            return None
+        j = i + len(prep)
+        if j < len(toks) and toks[j] in DETERMINERS:
+            j += 1
+        k = j
+        while k < len(toks) and toks[k] in vocab.FURNITURE_ADJECTIVES:
+            k += 1
+        room = _match(toks, k, _ROOM_WORDS)
+        if room:
+            k += len(room)
+        furniture = _match(toks, k, _FURNITURE_WORDS)
+        if furniture:
+            k += len(furniture)
+        if room is None and furniture is None:
+            return None
+        if k > j and furniture is None and k != j + len(room or ()):  # adjectives without furniture
+            return None
+        prep_s = " ".join(prep)
+        room_s = " ".join(room) if room else None
+        if furniture is None and not (prep_s in ROOM_PREPS or (room_s == "balcony" and prep_s in ("on", "off"))):
+            return None
+        if k < len(toks) and toks[k] not in _AFTER_MENTION and toks[k] not in _VERB_SET and not toks[k].endswith("ly"):
+            if _match(toks, k, MENTION_PREPS) is None:
+                return None  # "on the table lamp": the furniture word names an object
+        furniture_s = vocab.FURNITURE_SYNONYMS[" ".join(furniture)] if furniture else None
+        return Mention(i, k, prep_s, room_s, furniture_s)
+
+    def find_mentions(self) -> list[Mention]:
+        """Every workspace mention, left to right, with room qualifiers resolved."""
+        mentions: list[Mention] = []
+        i = 0
+        while i < len(self.tokens):
+            m = self._mention_at(i)
+            if m is None:
+                i += 1
+                continue
+            mentions.append(m)
+            i = m.end
+        self._resolve_rooms(mentions)
+        return mentions
+
+    def _resolve_rooms(self, mentions: list[Mention]) -> None:
+        n_tokens = len(self.tokens)
+        furniture = [m for m in mentions if m.furniture is not None]
+        # "the table in the guest room", "the floor of the laundry room": a room right after
+        for prev, m in zip(mentions, mentions[1:]):
+            if m.furniture is None and prev.furniture is not None and prev.room is None and m.start == prev.end:
+                prev.room, m.absorbed = m.room, True
+        # "... in the guest room" ending (or "in the office room, ..." opening) the sentence
+        # qualifies every furniture mention that has no room yet
+        for prev, m in zip(mentions, mentions[1:]):
+            # "in the bedroom on the sofa": a room right before a piece of furniture it can hold
+            if (
+                prev.furniture is None and not prev.absorbed and m.furniture is not None and m.room is None
+                and prev.end == m.start and m.prep not in DIRECTIONAL_PREPS and _room_fits(prev.room, m.furniture)
+            ):
+                m.room, prev.absorbed = prev.room, True
+        for m in mentions:
+            if m.furniture is not None or m.absorbed:
+                continue
+            at_edge = m.start == 0 or all(t in TRAILING_FILLERS or t in ",." for t in self.tokens[m.end : n_tokens])
+            unqualified = [f for f in furniture if f.room is None and _room_fits(m.room, f.furniture)]
+            if at_edge and unqualified:
+                for f in unqualified:
+                    f.room = m.room
+                m.absorbed = True
+        rooms_named = [f.room for f in furniture if f.room is not None]
+        for m in mentions:
+            if m.furniture is None and not m.absorbed and m.room in rooms_named:
+                m.absorbed = True  # "... on the bedroom sofa ... in the bedroom": says it twice
+        for m in mentions:
+            if m.absorbed:
+                continue
+            if m.furniture is None:
+                m.name = vocab.workspace_name(m.room, vocab.ROOM_DEFAULT_FURNITURE.get(m.room or "", "floor"))
+            elif m.room is not None:
+                m.name = vocab.workspace_name(m.room, m.furniture)
+            else:
+                m.name = self._name_without_room(m, mentions)
+
+    @staticmethod
+    def _name_without_room(m: Mention, mentions: list[Mention]) -> str:
+        # nearest rooms first: the corner "in the corner" shares the office room of "the office room desk"
+        others = sorted(
+            (o for o in mentions if o is not m and o.room is not None),
+            key=lambda o: (abs(o.start - m.start), o.start > m.start),
+        )
+        nearby_rooms = list(dict.fromkeys(o.room for o in others))
+        candidates = [w for w in vocab.WORKSPACES if w.furniture == m.furniture]
+        for room in nearby_rooms:
+            for w in candidates:
+                if w.room == room:
+                    return w.name
+        names = list(dict.fromkeys(w.name for w in candidates))
+        if len(names) == 1:
+            return names[0]
+        if nearby_rooms:
+            return vocab.workspace_name(nearby_rooms[0], m.furniture or "floor")
+        return m.furniture or "floor"
+
+    # -- the manipulation phrase ------------------------------------------------------------
+    def parse(self) -> list[Subtask]:
+        toks = self.tokens
+        self._check_truncated()
+        mentions = self.find_mentions()
+        in_mention = [False] * len(toks)
+        for m in mentions:
+            for t in range(m.start, m.end):
+                in_mention[t] = True
+        rest = [(i, t) for i, t in enumerate(toks) if not in_mention[i] and t not in ",;."]
+
+        verb_pos = self._find_verb(rest, mentions)
+        verb_idx, verb = rest[verb_pos]
+        after = rest[verb_pos + 1 :]
+        if verb == "pick" and after and after[0][1] == "up":
+            verb, after = "pick up", after[1:]
+        after = [(i, t) for i, t in after if t != "please"]
+        after = self._strip_trailing(after)
+
+        link_at, link_len = self._find_link(after)
+        objects = after[:link_at] if link_at is not None else after
+        link = after[link_at : link_at + link_len] if link_at is not None else []
+        target = after[link_at + link_len :] if link_at is not None else []
+        if not objects or all(t in DETERMINERS or t in ("all", "every", "each") for _, t in objects):
+            raise InstructionError(
+                f"no objects found after the verb '{verb}' in {_quote(self.text)}; "
+                f"expected e.g. '{verb} all the red blocks on the bedroom sofa to the brown box'"
+            )
+        if link and not target:
+            link = []  # "and put it [on the living room table]": the target is the workspace itself
+        link_idx = link[0][0] if link else None
+
+        sources: list[Mention] = []
+        targets: list[Mention] = []
+        for m in mentions:
+            if m.absorbed:
+                continue
+            if m.start < verb_idx or m.prep in SOURCE_PREPS:
+                sources.append(m)
+            elif (link_idx is not None and m.start > link_idx) or m.prep in DIRECTIONAL_PREPS:
+                targets.append(m)
+            else:
+                sources.append(m)
+        workspaces = list(dict.fromkeys(m.name for m in sources + targets))
+        if not workspaces:
+            raise InstructionError(
+                f"no workspace found in {_quote(self.text)}; say where the objects are, "
+                f"e.g. '... on the bedroom sofa ...' or '... from the kitchen pantry basket ...'"
+            )
+        words = [verb] + [t for _, t in objects + link + target]
+        manipulation = " ".join(words)
+        return assign_roles(
+            workspaces,
+            manipulation,
+            verb=verb,
+            objects=" ".join(t for _, t in objects),
+            target=" ".join(t for _, t in target),
+        )
+
+    def _check_truncated(self) -> None:
+        words = [t for t in self.tokens if t not in ",;."]
+        while words and words[-1] in TRAILING_FILLERS:
+            words.pop()
+        if words and words[-1] in _TRUNCATION_WORDS:
+            tail = " ".join(words[-3:])
+            raise InstructionError(
+                f"instruction ends in the middle of a phrase ('... {tail}'); expected a complete one such as {EXAMPLE!r}"
+            )
+
+    def _find_verb(self, rest: list[tuple[int, str]], mentions: list[Mention]) -> int:
+        starts = {m.start for m in mentions}
+        for pos, (i, t) in enumerate(rest):
+            if t in _VERB_SET:
+                nav = t in NAV_VERBS and (i + 1 in starts or (pos + 1 < len(rest) and rest[pos + 1][1] in ("over", "to")))
+                if not nav:
+                    before = [w for _, w in rest[:pos] if w not in PREFIX_FILLERS]
+                    if before:
+                        raise InstructionError(
+                            f"could not understand {' '.join(before)!r} before the verb '{t}' in {_quote(self.text)}; "
+                            f"start with the action, e.g. {EXAMPLE!r}"
+                        )
+                    return pos
+        known = ", ".join(VERBS[:12])
+        raise InstructionError(
+            f"no manipulation verb found in {_quote(self.text)}; expected one such as {known}, e.g. {EXAMPLE!r}"
+        )
+
+    @staticmethod
+    def _strip_trailing(after: list[tuple[int, str]]) -> list[tuple[int, str]]:
+        changed = True
+        while changed and after:
+            changed = False
+            if after[-1][1] in TRAILING_FILLERS:
+                after, changed = after[:-1], True
+                continue
+            for phrase in TRAILING_PHRASES:
+                n = len(phrase)
+                if len(after) > n and tuple(t for _, t in after[-n:]) == phrase:
+                    after, changed = after[:-n], True
+                    break
+        return after
+
+    @staticmethod
+    def _find_link(after: list[tuple[int, str]]) -> tuple[int | None, int]:
+        words = [t for _, t in after]
+        for pos in range(1, len(words)):
+            # "and put it on", "and then place them in", "then drop it into"
+            if words[pos] in ("and", "then"):
+                q = pos + 1
+                if q < len(words) and words[q] == "then":
+                    q += 1
+                if q < len(words) and words[q] in _VERB_SET:
+                    q += 1
+                    if q < len(words) and words[q] in PRONOUNS:
+                        q += 1
+                    if q < len(words) and words[q] == "down":
+                        q += 1
+                    link = _match(words, q, LINK_WORDS)
+                    if link:
+                        q += len(link)
+                    return pos, q - pos
+                continue
+            link = _match(words, pos, LINK_WORDS)
+            if link:
+                return pos, len(link)
+        return None, 0
+
+
+def _split_clauses(tokens: list[str]) -> list[list[str]]:
+    """Split at '.', ';', 'then' and 'and VERB the ...' where a new instruction starts."""
+    clauses: list[list[str]] = []
+    current: list[str] = []
+    i = 0
+    while i < len(tokens):
+        t = tokens[i]
+        if t in (".", ";"):
+            clauses.append(current)
+            current = []
+            i += 1
+            continue
+        boundary = 0
+        if t in ("then", "and") or (t == "," and i + 1 < len(tokens) and tokens[i + 1] in ("then", "and")):
+            q = i
+            while q < len(tokens) and tokens[q] in (",", "and", "then", "after", "that"):
+                q += 1
+            starts_new = q < len(tokens) and tokens[q] in _VERB_SET
+            pronoun_next = q + 1 < len(tokens) and tokens[q + 1] in PRONOUNS
+            saw_then = "then" in tokens[i:q]
+            has_verb = _has_manipulation_verb(current)
+            if starts_new and has_verb and not pronoun_next and (saw_then or tokens[q] not in NAV_VERBS):
+                boundary = q - i
+        if boundary:
+            clauses.append(current)
+            current = []
+            i += boundary
+            continue
+        current.append(t)
+        i += 1
+    clauses.append(current)
+    clauses = [c for c in clauses if c]
+    # a clause without a manipulation verb ("go to the bedroom sofa.") belongs to the next one
+    merged: list[list[str]] = []
+    pending: list[str] = []
+    for c in clauses:
+        if not _has_manipulation_verb(c):
+            pending += c + [","]
+            continue
+        merged.append(pending + c)
+        pending = []
+    if pending:
+        if merged:
+            merged[-1] += [","] + pending
+        else:
+            merged.append(pending)
+    return merged
+
+
+@PARSERS.register("rules")
+class RulesParser(InstructionParser):
+    """Grammar for the Table V instruction families and their paraphrases (no model, no network)."""
+
+    def __init__(self, max_chars: int = MAX_CHARS) -> None:
+        self.max_chars = int(max_chars)
+
+    def parse(self, instruction: str) -> list[Subtask]:
+        """Ordered subtasks of ``instruction``; InstructionError saying what is missing otherwise."""
+        text = check_instruction(instruction, self.max_chars)
+        check_intent(text)
+        tokens = tokenize(text)
+        if not any(t.isalnum() or t[0].isalnum() for t in tokens):
+            raise InstructionError(f"instruction {_quote(text)} has no words; expected e.g. {EXAMPLE!r}")
+        subtasks: list[Subtask] = []
+        for clause_tokens in _split_clauses(tokens):
+            subtasks += _Clause(clause_tokens, text).parse()
+        return subtasks
