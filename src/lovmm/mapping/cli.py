@@ -1,0 +1,106 @@
+"""``lovmm map build|show``: build a scene's vision-language map, or draw one (with a query)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from lovmm.registry import RegistryError
+
+USAGE_ERRORS: tuple[type[BaseException], ...] = (ValueError, RegistryError, FileNotFoundError, RuntimeError)
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="lovmm map", description="Build or show a vision-language grid map.")
+    sub = ap.add_subparsers(dest="action", required=True)
+    b = sub.add_parser("build", help="move a camera through a scene and write its map (.npz)")
+    b.add_argument("--scene", required=True, help="a SCENES plugin name (`lovmm plugins`) or 'test-room'")
+    b.add_argument("--out", required=True, help="output map file (.npz)")
+    b.add_argument("--cell", type=float, default=0.05, help="cell size in metres (default 0.05)")
+    b.add_argument("--embedder", default="semantic", help="a MAP_EMBEDDERS plugin (default semantic)")
+    b.add_argument("--embedder-args", default="{}", help='JSON keyword arguments of the embedder, e.g. \'{"pretrained": null}\'')
+    b.add_argument("--seed", type=int, default=0, help="scene seed (varies only the look of textured scenes)")
+    b.add_argument("--spacing", type=float, default=1.0, help="metres between camera stops of the coverage pattern")
+    s = sub.add_parser("show", help="draw a map, and a query's region and standing pose, as a PNG")
+    s.add_argument("file", help="map file written by `lovmm map build`")
+    s.add_argument("--query", default=None, help="a workspace phrase to localise, e.g. 'bedroom sofa'")
+    s.add_argument("--out", required=True, help="output PNG")
+    return ap
+
+
+def _build(args: argparse.Namespace) -> int:
+    import pybullet as p
+
+    from lovmm.mapping.builder import build_map
+    from lovmm.mapping.scene import open_scene
+
+    if not args.out.endswith(".npz"):
+        raise ValueError(f"--out must end in .npz, got '{args.out}'")
+    try:
+        kwargs = json.loads(args.embedder_args)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"--embedder-args is not JSON ({exc.msg}); give e.g. '{{\"pretrained\": null}}'") from None
+    if not isinstance(kwargs, dict):
+        raise ValueError("--embedder-args must be a JSON object")
+    scene = open_scene(args.scene, seed=args.seed)
+    try:
+        t0 = time.perf_counter()
+        grid = build_map(scene, cell_size=args.cell, embedder={"name": args.embedder, **kwargs},
+                         spacing=args.spacing, scene_name=args.scene, progress=True)
+        dt = time.perf_counter() - t0
+    finally:
+        p.disconnect(scene.client)
+    path = grid.save(args.out)
+    size = path.stat().st_size
+    print(json.dumps({
+        "map": str(path), "scene": args.scene, "frames": grid.meta["n_frames"], "seconds": round(dt, 2),
+        "shape": list(grid.shape), "cell": grid.cell_size, "observed_cells": int(len(grid.observed)),
+        "dim": grid.dim, "mb": round(size / 1e6, 4), "dense_float32_mb": round(grid.dense_float32_bytes() / 1e6, 3),
+    }))
+    return 0
+
+
+def _show(args: argparse.Namespace) -> int:
+    from lovmm.mapping.grid import GridMap
+    from lovmm.mapping.query import localize
+    from lovmm.mapping.render import save_map_png
+
+    if not args.out.lower().endswith(".png"):
+        raise ValueError(f"--out must end in .png, got '{args.out}'")
+    grid = GridMap.load(args.file)
+    result = localize(grid, args.query) if args.query is not None else None
+    out = save_map_png(grid, args.out, result)
+    info = {"png": str(out)}
+    if result is not None:
+        info.update({
+            "query": result.phrase, "referent": result.referent, "score": round(result.score, 4),
+            "cells": result.n_cells, "center": [round(float(v), 3) for v in result.center],
+            "standing_pose": [round(float(v), 3) for v in result.standing_xy_yaw],
+        })
+    print(json.dumps(info))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``lovmm map``; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ap = _parser()
+    try:
+        args = ap.parse_args(argv)
+    except SystemExit as exc:  # argparse already printed its one-line error / help
+        return int(exc.code or 0)
+    try:
+        return _build(args) if args.action == "build" else _show(args)
+    except USAGE_ERRORS as exc:
+        print(f"lovmm map: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("lovmm map: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

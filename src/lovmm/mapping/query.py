@@ -1,0 +1,202 @@
+"""Open-vocabulary localisation on the grid map (paper §3.2, after VLMaps).
+
+``localize(map, phrase)`` embeds the workspace phrase together with the scene's other category
+names and "other", takes the per-cell argmax of the map embeddings against them (the paper's
+``M_c = argmax Q E^T``), keeps the connected regions labelled with the phrase, picks the most
+likely one (largest probability mass) and a reachable standing pose facing it.
+
+"Other category names" excludes the category the phrase refers to: the one whose name equals
+the phrase, else the longest one whose words all appear in it ("sofa" in "bedroom sofa"),
+else the nearest name by text similarity when it is close (``synonym_similarity``). Without
+that, the phrase would compete with its own category and lose every cell.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy import ndimage
+
+from lovmm.geometry import quat_from_euler
+from lovmm.mapping.embedders import OTHER, PixelEmbedder
+from lovmm.mapping.grid import GridMap
+from lovmm.registry import MAP_EMBEDDERS
+
+DEFAULT_ROBOT_RADIUS = 0.3
+DEFAULT_STANDOFF = (0.45, 0.35, 0.9)  # preferred, min, max distance (m) from the base centre to the region
+
+
+class QueryError(ValueError):
+    """A phrase that matches nothing in the map, or no free place to stand near it."""
+
+
+@dataclass
+class QueryResult:
+    """Where a phrase is on the map, and where the robot should stand to work on it."""
+
+    phrase: str
+    labels: list[str]  # the label set, phrase first
+    referent: str | None  # the scene category the phrase was taken to name (removed from labels)
+    label_map: np.ndarray  # (rows, cols) int: argmax label index per cell, -1 unobserved (M_c)
+    mask: np.ndarray  # (rows, cols) bool: the chosen region
+    center: np.ndarray  # (3,) world x, y and the region's mean top height
+    score: float  # mean softmax probability of the phrase over the region
+    n_cells: int
+    standing_pose: np.ndarray  # (7,) base pose (x, y, 0) + yaw quaternion facing the centre
+    standing_xy_yaw: np.ndarray  # (3,) x, y, yaw of the same pose
+    candidates: list[dict[str, Any]] = field(default_factory=list)  # every region: cells, score, centre
+
+
+def _words(text: str) -> set[str]:
+    return set(re.findall(r"[a-z0-9]+", text.lower()))
+
+
+def referent_category(phrase: str, categories: Sequence[str], embed: Any = None, synonym_similarity: float = 0.6) -> str | None:
+    """The scene category ``phrase`` names (see the module docstring), or None."""
+    norm = " ".join(sorted(_words(phrase)))
+    cats = [c for c in categories if c != OTHER]
+    for c in cats:
+        if " ".join(sorted(_words(c))) == norm:
+            return c
+    words = _words(phrase)
+    subset = [c for c in cats if _words(c) and _words(c) <= words]
+    if subset:
+        return max(subset, key=lambda c: (len(_words(c)), len(c)))
+    if embed is not None and cats:
+        e = embed([phrase] + cats)
+        sims = e[1:] @ e[0]
+        best = int(np.argmax(sims))
+        if sims[best] >= synonym_similarity:
+            return cats[best]
+    return None
+
+
+def embedder_from_map(grid: GridMap) -> PixelEmbedder:
+    """The embedder that built ``grid`` (from its stored spec), for embedding query text."""
+    spec = dict(grid.meta.get("embedder") or {"name": "semantic"})
+    return MAP_EMBEDDERS.build(spec)
+
+
+def localize(
+    grid: GridMap,
+    phrase: str,
+    embedder: PixelEmbedder | None = None,
+    categories: Sequence[str] | None = None,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    standoff: tuple[float, float, float] = DEFAULT_STANDOFF,
+    start_xy: Sequence[float] | None = None,
+    min_cells: int = 4,
+    temperature: float = 0.05,
+) -> QueryResult:
+    """Find ``phrase``'s region on the map and a free standing pose facing it."""
+    phrase = " ".join(str(phrase).split())
+    if not phrase:
+        raise QueryError("the query phrase is empty; give a workspace phrase such as 'bedroom sofa'")
+    if not len(grid.observed):
+        raise QueryError("the map has no observed cells; rebuild it with `lovmm map build`")
+    embedder = embedder or embedder_from_map(grid)
+    cats = list(categories if categories is not None else grid.meta.get("categories", []))
+    referent = referent_category(phrase, cats, embedder.embed_text)
+    others = [c for c in cats if c not in (referent, OTHER) and c != phrase]
+    labels = [phrase] + others + [OTHER]
+    text = embedder.embed_text(labels)  # (L, C), normalised
+    emb = grid.embeddings.astype(np.float32)
+    emb /= np.maximum(np.linalg.norm(emb, axis=1, keepdims=True), 1e-12)
+    sims = emb @ text.T  # (n_obs, L)
+    arg = np.argmax(sims, axis=1)
+    logits = sims / temperature
+    logits -= logits.max(axis=1, keepdims=True)
+    prob = np.exp(logits)
+    prob = prob[:, 0] / prob.sum(axis=1)
+    n = grid.shape[0] * grid.shape[1]
+    label_map = np.full(n, -1, dtype=np.int32)
+    label_map[grid.observed] = arg
+    prob_map = np.zeros(n, dtype=np.float64)
+    prob_map[grid.observed] = prob
+    label_map, prob_map = label_map.reshape(grid.shape), prob_map.reshape(grid.shape)
+    regions, n_regions = ndimage.label(label_map == 0, structure=np.ones((3, 3), dtype=bool))
+    if n_regions == 0:
+        raise QueryError(
+            f"no map cell matches '{phrase}' better than the scene's other categories "
+            f"({', '.join(others[:8]) or 'none'}{'...' if len(others) > 8 else ''})"
+        )
+    idx = np.arange(1, n_regions + 1)
+    sizes = ndimage.sum_labels(np.ones(grid.shape), regions, idx)
+    mass = ndimage.sum_labels(prob_map, regions, idx)
+    candidates = []
+    for i, (size, m) in enumerate(zip(sizes, mass), start=1):
+        if size < min_cells:
+            continue
+        rr, cc = np.nonzero(regions == i)
+        xy = grid.cell_to_world(np.stack([rr.mean(), cc.mean()]))
+        candidates.append({"region": i, "cells": int(size), "mass": float(m), "score": float(m / size),
+                           "center": [float(xy[0]), float(xy[1])]})
+    if not candidates:
+        raise QueryError(f"'{phrase}' matches only specks of the map (fewer than {min_cells} connected cells)")
+    candidates.sort(key=lambda c: -c["mass"])
+    best = candidates[0]
+    mask = regions == best["region"]
+    heights = grid.height[mask]
+    top = float(np.nanmean(heights)) if np.isfinite(heights).any() else 0.0
+    center = np.array([best["center"][0], best["center"][1], top])
+    x, y, yaw = standing_pose(grid, mask, center[:2], robot_radius, standoff, start_xy)
+    return QueryResult(
+        phrase=phrase,
+        labels=labels,
+        referent=referent,
+        label_map=label_map,
+        mask=mask,
+        center=center,
+        score=float(best["score"]),
+        n_cells=int(best["cells"]),
+        standing_pose=np.concatenate([[x, y, 0.0], quat_from_euler(0.0, 0.0, yaw)]),
+        standing_xy_yaw=np.array([x, y, yaw]),
+        candidates=candidates,
+    )
+
+
+def standing_pose(
+    grid: GridMap,
+    mask: np.ndarray,
+    center_xy: np.ndarray,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    standoff: tuple[float, float, float] = DEFAULT_STANDOFF,
+    start_xy: Sequence[float] | None = None,
+) -> tuple[float, float, float]:
+    """A free base position near ``mask`` (x, y) with the yaw that faces ``center_xy``.
+
+    Candidates are free cells (obstacles inflated by ``robot_radius``) whose distance to the
+    region lies in ``[standoff[1], standoff[2]]``; with ``start_xy`` only those connected to
+    the start count. The best is closest to the preferred standoff, then to the region centre.
+    """
+    preferred, lo, hi = standoff
+    free = ~grid.blocked(robot_radius)
+    if start_xy is not None:
+        comp, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
+        sc = grid.world_to_cell(start_xy)
+        if grid.in_grid(sc) and comp[sc] > 0:
+            free &= comp == comp[sc]
+        elif grid.in_grid(sc):
+            # the start itself is in an inflated cell: use the free component nearest to it
+            dist, (ir, ic) = ndimage.distance_transform_edt(~free, return_indices=True)
+            near = (ir[sc], ic[sc])
+            free &= comp == comp[near]
+    dist = ndimage.distance_transform_edt(~mask) * grid.cell_size
+    ok = free & (dist >= lo) & (dist <= hi)
+    if not ok.any():
+        raise QueryError(
+            f"no free cell {lo:.2f}-{hi:.2f} m from the region (robot radius {robot_radius} m)"
+            + (" reachable from the start" if start_xy is not None else "")
+        )
+    rr, cc = np.nonzero(ok)
+    xy = grid.cell_to_world(np.stack([rr, cc], axis=1))
+    to_center = np.hypot(xy[:, 0] - center_xy[0], xy[:, 1] - center_xy[1])
+    cost = np.abs(dist[rr, cc] - preferred) + 0.25 * to_center
+    best = int(np.argmin(cost))
+    x, y = float(xy[best, 0]), float(xy[best, 1])
+    return x, y, math.atan2(center_xy[1] - y, center_xy[0] - x)
