@@ -1,0 +1,51 @@
+"""Loading a trained LOVMM agent from a Lightning checkpoint (no pickle: weights_only=True)."""
+
+from __future__ import annotations
+
+import inspect
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from lovmm.models.modules import CheckpointMismatchError, LOVMMModule, compare_state_dicts
+from lovmm.models.weights import weights_from_checkpoint
+
+
+def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
+    """A Lightning checkpoint as a dict, read with ``torch.load(weights_only=True)``."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint {path} does not exist; give the .ckpt a `lovmm fit` run wrote")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # unreadable or pickled-object checkpoints: one line, no traceback
+        raise CheckpointMismatchError(
+            f"cannot read checkpoint {path} ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}); "
+            "it must be a Lightning checkpoint saved by lovmm (tensors and plain values only)"
+        ) from None
+    if not isinstance(ckpt, dict) or "state_dict" not in ckpt:
+        raise CheckpointMismatchError(f"{path} is not a Lightning checkpoint (it has no 'state_dict')")
+    return ckpt
+
+
+def load_agent(ckpt_path: str | os.PathLike, map_location: str | torch.device = "cpu") -> LOVMMModule:
+    """Rebuild the LOVMMModule a checkpoint was trained as and load its weights (eval mode)."""
+    ckpt = read_checkpoint(ckpt_path)
+    hparams = dict(ckpt.get("hyper_parameters") or {})
+    accepted = set(inspect.signature(LOVMMModule.__init__).parameters) - {"self"}
+    foreign = sorted(k for k in hparams if k not in accepted and not k.startswith("_"))
+    if "stream" not in hparams or foreign:
+        what = f"hyper-parameters {', '.join(foreign)}" if foreign else "no 'stream' hyper-parameter"
+        raise CheckpointMismatchError(
+            f"{ckpt_path} is not a LOVMMModule checkpoint ({what}); load it with the module that wrote it"
+        )
+    kwargs = {k: v for k, v in hparams.items() if k in accepted}
+    # every weight, pretrained trunks included, is in the checkpoint: build empty, then load
+    with weights_from_checkpoint():
+        model = LOVMMModule(**kwargs)
+    sd = ckpt["state_dict"]
+    compare_state_dicts(model.state_dict(), sd, str(ckpt_path))
+    model.load_state_dict(sd, strict=True)
+    return model.to(map_location).eval()

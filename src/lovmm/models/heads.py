@@ -1,0 +1,223 @@
+"""Output heads: pick attention, place transport, SE(3) regression (registry ``HEADS``).
+
+Each head is an ``nn.Module`` built as ``Head(in_channels, **options)`` over the final stream
+features, with a class attribute ``role`` (``"pick"``, ``"place"`` or ``"se3"``):
+
+* ``attention`` (pick): ``forward(features (B, C, H, W)) -> logits (B, H, W)``.
+* ``transport`` (place): ``project_query`` / ``project_key`` (1x1 convs to ``feature_dim``)
+  and ``forward(query (B, k, d, c, c), key (B, d, H, W)) -> logits (B, k, H, W)``, the
+  cross-correlation of each rotated query kernel with the key map (FFT or grouped conv).
+* ``se3``: ``project_query`` / ``project_key`` (1x1 convs to d' channels, split into one group
+  per degree of freedom) and ``forward(query (B, k, d', c, c), key (B, d', H, W), place_px (B, 2),
+  place_bin (B,)) -> (B, n_dof)``: the per-channel correlations are evaluated only in a window
+  around the chosen place (u, v, θ) and each group's values feed an MLP.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from lovmm.registry import HEADS
+
+CORRELATIONS = ("fft", "conv")
+
+
+def _fft_size(n: int) -> int:
+    """The smallest 2^a 3^b 5^c >= n (fast sizes for pocketfft/cuFFT)."""
+    best = 1 << max(n - 1, 0).bit_length()
+    a = 1
+    while a < 2 * n:
+        b = a
+        while b < 2 * n:
+            c = b
+            while c < 2 * n:
+                if c >= n:
+                    best = min(best, c)
+                c *= 5
+            b *= 3
+        a *= 2
+    return best
+
+
+def correlate_conv(query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
+    """Cross-correlation (B, k, d, c, c) x (B, d, H, W) -> (B, k, H, W) as one grouped conv.
+
+    out[b, r, u, v] = sum_{ch, i, j} query[b, r, ch, i, j] * key[b, ch, u - c//2 + i, v - c//2 + j].
+    """
+    b, k, d, c, c2 = query.shape
+    h, w = key.shape[-2:]
+    lo = c // 2
+    keypad = F.pad(key, (lo, c2 - 1 - lo, lo, c - 1 - lo))
+    # oneDNN's conv for this shape is pathologically slow on CPU (SPEC §6); the native kernel is not
+    with torch.backends.mkldnn.flags(enabled=False):
+        out = F.conv2d(keypad.reshape(1, b * d, *keypad.shape[-2:]), query.reshape(b * k, d, c, c2), groups=b)
+    return out.view(b, k, h, w)
+
+
+def correlate_fft(query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
+    """The same cross-correlation as :func:`correlate_conv`, through real FFTs."""
+    b, k, d, c, c2 = query.shape
+    h, w = key.shape[-2:]
+    lo = c // 2
+    keypad = F.pad(key, (lo, c2 - 1 - lo, lo, c - 1 - lo))  # (B, d, H+c-1, W+c-1)
+    s = (_fft_size(keypad.shape[-2]), _fft_size(keypad.shape[-1]))
+    dtype = key.dtype
+    kf = torch.fft.rfft2(keypad.float(), s=s)  # (B, d, F1, F2)
+    qf = torch.fft.rfft2(query.float(), s=s)  # (B, k, d, F1, F2)
+    prod = (kf.unsqueeze(1) * qf.conj()).sum(dim=2)  # (B, k, F1, F2)
+    out = torch.fft.irfft2(prod, s=s)[..., :h, :w]
+    return out.to(dtype)
+
+
+def correlate(query: torch.Tensor, key: torch.Tensor, method: str = "fft") -> torch.Tensor:
+    """Cross-correlate rotated query kernels with key maps by ``method`` ('fft' or 'conv')."""
+    if method == "fft":
+        return correlate_fft(query, key)
+    if method == "conv":
+        return correlate_conv(query, key)
+    raise ValueError(f"correlation must be one of {', '.join(CORRELATIONS)}, not {method!r}")
+
+
+def window_correlation(query: torch.Tensor, key: torch.Tensor, centers: torch.Tensor, window: int) -> torch.Tensor:
+    """Per-channel correlations (B, r, C, w, w) of kernels (B, r, C, c, c) in a w x w window.
+
+    Value at window offset (a, b) is the correlation at pixel ``centers + (a - w//2, b - w//2)``,
+    with the same alignment as :func:`correlate_conv` but not summed over channels; only the
+    w^2 positions that are read are ever computed.
+    """
+    bsz, r, ch, c, c2 = query.shape
+    span = window + c - 1
+    lo = c // 2 + window // 2
+    keypad = F.pad(key, (lo, span, lo, span))
+    rows = centers[:, 0].long()[:, None] + torch.arange(span, device=key.device)  # (B, span)
+    cols = centers[:, 1].long()[:, None] + torch.arange(span, device=key.device)
+    bidx = torch.arange(bsz, device=key.device)[:, None, None]
+    region = keypad.permute(0, 2, 3, 1)[bidx, rows[:, :, None], cols[:, None, :]]  # (B, span, span, C)
+    region = region.permute(0, 3, 1, 2)  # (B, C, span, span)
+    patches = region.unfold(2, c, 1).unfold(3, c2, 1)  # (B, C, w, w, c, c)
+    return torch.einsum("bcuvij,brcij->brcuv", patches, query)
+
+
+@HEADS.register("attention")
+class AttentionHead(nn.Module):
+    """Pick head: a 1x1 conv to one logit per pixel; cross-entropy over the H x W pixels."""
+
+    role = "pick"
+
+    def __init__(self, in_channels: int) -> None:
+        super().__init__()
+        self.conv = nn.Conv2d(in_channels, 1, 1)
+
+    def forward(self, features: torch.Tensor) -> torch.Tensor:
+        return self.conv(features)[:, 0]
+
+    @staticmethod
+    def loss(logits: torch.Tensor, pick_px: torch.Tensor) -> torch.Tensor:
+        """Cross-entropy of the pick logits (B, H, W) against one-hot expert pixels (B, 2)."""
+        b, h, w = logits.shape
+        target = pick_px[:, 0].long() * w + pick_px[:, 1].long()
+        return F.cross_entropy(logits.reshape(b, h * w), target)
+
+
+@HEADS.register("transport")
+class TransportHead(nn.Module):
+    """Place head: 1x1 projections to ``feature_dim`` and correlation of k rotated query crops."""
+
+    role = "place"
+
+    def __init__(
+        self,
+        in_channels: int,
+        n_rotations: int = 36,
+        crop_size: int = 64,
+        feature_dim: int = 3,
+        correlation: str = "fft",
+    ) -> None:
+        super().__init__()
+        if correlation not in CORRELATIONS:
+            raise ValueError(f"correlation must be one of {', '.join(CORRELATIONS)}, not {correlation!r}")
+        self.n_rotations, self.crop_size, self.feature_dim = int(n_rotations), int(crop_size), int(feature_dim)
+        self.correlation = correlation
+        self.project_query = nn.Conv2d(in_channels, feature_dim, 1)
+        self.project_key = nn.Conv2d(in_channels, feature_dim, 1)
+
+    def forward(self, query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
+        return correlate(query, key, self.correlation)
+
+    @staticmethod
+    def loss(logits: torch.Tensor, place_px: torch.Tensor, place_bin: torch.Tensor) -> torch.Tensor:
+        """Cross-entropy over place pixels x rotations (B, k, H, W) against one-hot expert labels."""
+        b, k, h, w = logits.shape
+        target = place_bin.long() * (h * w) + place_px[:, 0].long() * w + place_px[:, 1].long()
+        return F.cross_entropy(logits.reshape(b, k * h * w), target)
+
+
+@HEADS.register("se3")
+class SE3Head(nn.Module):
+    """Roll, pitch and z regression: d' = 24 channels in 3 groups, windowed correlations, one MLP each."""
+
+    role = "se3"
+
+    def __init__(
+        self,
+        in_channels: int,
+        n_rotations: int = 36,
+        crop_size: int = 64,
+        channels: int = 24,
+        dofs: tuple[str, ...] = ("roll", "pitch", "z"),
+        window: int = 7,
+        rot_window: int = 1,
+        hidden: int = 128,
+        huber_delta: float = 1.0,
+        target_scale: tuple[float, ...] = (1.0, 1.0, 10.0),
+    ) -> None:
+        super().__init__()
+        if channels % len(dofs):
+            raise ValueError(f"se3 channels ({channels}) must split evenly into the {len(dofs)} dofs {dofs}")
+        if window % 2 == 0:
+            raise ValueError(f"se3 window must be odd (centred on the place pixel), got {window}")
+        self.n_rotations, self.crop_size, self.channels = int(n_rotations), int(crop_size), int(channels)
+        self.dofs = tuple(dofs)
+        self.group = channels // len(dofs)
+        self.window, self.rot_window, self.huber_delta = int(window), int(rot_window), float(huber_delta)
+        if len(target_scale) != len(dofs):
+            raise ValueError(f"se3 target_scale needs one factor per dof {dofs}, got {tuple(target_scale)}")
+        # The MLPs regress dof * scale (z in decimetres by default) so that a Huber loss with
+        # delta 1 sees errors of a useful size; outputs are returned in physical units.
+        self.register_buffer("target_scale", torch.tensor([float(s) for s in target_scale]), persistent=False)
+        self.project_query = nn.Conv2d(in_channels, channels, 1)
+        self.project_key = nn.Conv2d(in_channels, channels, 1)
+        n_in = self.group * (2 * rot_window + 1) * window * window
+        self.mlps = nn.ModuleDict(
+            {
+                dof: nn.Sequential(
+                    nn.Linear(n_in, hidden), nn.ReLU(inplace=True), nn.Linear(hidden, hidden), nn.ReLU(inplace=True),
+                    nn.Linear(hidden, 1),
+                )
+                for dof in self.dofs
+            }
+        )
+
+    def forward(
+        self, query: torch.Tensor, key: torch.Tensor, place_px: torch.Tensor, place_bin: torch.Tensor
+    ) -> torch.Tensor:
+        b, k = query.shape[:2]
+        offsets = torch.arange(-self.rot_window, self.rot_window + 1, device=query.device)
+        bins = (place_bin.long()[:, None] + offsets) % k  # (B, r)
+        q = query[torch.arange(b, device=query.device)[:, None], bins]  # (B, r, d', c, c)
+        corr = window_correlation(q, key, place_px, self.window) / self.crop_size  # (B, r, d', w, w)
+        out = []
+        for g, dof in enumerate(self.dofs):
+            x = corr[:, :, g * self.group : (g + 1) * self.group].reshape(b, -1)
+            out.append(self.mlps[dof](x)[:, 0])
+        return torch.stack(out, dim=1) / self.target_scale.to(query.dtype)
+
+    def loss(self, pred: torch.Tensor, target: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Huber loss (δ = huber_delta) per degree of freedom: {dof: loss}."""
+        scale = self.target_scale.to(pred.dtype)
+        p, t = pred * scale, target.to(pred.dtype) * scale
+        return {dof: F.huber_loss(p[:, i], t[:, i], delta=self.huber_delta) for i, dof in enumerate(self.dofs)}

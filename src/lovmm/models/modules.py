@@ -1,0 +1,425 @@
+"""LightningModules: the pick, place and SE(3) learners and the LOVMM agent that combines them.
+
+Final constructor of the agent (configs give plain dicts for the plugin specs)::
+
+    LOVMMModule(
+        stream: dict,                         # stream spec, see lovmm.models.streams
+        crop: dict | None = None,             # {"name": "feature"} (LOVMM) or {"name": "input"}
+        n_rotations: int = 36,                # k yaw bins
+        crop_size: int = 64,                  # c
+        feature_dim: int = 3,                 # d
+        se3: dict | None = None,              # None: 3-DoF; {} or {"channels": 24, ...}: SE(3) heads
+        image_shape: tuple[int, int] = (320, 160),
+        lr: float = 1e-4,
+        correlation: str = "fft",             # "fft" or "conv" (grouped conv)
+    )
+
+``PickModule(stream, image_shape, lr)``, ``PlaceModule(stream, crop, n_rotations, crop_size,
+feature_dim, image_shape, lr, correlation)`` and ``SE3Module(stream, crop, n_rotations,
+crop_size, feature_dim, se3, image_shape, lr, correlation)`` train one head each on the same
+batches (``SE3Module`` trains the SE(3) regression alone, reading the correlations at the
+expert's place). ``LOVMMModule`` holds the same networks (``pick``: f_pick, ``place``: ψ, φ and
+the heads) and trains them jointly: total loss = pick CE + place CE (+ roll, pitch, z Huber).
+
+Batches are the sample dicts of :mod:`lovmm.data.episode` stacked by the default collate. Logged:
+``train/loss`` and ``train/loss_{pick,place,roll,pitch,z}``; in validation/test ``val/loss``
+(the checkpoint monitor), ``val/pick_px_err``, ``val/place_px_err`` (pixels, place scored at
+the expert's pick), ``val/yaw_err_deg``, ``val/{roll,pitch}_err_deg`` and ``val/z_err_m``
+(SE(3) read at the expert's place).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import lightning as L
+import numpy as np
+import torch
+from torch import nn
+from torchmetrics import MeanMetric
+
+from lovmm import geometry
+from lovmm.models.preprocess import check_image
+from lovmm.models.streams import (
+    PickNet,
+    PlaceNet,
+    build_text_encoder,
+    check_stream_spec,
+    deepcopy_spec,
+    share_frozen_trunks,
+    unravel_pick,
+    unravel_place,
+)
+
+
+class CheckpointMismatchError(ValueError):
+    """A checkpoint whose weights belong to another architecture than the model's."""
+
+
+def yaw_to_bin(yaw: torch.Tensor, n_rotations: int) -> torch.Tensor:
+    """Nearest yaw bin (long) of yaws in radians, as :func:`lovmm.geometry.yaw_to_bin`."""
+    step = 2 * math.pi / n_rotations
+    return torch.round(torch.remainder(yaw.double(), 2 * math.pi) / step).long() % n_rotations
+
+
+def angle_error(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """Absolute circular difference of two angles in radians, in [0, pi]."""
+    d = torch.remainder(a - b + math.pi, 2 * math.pi) - math.pi
+    return d.abs()
+
+
+def compare_state_dicts(own: Mapping[str, torch.Tensor], other: Mapping[str, torch.Tensor], source: str) -> None:
+    """Raise one CheckpointMismatchError line naming the first difference of keys or shapes."""
+    missing = [k for k in own if k not in other]
+    unexpected = [k for k in other if k not in own]
+    shapes = [k for k in own if k in other and tuple(own[k].shape) != tuple(other[k].shape)]
+    if not (missing or unexpected or shapes):
+        return
+    parts = []
+    if missing:
+        parts.append(f"{len(missing)} weight(s) the model needs are absent (e.g. '{missing[0]}')")
+    if unexpected:
+        parts.append(f"{len(unexpected)} weight(s) the model lacks (e.g. '{unexpected[0]}')")
+    if shapes:
+        k = shapes[0]
+        parts.append(f"'{k}' is {tuple(other[k].shape)} there but {tuple(own[k].shape)} here")
+    raise CheckpointMismatchError(
+        f"{source} is a checkpoint of another architecture: {'; '.join(parts)}; "
+        "use the config it was trained with (or lovmm.models.load_agent, which rebuilds it)"
+    )
+
+
+def _check_batch(batch: Mapping[str, Any], keys: tuple[str, ...], image_shape: tuple[int, int]) -> None:
+    missing = [k for k in keys if k not in batch]
+    if missing:
+        raise KeyError(f"batch lacks {', '.join(missing)}; a batch is the sample dict of lovmm.data.episode")
+    for k in ("pick_img", "place_img"):
+        if k in batch:
+            check_image(batch[k], k)
+            if tuple(batch[k].shape[-2:]) != tuple(image_shape):
+                raise ValueError(
+                    f"{k} is {tuple(batch[k].shape[-2:])} pixels but the model was built for image_shape "
+                    f"{tuple(image_shape)}; set image_shape in the model config to the data's size"
+                )
+
+
+class _ManipulationModule(L.LightningModule):
+    """Shared machinery: text encoder, Adam, metrics, checkpoint compatibility."""
+
+    image_shape: tuple[int, int]
+    lr: float
+
+    def _setup_common(self, stream: Mapping[str, Any], image_shape: tuple[int, int], lr: float) -> dict[str, Any]:
+        stream = check_stream_spec(deepcopy_spec(stream))
+        self.text = build_text_encoder(stream)
+        self.image_shape = (int(image_shape[0]), int(image_shape[1]))
+        self.lr = float(lr)
+        self.metrics = nn.ModuleDict()
+        return stream
+
+    def _add_metrics(self, names: tuple[str, ...]) -> None:
+        for stage in ("val", "test"):
+            for n in names:
+                self.metrics[f"{stage}_{n}"] = MeanMetric()
+
+    def _log_metric(self, stage: str, name: str, values: torch.Tensor) -> None:
+        metric = self.metrics[f"{stage}_{name}"]
+        metric.update(values.detach().float())
+        self.log(f"{stage}/{name}", metric, on_step=False, on_epoch=True, batch_size=values.numel())
+
+    def configure_optimizers(self) -> torch.optim.Optimizer:
+        params = [p for p in self.parameters() if p.requires_grad]
+        return torch.optim.Adam(params, lr=self.lr)
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        sd = checkpoint.get("state_dict")
+        if isinstance(sd, Mapping):
+            compare_state_dicts(self.state_dict(), sd, "this checkpoint")
+
+    def validation_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor:
+        return self._evaluate(batch, "val")
+
+    def test_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor:
+        return self._evaluate(batch, "test")
+
+    def _evaluate(self, batch: Mapping[str, Any], stage: str) -> torch.Tensor:
+        raise NotImplementedError
+
+    # --- shared pieces of the pick / place / SE(3) steps ------------------------------
+    def _pick_losses(self, batch, lang, cache, stage: str | None) -> dict[str, torch.Tensor]:
+        logits = self.pick(batch["pick_img"], lang, cache)
+        loss = self.pick.head.loss(logits, batch["pick_px"])
+        if stage is not None:
+            err = (unravel_pick(logits) - batch["pick_px"]).float().norm(dim=1)
+            self._log_metric(stage, "pick_px_err", err)
+        return {"pick": loss}
+
+    def _place_losses(
+        self, batch, lang, cache, stage: str | None, transport: bool = True, se3: bool = True
+    ) -> dict[str, torch.Tensor]:
+        k = self.place.n_rotations
+        place_bin = yaw_to_bin(batch["place_yaw"], k)
+        out = self.place(
+            batch["pick_img"], batch["place_img"], lang, batch["pick_px"], batch["place_px"], place_bin, cache
+        )
+        losses: dict[str, torch.Tensor] = {}
+        if transport:
+            logits = out["place_logits"]
+            losses["place"] = self.place.transport.loss(logits, batch["place_px"], place_bin)
+            if stage is not None:
+                rot, px = unravel_place(logits)
+                self._log_metric(stage, "place_px_err", (px - batch["place_px"]).float().norm(dim=1))
+                yaw = rot.double() * (2 * math.pi / k)
+                self._log_metric(stage, "yaw_err_deg", torch.rad2deg(angle_error(yaw, batch["place_yaw"].double())))
+        if se3 and self.place.se3 is not None:
+            target = torch.stack([batch["place_roll"], batch["place_pitch"], batch["place_z"]], dim=1).float()
+            pred = out["se3"]
+            losses.update(self.place.se3.loss(pred, target))
+            if stage is not None:
+                self._log_metric(stage, "roll_err_deg", torch.rad2deg(angle_error(pred[:, 0], target[:, 0])))
+                self._log_metric(stage, "pitch_err_deg", torch.rad2deg(angle_error(pred[:, 1], target[:, 1])))
+                self._log_metric(stage, "z_err_m", (pred[:, 2] - target[:, 2]).abs())
+        return losses
+
+    def _log_losses(self, stage: str, losses: dict[str, torch.Tensor], batch_size: int) -> torch.Tensor:
+        total = torch.stack(list(losses.values())).sum()
+        on_step = stage == "train"
+        for name, value in losses.items():
+            self.log(f"{stage}/loss_{name}", value, on_step=on_step, on_epoch=True, batch_size=batch_size)
+        self.log(f"{stage}/loss", total, on_step=on_step, on_epoch=True, prog_bar=True, batch_size=batch_size)
+        return total
+
+
+class PickModule(_ManipulationModule):
+    """Trains f_pick (two-stream FCN + attention head) with cross-entropy over pixels."""
+
+    def __init__(self, stream: dict, image_shape: tuple[int, int] = (320, 160), lr: float = 1e-4) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        stream = self._setup_common(stream, image_shape, lr)
+        self.pick = PickNet(stream, self.text.dim)
+        share_frozen_trunks([self.pick.stream], [stream])
+        self._add_metrics(("pick_px_err",))
+
+    def forward(self, image: torch.Tensor, lang: list[str]) -> torch.Tensor:
+        """Pick logits (B, H, W) of (B, 4, H, W) images and their instructions."""
+        return self.pick(image, self.text(lang))
+
+    def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor:
+        _check_batch(batch, ("pick_img", "pick_px", "lang"), self.image_shape)
+        losses = self._pick_losses(batch, self.text(batch["lang"]), {}, None)
+        return self._log_losses("train", losses, len(batch["lang"]))
+
+    def _evaluate(self, batch: Mapping[str, Any], stage: str) -> torch.Tensor:
+        _check_batch(batch, ("pick_img", "pick_px", "lang"), self.image_shape)
+        losses = self._pick_losses(batch, self.text(batch["lang"]), {}, stage)
+        return self._log_losses(stage, losses, len(batch["lang"]))
+
+
+class PlaceModule(_ManipulationModule):
+    """Trains ψ and φ with the transport head: cross-entropy over place pixels x k rotations."""
+
+    def __init__(
+        self,
+        stream: dict,
+        crop: dict | None = None,
+        n_rotations: int = 36,
+        crop_size: int = 64,
+        feature_dim: int = 3,
+        image_shape: tuple[int, int] = (320, 160),
+        lr: float = 1e-4,
+        correlation: str = "fft",
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        stream = self._setup_common(stream, image_shape, lr)
+        self.place = PlaceNet(
+            stream, self.text.dim, crop or {"name": "feature"}, n_rotations, crop_size, feature_dim, correlation, None
+        )
+        share_frozen_trunks([self.place.query, self.place.key], [stream, stream])
+        self._add_metrics(("place_px_err", "yaw_err_deg"))
+
+    _keys = ("pick_img", "place_img", "pick_px", "place_px", "place_yaw", "lang")
+
+    def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor:
+        _check_batch(batch, self._keys, self.image_shape)
+        losses = self._place_losses(batch, self.text(batch["lang"]), {}, None)
+        return self._log_losses("train", losses, len(batch["lang"]))
+
+    def _evaluate(self, batch: Mapping[str, Any], stage: str) -> torch.Tensor:
+        _check_batch(batch, self._keys, self.image_shape)
+        losses = self._place_losses(batch, self.text(batch["lang"]), {}, stage)
+        return self._log_losses(stage, losses, len(batch["lang"]))
+
+
+class SE3Module(_ManipulationModule):
+    """Trains ψ', φ' and the roll / pitch / z MLPs (Huber) at the expert's place (u, v, θ)."""
+
+    def __init__(
+        self,
+        stream: dict,
+        crop: dict | None = None,
+        n_rotations: int = 36,
+        crop_size: int = 64,
+        feature_dim: int = 3,
+        se3: dict | None = None,
+        image_shape: tuple[int, int] = (320, 160),
+        lr: float = 1e-4,
+        correlation: str = "fft",
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        stream = self._setup_common(stream, image_shape, lr)
+        self.place = PlaceNet(
+            stream, self.text.dim, crop or {"name": "feature"}, n_rotations, crop_size, feature_dim, correlation,
+            dict(se3 or {}),
+        )
+        share_frozen_trunks([self.place.query, self.place.key], [stream, stream])
+        self._add_metrics(("roll_err_deg", "pitch_err_deg", "z_err_m"))
+
+    _keys = ("pick_img", "place_img", "pick_px", "place_px", "place_yaw", "place_roll", "place_pitch", "place_z", "lang")
+
+    def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor:
+        _check_batch(batch, self._keys, self.image_shape)
+        losses = self._place_losses(batch, self.text(batch["lang"]), {}, None, transport=False)
+        return self._log_losses("train", losses, len(batch["lang"]))
+
+    def _evaluate(self, batch: Mapping[str, Any], stage: str) -> torch.Tensor:
+        _check_batch(batch, self._keys, self.image_shape)
+        losses = self._place_losses(batch, self.text(batch["lang"]), {}, stage, transport=False)
+        return self._log_losses(stage, losses, len(batch["lang"]))
+
+
+class LOVMMModule(_ManipulationModule):
+    """The LOVMM agent: f_pick, ψ, φ (+ SE(3) heads) trained jointly; ``act`` gives SE(3) poses."""
+
+    def __init__(
+        self,
+        stream: dict,
+        crop: dict | None = None,
+        n_rotations: int = 36,
+        crop_size: int = 64,
+        feature_dim: int = 3,
+        se3: dict | None = None,
+        image_shape: tuple[int, int] = (320, 160),
+        lr: float = 1e-4,
+        correlation: str = "fft",
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        stream = self._setup_common(stream, image_shape, lr)
+        self.pick = PickNet(stream, self.text.dim)
+        self.place = PlaceNet(
+            stream, self.text.dim, crop or {"name": "feature"}, n_rotations, crop_size, feature_dim, correlation,
+            None if se3 is None else dict(se3),
+        )
+        share_frozen_trunks([self.pick.stream, self.place.query, self.place.key], [stream] * 3)
+        names = ("pick_px_err", "place_px_err", "yaw_err_deg")
+        if self.place.se3 is not None:
+            names += ("roll_err_deg", "pitch_err_deg", "z_err_m")
+        self._add_metrics(names)
+
+    @property
+    def n_rotations(self) -> int:
+        return self.place.n_rotations
+
+    def _keys(self) -> tuple[str, ...]:
+        keys = ("pick_img", "place_img", "pick_px", "place_px", "place_yaw", "lang")
+        return keys + (("place_roll", "place_pitch", "place_z") if self.place.se3 is not None else ())
+
+    def _losses(self, batch: Mapping[str, Any], stage: str | None) -> dict[str, torch.Tensor]:
+        _check_batch(batch, self._keys(), self.image_shape)
+        lang = self.text(batch["lang"])
+        cache: dict = {}  # frozen-trunk features shared by f_pick, ψ and φ within this step
+        losses = self._pick_losses(batch, lang, cache, stage)
+        losses.update(self._place_losses(batch, lang, cache, stage))
+        return losses
+
+    def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor:
+        return self._log_losses("train", self._losses(batch, None), len(batch["lang"]))
+
+    def _evaluate(self, batch: Mapping[str, Any], stage: str) -> torch.Tensor:
+        return self._log_losses(stage, self._losses(batch, stage), len(batch["lang"]))
+
+    def predict_step(self, batch: Mapping[str, Any], batch_idx: int) -> dict[str, torch.Tensor]:
+        """Pick pixel, place pixel, bin and (with SE(3) heads) roll/pitch/z for a batch."""
+        out = self.predict_batch(batch["pick_img"], batch["place_img"], list(batch["lang"]))
+        return {k: v for k, v in out.items() if not k.endswith("_logits")}
+
+    @torch.no_grad()
+    def predict_batch(self, pick_img: torch.Tensor, place_img: torch.Tensor, lang: list[str]) -> dict[str, torch.Tensor]:
+        """Argmax pick and place (B,) of (B, 4, H, W) images; logits included."""
+        check_image(pick_img, "pick image")
+        check_image(place_img, "place image")
+        emb = self.text(lang)
+        cache: dict = {}
+        pick_logits = self.pick(pick_img, emb, cache)
+        pick_px = unravel_pick(pick_logits)
+        out = self.place(pick_img, place_img, emb, pick_px, trunk_cache=cache)
+        rot, place_px = unravel_place(out["place_logits"])
+        res = {
+            "pick_logits": pick_logits,
+            "place_logits": out["place_logits"],
+            "pick_px": pick_px,
+            "place_px": place_px,
+            "place_rot": rot,
+        }
+        if "se3" in out:
+            res["se3"] = out["se3"]
+        return res
+
+    @torch.no_grad()
+    def act(self, pick_obs, place_obs=None, lang: str = "") -> dict[str, Any]:
+        """SE(3) pick and place poses for one observation pair (see the agent API in the module docs).
+
+        ``pick_obs``/``place_obs`` are :class:`lovmm.data.episode.Observation`; ``place_obs=None``
+        means the pick workspace is also the place workspace. Poses are (7,) position +
+        quaternion (x, y, z, w) in the frame of the workspace they refer to.
+        """
+        place_obs = pick_obs if place_obs is None else place_obs
+        was_training = self.training
+        self.eval()
+        try:
+            dev = self.device
+            dtype = next((p.dtype for p in self.parameters() if p.is_floating_point()), torch.float32)
+            pick_img = torch.from_numpy(pick_obs.to_image()).to(dev, dtype)[None]
+            place_img = pick_img if place_obs is pick_obs else torch.from_numpy(place_obs.to_image()).to(dev, dtype)[None]
+            for name, img in (("pick", pick_img), ("place", place_img)):
+                if tuple(img.shape[-2:]) != self.image_shape:
+                    raise ValueError(
+                        f"{name} observation is {tuple(img.shape[-2:])} pixels but the model expects {self.image_shape}"
+                    )
+            out = self.predict_batch(pick_img, place_img, [lang])
+        finally:
+            self.train(was_training)
+        k = self.place.n_rotations
+        pick_px = tuple(int(v) for v in out["pick_px"][0].tolist())
+        place_px = tuple(int(v) for v in out["place_px"][0].tolist())
+        rot = int(out["place_rot"][0])
+        yaw = geometry.bin_to_yaw(rot, k)
+        if "se3" in out:
+            roll, pitch, z = (float(v) for v in out["se3"][0].tolist())
+        else:
+            roll, pitch = 0.0, 0.0
+            z = float(place_obs.height[place_px])
+        z = float(np.clip(z, 0.0, float(place_obs.bounds[2, 1] - place_obs.bounds[2, 0])))
+        pick_xyz = geometry.pixel_to_xyz(pick_px, pick_obs.height, pick_obs.bounds)
+        place_xyz = geometry.pixel_to_xyz(place_px, z, place_obs.bounds)
+        pick_pose = np.concatenate([pick_xyz, [0.0, 0.0, 0.0, 1.0]])
+        place_pose = np.concatenate([place_xyz, geometry.quat_from_euler(roll, pitch, yaw)])
+        pick_heat = torch.softmax(out["pick_logits"][0].flatten().float(), 0).view(self.image_shape)
+        place_heat = torch.softmax(out["place_logits"][0].flatten().float(), 0).view(k, *self.image_shape)
+        return {
+            "pick_pose": pick_pose,
+            "place_pose": place_pose,
+            "pick_px": pick_px,
+            "place_px": place_px,
+            "place_rot": rot,
+            "roll": roll,
+            "pitch": pitch,
+            "z": z,
+            "pick_heatmap": pick_heat.cpu().numpy().astype(np.float32),
+            "place_heatmap": place_heat.cpu().numpy().astype(np.float32),
+        }
