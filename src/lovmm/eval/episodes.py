@@ -161,6 +161,7 @@ class EpisodeFrames:
     place_obs: list[Observation | None]
     actions: list[dict[str, Any]]
     langs: list[str]
+    results: list[bool]
 
 
 def run_tabletop_episode(
@@ -177,7 +178,7 @@ def run_tabletop_episode(
         from lovmm.sim.env import TabletopEnv as env_factory  # noqa: N813 - a class used as a factory
     t0 = time.perf_counter()
     env = env_factory(task, split=split, seed=int(seed))
-    frames = EpisodeFrames([], [], [], []) if keep_frames else None
+    frames = EpisodeFrames([], [], [], [], []) if keep_frames else None
     steps: list[dict[str, Any]] = []
     reasons: list[str] = []
     try:
@@ -207,6 +208,7 @@ def run_tabletop_episode(
                 frames.place_obs.append(place_obs)
                 frames.actions.append(action)
                 frames.langs.append(lang)
+                frames.results.append(bool(result.ok))
             if result.done:
                 break
         tsr = float(env.tsr)

@@ -1,0 +1,184 @@
+"""Figures: TSR against the number of demonstrations (the paper's Fig. 5), affordance maps, episode strips.
+
+Everything draws with matplotlib's Agg backend into PNG files written atomically.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lovmm.data.episode import Observation, atomic_write_bytes
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig: Any, path: str | Path, dpi: int = 110) -> Path:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    _plt().close(fig)
+    atomic_write_bytes(path, buf.getvalue())
+    return Path(path)
+
+
+def plot_tsr_vs_demos(
+    folders: Iterable[str | Path], out: str | Path, kind: str | None = None, title: str | None = None
+) -> Path:
+    """Average TSR (%) against demonstrations per task, one line per method (the paper's Fig. 5)."""
+    from lovmm.eval.tables import ResultsError, average_tsr, method_label
+
+    folders = list(folders)
+    avg = average_tsr(folders, kind=kind)
+    series: dict[str, list[tuple[int, float]]] = {}
+    for key, value in avg.items():
+        if key.n is None or key.n <= 0:
+            continue
+        series.setdefault(method_label(key.method, key.nav), []).append((key.n, 100.0 * value))
+    if not series:
+        raise ResultsError(
+            "no results with a number of demonstrations (n) to plot; evaluate runs trained with n = 1, 10, 100"
+        )
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(4.8, 3.4))
+    for label in sorted(series):
+        pts = sorted(series[label])
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label)
+        for x, y in pts:
+            ax.annotate(f"{y:.1f}", (x, y), textcoords="offset points", xytext=(0, 5), ha="center", fontsize=7)
+    ax.set_xscale("log")
+    ns = sorted({n for pts in series.values() for n, _ in pts})
+    ax.set_xticks(ns)
+    ax.set_xticklabels([str(n) for n in ns])
+    ax.set_xlabel("demonstrations per task (n)")
+    ax.set_ylabel("average TSR (%)")
+    ax.set_ylim(bottom=0)
+    ax.set_title(title or "Average task success rate vs demonstrations")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, out)
+
+
+def _yaw_of(pose: np.ndarray) -> float:
+    from lovmm.geometry import euler_from_quat
+
+    return float(euler_from_quat(np.asarray(pose)[3:])[2])
+
+
+def _draw_pose(ax: Any, px: Sequence[int] | None, yaw: float, color: str, label: str) -> None:
+    """A dot at (row, col) with an arrow for the tool's yaw (x = rows down the image, y = cols right)."""
+    if px is None:
+        return
+    r, c = float(px[0]), float(px[1])
+    length = 18.0
+    # the image shows +x (rows) downwards and +y (cols) to the right
+    dr, dc = length * math.cos(yaw), length * math.sin(yaw)
+    ax.plot([c], [r], marker="o", color=color, markersize=6, markeredgecolor="white")
+    ax.annotate("", xy=(c + dc, r + dr), xytext=(c, r), arrowprops={"arrowstyle": "->", "color": color, "lw": 1.6})
+    ax.text(c + 4, r - 6, label, color=color, fontsize=7, weight="bold")
+
+
+def _pixel(action: dict[str, Any], key: str, pose_key: str, obs: Observation | None) -> list[int] | None:
+    if action.get(key) is not None:
+        return [int(v) for v in np.asarray(action[key]).reshape(-1)[:2]]
+    if obs is not None and action.get(pose_key) is not None:
+        from lovmm.geometry import xyz_to_pixel
+
+        return list(xyz_to_pixel(np.asarray(action[pose_key])[:3], obs.bounds))
+    return None
+
+
+def plot_affordance(
+    pick_obs: Observation,
+    place_obs: Observation | None,
+    action: dict[str, Any],
+    out: str | Path,
+    lang: str = "",
+    n_rotations_shown: int = 6,
+) -> Path:
+    """Pick heatmap, place heatmaps over rotations and the chosen SE(3) poses drawn on the observations."""
+    plt = _plt()
+    place_obs = place_obs if place_obs is not None else pick_obs
+    pick_hm = action.get("pick_heatmap")
+    place_hm = action.get("place_heatmap")
+    pick_px = _pixel(action, "pick_px", "pick_pose", pick_obs)
+    place_px = _pixel(action, "place_px", "place_pose", place_obs)
+    k = int(place_hm.shape[0]) if place_hm is not None else 0
+    chosen_rot = int(action.get("place_rot", 0) or 0)
+    shown = sorted({chosen_rot, *np.linspace(0, max(k - 1, 0), num=min(n_rotations_shown, max(k, 1))).astype(int).tolist()}) if k else []
+    ncols = 4 + len(shown)
+    fig, axes = plt.subplots(1, ncols, figsize=(1.6 * ncols, 3.6))
+    axes = np.atleast_1d(axes)
+    pick_yaw = _yaw_of(action["pick_pose"]) if action.get("pick_pose") is not None else 0.0
+    place_yaw = _yaw_of(action["place_pose"]) if action.get("place_pose") is not None else 0.0
+    axes[0].imshow(pick_obs.color)
+    _draw_pose(axes[0], pick_px, pick_yaw, "red", "pick")
+    axes[0].set_title("pick obs", fontsize=8)
+    if pick_hm is not None:
+        axes[1].imshow(pick_obs.color)
+        axes[1].imshow(np.asarray(pick_hm), cmap="inferno", alpha=0.65)
+        _draw_pose(axes[1], pick_px, pick_yaw, "cyan", "")
+    axes[1].set_title("Q_pick", fontsize=8)
+    axes[2].imshow(place_obs.color)
+    _draw_pose(axes[2], place_px, place_yaw, "lime", "place")
+    extra = []
+    for key, unit, scale in (("roll", "°", 180 / math.pi), ("pitch", "°", 180 / math.pi), ("z", " cm", 100.0)):
+        if action.get(key) is not None:
+            extra.append(f"{key} {float(action[key]) * scale:.1f}{unit}")
+    axes[2].set_title("place obs\n" + ", ".join(extra), fontsize=7)
+    if place_hm is not None:
+        axes[3].imshow(place_obs.color)
+        axes[3].imshow(np.asarray(place_hm).max(axis=0), cmap="inferno", alpha=0.65)
+        _draw_pose(axes[3], place_px, place_yaw, "cyan", "")
+    axes[3].set_title("Q_place (max over θ)", fontsize=8)
+    vmax = float(np.asarray(place_hm).max()) if place_hm is not None else 1.0
+    vmin = float(np.asarray(place_hm).min()) if place_hm is not None else 0.0
+    for ax, rot in zip(axes[4:], shown):
+        ax.imshow(np.asarray(place_hm)[rot], cmap="inferno", vmin=vmin, vmax=vmax)
+        deg = 360.0 * rot / k
+        ax.set_title(f"θ={deg:.0f}°" + (" *" if rot == chosen_rot else ""), fontsize=8)
+    for ax in axes:
+        ax.set_xticks([])
+        ax.set_yticks([])
+    if lang:
+        fig.suptitle(lang, fontsize=9)
+    return _save(fig, out)
+
+
+def plot_episode_strip(
+    frames: Any, out: str | Path, title: str = "", max_frames: int = 8
+) -> Path:
+    """One panel per step: the pick observation with the chosen pick (red) and, when same workspace, place (green)."""
+    plt = _plt()
+    n = min(len(frames.pick_obs), max_frames)
+    if n == 0:
+        raise ValueError("an episode strip needs at least one step")
+    fig, axes = plt.subplots(1, n, figsize=(1.7 * n + 0.4, 3.8))
+    axes = np.atleast_1d(axes)
+    for i in range(n):
+        pick_obs, place_obs, action = frames.pick_obs[i], frames.place_obs[i], frames.actions[i]
+        ax = axes[i]
+        ax.imshow(pick_obs.color)
+        _draw_pose(ax, _pixel(action, "pick_px", "pick_pose", pick_obs), _yaw_of(action["pick_pose"]), "red", "")
+        same = place_obs is None or np.array_equal(place_obs.bounds, pick_obs.bounds)
+        if same:
+            ppx = _pixel(action, "place_px", "place_pose", pick_obs)
+            _draw_pose(ax, ppx, _yaw_of(action["place_pose"]), "lime", "")
+        ok = frames.results[i] if i < len(frames.results) else None
+        ax.set_title(f"step {i + 1}" + ("" if ok is None else (" ✓" if ok else " ✗")), fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return _save(fig, out)
