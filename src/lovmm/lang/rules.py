@@ -185,7 +185,7 @@ class Mention:
     name: str = ""
 
 
-def check_instruction(text: object, max_chars: int = MAX_CHARS) -> str:
+def check_instruction(text: object, max_chars: int = MAX_CHARS, ascii_only: bool = True) -> str:
     """The instruction with typographic punctuation made plain, or InstructionError for input no parser should take."""
     if not isinstance(text, str):
         raise InstructionError(f"an instruction is a string, not {type(text).__name__}; e.g. {EXAMPLE!r}")
@@ -198,7 +198,7 @@ def check_instruction(text: object, max_chars: int = MAX_CHARS) -> str:
         )
     text = unicodedata.normalize("NFKC", text)
     text = "".join(_PUNCT_MAP.get(ch, ch) for ch in text)
-    foreign = [ch for ch in text if ord(ch) > 127 or (ord(ch) < 32 and ch not in "\t\n\r")]
+    foreign = [ch for ch in text if (ascii_only and ord(ch) > 127) or (ord(ch) < 32 and ch not in "\t\n\r")]
     if foreign:
         sample = "".join(dict.fromkeys(foreign))[:8]
         raise InstructionError(

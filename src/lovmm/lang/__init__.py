@@ -1,0 +1,42 @@
+"""Instruction parsing: a free-form instruction -> ordered (workspace, manipulation) subtasks.
+
+``PARSERS`` (lovmm.registry) holds the parsers: ``rules`` (default, a grammar, no network)
+and ``openai`` (any OpenAI-compatible chat-completions endpoint). :mod:`.vocabulary` holds
+the canonical workspace names the household scenes use.
+"""
+
+from __future__ import annotations
+
+from lovmm.lang import openai_compat, rules  # noqa: F401  (register the parsers)
+from lovmm.lang.subtask import (
+    InstructionError,
+    InstructionParser,
+    ParserConfigError,
+    ParserError,
+    ParserServiceError,
+    Subtask,
+)
+from lovmm.lang.vocabulary import WORKSPACE_NAMES, canonical_workspace
+
+DEFAULT_PARSER = "rules"
+
+
+def parse_instruction(instruction: str, parser: str | dict = DEFAULT_PARSER) -> list[Subtask]:
+    """Parse ``instruction`` with the named (or configured) parser from the PARSERS registry."""
+    from lovmm.registry import PARSERS
+
+    return PARSERS.build(parser).parse(instruction)
+
+
+__all__ = [
+    "DEFAULT_PARSER",
+    "InstructionError",
+    "InstructionParser",
+    "ParserConfigError",
+    "ParserError",
+    "ParserServiceError",
+    "Subtask",
+    "WORKSPACE_NAMES",
+    "canonical_workspace",
+    "parse_instruction",
+]

@@ -1,0 +1,91 @@
+"""``lovmm parse "INSTRUCTION"``: print the ordered subtasks an instruction asks for.
+
+Examples::
+
+    lovmm parse "pack the mug on the bedroom sofa into the brown box on the bedroom chair" --json
+    LOVMM_LLM_BASE_URL=http://localhost:11434/v1 LOVMM_LLM_MODEL=llama3.1:8b \\
+        lovmm parse "toss the food boxes on the office desk into the bin in the corner" --parser openai --fallback rules
+
+Input that cannot be parsed exits with status 1 and one line on stderr saying what is missing;
+a bad option exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any, NoReturn
+
+PROG = "lovmm parse"
+
+
+class _UsageError(Exception):
+    """A bad command line (argparse would otherwise print usage and exit)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise _UsageError(message)
+
+
+def build_argparser() -> argparse.ArgumentParser:
+    """The argument parser of ``lovmm parse``."""
+    ap = _Parser(prog=PROG, description="Parse an instruction into ordered (workspace, manipulation) subtasks.")
+    ap.add_argument("instruction", nargs="+", help="the instruction (quoted, or as several words); '-' reads stdin")
+    ap.add_argument("--parser", default="rules", help="a parser from the PARSERS registry: rules (default), openai")
+    ap.add_argument("--json", action="store_true", help="print a JSON list of {workspace, manipulation}")
+    ap.add_argument("--details", action="store_true", help="with --json, also print role, verb, objects, target")
+    llm = ap.add_argument_group("openai parser (the API key comes only from LOVMM_LLM_API_KEY / OPENAI_API_KEY)")
+    llm.add_argument("--base-url", help="chat-completions base URL (default: $LOVMM_LLM_BASE_URL)")
+    llm.add_argument("--model", help="model name (default: $LOVMM_LLM_MODEL)")
+    llm.add_argument("--timeout", type=float, help="seconds per request (default 30)")
+    llm.add_argument("--retries", type=int, help="retries after a failed request (default 2)")
+    llm.add_argument("--fallback", help="parser to use when the endpoint fails, e.g. rules")
+    return ap
+
+
+def _parser_options(args: argparse.Namespace) -> dict[str, Any]:
+    given = {
+        "base_url": args.base_url,
+        "model": args.model,
+        "timeout": args.timeout,
+        "max_retries": args.retries,
+        "fallback": args.fallback,
+    }
+    opts = {k: v for k, v in given.items() if v is not None}
+    if opts and args.parser not in ("openai", "llm"):
+        flags = ", ".join("--" + k.replace("max_retries", "retries").replace("_", "-") for k in opts)
+        raise _UsageError(f"{flags} only apply to --parser openai")
+    return opts
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run ``lovmm parse``; returns 0 on success, 1 for unparsable input, 2 for a bad command line."""
+    from lovmm.lang.subtask import ParserConfigError, ParserError
+    from lovmm.registry import PARSERS, RegistryError
+
+    try:
+        args = build_argparser().parse_args(sys.argv[1:] if argv is None else argv)
+        instruction = sys.stdin.read() if args.instruction == ["-"] else " ".join(args.instruction)
+        parser = PARSERS.build(args.parser, **_parser_options(args))
+        subtasks = parser.parse(instruction)
+    except _UsageError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    except (RegistryError, ParserConfigError) as exc:
+        print(f"{PROG}: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+    except ParserError as exc:
+        print(f"{PROG}: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps([s.to_dict(details=args.details) for s in subtasks], indent=2))
+        return 0
+    for k, s in enumerate(subtasks, 1):
+        print(f"{k}. [{s.role}] {s.workspace}: {s.manipulation}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
