@@ -1,0 +1,4 @@
+# Ablation (paper Table III): no data augmentation.
+data:
+  init_args:
+    augmentations: [none]

@@ -1,0 +1,20 @@
+# Demos of the eight seen tasks (A-H), written by `lovmm demos --task T --split train|val ...`
+# into data/demos, task-balanced (the paper's uniform sampling lets long tasks dominate).
+data:
+  class_path: lovmm.data.datasets.DemoDataModule
+  init_args:
+    root: data/demos
+    tasks:
+      - sofa-pack-boxes
+      - sofa-pack-google-group
+      - sofa-chair-pack-google-seq
+      - sofa-chair-assemble-kits
+      - carpet-bed-pack-shapes
+      - carpet-bed-put-block-in-bowl
+      - carpet-bed-pack-shapes-6dof
+      - carpet-bed-put-block-in-bowl-6dof
+    n_demos: 100
+    sampling: task-balanced
+    augmentations: [se2, photometric]
+    batch_size: 8
+    num_workers: 2

@@ -1,0 +1,11 @@
+# Demos of two seen tasks (the quickstart's data): a few demos each from data/demos.
+data:
+  class_path: lovmm.data.datasets.DemoDataModule
+  init_args:
+    root: data/demos
+    tasks: [carpet-bed-put-block-in-bowl, sofa-pack-boxes]
+    n_demos: null
+    sampling: task-balanced
+    augmentations: [se2, photometric]
+    batch_size: 4
+    num_workers: 0

@@ -1,0 +1,46 @@
+# LOVMM at paper scale (paper §3.3, SPEC.md §2): CLIP RN50 semantic stream + Transporter ResNet
+# spatial stream with bottleneck blocks, CLIP text, 320 x 160 heightmaps, k = 36 rotations,
+# feature crop c = 64, d = 3, SE(3) heads d' = 24, Adam 1e-4, 600K steps, multi-task on the
+# demos of the eight seen tasks with SE(2) + photometric augmentation.
+# Needs the OpenAI CLIP RN50 weights in the local cache (`pretrained: openai`); say
+# `pretrained: null` in both places for random weights (the run logs it).
+#   lovmm fit --config configs/lovmm.yaml --trainer.devices=2 --trainer.strategy=ddp
+seed_everything: 0
+model:
+  stream:
+    spatial: {name: transporter-resnet, bottleneck: true}
+    semantic: {name: clip-rn50, pretrained: openai, freeze: true}
+    text: {name: clip-text, pretrained: openai}
+  crop: {name: feature}
+  n_rotations: 36
+  crop_size: 64
+  feature_dim: 3
+  se3: {channels: 24}
+  image_shape: [320, 160]
+  lr: 1.0e-4
+  correlation: fft
+data:
+  class_path: lovmm.data.datasets.DemoDataModule
+  init_args:
+    root: data/demos
+    tasks:
+      - sofa-pack-boxes
+      - sofa-pack-google-group
+      - sofa-chair-pack-google-seq
+      - sofa-chair-assemble-kits
+      - carpet-bed-pack-shapes
+      - carpet-bed-put-block-in-bowl
+      - carpet-bed-pack-shapes-6dof
+      - carpet-bed-put-block-in-bowl-6dof
+    n_demos: 100
+    sampling: uniform
+    augmentations: [se2, photometric]
+    batch_size: 8
+    num_workers: 4
+trainer:
+  max_steps: 600000
+  val_check_interval: 10000
+  check_val_every_n_epoch: null
+  log_every_n_steps: 100
+  accelerator: auto
+  devices: auto

@@ -1,0 +1,381 @@
+"""``lovmm fit | validate | test | predict``: LightningCLI over ``LOVMMModule`` and any DataModule.
+
+Usage::
+
+    lovmm fit --config configs/tiny.yaml --trainer.max_steps=200
+    lovmm fit --config configs/tiny.yaml --config configs/ablations/no_bottleneck.yaml
+    lovmm fit --config configs/lovmm.yaml --config configs/data/demos_seen.yaml --trainer.devices=2 --trainer.strategy=ddp
+    lovmm validate --config configs/tiny.yaml --ckpt_path runs/tiny/version_0/checkpoints/last.ckpt
+    lovmm fit --config configs/tiny.yaml --print_config
+
+The model is always ``lovmm.models.LOVMMModule`` (its ``model:`` section holds the plugin specs
+as plain dicts); the data is any LightningDataModule given by ``data: {class_path, init_args}``.
+
+Config files are deep-merged in order before LightningCLI sees them, so an override file only
+states what it changes (``model: {stream: {spatial: {bottleneck: false}}}``) even inside the
+dict-valued model arguments, where jsonargparse alone would replace the whole dict; a mapping
+whose ``class_path`` or plugin ``name`` changes is replaced, not merged. ``--model.stream.spatial.bottleneck=false``
+style overrides into those dicts are folded in the same way (values read as YAML).
+
+Defaults: a CSVLogger under ``runs/<config names>/version_N`` (``configs/trainer/tensorboard.yaml``
+and ``configs/trainer/wandb.yaml`` select the others; wandb stays offline unless ``WANDB_MODE``
+says otherwise), a ``checkpoint`` ModelCheckpoint keeping the best ``val/loss`` and the last
+one, the full config saved beside each run (SaveConfigCallback), ``seed_everything: 0``.
+``--ckpt_path`` resumes (fit) or evaluates (validate/test/predict); the checkpoint's model
+hyper-parameters are used when the command gives no model settings, and a checkpoint whose
+hyper-parameters differ from the ones given is refused with one line naming the differences.
+
+Bad input (an unknown config key, an unknown plugin name, a checkpoint of another
+architecture, a missing demo file) ends with one ``lovmm <verb>: error: ...`` line on stderr
+and exit status 2; ``LOVMM_DEBUG=1`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+import logging
+import os
+import sys
+import tempfile
+import warnings
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+
+VERBS = ("fit", "validate", "test", "predict")
+CONFIG_FLAGS = ("--config", "-c")
+
+log = logging.getLogger(__name__)
+
+
+class ConfigError(ValueError):
+    """A config or command line that cannot be run as given."""
+
+
+# --- config merging --------------------------------------------------------------------------
+
+
+def deep_merge(base: Any, override: Any) -> Any:
+    """``override`` merged into ``base``: mappings recursively, anything else replaced.
+
+    A mapping whose ``class_path`` (a class) or ``name`` (a registered plugin) differs from the
+    base's is a different thing and replaces the base: its old arguments would not fit.
+    """
+    if not isinstance(base, Mapping) or not isinstance(override, Mapping):
+        return copy.deepcopy(override)
+    for tag in ("class_path", "name"):
+        if tag in override and override.get(tag) != base.get(tag):
+            return copy.deepcopy(dict(override))
+    out = dict(base)
+    for key, value in override.items():
+        out[key] = deep_merge(base[key], value) if key in base else copy.deepcopy(value)
+    return out
+
+
+def load_yaml_config(path: str | os.PathLike) -> dict[str, Any]:
+    """A YAML config file as a mapping; unreadable or non-mapping files raise ConfigError."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"config {path} is not valid YAML: {' '.join(str(exc).split())}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"config {path} must hold a mapping (model:, data:, trainer:, ...), not {type(data).__name__}")
+    return dict(data)
+
+
+def _dict_params() -> set[str]:
+    """LOVMMModule arguments typed as dicts (plugin specs): the ones a deep merge reaches into."""
+    from lovmm.models.modules import LOVMMModule
+
+    out = set()
+    for name, p in inspect.signature(LOVMMModule.__init__).parameters.items():
+        ann = p.annotation if isinstance(p.annotation, str) else getattr(p.annotation, "__name__", str(p.annotation))
+        if "dict" in str(ann).lower() or "mapping" in str(ann).lower():
+            out.add(name)
+    return out
+
+
+def prepare_argv(argv: list[str], workdir: str) -> tuple[list[str], list[str], bool]:
+    """Deep-merge the ``--config`` files (and dotted overrides into dict arguments) into one file.
+
+    Returns the new argv (the merged file given once, where the first ``--config`` was), the
+    names of the config files (for the run name) and whether any model setting was given.
+    """
+    verb, rest = argv[0], argv[1:]
+    dict_params = _dict_params()
+    merged: dict[str, Any] = {}
+    names: list[str] = []
+    out: list[str] = []
+    insert_at: int | None = None
+    model_given = False
+    i = 0
+    while i < len(rest):
+        arg = rest[i]
+        flag, eq, value = arg.partition("=")
+        if flag in CONFIG_FLAGS:
+            if not eq:
+                if i + 1 >= len(rest):
+                    raise ConfigError(f"{flag} needs a config file")
+                value = rest[i + 1]
+                i += 1
+            if Path(value).is_file():
+                cfg = load_yaml_config(value)
+                model_given |= "model" in cfg
+                merged = deep_merge(merged, cfg)
+                names.append(Path(value).stem)
+                if insert_at is None:
+                    insert_at = len(out)
+            elif value.strip().startswith(("{", "model:", "data:", "trainer:")) or "\n" in value:
+                out += [flag, value]  # an inline YAML config: jsonargparse reads it
+                model_given |= "model" in value
+            else:
+                raise ConfigError(f"config file {value} does not exist")
+            i += 1
+            continue
+        parts = flag[2:].split(".") if flag.startswith("--") else []
+        if len(parts) >= 3 and parts[0] == "model" and parts[1] in dict_params:
+            if not eq:
+                if i + 1 >= len(rest):
+                    raise ConfigError(f"{flag} needs a value")
+                value = rest[i + 1]
+                i += 1
+            try:
+                parsed = yaml.safe_load(value)
+            except yaml.YAMLError:
+                parsed = value
+            node: Any = parsed
+            for key in reversed(parts):
+                node = {key: node}
+            merged = deep_merge(merged, node)
+            model_given = True
+            if insert_at is None:
+                insert_at = len(out)
+            i += 1
+            continue
+        if flag.startswith("--model."):
+            model_given = True
+        out.append(arg)
+        i += 1
+    if insert_at is not None:
+        path = Path(workdir) / "config.yaml"
+        path.write_text(yaml.safe_dump(merged, sort_keys=False))
+        out[insert_at:insert_at] = ["--config", str(path)]
+    return [verb] + out, names, model_given
+
+
+# --- LightningCLI ----------------------------------------------------------------------------
+
+
+def _flatten(d: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(d, Mapping):
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            out.update(_flatten(v, f"{prefix}.{k}" if prefix else str(k)))
+        return out
+    if isinstance(d, (list, tuple)):
+        return {prefix: [_flatten(v) if isinstance(v, Mapping) else v for v in d]}
+    return {prefix: d}
+
+
+def _plain(value: Any) -> Any:
+    """Namespaces, tuples and the like as plain dicts and lists (for comparing configs)."""
+    if hasattr(value, "as_dict"):
+        value = value.as_dict()
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _build_cli_class():  # noqa: ANN202 - returns a class defined against lightning, imported lazily
+    from lightning.pytorch.callbacks import ModelCheckpoint
+    from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
+
+    class LovmmCLI(LightningCLI):
+        """LightningCLI with lovmm's checkpoint defaults and checkpoint/config consistency checks."""
+
+        model_given = False
+
+        def add_arguments_to_parser(self, parser: LightningArgumentParser) -> None:
+            parser.add_lightning_class_args(ModelCheckpoint, "checkpoint")
+            parser.set_defaults(
+                {
+                    "checkpoint.monitor": "val/loss",
+                    "checkpoint.mode": "min",
+                    "checkpoint.save_last": True,
+                    "checkpoint.save_top_k": 1,
+                    "checkpoint.filename": "best-{step}",
+                    "checkpoint.auto_insert_metric_name": False,
+                }
+            )
+
+        def _parse_ckpt_path(self) -> None:
+            sub = self.config.get("subcommand")
+            if not sub:
+                return
+            ckpt_path = self.config[sub].get("ckpt_path")
+            if not ckpt_path:
+                return
+            if ckpt_path not in ("last", "best", "hpc", "registry") and not Path(ckpt_path).is_file():
+                raise ConfigError(f"checkpoint {ckpt_path} does not exist; give the path of a .ckpt a `lovmm fit` wrote")
+            if not Path(ckpt_path).is_file():
+                return
+            try:
+                ckpt = torch.load(ckpt_path, weights_only=True, map_location="cpu")
+            except Exception as exc:  # noqa: BLE001 - unreadable file: one line
+                raise ConfigError(
+                    f"cannot read checkpoint {ckpt_path} ({type(exc).__name__}); it must be a checkpoint `lovmm fit` saved"
+                ) from None
+            if not isinstance(ckpt, dict) or "state_dict" not in ckpt:
+                raise ConfigError(f"{ckpt_path} is not a Lightning checkpoint (it has no 'state_dict')")
+            hparams = {k: v for k, v in (ckpt.get("hyper_parameters") or {}).items() if not k.startswith("_")}
+            if not hparams:
+                return  # the state-dict comparison at load time decides
+            current = _plain(self.config[sub].model)
+            if self.model_given:
+                theirs, ours = _flatten(_plain(hparams)), _flatten(current)
+                differ = [k for k in sorted(set(theirs) | set(ours)) if theirs.get(k, "<unset>") != ours.get(k, "<unset>")]
+                if differ:
+                    shown = "; ".join(
+                        f"{k} is {theirs.get(k, '<unset>')!r} there, {ours.get(k, '<unset>')!r} here" for k in differ[:3]
+                    )
+                    more = f" (and {len(differ) - 3} more)" if len(differ) > 3 else ""
+                    raise ConfigError(
+                        f"checkpoint {ckpt_path} is of another architecture than the config asks for: {shown}{more}; "
+                        "use the config it was trained with, or give no model settings to rebuild it from the checkpoint"
+                    )
+                return
+            unknown = sorted(set(hparams) - set(current))
+            if unknown:
+                raise ConfigError(
+                    f"checkpoint {ckpt_path} was not written by LOVMMModule (hyper-parameters {', '.join(unknown)})"
+                )
+            self.config = self.parser.parse_object({sub: {"model": hparams}}, self.config)
+
+    return LovmmCLI
+
+
+def _make_wandb_logger_class():  # noqa: ANN202
+    from lightning.pytorch.loggers import WandbLogger as _Wandb
+
+    class WandbLogger(_Wandb):
+        """Weights & Biases logger that stays offline unless ``WANDB_MODE`` (or ``offline``) says otherwise."""
+
+        def __init__(self, offline: bool | None = None, **kwargs: Any) -> None:
+            if offline is None:
+                offline = os.environ.get("WANDB_MODE", "offline").lower() not in ("online", "run")
+            super().__init__(offline=offline, **kwargs)
+
+    WandbLogger.__module__ = __name__
+    return WandbLogger
+
+
+def __getattr__(name: str) -> Any:
+    # ``lovmm.models.cli.WandbLogger`` is built on first use (wandb and its Lightning logger are optional)
+    if name == "WandbLogger":
+        cls = _make_wandb_logger_class()
+        globals()[name] = cls
+        return cls
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    if isinstance(exc, KeyError) and text.startswith("'") and text.endswith("'"):
+        text = text[1:-1]
+    return text or type(exc).__name__
+
+
+def _user_errors() -> tuple[type[BaseException], ...]:
+    from jsonargparse import ArgumentError
+
+    from lovmm.data.datasets import DemoConfigError
+    from lovmm.data.episode import EpisodeFileError
+    from lovmm.models.modules import CheckpointMismatchError
+    from lovmm.models.weights import PretrainedWeightsError
+    from lovmm.registry import RegistryError
+
+    return (
+        ArgumentError,
+        ConfigError,
+        RegistryError,
+        CheckpointMismatchError,
+        PretrainedWeightsError,
+        EpisodeFileError,
+        DemoConfigError,
+    )
+
+
+def run_cli(argv: list[str]) -> Any:
+    """Run one LightningCLI verb in-process and return the LightningCLI object (raises on errors)."""
+    if not argv or argv[0] not in VERBS:
+        raise ConfigError(f"the first argument must be one of {', '.join(VERBS)}, got {argv[:1]}")
+    from jsonargparse import lazy_instance
+    from lightning.pytorch.loggers import CSVLogger
+
+    import lovmm.data.datasets  # noqa: F401 - DataModules importable by class_path
+    import lovmm.data.synthetic  # noqa: F401
+    from lovmm.models.modules import LOVMMModule
+
+    cli_class = _build_cli_class()
+    with tempfile.TemporaryDirectory(prefix="lovmm-cli-") as workdir:
+        args, names, model_given = prepare_argv(list(argv), workdir)
+        cli_class.model_given = model_given
+        run_name = "+".join(names) if names else "lovmm"
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=".*LightningCLI's args parameter.*")
+            warnings.filterwarnings("ignore", message=".*does not have many workers.*")
+            return cli_class(
+                LOVMMModule,
+                subclass_mode_data=True,
+                args=args,
+                seed_everything_default=0,
+                trainer_defaults={
+                    "logger": lazy_instance(CSVLogger, save_dir="runs", name=run_name),
+                    "accelerator": "auto",
+                },
+                save_config_kwargs={"overwrite": True},
+                parser_kwargs={"exit_on_error": False},
+                auto_configure_optimizers=False,
+            )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the LightningCLI verbs: ``argv[0]`` is the verb; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    verb = argv[0] if argv else "fit"
+    try:
+        user_errors = _user_errors()
+        run_cli(argv)
+    except SystemExit as exc:  # --help, --print_config
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
+    except user_errors as exc:
+        if os.environ.get("LOVMM_DEBUG"):
+            raise
+        print(f"lovmm {verb}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except (ValueError, TypeError) as exc:
+        # constructor argument checks of plugins and DataModules raise these with one clear line
+        if os.environ.get("LOVMM_DEBUG") or not _raised_while_configuring(exc):
+            raise
+        print(f"lovmm {verb}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    return 0
+
+
+def _raised_while_configuring(exc: BaseException) -> bool:
+    """Whether an exception came from building the model/data (a config problem), not from running."""
+    tb = exc.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_name in ("instantiate_classes", "_instantiate_trainer", "setup"):
+            return True
+        tb = tb.tb_next
+    return False
