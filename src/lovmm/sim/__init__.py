@@ -1,0 +1,1 @@
+"""The PyBullet simulator: world, mobile suction robot, objects, tasks, env and demonstrations."""
