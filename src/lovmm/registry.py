@@ -98,7 +98,12 @@ class Registry(Generic[T]):
             return
         self._loaded = True
         for mod in self.locations:
-            importlib.import_module(mod)
+            try:
+                importlib.import_module(mod)
+            except ModuleNotFoundError as exc:
+                if exc.name != mod:  # a broken import inside the module is a real error
+                    raise
+                log.debug("%s registry: location %s is not installed yet; skipped", self.kind, mod)
         load_entry_point_plugins()
 
     def get(self, name: str) -> Callable[..., T]:
