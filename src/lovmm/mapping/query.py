@@ -29,6 +29,7 @@ from lovmm.registry import MAP_EMBEDDERS
 
 DEFAULT_ROBOT_RADIUS = 0.3
 DEFAULT_STANDOFF = (0.45, 0.35, 0.9)  # preferred, min, max distance (m) from the base centre to the region
+WALKABLE_REACH = (0.8, 0.5, 1.1)  # preferred, min, max distance (m) from the base centre to a floor region's centre
 
 
 class QueryError(ValueError):
@@ -92,8 +93,15 @@ def localize(
     start_xy: Sequence[float] | None = None,
     min_cells: int = 4,
     temperature: float = 0.05,
+    merge_distance: float = 0.8,
 ) -> QueryResult:
-    """Find ``phrase``'s region on the map and a free standing pose facing it."""
+    """Find ``phrase``'s region on the map and a free standing pose facing it.
+
+    Regions of the phrase closer than ``merge_distance`` count as one instance (a desk whose
+    top is split by the clutter standing on it); ``standoff`` is (preferred, min, max) metres
+    between the base centre and the region (for furniture) -- for walkable regions (carpets,
+    floor patches) the base stands ``walkable_reach`` from the region centre instead.
+    """
     phrase = " ".join(str(phrase).split())
     if not phrase:
         raise QueryError("the query phrase is empty; give a workspace phrase such as 'bedroom sofa'")
@@ -119,7 +127,15 @@ def localize(
     prob_map = np.zeros(n, dtype=np.float64)
     prob_map[grid.observed] = prob
     label_map, prob_map = label_map.reshape(grid.shape), prob_map.reshape(grid.shape)
-    regions, n_regions = ndimage.label(label_map == 0, structure=np.ones((3, 3), dtype=bool))
+    phrase_cells = label_map == 0
+    if merge_distance > 0:
+        # parts of one piece of furniture split by clutter on it are one instance
+        r = int(round(merge_distance / 2 / grid.cell_size))
+        grown = ndimage.binary_dilation(phrase_cells, structure=np.ones((2 * r + 1, 2 * r + 1), dtype=bool))
+        instances, n_regions = ndimage.label(grown, structure=np.ones((3, 3), dtype=bool))
+        regions = np.where(phrase_cells, instances, 0)
+    else:
+        regions, n_regions = ndimage.label(phrase_cells, structure=np.ones((3, 3), dtype=bool))
     if n_regions == 0:
         raise QueryError(
             f"no map cell matches '{phrase}' better than the scene's other categories "
@@ -133,7 +149,8 @@ def localize(
         if size < min_cells:
             continue
         rr, cc = np.nonzero(regions == i)
-        xy = grid.cell_to_world(np.stack([rr.mean(), cc.mean()]))
+        # the bounding-box centre: clutter on a surface hides cells unevenly, the box does not move
+        xy = grid.cell_to_world(np.stack([(rr.min() + rr.max()) / 2, (cc.min() + cc.max()) / 2]))
         candidates.append({"region": i, "cells": int(size), "mass": float(m), "score": float(m / size),
                            "center": [float(xy[0]), float(xy[1])]})
     if not candidates:
@@ -144,7 +161,8 @@ def localize(
     heights = grid.height[mask]
     top = float(np.nanmean(heights)) if np.isfinite(heights).any() else 0.0
     center = np.array([best["center"][0], best["center"][1], top])
-    x, y, yaw = standing_pose(grid, mask, center[:2], robot_radius, standoff, start_xy)
+    walkable = float(grid.obstacle[mask].mean()) < 0.5  # a carpet or floor patch, not furniture
+    x, y, yaw = standing_pose(grid, mask, center[:2], robot_radius, standoff, start_xy, walkable)
     return QueryResult(
         phrase=phrase,
         labels=labels,
@@ -167,14 +185,17 @@ def standing_pose(
     robot_radius: float = DEFAULT_ROBOT_RADIUS,
     standoff: tuple[float, float, float] = DEFAULT_STANDOFF,
     start_xy: Sequence[float] | None = None,
+    walkable: bool = False,
+    walkable_reach: tuple[float, float, float] = WALKABLE_REACH,
 ) -> tuple[float, float, float]:
     """A free base position near ``mask`` (x, y) with the yaw that faces ``center_xy``.
 
-    Candidates are free cells (obstacles inflated by ``robot_radius``) whose distance to the
-    region lies in ``[standoff[1], standoff[2]]``; with ``start_xy`` only those connected to
-    the start count. The best is closest to the preferred standoff, then to the region centre.
+    Candidates are free cells (obstacles inflated by ``robot_radius``); with ``start_xy`` only
+    those connected to the start count. Beside furniture, a candidate's distance to the region
+    must lie in ``standoff[1:]`` and the best is closest to ``standoff[0]``, then to the centre.
+    For a walkable region the distance to its centre must lie in ``walkable_reach[1:]`` and the
+    best is closest to ``walkable_reach[0]`` on a long side (across the region's major axis).
     """
-    preferred, lo, hi = standoff
     free = ~grid.blocked(robot_radius)
     if start_xy is not None:
         comp, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
@@ -183,20 +204,37 @@ def standing_pose(
             free &= comp == comp[sc]
         elif grid.in_grid(sc):
             # the start itself is in an inflated cell: use the free component nearest to it
-            dist, (ir, ic) = ndimage.distance_transform_edt(~free, return_indices=True)
-            near = (ir[sc], ic[sc])
-            free &= comp == comp[near]
-    dist = ndimage.distance_transform_edt(~mask) * grid.cell_size
-    ok = free & (dist >= lo) & (dist <= hi)
+            _, (ir, ic) = ndimage.distance_transform_edt(~free, return_indices=True)
+            free &= comp == comp[ir[sc], ic[sc]]
+    rows, cols = np.nonzero(free)
+    if not len(rows):
+        raise QueryError(f"the map has no free cell for a robot of radius {robot_radius} m")
+    xy = grid.cell_to_world(np.stack([rows, cols], axis=1))
+    to_center = np.hypot(xy[:, 0] - center_xy[0], xy[:, 1] - center_xy[1])
+    if walkable:
+        preferred, lo, hi = walkable_reach
+        rr, cc = np.nonzero(mask)
+        pts = grid.cell_to_world(np.stack([rr, cc], axis=1))
+        major = np.array([1.0, 0.0])
+        if len(pts) >= 3:
+            _, vecs = np.linalg.eigh(np.cov((pts - pts.mean(axis=0)).T))
+            major = vecs[:, -1]
+        rel = (xy - center_xy) / np.maximum(to_center, 1e-9)[:, None]
+        ok = (to_center >= lo) & (to_center <= hi)
+        cost = np.abs(to_center - preferred) + 0.5 * np.abs(rel @ major)
+        what = f"{lo:.2f}-{hi:.2f} m from the region centre"
+    else:
+        preferred, lo, hi = standoff
+        dist = (ndimage.distance_transform_edt(~mask) * grid.cell_size)[rows, cols]
+        ok = (dist >= lo) & (dist <= hi)
+        cost = np.abs(dist - preferred) + 0.25 * to_center
+        what = f"{lo:.2f}-{hi:.2f} m from the region"
     if not ok.any():
         raise QueryError(
-            f"no free cell {lo:.2f}-{hi:.2f} m from the region (robot radius {robot_radius} m)"
+            f"no free cell {what} (robot radius {robot_radius} m)"
             + (" reachable from the start" if start_xy is not None else "")
         )
-    rr, cc = np.nonzero(ok)
-    xy = grid.cell_to_world(np.stack([rr, cc], axis=1))
-    to_center = np.hypot(xy[:, 0] - center_xy[0], xy[:, 1] - center_xy[1])
-    cost = np.abs(dist[rr, cc] - preferred) + 0.25 * to_center
+    cost = np.where(ok, cost, np.inf)
     best = int(np.argmin(cost))
     x, y = float(xy[best, 0]), float(xy[best, 1])
     return x, y, math.atan2(center_xy[1] - y, center_xy[0] - x)
