@@ -60,15 +60,28 @@ def _parser_options(args: argparse.Namespace) -> dict[str, Any]:
     return opts
 
 
+def _build_parser(name: str, options: dict[str, Any]) -> Any:
+    """The named parser; the core ones are built without loading third-party plugins (timm, torch)."""
+    from lovmm.lang.openai_compat import OpenAIParser
+    from lovmm.lang.rules import RulesParser
+    from lovmm.registry import PARSERS, check_arguments
+
+    core = {"rules": RulesParser, "openai": OpenAIParser, "llm": OpenAIParser}
+    if name in core:
+        check_arguments(core[name], options, f"parser '{name}'")
+        return core[name](**options)
+    return PARSERS.build(name, **options)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run ``lovmm parse``; returns 0 on success, 1 for unparsable input, 2 for a bad command line."""
     from lovmm.lang.subtask import ParserConfigError, ParserError
-    from lovmm.registry import PARSERS, RegistryError
+    from lovmm.registry import RegistryError
 
     try:
         args = build_argparser().parse_args(sys.argv[1:] if argv is None else argv)
         instruction = sys.stdin.read() if args.instruction == ["-"] else " ".join(args.instruction)
-        parser = PARSERS.build(args.parser, **_parser_options(args))
+        parser = _build_parser(args.parser, _parser_options(args))
         subtasks = parser.parse(instruction)
     except _UsageError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)

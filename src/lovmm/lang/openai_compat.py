@@ -33,7 +33,7 @@ from typing import Any
 import jsonschema
 
 from lovmm.lang import vocabulary as vocab
-from lovmm.lang.rules import EXAMPLE, check_instruction
+from lovmm.lang.rules import EXAMPLE, RulesParser, check_instruction
 from lovmm.lang.subtask import (
     InstructionError,
     InstructionParser,
@@ -231,7 +231,8 @@ class OpenAIParser(InstructionParser):
         if fallback is not None:
             if fallback in ("openai", "llm"):
                 raise ParserConfigError("the openai parser cannot fall back to itself; use fallback='rules'")
-            self._fallback = PARSERS.build(fallback)
+            # the built-in grammar needs no registry lookup (which would load third-party plugins)
+            self._fallback = RulesParser() if fallback == "rules" else PARSERS.build(fallback)
 
     def __repr__(self) -> str:  # never shows the key
         return f"OpenAIParser(base_url={redact_url(self.base_url)!r}, model={self.model!r})"

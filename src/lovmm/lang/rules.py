@@ -96,6 +96,8 @@ _AFTER_MENTION = frozenset(
         "carefully", "gently", "quickly", "neatly", "once", "but",
     }
 )
+_PARTICIPLES = frozenset({"lying", "sitting", "placed", "located", "resting", "standing", "kept", "found", "left"})
+_RELATIVE_FILLERS = frozenset({"that", "which", "is", "are", "also", "currently", "now", "still"}) | _PARTICIPLES
 _TRUNCATION_WORDS = DETERMINERS | {"and", "then", "of", "with", "or", "from", "to", "into", "onto", "on", "in",
                                    "at", "by", "beside", "near", "inside", "towards", "toward", "front", "next",
                                    "all", "every", "each", "some", "put"}
@@ -232,6 +234,7 @@ def tokenize(text: str) -> list[str]:
     text = vocab.normalize_rooms(text)
     # a full stop between words separates sentences; keep it as a token (not inside "6.5")
     text = re.sub(r"(?<![0-9])\.(?![0-9])", " . ", text)
+    text = text.replace(":", " . ")  # "organize the bottles: move them ..." is two sentences
     return _TOKEN.findall(text)
 
 
@@ -356,6 +359,15 @@ class _Clause:
         for m in mentions:
             for t in range(m.start, m.end):
                 in_mention[t] = True
+            # "the mug that is (also) on the bedroom sofa": the relative clause goes with the place
+            k = m.start
+            while k > 0 and toks[k - 1] in _RELATIVE_FILLERS:
+                k -= 1
+            clause = toks[k : m.start]
+            relative = len(clause) >= 2 and clause[0] in ("that", "which") and clause[1] in ("is", "are")
+            if relative or (clause and all(t in _PARTICIPLES for t in clause)):
+                for t in range(k, m.start):
+                    in_mention[t] = True
         rest = [(i, t) for i, t in enumerate(toks) if not in_mention[i] and t not in ",;."]
 
         verb_pos = self._find_verb(rest, mentions)
