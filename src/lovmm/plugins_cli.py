@@ -20,10 +20,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         print(json.dumps(table, indent=2))
         return 0
+    width = max((len(n) for names in table.values() for n in names), default=0)
     for kind, names in table.items():
         print(f"{kind} ({len(names)}):")
         for n in names:
             obj = REGISTRIES[kind].get(n)
             doc = (obj.__doc__ or "").strip().splitlines()
-            print(f"  {n:<28} {doc[0] if doc else ''}")
+            print(f"  {n:<{width}}  {doc[0] if doc else ''}")
     return 0
