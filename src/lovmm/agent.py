@@ -1,0 +1,391 @@
+"""The end-to-end OVMM agent and ``lovmm run``: parse, localise, navigate, observe, act, repeat.
+
+``OvmmAgent`` runs one instruction in a reset ``OvmmEnv``:
+
+1. the instruction parser (``rules`` by default) gives ordered subtasks (workspace phrase,
+   manipulation phrase);
+2. the scene's vision-language map (built from RGB-D frames in the current scene, ``semantic``
+   embedder by default) is queried with each workspace phrase, giving a region and a standing
+   pose (paper §3.2); ``nav="gt"`` uses the scene's ground-truth standing poses instead (the
+   oracle demonstrations and the fixed-route baseline);
+3. the base plans on the map's obstacle grid and drives there (collisions checked against the
+   simulator's ground truth);
+4. at the workspace the robot observes top-down and acts: ``model.act(pick_obs, place_obs,
+   manipulation)`` with a checkpoint, the simulator's oracle without one; for a cross-workspace
+   task it picks, carries the object to the place workspace, observes there and places;
+5. it repeats until the task is done or the step budget is spent.
+
+``lovmm run "INSTRUCTION" --scene S [--checkpoint CKPT] [--out DIR] [--seed N] [--task NAME]``
+prints each subtask and the final TSR and writes ``strip.png`` (the observations of every step
+with the chosen pick and place marked) and ``map.png`` (the map with the driven path).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from lovmm import geometry
+from lovmm.data.episode import Observation
+
+NAV_MODES = ("map", "gt")
+
+
+class RunError(ValueError):
+    """Bad input to ``lovmm run`` or the agent (one line saying what was wrong and what would be right)."""
+
+
+@dataclass
+class StepFrame:
+    """What the agent saw and chose at one manipulation step."""
+
+    pick_obs: Observation
+    place_obs: Observation
+    pick_pose: np.ndarray
+    place_pose: np.ndarray
+    ok: bool
+    reason: str
+    lang: str
+
+
+@dataclass
+class AgentEpisode:
+    """The outcome of one instruction: subtasks, localisation, frames, path and TSR."""
+
+    instruction: str
+    subtasks: list[Any]
+    tsr: float
+    frames: list[StepFrame] = field(default_factory=list)
+    localized: dict[str, bool] = field(default_factory=dict)  # workspace phrase -> its standing pose observes it
+    queries: dict[str, Any] = field(default_factory=dict)  # workspace phrase -> QueryResult (nav="map")
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    grid: Any = None  # the GridMap used (nav="map")
+    failures: list[str] = field(default_factory=list)
+    n_steps: int = 0
+
+
+class OvmmAgent:
+    """Parse -> map -> navigate -> observe -> act, repeated (see the module docstring)."""
+
+    def __init__(
+        self,
+        model: Any = None,
+        parser: str | dict = "rules",
+        nav: str = "map",
+        embedder: str | dict = "semantic",
+        cell_size: float = 0.05,
+        log: Callable[[str], None] | None = None,
+    ) -> None:
+        if nav not in NAV_MODES:
+            raise RunError(f"unknown navigation mode '{nav}'; choose one of {', '.join(NAV_MODES)}")
+        self.model = model
+        self.parser_spec = parser
+        self.nav = nav
+        self.embedder = embedder
+        self.cell_size = float(cell_size)
+        self.log = log or (lambda msg: None)
+        self._parser = None
+
+    # -- pieces ---------------------------------------------------------------------------
+    def parse(self, instruction: str) -> list[Any]:
+        """The ordered subtasks of an instruction (``InstructionError`` when it cannot be parsed)."""
+        if self._parser is None:
+            from lovmm.registry import PARSERS
+
+            self._parser = PARSERS.build(self.parser_spec)
+        return self._parser.parse(instruction)
+
+    def build_map(self, env: Any) -> Any:
+        """The vision-language map of the env's current scene (robot moved out of view while it is built)."""
+        from lovmm.mapping.builder import build_map
+        from lovmm.sim import poses
+
+        hidden = poses.make_pose([env.base[0], env.base[1], -20.0])
+        env.robot.move_base(hidden)
+        try:
+            return build_map(env.layout, cell_size=self.cell_size, embedder=self.embedder, scene_name=env.layout.name)
+        finally:
+            env._set_base(env.base)
+
+    def _act(self, pick_obs: Observation, place_obs: Observation | None, lang: str) -> dict[str, Any]:
+        import torch
+
+        with torch.no_grad():
+            return dict(self.model.act(pick_obs, place_obs, lang))
+
+    # -- the loop -------------------------------------------------------------------------
+    def run(self, env: Any, instruction: str | None = None, max_steps: int | None = None) -> AgentEpisode:
+        """Execute ``instruction`` (default: the env's own) in the reset ``env``."""
+        instruction = instruction if instruction is not None else env.instruction
+        subtasks = self.parse(instruction)
+        names = list(env.layout.workspaces)
+        for sub in subtasks:
+            if sub.workspace not in env.layout.workspaces:
+                raise RunError(
+                    f"the instruction names the workspace '{sub.workspace}', which scene '{env.layout.name}' "
+                    f"does not have; its workspaces: {', '.join(names)}"
+                )
+        episode = AgentEpisode(instruction, subtasks, env.tsr)
+        for i, sub in enumerate(subtasks, 1):
+            self.log(f"subtask {i}/{len(subtasks)}: go to the '{sub.workspace}', then '{sub.manipulation}' ({sub.role})")
+        if self.nav == "map":
+            self.log(f"building the map of '{env.layout.name}' ({self.embedder if isinstance(self.embedder, str) else 'custom'} embedder)...")
+            episode.grid = self.build_map(env)
+        budget = env.max_steps if max_steps is None else min(max_steps, env.max_steps)
+        pick_sub, place_sub = subtasks[0], (subtasks[-1] if len(subtasks) > 1 else None)
+        if self.model is None:
+            self.log("no --checkpoint given: using the simulator's oracle for manipulation, so the pipeline can be seen working")
+        while not env.done and episode.n_steps < budget:
+            if not self._go(env, pick_sub.workspace, episode):
+                break
+            pick_obs = env.observe()
+            lang = pick_sub.manipulation
+            if place_sub is None:
+                pick_pose, place_pose = self._choose(env, pick_obs, None, lang)
+                res = env.step(pick_pose, place_pose)
+                episode.frames.append(StepFrame(pick_obs, pick_obs, pick_pose, place_pose, res.ok, res.reason, lang))
+            else:
+                pick_pose, place_pose = self._choose(env, pick_obs, None, lang)
+                res = env.pick(pick_pose)
+                if res.ok:
+                    if not self._go(env, place_sub.workspace, episode):
+                        env.place(place_pose)  # drop it where the robot stopped
+                        break
+                    place_obs = env.observe()
+                    if self.model is not None:  # the place is found on the place workspace's image
+                        place_pose = self._choose(env, pick_obs, place_obs, place_sub.manipulation)[1]
+                    res = env.place(place_pose)
+                else:
+                    place_obs = pick_obs
+                episode.frames.append(StepFrame(pick_obs, place_obs, pick_pose, place_pose, res.ok, res.reason, lang))
+            episode.n_steps += 1
+            if not res.ok:
+                episode.failures.append(res.reason)
+            self.log(f"step {episode.n_steps}: {'ok' if res.ok else 'failed'} ({res.reason}); TSR {env.tsr:.3f}")
+        episode.tsr = env.tsr
+        episode.path = np.array(env.driven)
+        return episode
+
+    def _choose(self, env: Any, pick_obs: Observation, place_obs: Observation | None, lang: str) -> tuple[np.ndarray, np.ndarray]:
+        if self.model is None:
+            return env.oracle_act()
+        out = self._act(pick_obs, place_obs, lang)
+        return np.asarray(out["pick_pose"], dtype=np.float64), np.asarray(out["place_pose"], dtype=np.float64)
+
+    def _go(self, env: Any, phrase: str, episode: AgentEpisode) -> bool:
+        """Localise ``phrase`` and drive there; whether the robot now observes that workspace."""
+        if self.nav == "gt":
+            goal, grid = env.standing_pose(phrase), None
+        else:
+            from lovmm.mapping.query import QueryError, localize
+
+            if phrase not in episode.queries:
+                try:
+                    episode.queries[phrase] = localize(episode.grid, phrase, start_xy=env.base[:2])
+                except QueryError as exc:
+                    episode.failures.append(f"localisation of '{phrase}' failed: {exc}")
+                    episode.localized[phrase] = False
+                    self.log(f"  could not localise '{phrase}': {exc}")
+                    return False
+            goal, grid = episode.queries[phrase].standing_xy_yaw, episode.grid
+        nav = env.navigate(goal, grid=grid)
+        ws = env.observed_workspace()
+        seen = ws is not None and ws.name == phrase
+        episode.localized[phrase] = episode.localized.get(phrase, True) and seen
+        self.log(
+            f"  navigated to '{phrase}' at ({goal[0]:.2f}, {goal[1]:.2f}, yaw {np.degrees(goal[2]):.0f} deg): "
+            f"{nav.reason}, {nav.length:.2f} m; observes {ws.name if ws else 'nothing'!r}"
+        )
+        if not nav.ok or not seen:
+            episode.failures.append(f"navigation to '{phrase}': {nav.reason}; observes {ws.name if ws else 'nothing'}")
+        return seen
+
+
+# -- pictures ---------------------------------------------------------------------------
+
+
+def _mark(img: np.ndarray, px: tuple[int, int], color: tuple[int, int, int], r: int = 6) -> None:
+    h, w = img.shape[:2]
+    rr, cc = np.ogrid[:h, :w]
+    ring = np.abs(np.hypot(rr - px[0], cc - px[1]) - r) <= 1.5
+    img[ring] = color
+    img[max(px[0] - 1, 0):px[0] + 2, max(px[1] - 1, 0):px[1] + 2] = color
+
+
+def strip_image(frames: list[StepFrame]) -> np.ndarray:
+    """(H, W, 3) uint8: per step the pick observation (pick in red) and the place one (place in green)."""
+    if not frames:
+        raise RunError("no manipulation step was taken, so there is no episode strip to draw")
+    tiles = []
+    for f in frames:
+        pick = f.pick_obs.color.copy()
+        place = f.place_obs.color.copy()
+        pp = geometry.xyz_to_pixel(f.pick_pose[:3], f.pick_obs.bounds)
+        lp = geometry.xyz_to_pixel(f.place_pose[:3], f.place_obs.bounds)
+        if geometry.in_image(pp, pick.shape[:2]):
+            _mark(pick, pp, (255, 0, 0))
+        if geometry.in_image(lp, place.shape[:2]):
+            _mark(place, lp, (0, 200, 0))
+        sep = np.full((pick.shape[0], 4, 3), 255, dtype=np.uint8)
+        tiles += [pick, sep, place, np.zeros((pick.shape[0], 10, 3), dtype=np.uint8)]
+    return np.concatenate(tiles[:-1], axis=1)
+
+
+def _write_png(path: Path, img: np.ndarray) -> None:
+    import imageio.v2 as imageio
+
+    from lovmm.data.episode import atomic_write_bytes
+
+    import io
+
+    buf = io.BytesIO()
+    imageio.imwrite(buf, img, format="png")
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def save_episode_pictures(episode: AgentEpisode, out: Path, env: Any) -> dict[str, Path]:
+    """Write ``strip.png`` and ``map.png`` (map with the driven path; the ground-truth grid with nav="gt")."""
+    from lovmm.mapping.render import save_map_png
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = {}
+    if episode.frames:
+        written["strip"] = out / "strip.png"
+        _write_png(written["strip"], strip_image(episode.frames))
+    grid = episode.grid if episode.grid is not None else env.grid
+    query = next(iter(episode.queries.values()), None) if episode.queries else None
+    tmp = out / ".map.tmp.png"
+    save_map_png(grid, tmp, query=query, path_xy=episode.path, title=f"{env.layout.name}: driven path")
+    os.replace(tmp, out / "map.png")
+    written["map"] = out / "map.png"
+    return written
+
+
+# -- choosing the task from an instruction ------------------------------------------------
+
+# Words of a manipulation phrase that pick one OVMM task among those sharing a scene and workspaces.
+_TASK_HINTS: dict[str, tuple[str, ...]] = {
+    "A": ("block",), "B": (), "C": (), "D": ("hole",), "E": ("box",), "F": ("bowl",),
+    "G": ("box", "tilted"), "H": ("bowl", "tilted"),
+}
+
+
+def task_for_instruction(scene: str, subtasks: list[Any]) -> str:
+    """The OVMM task of ``scene`` whose workspaces (and objects) the parsed instruction names."""
+    from lovmm.sim.household import OVMM_TASKS
+
+    visited = tuple(dict.fromkeys(s.workspace for s in subtasks))
+    in_scene = [s for s in OVMM_TASKS if s.scene == scene]
+    same = [s for s in in_scene if s.workspaces == visited]
+    if not same:
+        options = "; ".join(f"{s.name} ({' -> '.join(s.workspaces)})" for s in in_scene)
+        raise RunError(
+            f"no OVMM task of scene '{scene}' visits {' -> '.join(visited)}; its tasks: {options or 'none'} "
+            "(name one with --task)"
+        )
+    text = subtasks[0].manipulation.lower()
+
+    def score(spec) -> tuple[int, int]:
+        hints = _TASK_HINTS.get(spec.letter, ())
+        hits = sum(h in text for h in hints)
+        sixdof = spec.name.endswith("-6dof")
+        return (hits - (len(hints) - hits) if hints else 0, -int(sixdof))
+
+    return max(same, key=score).name
+
+
+# -- the CLI ------------------------------------------------------------------------------
+
+
+def _arg_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="lovmm run", description="Run one instruction end to end in a household scene.")
+    ap.add_argument("instruction", help='e.g. "toss the food boxes on the office room desk to the grey trash bin in the corner"')
+    ap.add_argument("--scene", required=True, help="a household scene (`lovmm plugins scene`)")
+    ap.add_argument("--checkpoint", default=None, help="a trained LOVMM checkpoint; without it the oracle manipulates")
+    ap.add_argument("--out", default="runs/ovmm-run", help="output folder for strip.png, map.png and run.json")
+    ap.add_argument("--seed", type=int, default=0, help="episode seed (object layout and robot start)")
+    ap.add_argument("--task", default=None, help="the OVMM task whose objects to set up (default: from the instruction)")
+    ap.add_argument("--split", default="test", choices=("train", "val", "test"))
+    ap.add_argument("--parser", default="rules", help="instruction parser plugin (default rules)")
+    ap.add_argument("--nav", default="map", choices=NAV_MODES, help="map: the vision-language map; gt: ground-truth poses")
+    ap.add_argument("--max-steps", type=int, default=None, help="cap on manipulation steps (default: the task's budget)")
+    return ap
+
+
+def run_cli(args: argparse.Namespace) -> int:
+    """Carry out a parsed ``lovmm run`` command."""
+    from lovmm.lang.subtask import ParserError
+    from lovmm.registry import PARSERS, SCENES
+    from lovmm.sim.household import OvmmEnv, ovmm_spec
+
+    if not args.instruction.strip():
+        raise RunError("the instruction is empty; give one such as \"pack all the red blocks on the bedroom sofa to the brown box\"")
+    if args.scene not in SCENES:
+        raise RunError(f"unknown scene '{args.scene}'; known scenes: {', '.join(SCENES.names())}")
+    if args.seed < 0:
+        raise RunError(f"--seed must be a non-negative integer, got {args.seed}")
+    try:
+        subtasks = PARSERS.build(args.parser).parse(args.instruction)
+    except ParserError as exc:
+        raise RunError(f"could not parse the instruction: {exc}") from None
+    task = args.task or task_for_instruction(args.scene, subtasks)
+    spec = ovmm_spec(task)
+    if spec.scene != args.scene:
+        raise RunError(f"task '{task}' takes place in scene '{spec.scene}', not '{args.scene}'")
+    model = None
+    if args.checkpoint:
+        if not Path(args.checkpoint).is_file():
+            raise RunError(f"checkpoint {args.checkpoint} does not exist; train one with `lovmm fit` or omit --checkpoint")
+        from lovmm.models import load_agent
+
+        model = load_agent(args.checkpoint)
+        print(f"model: {args.checkpoint}")
+    print(f"instruction: {args.instruction}")
+    print(f"scene: {args.scene}; task: {task} (seed {args.seed})")
+    agent = OvmmAgent(model=model, parser=args.parser, nav=args.nav, log=print)
+    with OvmmEnv(task, args.split, args.seed) as env:
+        env.reset()
+        print(f"robot starts at ({env.base[0]:.2f}, {env.base[1]:.2f}, yaw {np.degrees(env.base[2]):.0f} deg)")
+        episode = agent.run(env, args.instruction, max_steps=args.max_steps)
+        out = Path(args.out)
+        written = save_episode_pictures(episode, out, env)
+        summary = {
+            "instruction": args.instruction, "scene": args.scene, "task": task, "seed": args.seed,
+            "checkpoint": args.checkpoint, "nav": args.nav, "tsr": episode.tsr, "n_steps": episode.n_steps,
+            "subtasks": [s.to_dict() for s in episode.subtasks], "localized": episode.localized,
+            "failures": episode.failures, "path": np.round(episode.path, 3).tolist(),
+            "pictures": {k: str(v) for k, v in written.items()},
+        }
+    from lovmm.data.episode import atomic_write_json
+
+    atomic_write_json(out / "run.json", summary)
+    for name, path in written.items():
+        print(f"wrote {name}: {path}")
+    print(f"TSR: {episode.tsr:.3f}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``lovmm run`` (argv without the verb)."""
+    args = _arg_parser().parse_args(argv)
+    from lovmm.registry import RegistryError
+    from lovmm.sim.household import OvmmError
+
+    try:
+        return run_cli(args)
+    except (RunError, OvmmError, RegistryError, FileNotFoundError) as exc:
+        if os.environ.get("LOVMM_DEBUG"):
+            raise
+        print(f"lovmm run: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
