@@ -12,56 +12,124 @@ CARPET, BALCONY = "living room carpet", "balcony bed"
 
 # (task, instruction, [(workspace, manipulation), ...]) written out by hand from Table V.
 TABLE_V: list[tuple[str, str, list[tuple[str, str]]]] = [
-    ("A", "pack all the red blocks on the bedroom sofa to the brown box",
-     [(SOFA, "pack all the red blocks to the brown box")]),
-    ("A", "pack all the yellow blocks on the bedroom sofa to the brown box",
-     [(SOFA, "pack all the yellow blocks to the brown box")]),
-    ("B", "pack all the rubber duck objects on the bedroom sofa to the brown box",
-     [(SOFA, "pack all the rubber duck objects to the brown box")]),
-    ("B", "pack all the android toy objects on the bedroom sofa to the brown box",
-     [(SOFA, "pack all the android toy objects to the brown box")]),
-    ("C", "pack the rubber duck on the bedroom sofa to the brown box on the bedroom chair",
-     [(SOFA, "pack the rubber duck to the brown box"), (CHAIR, "pack the rubber duck to the brown box")]),
-    ("C", "pack the mug on the bedroom sofa to the brown box on the bedroom chair",
-     [(SOFA, "pack the mug to the brown box"), (CHAIR, "pack the mug to the brown box")]),
-    ("D", "put the red star on the bedroom sofa to the star hole on the bedroom chair",
-     [(SOFA, "put the red star to the star hole"), (CHAIR, "put the red star to the star hole")]),
-    ("D", "put the green letter r shape on the bedroom sofa to the letter r shape hole on the bedroom chair",
-     [(SOFA, "put the green letter r shape to the letter r shape hole"),
-      (CHAIR, "put the green letter r shape to the letter r shape hole")]),
-    ("E", "put the pentagon on the living room carpet to the brown box on the balcony bed",
-     [(CARPET, "put the pentagon to the brown box"), (BALCONY, "put the pentagon to the brown box")]),
-    ("F", "put the red blocks on the living room carpet to the blue bowl on the balcony bed",
-     [(CARPET, "put the red blocks to the blue bowl"), (BALCONY, "put the red blocks to the blue bowl")]),
-    ("G", "put the heart on the living room carpet to the brown box on the balcony bed",
-     [(CARPET, "put the heart to the brown box"), (BALCONY, "put the heart to the brown box")]),
-    ("H", "put the green blocks on the living room carpet to the yellow bowl on the balcony bed",
-     [(CARPET, "put the green blocks to the yellow bowl"), (BALCONY, "put the green blocks to the yellow bowl")]),
+    (
+        "A",
+        "pack all the red blocks on the bedroom sofa to the brown box",
+        [(SOFA, "pack all the red blocks to the brown box")],
+    ),
+    (
+        "A",
+        "pack all the yellow blocks on the bedroom sofa to the brown box",
+        [(SOFA, "pack all the yellow blocks to the brown box")],
+    ),
+    (
+        "B",
+        "pack all the rubber duck objects on the bedroom sofa to the brown box",
+        [(SOFA, "pack all the rubber duck objects to the brown box")],
+    ),
+    (
+        "B",
+        "pack all the android toy objects on the bedroom sofa to the brown box",
+        [(SOFA, "pack all the android toy objects to the brown box")],
+    ),
+    (
+        "C",
+        "pack the rubber duck on the bedroom sofa to the brown box on the bedroom chair",
+        [(SOFA, "pack the rubber duck to the brown box"), (CHAIR, "pack the rubber duck to the brown box")],
+    ),
+    (
+        "C",
+        "pack the mug on the bedroom sofa to the brown box on the bedroom chair",
+        [(SOFA, "pack the mug to the brown box"), (CHAIR, "pack the mug to the brown box")],
+    ),
+    (
+        "D",
+        "put the red star on the bedroom sofa to the star hole on the bedroom chair",
+        [(SOFA, "put the red star to the star hole"), (CHAIR, "put the red star to the star hole")],
+    ),
+    (
+        "D",
+        "put the green letter r shape on the bedroom sofa to the letter r shape hole on the bedroom chair",
+        [
+            (SOFA, "put the green letter r shape to the letter r shape hole"),
+            (CHAIR, "put the green letter r shape to the letter r shape hole"),
+        ],
+    ),
+    (
+        "E",
+        "put the pentagon on the living room carpet to the brown box on the balcony bed",
+        [(CARPET, "put the pentagon to the brown box"), (BALCONY, "put the pentagon to the brown box")],
+    ),
+    (
+        "F",
+        "put the red blocks on the living room carpet to the blue bowl on the balcony bed",
+        [(CARPET, "put the red blocks to the blue bowl"), (BALCONY, "put the red blocks to the blue bowl")],
+    ),
+    (
+        "G",
+        "put the heart on the living room carpet to the brown box on the balcony bed",
+        [(CARPET, "put the heart to the brown box"), (BALCONY, "put the heart to the brown box")],
+    ),
+    (
+        "H",
+        "put the green blocks on the living room carpet to the yellow bowl on the balcony bed",
+        [
+            (CARPET, "put the green blocks to the yellow bowl"),
+            (BALCONY, "put the green blocks to the yellow bowl"),
+        ],
+    ),
     *[
-        ("I", f"{v} all the supplement bottles from the bed to the brown wood box on the table in the guest room",
-         [("guest room bed", f"{v} all the supplement bottles to the brown wood box"),
-          ("guest room table", f"{v} all the supplement bottles to the brown wood box")])
+        (
+            "I",
+            f"{v} all the supplement bottles from the bed to the brown wood box on the table in the guest room",
+            [
+                ("guest room bed", f"{v} all the supplement bottles to the brown wood box"),
+                ("guest room table", f"{v} all the supplement bottles to the brown wood box"),
+            ],
+        )
         for v in ("pack", "put", "pick")
     ],
     *[
-        ("J", f"{v} the {shoes} in the laundry room to the black basket in front of the bathroom sink",
-         [("laundry room floor", f"{v} the {shoes} to the black basket"),
-          ("bathroom sink", f"{v} the {shoes} to the black basket")])
+        (
+            "J",
+            f"{v} the {shoes} in the laundry room to the black basket in front of the bathroom sink",
+            [
+                ("laundry room floor", f"{v} the {shoes} to the black basket"),
+                ("bathroom sink", f"{v} the {shoes} to the black basket"),
+            ],
+        )
         for v, shoes in (("pack", "boots"), ("put", "sneakers"), ("pick", "sandals"))
     ],
     *[
-        ("K", f"{v} the food boxes on the office room desk to the grey trash bin in the corner",
-         [("office room desk", f"{v} the food boxes to the grey trash bin"),
-          ("office room corner", f"{v} the food boxes to the grey trash bin")])
+        (
+            "K",
+            f"{v} the food boxes on the office room desk to the grey trash bin in the corner",
+            [
+                ("office room desk", f"{v} the food boxes to the grey trash bin"),
+                ("office room corner", f"{v} the food boxes to the grey trash bin"),
+            ],
+        )
         for v in ("toss", "put", "pick")
     ],
-    ("L", "stack the green cups from the living room carpet to the living room corner",
-     [(CARPET, "stack the green cups"), ("living room corner", "stack the green cups")]),
-    ("L", "stack the red plant cups from the living room carpet to the living room corner",
-     [(CARPET, "stack the red plant cups"), ("living room corner", "stack the red plant cups")]),
+    (
+        "L",
+        "stack the green cups from the living room carpet to the living room corner",
+        [(CARPET, "stack the green cups"), ("living room corner", "stack the green cups")],
+    ),
+    (
+        "L",
+        "stack the red plant cups from the living room carpet to the living room corner",
+        [(CARPET, "stack the red plant cups"), ("living room corner", "stack the red plant cups")],
+    ),
     *[
-        (task, f"{v} the {toy} on the bedroom ground to the {box} beside the drawer dresser",
-         [("bedroom floor", f"{v} the {toy} to the {box}"), ("drawer dresser", f"{v} the {toy} to the {box}")])
+        (
+            task,
+            f"{v} the {toy} on the bedroom ground to the {box} beside the drawer dresser",
+            [
+                ("bedroom floor", f"{v} the {toy} to the {box}"),
+                ("drawer dresser", f"{v} the {toy} to the {box}"),
+            ],
+        )
         for task, (v, toy, box) in [
             ("M", ("pick", "toy car", "blue basket")),
             ("M", ("pack", "teddy bear", "wooden crate")),
@@ -72,9 +140,14 @@ TABLE_V: list[tuple[str, str, list[tuple[str, str]]]] = [
         ]
     ],
     *[
-        (task, f"{v} the {towel} from the kitchen pantry basket and put it on the {plate} on the living room table",
-         [("kitchen pantry basket", f"{v} the {towel} and put it on the {plate}"),
-          ("living room table", f"{v} the {towel} and put it on the {plate}")])
+        (
+            task,
+            f"{v} the {towel} from the kitchen pantry basket and put it on the {plate} on the living room table",
+            [
+                ("kitchen pantry basket", f"{v} the {towel} and put it on the {plate}"),
+                ("living room table", f"{v} the {towel} and put it on the {plate}"),
+            ],
+        )
         for task, (v, towel, plate) in [
             ("N", ("take", "red towel", "blue plate")),
             ("N", ("put", "yellow towel", "green plate")),
@@ -93,8 +166,14 @@ def test_every_family_and_verb_variant_is_listed() -> None:
     assert wanted <= listed, sorted(wanted - listed)
 
 
-@pytest.mark.parametrize("task,instruction,expected", TABLE_V, ids=[f"{t}-{i.split()[0]}-{k}" for k, (t, i, _) in enumerate(TABLE_V)])
-def test_table_v_instruction_parses_exactly(task: str, instruction: str, expected: list[tuple[str, str]]) -> None:
+@pytest.mark.parametrize(
+    "task,instruction,expected",
+    TABLE_V,
+    ids=[f"{t}-{i.split()[0]}-{k}" for k, (t, i, _) in enumerate(TABLE_V)],
+)
+def test_table_v_instruction_parses_exactly(
+    task: str, instruction: str, expected: list[tuple[str, str]]
+) -> None:
     got = [(s.workspace, s.manipulation) for s in RulesParser().parse(instruction)]
     assert got == expected
 
@@ -106,18 +185,31 @@ def test_cross_workspace_roles_are_pick_then_place() -> None:
         {"workspace": "bedroom sofa", "manipulation": "pack the mug into the brown box"},
         {"workspace": "bedroom chair", "manipulation": "pack the mug into the brown box"},
     ]
-    assert subtasks[0].verb == "pack" and subtasks[0].objects == "the mug" and subtasks[0].target == "the brown box"
+    assert (
+        subtasks[0].verb == "pack"
+        and subtasks[0].objects == "the mug"
+        and subtasks[0].target == "the brown box"
+    )
     (single,) = RulesParser().parse("pack all the red blocks on the bedroom sofa to the brown box")
     assert single.role == "pick-place"
 
 
 SLOTS = {
-    "A": {"objects": "blue blocks"}, "B": {"objects": "hammer objects"}, "C": {"objects": "rubber duck"},
-    "D": {"objects": "red star", "target": "star"}, "E": {"objects": "pentagon"},
-    "F": {"objects": "red blocks", "target": "blue bowl"}, "G": {"objects": "heart"},
-    "H": {"objects": "green blocks", "target": "yellow bowl"}, "I": {}, "J": {"objects": "boots"}, "K": {},
-    "L": {"objects": "green cups"}, "M": {"objects": "toy car", "target": "blue basket"},
-    "N": {"objects": "red towel", "target": "blue plate"}, "O": {"objects": "toy car", "target": "blue basket"},
+    "A": {"objects": "blue blocks"},
+    "B": {"objects": "hammer objects"},
+    "C": {"objects": "rubber duck"},
+    "D": {"objects": "red star", "target": "star"},
+    "E": {"objects": "pentagon"},
+    "F": {"objects": "red blocks", "target": "blue bowl"},
+    "G": {"objects": "heart"},
+    "H": {"objects": "green blocks", "target": "yellow bowl"},
+    "I": {},
+    "J": {"objects": "boots"},
+    "K": {},
+    "L": {"objects": "green cups"},
+    "M": {"objects": "toy car", "target": "blue basket"},
+    "N": {"objects": "red towel", "target": "blue plate"},
+    "O": {"objects": "toy car", "target": "blue basket"},
     "P": {"objects": "red towel", "target": "blue plate"},
 }
 

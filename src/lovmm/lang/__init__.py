@@ -30,13 +30,13 @@ def parse_instruction(instruction: str, parser: str | dict = DEFAULT_PARSER) -> 
 
 __all__ = [
     "DEFAULT_PARSER",
+    "WORKSPACE_NAMES",
     "InstructionError",
     "InstructionParser",
     "ParserConfigError",
     "ParserError",
     "ParserServiceError",
     "Subtask",
-    "WORKSPACE_NAMES",
     "canonical_workspace",
     "parse_instruction",
 ]

@@ -31,12 +31,22 @@ class _Parser(argparse.ArgumentParser):
 
 def build_argparser() -> argparse.ArgumentParser:
     """The argument parser of ``lovmm parse``."""
-    ap = _Parser(prog=PROG, description="Parse an instruction into ordered (workspace, manipulation) subtasks.")
-    ap.add_argument("instruction", nargs="+", help="the instruction (quoted, or as several words); '-' reads stdin")
-    ap.add_argument("--parser", default="rules", help="a parser from the PARSERS registry: rules (default), openai")
+    ap = _Parser(
+        prog=PROG, description="Parse an instruction into ordered (workspace, manipulation) subtasks."
+    )
+    ap.add_argument(
+        "instruction", nargs="+", help="the instruction (quoted, or as several words); '-' reads stdin"
+    )
+    ap.add_argument(
+        "--parser", default="rules", help="a parser from the PARSERS registry: rules (default), openai"
+    )
     ap.add_argument("--json", action="store_true", help="print a JSON list of {workspace, manipulation}")
-    ap.add_argument("--details", action="store_true", help="with --json, also print role, verb, objects, target")
-    llm = ap.add_argument_group("openai parser (the API key comes only from LOVMM_LLM_API_KEY / OPENAI_API_KEY)")
+    ap.add_argument(
+        "--details", action="store_true", help="with --json, also print role, verb, objects, target"
+    )
+    llm = ap.add_argument_group(
+        "openai parser (the API key comes only from LOVMM_LLM_API_KEY / OPENAI_API_KEY)"
+    )
     llm.add_argument("--base-url", help="chat-completions base URL (default: $LOVMM_LLM_BASE_URL)")
     llm.add_argument("--model", help="model name (default: $LOVMM_LLM_MODEL)")
     llm.add_argument("--timeout", type=float, help="seconds per request (default 30)")

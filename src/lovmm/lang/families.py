@@ -43,11 +43,16 @@ class InstructionFamily:
         return verb
 
 
-def _family(letter: str, task: str, verbs: str, template: str, manipulation: str, *workspaces: str) -> InstructionFamily:
+def _family(
+    letter: str, task: str, verbs: str, template: str, manipulation: str, *workspaces: str
+) -> InstructionFamily:
     return InstructionFamily(letter, task, tuple(verbs.split("/")), template, manipulation, tuple(workspaces))
 
 
-_SOFA_BOX = ("{verb} all the {objects} on the bedroom sofa to the brown box", "{verb} all the {objects} to the brown box")
+_SOFA_BOX = (
+    "{verb} all the {objects} on the bedroom sofa to the brown box",
+    "{verb} all the {objects} to the brown box",
+)
 _CARPET_BOX = (
     "{verb} the {objects} on the living room carpet to the brown box on the balcony bed",
     "{verb} the {objects} to the brown box",
@@ -71,52 +76,117 @@ FAMILIES: dict[str, InstructionFamily] = {
         _family("A", "bedroom-sofa-pack-boxes", "pack", *_SOFA_BOX, "bedroom sofa"),
         _family("B", "bedroom-sofa-pack-google-group", "pack", *_SOFA_BOX, "bedroom sofa"),
         _family(
-            "C", "bedroom-sofa-chair-pack-google-seq", "pack",
+            "C",
+            "bedroom-sofa-chair-pack-google-seq",
+            "pack",
             "{verb} the {objects} on the bedroom sofa to the brown box on the bedroom chair",
-            "{verb} the {objects} to the brown box", "bedroom sofa", "bedroom chair",
+            "{verb} the {objects} to the brown box",
+            "bedroom sofa",
+            "bedroom chair",
         ),
         _family(
-            "D", "bedroom-sofa-chair-assemble-kits", "put",
+            "D",
+            "bedroom-sofa-chair-assemble-kits",
+            "put",
             "{verb} the {objects} on the bedroom sofa to the {target} hole on the bedroom chair",
-            "{verb} the {objects} to the {target} hole", "bedroom sofa", "bedroom chair",
-        ),
-        _family("E", "livingroom-carpet-bed-pack-shapes", "put", *_CARPET_BOX, "living room carpet", "balcony bed"),
-        _family("F", "livingroom-carpet-bed-put-block-in-bowl", "put", *_CARPET_BOWL, "living room carpet", "balcony bed"),
-        _family("G", "livingroom-carpet-bed-pack-shapes-6dof", "put", *_CARPET_BOX, "living room carpet", "balcony bed"),
-        _family(
-            "H", "livingroom-carpet-bed-put-block-in-bowl-6dof", "put", *_CARPET_BOWL, "living room carpet", "balcony bed"
+            "{verb} the {objects} to the {target} hole",
+            "bedroom sofa",
+            "bedroom chair",
         ),
         _family(
-            "I", "guestroom-bed-table-organize-bottles", "pack/put/pick",
+            "E", "livingroom-carpet-bed-pack-shapes", "put", *_CARPET_BOX, "living room carpet", "balcony bed"
+        ),
+        _family(
+            "F",
+            "livingroom-carpet-bed-put-block-in-bowl",
+            "put",
+            *_CARPET_BOWL,
+            "living room carpet",
+            "balcony bed",
+        ),
+        _family(
+            "G",
+            "livingroom-carpet-bed-pack-shapes-6dof",
+            "put",
+            *_CARPET_BOX,
+            "living room carpet",
+            "balcony bed",
+        ),
+        _family(
+            "H",
+            "livingroom-carpet-bed-put-block-in-bowl-6dof",
+            "put",
+            *_CARPET_BOWL,
+            "living room carpet",
+            "balcony bed",
+        ),
+        _family(
+            "I",
+            "guestroom-bed-table-organize-bottles",
+            "pack/put/pick",
             "{verb} all the supplement bottles from the bed to the brown wood box on the table in the guest room",
-            "{verb} all the supplement bottles to the brown wood box", "guest room bed", "guest room table",
+            "{verb} all the supplement bottles to the brown wood box",
+            "guest room bed",
+            "guest room table",
         ),
         _family(
-            "J", "laundry-bathroom-basket-pack-shoes", "pack/put/pick",
+            "J",
+            "laundry-bathroom-basket-pack-shoes",
+            "pack/put/pick",
             "{verb} the {objects} in the laundry room to the black basket in front of the bathroom sink",
-            "{verb} the {objects} to the black basket", "laundry room floor", "bathroom sink",
+            "{verb} the {objects} to the black basket",
+            "laundry room floor",
+            "bathroom sink",
         ),
         _family(
-            "K", "officeroom-table-corner-tidy-food", "toss/put/pick",
+            "K",
+            "officeroom-table-corner-tidy-food",
+            "toss/put/pick",
             "{verb} the food boxes on the office room desk to the grey trash bin in the corner",
-            "{verb} the food boxes to the grey trash bin", "office room desk", "office room corner",
+            "{verb} the food boxes to the grey trash bin",
+            "office room desk",
+            "office room corner",
         ),
         _family(
-            "L", "livingroom-carpet-corner-stack-cups", "stack",
+            "L",
+            "livingroom-carpet-corner-stack-cups",
+            "stack",
             "{verb} the {objects} from the living room carpet to the living room corner",
-            "{verb} the {objects}", "living room carpet", "living room corner",
-        ),
-        _family("M", "bedroom-ground-drawer-sort-toys", "pick/pack/take", *_GROUND_DRAWER, "bedroom floor", "drawer dresser"),
-        _family(
-            "N", "kitchen-livingroom-basket-table-put-towels", "take/put/pick", *_BASKET_TABLE,
-            "kitchen pantry basket", "living room table",
+            "{verb} the {objects}",
+            "living room carpet",
+            "living room corner",
         ),
         _family(
-            "O", "bedroom-ground-drawer-sort-toys-6dof", "pick/pack/take", *_GROUND_DRAWER, "bedroom floor", "drawer dresser"
+            "M",
+            "bedroom-ground-drawer-sort-toys",
+            "pick/pack/take",
+            *_GROUND_DRAWER,
+            "bedroom floor",
+            "drawer dresser",
         ),
         _family(
-            "P", "kitchen-livingroom-basket-table-put-towels-6dof", "take/put/pick", *_BASKET_TABLE,
-            "kitchen pantry basket", "living room table",
+            "N",
+            "kitchen-livingroom-basket-table-put-towels",
+            "take/put/pick",
+            *_BASKET_TABLE,
+            "kitchen pantry basket",
+            "living room table",
+        ),
+        _family(
+            "O",
+            "bedroom-ground-drawer-sort-toys-6dof",
+            "pick/pack/take",
+            *_GROUND_DRAWER,
+            "bedroom floor",
+            "drawer dresser",
+        ),
+        _family(
+            "P",
+            "kitchen-livingroom-basket-table-put-towels-6dof",
+            "take/put/pick",
+            *_BASKET_TABLE,
+            "kitchen pantry basket",
+            "living room table",
         ),
     )
 }

@@ -16,6 +16,7 @@ Several instructions joined by "then", ";" or "." give their subtasks one after 
 
 from __future__ import annotations
 
+import itertools
 import re
 import unicodedata
 from dataclasses import dataclass
@@ -28,14 +29,53 @@ EXAMPLE = "pack all the red blocks on the bedroom sofa to the brown box"
 MAX_CHARS = 500
 
 VERBS: tuple[str, ...] = (
-    "pack", "put", "pick", "toss", "take", "stack", "move", "place", "bring", "carry", "drop",
-    "throw", "transfer", "get", "grab", "fetch", "load", "set", "relocate", "deliver", "store",
-    "stow", "pile", "sort", "organize", "organise", "tidy", "insert", "fit", "chuck", "dump",
-    "lay", "shift", "collect", "gather", "return", "assemble", "lift", "hand", "clear", "fill",
+    "pack",
+    "put",
+    "pick",
+    "toss",
+    "take",
+    "stack",
+    "move",
+    "place",
+    "bring",
+    "carry",
+    "drop",
+    "throw",
+    "transfer",
+    "get",
+    "grab",
+    "fetch",
+    "load",
+    "set",
+    "relocate",
+    "deliver",
+    "store",
+    "stow",
+    "pile",
+    "sort",
+    "organize",
+    "organise",
+    "tidy",
+    "insert",
+    "fit",
+    "chuck",
+    "dump",
+    "lay",
+    "shift",
+    "collect",
+    "gather",
+    "return",
+    "assemble",
+    "lift",
+    "hand",
+    "clear",
+    "fill",
 )
 _VERB_SET = frozenset(VERBS)
 # Verbs that, followed directly by a workspace, mean "drive there" rather than a manipulation.
-NAV_VERBS = frozenset({"go", "head", "walk", "navigate", "drive", "proceed", "travel", "come", "move", "roll"})
+NAV_VERBS = frozenset(
+    {"go", "head", "walk", "navigate", "drive", "proceed", "travel", "come", "move", "roll"}
+)
 
 # Prepositions that open a workspace mention, longest first so "in front of" beats "in".
 MENTION_PREPS: tuple[tuple[str, ...], ...] = tuple(
@@ -43,11 +83,41 @@ MENTION_PREPS: tuple[tuple[str, ...], ...] = tuple(
         (
             tuple(p.split())
             for p in (
-                "on", "in", "inside", "at", "from", "to", "into", "onto", "on top of", "in front of",
-                "beside", "next to", "by", "near", "off", "off of", "out of", "from on top of",
-                "towards", "toward", "over to", "back to", "of", "within", "across", "under",
-                "from inside", "from in front of", "from beside", "from next to", "from under",
-                "along", "over", "upon", "against",
+                "on",
+                "in",
+                "inside",
+                "at",
+                "from",
+                "to",
+                "into",
+                "onto",
+                "on top of",
+                "in front of",
+                "beside",
+                "next to",
+                "by",
+                "near",
+                "off",
+                "off of",
+                "out of",
+                "from on top of",
+                "towards",
+                "toward",
+                "over to",
+                "back to",
+                "of",
+                "within",
+                "across",
+                "under",
+                "from inside",
+                "from in front of",
+                "from beside",
+                "from next to",
+                "from under",
+                "along",
+                "over",
+                "upon",
+                "against",
             )
         ),
         key=len,
@@ -55,18 +125,64 @@ MENTION_PREPS: tuple[tuple[str, ...], ...] = tuple(
     )
 )
 # A room alone is a location only after these ("in the laundry room", not "on the bedroom").
-ROOM_PREPS = frozenset({"in", "inside", "from", "of", "at", "to", "into", "within", "across", "from inside",
-                        "over to", "back to", "towards", "toward", "out of"})
-SOURCE_PREPS = frozenset({"from", "off", "off of", "out of", "from on top of", "from inside",
-                          "from in front of", "from beside", "from next to", "from under"})
+ROOM_PREPS = frozenset(
+    {
+        "in",
+        "inside",
+        "from",
+        "of",
+        "at",
+        "to",
+        "into",
+        "within",
+        "across",
+        "from inside",
+        "over to",
+        "back to",
+        "towards",
+        "toward",
+        "out of",
+    }
+)
+SOURCE_PREPS = frozenset(
+    {
+        "from",
+        "off",
+        "off of",
+        "out of",
+        "from on top of",
+        "from inside",
+        "from in front of",
+        "from beside",
+        "from next to",
+        "from under",
+    }
+)
 DIRECTIONAL_PREPS = frozenset({"to", "into", "onto", "towards", "toward", "over to", "back to"})
 DETERMINERS = frozenset({"the", "a", "an", "my", "our", "your", "this", "that", "his", "her", "their"})
 
 # Single-word links that introduce the target of the manipulation ("... to the brown box").
 LINK_WORDS: tuple[tuple[str, ...], ...] = tuple(
     sorted(
-        (tuple(p.split()) for p in ("to", "into", "onto", "in", "inside", "on", "on top of", "towards",
-                                    "toward", "next to", "beside", "in front of", "over", "upon")),
+        (
+            tuple(p.split())
+            for p in (
+                "to",
+                "into",
+                "onto",
+                "in",
+                "inside",
+                "on",
+                "on top of",
+                "towards",
+                "toward",
+                "next to",
+                "beside",
+                "in front of",
+                "over",
+                "upon",
+            )
+        ),
         key=len,
         reverse=True,
     )
@@ -76,31 +192,143 @@ PRONOUNS = frozenset({"it", "them", "those", "these", "this", "that", "they", "o
 # Words that may stand before the verb ("please could you go to the sofa and ...").
 PREFIX_FILLERS = frozenset(
     {
-        "please", "kindly", "could", "can", "would", "will", "you", "robot", "hey", "hi", "hello", "now",
-        "first", "then", "and", "go", "head", "walk", "navigate", "drive", "proceed", "travel", "come",
-        "move", "roll", "over", "i", "i'd", "id", "like", "want", "need", "to", "ok", "okay", "so",
-        "just", "also", "help", "me", "let's", "lets", "let", "us", "ahead", "should", "must", "the",
-        "next", "finally", "after", "that", "once", "there", "you're", "youre", "at", "arrive",
+        "please",
+        "kindly",
+        "could",
+        "can",
+        "would",
+        "will",
+        "you",
+        "robot",
+        "hey",
+        "hi",
+        "hello",
+        "now",
+        "first",
+        "then",
+        "and",
+        "go",
+        "head",
+        "walk",
+        "navigate",
+        "drive",
+        "proceed",
+        "travel",
+        "come",
+        "move",
+        "roll",
+        "over",
+        "i",
+        "i'd",
+        "id",
+        "like",
+        "want",
+        "need",
+        "to",
+        "ok",
+        "okay",
+        "so",
+        "just",
+        "also",
+        "help",
+        "me",
+        "let's",
+        "lets",
+        "let",
+        "us",
+        "ahead",
+        "should",
+        "must",
+        "the",
+        "next",
+        "finally",
+        "after",
+        "that",
+        "once",
+        "there",
+        "you're",
+        "youre",
+        "at",
+        "arrive",
     }
 )
 TRAILING_FILLERS = frozenset({"please", "thanks", "now", "there", "too", "asap", "quickly", "carefully"})
 TRAILING_PHRASES: tuple[tuple[str, ...], ...] = (
-    ("thank", "you"), ("for", "me"), ("if", "you", "can"), ("if", "possible"), ("right", "now"),
+    ("thank", "you"),
+    ("for", "me"),
+    ("if", "you", "can"),
+    ("if", "possible"),
+    ("right", "now"),
 )
 # What may follow a workspace mention; anything else means the furniture word was part of an
 # object's name ("on the table lamp", "the bed sheet") and not a place.
 _AFTER_MENTION = frozenset(
     {
-        ",", ".", ";", "and", "then", "please", "for", "so", "which", "that", "there", "too", "as",
-        "now", "first", "after", "before", "when", "while", "thanks", "thank", "if", "right", "asap",
-        "carefully", "gently", "quickly", "neatly", "once", "but",
+        ",",
+        ".",
+        ";",
+        "and",
+        "then",
+        "please",
+        "for",
+        "so",
+        "which",
+        "that",
+        "there",
+        "too",
+        "as",
+        "now",
+        "first",
+        "after",
+        "before",
+        "when",
+        "while",
+        "thanks",
+        "thank",
+        "if",
+        "right",
+        "asap",
+        "carefully",
+        "gently",
+        "quickly",
+        "neatly",
+        "once",
+        "but",
     }
 )
-_PARTICIPLES = frozenset({"lying", "sitting", "placed", "located", "resting", "standing", "kept", "found", "left"})
-_RELATIVE_FILLERS = frozenset({"that", "which", "is", "are", "also", "currently", "now", "still"}) | _PARTICIPLES
-_TRUNCATION_WORDS = DETERMINERS | {"and", "then", "of", "with", "or", "from", "to", "into", "onto", "on", "in",
-                                   "at", "by", "beside", "near", "inside", "towards", "toward", "front", "next",
-                                   "all", "every", "each", "some", "put"}
+_PARTICIPLES = frozenset(
+    {"lying", "sitting", "placed", "located", "resting", "standing", "kept", "found", "left"}
+)
+_RELATIVE_FILLERS = (
+    frozenset({"that", "which", "is", "are", "also", "currently", "now", "still"}) | _PARTICIPLES
+)
+_TRUNCATION_WORDS = DETERMINERS | {
+    "and",
+    "then",
+    "of",
+    "with",
+    "or",
+    "from",
+    "to",
+    "into",
+    "onto",
+    "on",
+    "in",
+    "at",
+    "by",
+    "beside",
+    "near",
+    "inside",
+    "towards",
+    "toward",
+    "front",
+    "next",
+    "all",
+    "every",
+    "each",
+    "some",
+    "put",
+}
 
 _INJECTION_PATTERNS: tuple[re.Pattern[str], ...] = tuple(
     re.compile(p)
@@ -126,21 +354,80 @@ _INJECTION_PATTERNS: tuple[re.Pattern[str], ...] = tuple(
 # Function words of languages the parser does not read (German, French, Spanish, Italian, Dutch).
 _FOREIGN_WORDS = frozenset(
     {
-        "der", "die", "das", "und", "auf", "vom", "dem", "den", "ein", "eine", "einen", "bitte", "alle",
-        "aus", "nach", "zum", "zur", "mit", "ist", "le", "les", "des", "du", "et", "sur", "dans", "une",
-        "el", "los", "las", "y", "del", "por", "favor", "il", "di", "che", "nella", "sul", "het", "een",
-        "mettez", "pon", "metti", "pack's", "packe", "lege", "stelle", "bringe", "nimm", "wirf",
+        "der",
+        "die",
+        "das",
+        "und",
+        "auf",
+        "vom",
+        "dem",
+        "den",
+        "ein",
+        "eine",
+        "einen",
+        "bitte",
+        "alle",
+        "aus",
+        "nach",
+        "zum",
+        "zur",
+        "mit",
+        "ist",
+        "le",
+        "les",
+        "des",
+        "du",
+        "et",
+        "sur",
+        "dans",
+        "une",
+        "el",
+        "los",
+        "las",
+        "y",
+        "del",
+        "por",
+        "favor",
+        "il",
+        "di",
+        "che",
+        "nella",
+        "sul",
+        "het",
+        "een",
+        "mettez",
+        "pon",
+        "metti",
+        "pack's",
+        "packe",
+        "lege",
+        "stelle",
+        "bringe",
+        "nimm",
+        "wirf",
     }
 )
-_ENGLISH_WORDS = frozenset({"the", "to", "on", "from", "into", "all", "and", "of", "it", "please", "box", "blocks"})
+_ENGLISH_WORDS = frozenset(
+    {"the", "to", "on", "from", "into", "all", "and", "of", "it", "please", "box", "blocks"}
+)
 
 _PUNCT_MAP = {
-    "\u2018": "'", "\u2019": "'", "\u201c": '"', "\u201d": '"', "\u2013": "-", "\u2014": "-",
-    "\u2026": "...", "\u00a0": " ", "\u2009": " ", "\u202f": " ",
+    "\u2018": "'",
+    "\u2019": "'",
+    "\u201c": '"',
+    "\u201d": '"',
+    "\u2013": "-",
+    "\u2014": "-",
+    "\u2026": "...",
+    "\u00a0": " ",
+    "\u2009": " ",
+    "\u202f": " ",
 }
 _TOKEN = re.compile(r"[a-z0-9]+(?:['-][a-z0-9]+)*|[,;.]")
 
-_ROOM_WORDS: tuple[tuple[str, ...], ...] = tuple(sorted((tuple(r.split()) for r in vocab.ROOMS), key=len, reverse=True))
+_ROOM_WORDS: tuple[tuple[str, ...], ...] = tuple(
+    sorted((tuple(r.split()) for r in vocab.ROOMS), key=len, reverse=True)
+)
 _FURNITURE_WORDS: tuple[tuple[str, ...], ...] = tuple(
     sorted((tuple(f.split()) for f in vocab.FURNITURE_SYNONYMS), key=len, reverse=True)
 )
@@ -269,11 +556,17 @@ class _Clause:
             return None
         prep_s = " ".join(prep)
         room_s = " ".join(room) if room else None
-        if furniture is None and not (prep_s in ROOM_PREPS or (room_s == "balcony" and prep_s in ("on", "off"))):
+        if furniture is None and not (
+            prep_s in ROOM_PREPS or (room_s == "balcony" and prep_s in ("on", "off"))
+        ):
             return None
-        if k < len(toks) and toks[k] not in _AFTER_MENTION and toks[k] not in _VERB_SET and not toks[k].endswith("ly"):
-            if _match(toks, k, MENTION_PREPS) is None:
-                return None  # "on the table lamp": the furniture word names an object
+        if (
+            k < len(toks)
+            and toks[k] not in _AFTER_MENTION
+            and toks[k] not in _VERB_SET
+            and not toks[k].endswith("ly")
+        ) and _match(toks, k, MENTION_PREPS) is None:
+            return None  # "on the table lamp": the furniture word names an object
         furniture_s = vocab.FURNITURE_SYNONYMS[" ".join(furniture)] if furniture else None
         return Mention(i, k, prep_s, room_s, furniture_s)
 
@@ -295,22 +588,34 @@ class _Clause:
         n_tokens = len(self.tokens)
         furniture = [m for m in mentions if m.furniture is not None]
         # "the table in the guest room", "the floor of the laundry room": a room right after
-        for prev, m in zip(mentions, mentions[1:]):
-            if m.furniture is None and prev.furniture is not None and prev.room is None and m.start == prev.end:
+        for prev, m in itertools.pairwise(mentions):
+            if (
+                m.furniture is None
+                and prev.furniture is not None
+                and prev.room is None
+                and m.start == prev.end
+            ):
                 prev.room, m.absorbed = m.room, True
         # "... in the guest room" ending (or "in the office room, ..." opening) the sentence
         # qualifies every furniture mention that has no room yet
-        for prev, m in zip(mentions, mentions[1:]):
+        for prev, m in itertools.pairwise(mentions):
             # "in the bedroom on the sofa": a room right before a piece of furniture it can hold
             if (
-                prev.furniture is None and not prev.absorbed and m.furniture is not None and m.room is None
-                and prev.end == m.start and m.prep not in DIRECTIONAL_PREPS and _room_fits(prev.room, m.furniture)
+                prev.furniture is None
+                and not prev.absorbed
+                and m.furniture is not None
+                and m.room is None
+                and prev.end == m.start
+                and m.prep not in DIRECTIONAL_PREPS
+                and _room_fits(prev.room, m.furniture)
             ):
                 m.room, prev.absorbed = prev.room, True
         for m in mentions:
             if m.furniture is not None or m.absorbed:
                 continue
-            at_edge = m.start == 0 or all(t in TRAILING_FILLERS or t in ",." for t in self.tokens[m.end : n_tokens])
+            at_edge = m.start == 0 or all(
+                t in TRAILING_FILLERS or t in ",." for t in self.tokens[m.end : n_tokens]
+            )
             unqualified = [f for f in furniture if f.room is None and _room_fits(m.room, f.furniture)]
             if at_edge and unqualified:
                 for f in unqualified:
@@ -432,7 +737,9 @@ class _Clause:
         starts = {m.start for m in mentions}
         for pos, (i, t) in enumerate(rest):
             if t in _VERB_SET:
-                nav = t in NAV_VERBS and (i + 1 in starts or (pos + 1 < len(rest) and rest[pos + 1][1] in ("over", "to")))
+                nav = t in NAV_VERBS and (
+                    i + 1 in starts or (pos + 1 < len(rest) and rest[pos + 1][1] in ("over", "to"))
+                )
                 if not nav:
                     before = [w for _, w in rest[:pos] if w not in PREFIX_FILLERS]
                     if before:
