@@ -173,8 +173,9 @@ class ClipDenseEmbedder(PixelEmbedder):
             # a checkpoint path: both towers are needed (image for the map, text for queries)
             import open_clip
 
+            state = read_state_dict(pretrained)  # fails fast on a missing file, before building the model
             model = open_clip.create_model(model_name, pretrained=None, force_quick_gelu=True)
-            load_into(model, read_state_dict(pretrained), f"{what}: checkpoint {pretrained}", f"open_clip {model_name}")
+            load_into(model, state, f"{what}: checkpoint {pretrained}", f"open_clip {model_name}")
         else:
             model = create_open_clip(model_name, pretrained, what, "visual")
         visual = model.visual

@@ -1,0 +1,37 @@
+"""`lovmm map build|show` through the real command entry point."""
+
+from __future__ import annotations
+
+import json
+
+from lovmm.cli import main
+from lovmm.mapping.grid import GridMap
+
+
+def test_build_then_show_with_a_query(tmp_path, capsys):
+    out = tmp_path / "room.npz"
+    assert main(["map", "build", "--scene", "test-room", "--out", str(out), "--cell", "0.1", "--spacing", "0.9"]) == 0
+    info = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    grid = GridMap.load(out)
+    assert grid.cell_size == 0.1 and info["frames"] == grid.meta["n_frames"] > 0
+    png = tmp_path / "room.png"
+    assert main(["map", "show", str(out), "--query", "sofa", "--out", str(png)]) == 0
+    shown = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert shown["referent"] == "sofa" and abs(shown["center"][0] - 0.35) < 0.15
+    plain = tmp_path / "plain.png"
+    assert main(["map", "show", str(out), "--out", str(plain)]) == 0 and plain.stat().st_size > 1000
+
+
+def test_errors_are_one_line(tmp_path, capsys):
+    assert main(["map", "show", str(tmp_path / "none.npz"), "--out", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lovmm map: error:") and "does not exist" in err[0]
+    assert main(["map", "build", "--scene", "no-such-scene", "--out", str(tmp_path / "m.npz")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no-such-scene" in err[0] and "test-room" in err[0]
+    assert main(["map", "build", "--scene", "test-room", "--out", str(tmp_path / "m.txt")]) == 2
+    assert ".npz" in capsys.readouterr().err
+    assert main(["map", "build", "--scene", "test-room", "--out", str(tmp_path / "m.npz"), "--embedder", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown map embedder 'nope'" in err and "semantic" in err
