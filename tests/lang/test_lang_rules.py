@@ -143,3 +143,52 @@ def test_structured_fields() -> None:
 def test_parse_instruction_uses_the_registry_default() -> None:
     got = parse_instruction("toss the food boxes on the office room desk to the grey trash bin in the corner")
     assert [s.workspace for s in got] == ["office room desk", "office room corner"]
+
+
+def test_random_edits_never_crash_the_parser() -> None:
+    """Random insertions, deletions and word salads: subtasks or one InstructionError line, nothing else."""
+    import random
+
+    from lovmm.lang.rules import VERBS
+
+    rng = random.Random(1234)
+    words = sorted({w for t, _ in PARAPHRASES for w in t.replace(",", " , ").split()})
+    words += [",", ".", ";", ":", "then", "and", "it", "up", "'s", "-", "?", '"', "(", ")"]
+    parsed = refused = 0
+    for _ in range(1500):
+        if rng.random() < 0.5:
+            toks = rng.choice(PARAPHRASES)[0].split()
+            for _ in range(rng.randint(1, 3)):
+                k = rng.randrange(len(toks) + 1)
+                op = rng.random()
+                if op < 0.4:
+                    toks.insert(k, rng.choice(words))
+                elif toks:
+                    toks[min(k, len(toks) - 1) :] = toks[min(k, len(toks) - 1) + (op < 0.8) :]
+            text = " ".join(toks)
+        else:
+            text = " ".join(rng.choice(words) for _ in range(rng.randint(1, 25)))
+        try:
+            subtasks = RulesParser().parse(text)
+        except InstructionError as exc:
+            assert "\n" not in str(exc)
+            refused += 1
+            continue
+        parsed += 1
+        for s in subtasks:
+            assert s.workspace.strip() and s.manipulation.split()[0] in VERBS
+    assert parsed > 100 and refused > 100  # both outcomes really happen
+
+
+def test_parse_cli_does_not_import_torch() -> None:
+    import subprocess
+
+    code = (
+        "import sys; from lovmm.lang.cli import main; "
+        "rc = main(['pack the mug on the bedroom sofa into the brown box on the bedroom chair', '--json']); "
+        "print('TORCH' if 'torch' in sys.modules else 'NO-TORCH', rc)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert out.stdout.strip().endswith("NO-TORCH 0"), out.stderr

@@ -33,7 +33,7 @@ from typing import Any
 import jsonschema
 
 from lovmm.lang import vocabulary as vocab
-from lovmm.lang.rules import EXAMPLE, RulesParser, check_instruction
+from lovmm.lang.rules import EXAMPLE, RulesParser, check_instruction, check_intent
 from lovmm.lang.subtask import (
     InstructionError,
     InstructionParser,
@@ -78,8 +78,13 @@ SUBTASKS_SCHEMA: dict[str, Any] = {
             "items": {
                 "type": "object",
                 "properties": {
-                    "workspace": {"type": "string", "minLength": 1, "maxLength": 80},
-                    "manipulation": {"type": "string", "minLength": 1, "maxLength": 300},
+                    "workspace": {"type": "string", "minLength": 1, "maxLength": 80, "pattern": "[A-Za-z]"},
+                    "manipulation": {
+                        "type": "string",
+                        "minLength": 1,
+                        "maxLength": 300,
+                        "pattern": "[A-Za-z]",
+                    },
                 },
                 "required": ["workspace", "manipulation"],
                 "additionalProperties": False,
@@ -400,6 +405,7 @@ class OpenAIParser(InstructionParser):
         """Subtasks from the endpoint's validated answer (or from the fallback parser if it fails)."""
         # the model may read other languages, so only emptiness and length are checked here
         text = check_instruction(instruction, self.max_chars, ascii_only=False).strip()
+        check_intent(text, english_only=False)  # refused here rather than trusted to the model
         try:
             answer = self._ask(text.strip())
         except ParserServiceError as exc:

@@ -496,8 +496,8 @@ def check_instruction(text: object, max_chars: int = MAX_CHARS, ascii_only: bool
     return text
 
 
-def check_intent(text: str) -> None:
-    """Refuse text that tries to instruct the parser itself, or that is not English."""
+def check_intent(text: str, english_only: bool = True) -> None:
+    """Refuse text that tries to instruct the parser itself (and, with ``english_only``, non-English text)."""
     low = text.lower()
     for pat in _INJECTION_PATTERNS:
         m = pat.search(low)
@@ -506,6 +506,8 @@ def check_intent(text: str) -> None:
                 f"instruction looks like an attempt to instruct the parser ({m.group(0)!r}), not a household "
                 f"task; give one such as {EXAMPLE!r}"
             )
+    if not english_only:
+        return
     words = re.findall(r"[a-z']+", low)
     foreign = [w for w in words if w in _FOREIGN_WORDS]
     english = [w for w in words if w in _ENGLISH_WORDS]
