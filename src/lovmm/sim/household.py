@@ -516,7 +516,11 @@ class OvmmEnv:
         q = robot.joint_values(lift)
         if robot.joint_values(contact) is None or q is None:
             return "pick contact is out of the arm's reach"
-        rel = poses.multiply(poses.invert(contact), self.world.pose(body))
+        # The object is held relative to the commanded pick pose, the frame in which the oracle
+        # (and so the demonstrations) express the place pose: for hollow objects the collision
+        # ray hits a hull centimetres above the heightmap's pick height, and holding relative to
+        # that contact would place them that much too low.
+        rel = poses.multiply(poses.invert(pick_w), self.world.pose(body))
         robot.set_joints(q)
         self.world.set_pose(body, poses.multiply(lift, rel))
         robot.home()  # carry with the tool parked above the base

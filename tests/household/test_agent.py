@@ -1,0 +1,106 @@
+"""``lovmm run`` end to end with the oracle, the agent's model path, and bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lovmm import agent as agent_mod
+from lovmm.agent import OvmmAgent, RunError, strip_image, task_for_instruction
+from lovmm.lang import parse_instruction
+from lovmm.registry import TASKS
+from lovmm.sim.household import OvmmEnv
+
+needs_sofa = pytest.mark.skipif("sofa-pack-boxes" not in TASKS, reason="tabletop sofa-pack-boxes not registered")
+
+
+@needs_sofa
+def test_lovmm_run_with_the_oracle_writes_strip_map_and_tsr(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    rc = agent_mod.main(["pack all the red blocks on the bedroom sofa to the brown box", "--scene", "bedroom-a",
+                         "--out", str(out), "--seed", "2"])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    assert "no --checkpoint given" in text and "oracle" in text
+    assert "subtask 1/1: go to the 'bedroom sofa'" in text
+    assert "observes 'bedroom sofa'" in text
+    tsr_line = [ln for ln in text.splitlines() if ln.startswith("TSR: ")]
+    assert tsr_line and float(tsr_line[-1].split()[1]) == pytest.approx(1.0)
+    import imageio.v2 as imageio
+
+    strip, mp = imageio.imread(out / "strip.png"), imageio.imread(out / "map.png")
+    assert strip.shape[0] == 320 and strip.shape[1] > 160 and mp.ndim == 3
+    summary = json.loads((out / "run.json").read_text())
+    assert summary["task"] == "bedroom-sofa-pack-boxes" and summary["localized"] == {"bedroom sofa": True}
+    assert len(summary["path"]) > 2
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["pack the red blocks on the bedroom sofa to the brown box", "--scene", "castle"], "unknown scene 'castle'"),
+        (["   ", "--scene", "bedroom-a"], "instruction is empty"),
+        (["sing me a song", "--scene", "bedroom-a"], "could not parse the instruction"),
+        (["toss the food boxes on the office room desk to the grey trash bin in the corner", "--scene", "bedroom-a"],
+         "no OVMM task of scene 'bedroom-a'"),
+        (["pack all the red blocks on the bedroom sofa to the brown box", "--scene", "bedroom-a", "--checkpoint",
+          "/nonexistent.ckpt"], "does not exist"),
+        (["pack all the red blocks on the bedroom sofa to the brown box", "--scene", "bedroom-a", "--task",
+          "officeroom-table-corner-tidy-food"], "takes place in scene 'office-room'"),
+    ],
+)
+def test_bad_input_gives_one_clear_line(argv, fragment, capsys, tmp_path) -> None:
+    rc = agent_mod.main([*argv, "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc != 0
+    assert len(err) == 1 and err[0].startswith("lovmm run: error: ") and fragment in err[0], err
+    assert "Traceback" not in "\n".join(err)
+
+
+def test_task_is_chosen_from_the_instruction() -> None:
+    def pick(text: str, scene: str) -> str:
+        return task_for_instruction(scene, parse_instruction(text))
+
+    assert pick("pack all the red blocks on the bedroom sofa to the brown box", "bedroom-a") == "bedroom-sofa-pack-boxes"
+    assert pick("pack all the rubber ducks on the bedroom sofa to the brown box", "bedroom-a") == \
+        "bedroom-sofa-pack-google-group"
+    assert pick("put the red blocks on the living room carpet to the blue bowl on the balcony bed", "living-room-a") == \
+        "livingroom-carpet-bed-put-block-in-bowl"
+    assert pick("put the star on the living room carpet to the brown box on the balcony bed", "living-room-a") == \
+        "livingroom-carpet-bed-pack-shapes"
+    assert pick("toss the food boxes on the office room desk to the grey trash bin in the corner", "office-room") == \
+        "officeroom-table-corner-tidy-food"
+    with pytest.raises(RunError, match="--task"):
+        pick("pack the mug on the bedroom chair to the brown box on the bedroom sofa", "bedroom-a")
+
+
+class _CentreModel:
+    """A stand-in policy that always picks and places at the workspace centre (exercises the model path)."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[bool, str]] = []
+
+    def act(self, pick_obs, place_obs, lang):
+        self.calls.append((place_obs is None, lang))
+        centre = np.array([0.0, 0.0, 0.02, 0.0, 0.0, 0.0, 1.0])
+        return {"pick_pose": centre, "place_pose": centre}
+
+
+@pytest.mark.skipif("carpet-bed-put-block-in-bowl" not in TASKS, reason="tabletop task not registered")
+def test_agent_model_path_picks_then_places_on_the_second_image() -> None:
+    model = _CentreModel()
+    with OvmmEnv("livingroom-carpet-bed-put-block-in-bowl", "test", 0) as env:
+        env.reset()
+        episode = OvmmAgent(model=model, nav="gt").run(env, max_steps=2)
+        assert episode.n_steps == 2 and len(episode.frames) == 2
+        assert episode.localized == {"living room carpet": True} or episode.localized["living room carpet"]
+        # a failed pick (nothing at the centre) never reaches the place workspace; a success asks again with its image
+        assert model.calls and all(lang == "put the " + env.lang.split("put the ", 1)[1] for _, lang in model.calls)
+        assert strip_image(episode.frames).shape[0] == 320
+
+
+def test_unknown_navigation_mode_is_refused() -> None:
+    with pytest.raises(RunError, match="navigation mode"):
+        OvmmAgent(nav="teleport")

@@ -1,0 +1,158 @@
+"""The 16 OVMM tasks: registration, Table V instructions, the oracle with ground-truth navigation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lovmm.data.episode import load_episode, save_episode, step_to_sample
+from lovmm.lang import parse_instruction
+from lovmm.registry import SCENES, TASKS
+from lovmm.sim.household import (
+    OVMM_TASKS,
+    OvmmEnv,
+    OvmmError,
+    generate_ovmm_episode,
+    household_instruction,
+    is_ovmm_task,
+    run_oracle,
+)
+from tests.household.conftest import spec_params
+
+PAPER_NAMES = [
+    "bedroom-sofa-pack-boxes", "bedroom-sofa-pack-google-group", "bedroom-sofa-chair-pack-google-seq",
+    "bedroom-sofa-chair-assemble-kits", "livingroom-carpet-bed-pack-shapes", "livingroom-carpet-bed-put-block-in-bowl",
+    "livingroom-carpet-bed-pack-shapes-6dof", "livingroom-carpet-bed-put-block-in-bowl-6dof",
+    "guestroom-bed-table-organize-bottles", "laundry-bathroom-basket-pack-shoes", "officeroom-table-corner-tidy-food",
+    "livingroom-carpet-corner-stack-cups", "bedroom-ground-drawer-sort-toys", "kitchen-livingroom-basket-table-put-towels",
+    "bedroom-ground-drawer-sort-toys-6dof", "kitchen-livingroom-basket-table-put-towels-6dof",
+]
+
+# One manipulation phrase per family, as the tabletop tasks word them (the interface's examples).
+PHRASES = {
+    "A": "pack all the red blocks to the brown box", "B": "pack all the rubber duck to the brown box",
+    "C": "pack the rubber duck to the brown box", "D": "put the letter r shape to the letter r shape hole",
+    "E": "put the star to the brown box", "F": "put the red blocks to the blue bowl",
+    "G": "put the star to the brown box", "H": "put the red blocks to the blue bowl",
+    "I": "pack all the supplement bottles to the brown wood box", "J": "pack the boots to the black basket",
+    "K": "toss the food boxes to the grey trash bin", "L": "stack the green cups",
+    "M": "pick the teddy bear to the blue bin", "N": "take the red towel and put it on the blue plate",
+    "O": "pick the teddy bear to the blue bin", "P": "take the red towel and put it on the blue plate",
+}
+
+
+def test_all_sixteen_registered_under_the_paper_names() -> None:
+    assert [s.name for s in OVMM_TASKS] == PAPER_NAMES
+    assert [s.letter for s in OVMM_TASKS] == list("ABCDEFGHIJKLMNOP")
+    for s in OVMM_TASKS:
+        assert s.name in TASKS and is_ovmm_task(s.name) and TASKS.get(s.name).spec is s
+        assert s.scene in SCENES
+    assert not is_ovmm_task("sofa-pack-boxes")
+
+
+@pytest.mark.parametrize("spec", OVMM_TASKS, ids=lambda s: s.letter)
+def test_table_v_instruction_parses_back(spec) -> None:
+    phrase = PHRASES[spec.letter]
+    for verb in spec.verbs:
+        text = household_instruction(spec, phrase, verb)
+        assert text.split()[0] == verb
+        subtasks = parse_instruction(text)
+        assert tuple(s.workspace for s in subtasks) == spec.workspaces, text
+        if verb == spec.verbs[0]:  # the model hears in the house what it heard on the tabletop
+            assert all(s.manipulation == phrase for s in subtasks), (text, subtasks)
+
+
+def test_table_v_wording() -> None:
+    by = {s.letter: s for s in OVMM_TASKS}
+    assert household_instruction(by["A"], PHRASES["A"]) == "pack all the red blocks on the bedroom sofa to the brown box"
+    assert household_instruction(by["K"], PHRASES["K"], "put") == (
+        "put the food boxes on the office room desk to the grey trash bin in the corner")
+    assert household_instruction(by["L"], PHRASES["L"]) == (
+        "stack the green cups from the living room carpet to the living room corner")
+    assert household_instruction(by["N"], PHRASES["N"]) == (
+        "take the red towel from the kitchen pantry basket and put it on the blue plate on the living room table")
+    assert household_instruction(by["I"], PHRASES["I"], "pick") == (
+        "pick all the supplement bottles from the bed to the brown wood box on the table in the guest room")
+
+
+@pytest.mark.parametrize("spec", spec_params())
+def test_oracle_with_ground_truth_navigation_solves(spec) -> None:
+    for seed in (0, 1):
+        with OvmmEnv(spec.name, "train", seed) as env:
+            env.reset()
+            assert env.observed_workspace() is None or env.observed_workspace().name in env.layout.workspaces
+            assert env.instruction != env.lang and parse_instruction(env.instruction)
+            episode = run_oracle(env)
+            assert episode.localized, (spec.name, seed)
+            assert episode.tsr == pytest.approx(1.0), (spec.name, seed, episode.record)
+            roles = [r["role"] for r in episode.record]
+            assert set(roles) == ({"pick-place"} if spec.place_workspace is None else {"pick", "place"})
+            assert len(env.driven) > 2  # it drove from the random start
+
+
+def test_demo_records_subtasks_and_writes_the_tabletop_format(tmp_path) -> None:
+    spec = next(s for s in OVMM_TASKS if s.tabletop in TASKS and s.place_workspace is not None)
+    out = None
+    for seed in range(5):
+        out = generate_ovmm_episode(spec.name, "train", seed)
+        if out is not None:
+            break
+    assert out is not None
+    steps, meta = out
+    assert meta["task"] == spec.name and meta["tsr"] == pytest.approx(1.0) and meta["scene"] == spec.scene
+    d_i = meta["ovmm"]
+    assert len(d_i) == 2 * len(steps)
+    for entry in d_i:
+        assert entry["instruction"] and entry["workspace"] in spec.workspaces and len(entry["target"]) == 3
+    assert [e["workspace"] for e in d_i[:2]] == list(spec.workspaces)
+    path = tmp_path / spec.name / "train" / "000000.npz"
+    save_episode(path, steps, meta)
+    data = load_episode(path)
+    sample = step_to_sample(data, 0)
+    assert sample["pick_img"].shape == (4, 320, 160) and sample["lang"] == steps[0].lang
+    assert 0 <= sample["pick_px"][0] < 320 and 0 <= sample["place_px"][1] < 160
+
+
+def test_same_seed_same_episode() -> None:
+    spec = next(s for s in OVMM_TASKS if s.tabletop in TASKS)
+    starts = []
+    for _ in range(2):
+        with OvmmEnv(spec.name, "val", 7) as env:
+            env.reset()
+            starts.append((env.base.copy(), env.instruction))
+    assert np.allclose(starts[0][0], starts[1][0]) and starts[0][1] == starts[1][1]
+
+
+def test_env_rejects_bad_input_and_unobserved_actions() -> None:
+    with pytest.raises(OvmmError, match="unknown OVMM task 'castle'.*bedroom-sofa-pack-boxes"):
+        OvmmEnv("castle")
+    with pytest.raises(OvmmError, match="unknown split"):
+        OvmmEnv("bedroom-sofa-pack-boxes", "dev")
+    spec = next(s for s in OVMM_TASKS if s.tabletop in TASKS)
+    with OvmmEnv(spec.name, "test", 0) as env:
+        env.reset()
+        stand = env.standing_pose(spec.pick_workspace)
+        env.reset(start_pose=np.array([stand[0], stand[1], stand[2] + np.pi]))  # back to the workspace
+        assert env.observed_workspace() is None
+        with pytest.raises(OvmmError, match="faces no workspace"):
+            env.observe()
+        res = env.pick(np.array([0.0, 0.0, 0.05, 0, 0, 0, 1]))
+        assert not res.ok and "faces no workspace" in res.reason
+        res = env.place(np.array([0.0, 0.0, 0.05, 0, 0, 0, 1]))
+        assert not res.ok and "not holding" in res.reason
+
+
+def test_navigation_avoids_obstacles_and_reports_unreachable_goals() -> None:
+    spec = next(s for s in OVMM_TASKS if s.tabletop in TASKS)
+    with OvmmEnv(spec.name, "test", 1) as env:
+        env.reset()
+        goal = env.standing_pose(spec.pick_workspace)
+        nav = env.navigate(goal)
+        assert nav.ok and np.allclose(env.base, goal)
+        blocked = env.grid.blocked(0.2)
+        for xy in nav.path:
+            assert not blocked[env.grid.world_to_cell(xy)]
+        inside_wall = np.array([-0.05, 1.0, 0.0])
+        bad = env.navigate(inside_wall)
+        assert not bad.ok and "no path" in bad.reason
+        assert np.allclose(env.base, goal)  # it did not move
