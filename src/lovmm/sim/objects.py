@@ -94,20 +94,22 @@ def make_cylinder_body(
 
 def _compound(
     world: World, pose: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray, np.ndarray]], color: str | tuple,
-    mass: float, fixed: bool,
+    mass: float, fixed: bool, cylinders: list[tuple[np.ndarray, float, float]] = (),
 ) -> int:
-    """A rigid body made of boxes: each (centre, half-extents, quaternion) in the body frame."""
-    col = p.createCollisionShapeArray(
-        [p.GEOM_BOX] * len(boxes), halfExtents=[b[1].tolist() for b in boxes],
-        collisionFramePositions=[b[0].tolist() for b in boxes],
-        collisionFrameOrientations=[b[2].tolist() for b in boxes], physicsClientId=world.cid,
-    )
-    vis = p.createVisualShapeArray(
-        [p.GEOM_BOX] * len(boxes), halfExtents=[b[1].tolist() for b in boxes],
-        visualFramePositions=[b[0].tolist() for b in boxes],
-        visualFrameOrientations=[b[2].tolist() for b in boxes],
-        rgbaColors=[rgba(color)] * len(boxes), physicsClientId=world.cid,
-    )
+    """A rigid body made of boxes (centre, half-extents, quaternion) and upright cylinders
+    (centre, radius, height), all in the body frame."""
+    types = [p.GEOM_BOX] * len(boxes) + [p.GEOM_CYLINDER] * len(cylinders)
+    half = [b[1].tolist() for b in boxes] + [[0, 0, 0]] * len(cylinders)
+    radii = [0.0] * len(boxes) + [float(c[1]) for c in cylinders]
+    lengths = [0.0] * len(boxes) + [float(c[2]) for c in cylinders]
+    centres = [b[0].tolist() for b in boxes] + [np.asarray(c[0]).tolist() for c in cylinders]
+    orns = [b[2].tolist() for b in boxes] + [poses.IDENTITY_QUAT.tolist()] * len(cylinders)
+    col = p.createCollisionShapeArray(types, radii=radii, halfExtents=half, lengths=lengths,
+                                      collisionFramePositions=centres, collisionFrameOrientations=orns,
+                                      physicsClientId=world.cid)
+    vis = p.createVisualShapeArray(types, radii=radii, halfExtents=half, lengths=lengths,
+                                   visualFramePositions=centres, visualFrameOrientations=orns,
+                                   rgbaColors=[rgba(color)] * len(types), physicsClientId=world.cid)
     body = p.createMultiBody(0.0 if fixed else mass, col, vis, pose[:3].tolist(), pose[3:].tolist(), physicsClientId=world.cid)
     _finish(world, body)
     return body
@@ -143,13 +145,12 @@ def make_round_container(
     """
     boxes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     side = 2 * (radius + wall) * math.tan(math.pi / segments) + 0.002
-    boxes.append((np.array([0, 0, -floor / 2]), np.array([radius * 0.95 + wall, radius * 0.95 + wall, floor / 2]) * [1, 1, 1], poses.IDENTITY_QUAT))
-    # The floor is a square inscribed in the ring plus the ring itself: cheap and watertight.
     for i in range(segments):
         a = 2 * math.pi * i / segments
         c = np.array([(radius + wall / 2) * math.cos(a), (radius + wall / 2) * math.sin(a), height / 2 - floor / 2])
         boxes.append((c, np.array([wall / 2, side / 2, (height + floor) / 2]), poses.yaw_quat(a)))
-    return _compound(world, pose, boxes, color, mass, fixed)
+    floor_disc = [(np.array([0.0, 0.0, -floor / 2]), radius + wall, floor)]
+    return _compound(world, pose, boxes, color, mass, fixed, cylinders=floor_disc)
 
 
 def polygon(shape: str, size: float) -> list[np.ndarray]:
@@ -318,9 +319,9 @@ GOOGLE_OBJECTS: dict[str, MeshSpec] = {
     s.name: s
     for s in (
         MeshSpec("rubber duck", "duck.obj", "duck_vhacd.obj", (math.pi / 2, 0, 0), 0.08, (0.95, 0.85, 0.2, 1)),
-        MeshSpec("teddy bear", "teddy2_VHACD_CHs.obj", "teddy2_VHACD_CHs.obj", (math.pi / 2, 0, 0), 0.09, (0.6, 0.42, 0.25, 1)),
-        MeshSpec("mug", "objects/mug.obj", "objects/mug_col.obj", (0, 0, 0), 0.09, (0.85, 0.85, 0.9, 1)),
-        MeshSpec("lego brick", "lego/lego.obj", "lego/lego_vhacd.obj", (0, 0, 0), 0.06, (0.9, 0.2, 0.2, 1)),
+        MeshSpec("teddy bear", "teddy2_VHACD_CHs.obj", "teddy2_VHACD_CHs.obj", (math.pi / 2, 0, 0), 0.08, (0.6, 0.42, 0.25, 1)),
+        MeshSpec("mug", "objects/mug.obj", "objects/mug_col.obj", (0, 0, 0), 0.08, (0.85, 0.85, 0.9, 1)),
+        MeshSpec("lego brick", "lego/lego.obj", "lego/lego.obj", (0, 0, 0), 0.06, (0.9, 0.2, 0.2, 1)),
         MeshSpec("jenga block", "jenga/jenga.obj", "jenga/jenga.obj", (0, 0, 0), 0.05, (0.85, 0.7, 0.5, 1)),
         MeshSpec("stanford bunny", "bunny.obj", "bunny.obj", (math.pi / 2, 0, 0), 0.08, (0.8, 0.75, 0.7, 1)),
         MeshSpec("toy cylinder", "toys/cylinder.obj", "toys/cylinder.obj", (0, 0, 0), 0.07, (0.3, 0.5, 0.9, 1)),

@@ -102,6 +102,20 @@ def robot_urdf_path() -> str:
     return str(path)
 
 
+def suction_contact(world: World, ws: Workspace, pick_pose: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
+    """Where a suction descending along ``pick_pose``'s tool axis first touches something.
+
+    Returns the approach start (world), the body touched (-1: nothing) and the contact point
+    (world). The ray starts above the workspace box, so the given height only sets the axis.
+    """
+    pick_w = ws.to_world(pick_pose)
+    down = poses.rotate(pick_w[3:], np.array([0.0, 0.0, -1.0]))
+    start = pick_w[:3] - down * (ws.bounds[2, 1] - pick_pose[2] + 0.05) / max(-float(down[2]), 0.2)
+    end = start + down * (ws.bounds[2, 1] - ws.bounds[2, 0] + 0.3) / max(-float(down[2]), 0.2)
+    hit = p.rayTest(start.tolist(), end.tolist(), physicsClientId=world.cid)[0]
+    return start, int(hit[0]), np.array(hit[3], dtype=np.float64)
+
+
 @dataclass
 class PrimitiveResult:
     """What the pick-and-place primitive did: ``ok`` False with a ``reason`` on failure."""
@@ -210,15 +224,9 @@ class MobileSuctionRobot:
         if not place_ws.contains_xy(place_pose[:3]):
             return PrimitiveResult(False, f"place position {np.round(place_pose[:3], 3).tolist()} is outside the {place_ws.name} workspace")
         pick_w = pick_ws.to_world(pick_pose)
-        down = poses.rotate(pick_w[3:], np.array([0.0, 0.0, -1.0]))
-        # Descend until contact: cast the suction axis from the top of the workspace box downward.
-        top = pick_ws.point_to_world(np.array([pick_pose[0], pick_pose[1], pick_ws.bounds[2, 1]]))
-        start = top - down * 0.05 if down[2] < -0.99 else pick_w[:3] - down * (pick_ws.bounds[2, 1] - pick_pose[2] + 0.05)
-        end = start + down * (pick_ws.bounds[2, 1] - pick_ws.bounds[2, 0] + 0.15)
+        start, body, hit_pos = suction_contact(self.world, pick_ws, pick_pose)
         if self.joint_values(poses.make_pose(start, pick_w[3:])) is None:
             return PrimitiveResult(False, "pick pose is out of the arm's reach")
-        hit = p.rayTest(start.tolist(), end.tolist(), physicsClientId=self.cid)[0]
-        body, hit_pos = hit[0], np.array(hit[3])
         if body < 0 or body not in graspable:
             what = "nothing" if body < 0 else self.world.objects.get(body).name if body in self.world.objects else "a fixed surface"
             self.home()

@@ -4,8 +4,12 @@ One task per module; ``base.Task`` documents the API a task implements.
 """
 
 from lovmm.sim.tasks import (  # noqa: F401  (imported for their registrations)
+    carpet_bed_pack_shapes,
     carpet_bed_put_block_in_bowl,
+    sofa_chair_assemble_kits,
+    sofa_chair_pack_google_seq,
     sofa_pack_boxes,
+    sofa_pack_google_group,
 )
 from lovmm.sim.tasks.base import Task, TaskResetError
 

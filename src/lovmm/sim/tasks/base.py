@@ -41,6 +41,7 @@ from scipy import ndimage
 from lovmm import geometry
 from lovmm.data.episode import Observation
 from lovmm.sim import poses
+from lovmm.sim.robot import suction_contact
 from lovmm.sim.workspace import Workspace
 from lovmm.sim.world import SimObject, World
 
@@ -120,6 +121,11 @@ class Task:
         dist = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
         px = np.unravel_index(int(np.argmax(dist)), dist.shape)
         pick_local = poses.make_pose(geometry.pixel_to_xyz(px, pick_obs.height, pick_obs.bounds))
+        # The suction stops where it first touches (a mug's rim, not the floor seen through it).
+        _, hit_body, hit = suction_contact(self.world, self.pick_ws, pick_local)
+        if hit_body != body:
+            return None
+        pick_local = poses.make_pose(self.pick_ws.point_to_local(hit))
         pick_world = self.pick_ws.to_world(pick_local)
         obj_in_tool = poses.multiply(poses.invert(pick_world), self.world.pose(body))
         place_world = poses.multiply(target_world, poses.invert(obj_in_tool))
