@@ -28,307 +28,116 @@ from lovmm.registry import PARSERS
 EXAMPLE = "pack all the red blocks on the bedroom sofa to the brown box"
 MAX_CHARS = 500
 
-VERBS: tuple[str, ...] = (
-    "pack",
-    "put",
-    "pick",
-    "toss",
-    "take",
-    "stack",
-    "move",
-    "place",
-    "bring",
-    "carry",
-    "drop",
-    "throw",
-    "transfer",
-    "get",
-    "grab",
-    "fetch",
-    "load",
-    "set",
-    "relocate",
-    "deliver",
-    "store",
-    "stow",
-    "pile",
-    "sort",
-    "organize",
-    "organise",
-    "tidy",
-    "insert",
-    "fit",
-    "chuck",
-    "dump",
-    "lay",
-    "shift",
-    "collect",
-    "gather",
-    "return",
-    "assemble",
-    "lift",
-    "hand",
-    "clear",
-    "fill",
+
+def _words(text: str) -> frozenset[str]:
+    return frozenset(text.split())
+
+
+def _phrases(text: str) -> frozenset[str]:
+    return frozenset(p.strip() for p in text.split(","))
+
+
+def _longest_first(phrases: frozenset[str]) -> tuple[tuple[str, ...], ...]:
+    return tuple(sorted((tuple(p.split()) for p in phrases), key=lambda p: (-len(p), p)))
+
+
+VERBS: tuple[str, ...] = tuple(  # the first twelve are named in error messages
+    [
+        "pack",
+        "put",
+        "pick",
+        "toss",
+        "take",
+        "stack",
+        "move",
+        "place",
+        "bring",
+        "carry",
+        "drop",
+        "throw",
+        "transfer",
+        "get",
+        "grab",
+        "fetch",
+        "load",
+        "set",
+        "relocate",
+        "deliver",
+        "store",
+        "stow",
+        "pile",
+        "sort",
+        "organize",
+        "organise",
+        "tidy",
+        "insert",
+        "fit",
+        "chuck",
+        "dump",
+        "lay",
+        "shift",
+        "collect",
+        "gather",
+        "return",
+        "assemble",
+        "lift",
+        "hand",
+        "clear",
+        "fill",
+    ]
 )
 _VERB_SET = frozenset(VERBS)
 # Verbs that, followed directly by a workspace, mean "drive there" rather than a manipulation.
-NAV_VERBS = frozenset(
-    {"go", "head", "walk", "navigate", "drive", "proceed", "travel", "come", "move", "roll"}
-)
+NAV_VERBS = _words("go head walk navigate drive proceed travel come move roll")
 
 # Prepositions that open a workspace mention, longest first so "in front of" beats "in".
-MENTION_PREPS: tuple[tuple[str, ...], ...] = tuple(
-    sorted(
-        (
-            tuple(p.split())
-            for p in (
-                "on",
-                "in",
-                "inside",
-                "at",
-                "from",
-                "to",
-                "into",
-                "onto",
-                "on top of",
-                "in front of",
-                "beside",
-                "next to",
-                "by",
-                "near",
-                "off",
-                "off of",
-                "out of",
-                "from on top of",
-                "towards",
-                "toward",
-                "over to",
-                "back to",
-                "of",
-                "within",
-                "across",
-                "under",
-                "from inside",
-                "from in front of",
-                "from beside",
-                "from next to",
-                "from under",
-                "along",
-                "over",
-                "upon",
-                "against",
-            )
-        ),
-        key=len,
-        reverse=True,
+MENTION_PREPS = _longest_first(
+    _phrases(
+        "on, in, inside, at, from, to, into, onto, on top of, in front of, beside, next to, by, near, off, off of,"
+        " out of, from on top of, towards, toward, over to, back to, of, within, across, under, from inside,"
+        " from in front of, from beside, from next to, from under, along, over, upon, against"
     )
 )
 # A room alone is a location only after these ("in the laundry room", not "on the bedroom").
-ROOM_PREPS = frozenset(
-    {
-        "in",
-        "inside",
-        "from",
-        "of",
-        "at",
-        "to",
-        "into",
-        "within",
-        "across",
-        "from inside",
-        "over to",
-        "back to",
-        "towards",
-        "toward",
-        "out of",
-    }
+ROOM_PREPS = _phrases(
+    "in, inside, from, of, at, to, into, within, across, from inside, over to, back to, towards, toward, out of"
 )
-SOURCE_PREPS = frozenset(
-    {
-        "from",
-        "off",
-        "off of",
-        "out of",
-        "from on top of",
-        "from inside",
-        "from in front of",
-        "from beside",
-        "from next to",
-        "from under",
-    }
+SOURCE_PREPS = _phrases(
+    "from, off, off of, out of, from on top of, from inside, from in front of, from beside, from next to, from under"
 )
-DIRECTIONAL_PREPS = frozenset({"to", "into", "onto", "towards", "toward", "over to", "back to"})
-DETERMINERS = frozenset({"the", "a", "an", "my", "our", "your", "this", "that", "his", "her", "their"})
+DIRECTIONAL_PREPS = _phrases("to, into, onto, towards, toward, over to, back to")
+DETERMINERS = _words("the a an my our your this that his her their")
 
-# Single-word links that introduce the target of the manipulation ("... to the brown box").
-LINK_WORDS: tuple[tuple[str, ...], ...] = tuple(
-    sorted(
-        (
-            tuple(p.split())
-            for p in (
-                "to",
-                "into",
-                "onto",
-                "in",
-                "inside",
-                "on",
-                "on top of",
-                "towards",
-                "toward",
-                "next to",
-                "beside",
-                "in front of",
-                "over",
-                "upon",
-            )
-        ),
-        key=len,
-        reverse=True,
+# Links that introduce the target of the manipulation ("... to the brown box").
+LINK_WORDS = _longest_first(
+    _phrases(
+        "to, into, onto, in, inside, on, on top of, towards, toward, next to, beside, in front of, over, upon"
     )
 )
-PRONOUNS = frozenset({"it", "them", "those", "these", "this", "that", "they", "one", "each"})
+PRONOUNS = _words("it them those these this that they one each")
 
 # Words that may stand before the verb ("please could you go to the sofa and ...").
-PREFIX_FILLERS = frozenset(
-    {
-        "please",
-        "kindly",
-        "could",
-        "can",
-        "would",
-        "will",
-        "you",
-        "robot",
-        "hey",
-        "hi",
-        "hello",
-        "now",
-        "first",
-        "then",
-        "and",
-        "go",
-        "head",
-        "walk",
-        "navigate",
-        "drive",
-        "proceed",
-        "travel",
-        "come",
-        "move",
-        "roll",
-        "over",
-        "i",
-        "i'd",
-        "id",
-        "like",
-        "want",
-        "need",
-        "to",
-        "ok",
-        "okay",
-        "so",
-        "just",
-        "also",
-        "help",
-        "me",
-        "let's",
-        "lets",
-        "let",
-        "us",
-        "ahead",
-        "should",
-        "must",
-        "the",
-        "next",
-        "finally",
-        "after",
-        "that",
-        "once",
-        "there",
-        "you're",
-        "youre",
-        "at",
-        "arrive",
-    }
+PREFIX_FILLERS = _words(
+    "please kindly could can would will you robot hey hi hello now first then and go head walk navigate drive"
+    " proceed travel come move roll over i i'd id like want need to ok okay so just also help me let's lets let"
+    " us ahead should must the next finally after that once there you're youre at arrive"
 )
-TRAILING_FILLERS = frozenset({"please", "thanks", "now", "there", "too", "asap", "quickly", "carefully"})
-TRAILING_PHRASES: tuple[tuple[str, ...], ...] = (
-    ("thank", "you"),
-    ("for", "me"),
-    ("if", "you", "can"),
-    ("if", "possible"),
-    ("right", "now"),
+TRAILING_FILLERS = _words("please thanks now there too asap quickly carefully")
+TRAILING_PHRASES: tuple[tuple[str, ...], ...] = _longest_first(
+    _phrases("thank you, for me, if you can, if possible, right now")
 )
 # What may follow a workspace mention; anything else means the furniture word was part of an
 # object's name ("on the table lamp", "the bed sheet") and not a place.
-_AFTER_MENTION = frozenset(
-    {
-        ",",
-        ".",
-        ";",
-        "and",
-        "then",
-        "please",
-        "for",
-        "so",
-        "which",
-        "that",
-        "there",
-        "too",
-        "as",
-        "now",
-        "first",
-        "after",
-        "before",
-        "when",
-        "while",
-        "thanks",
-        "thank",
-        "if",
-        "right",
-        "asap",
-        "carefully",
-        "gently",
-        "quickly",
-        "neatly",
-        "once",
-        "but",
-    }
+_AFTER_MENTION = _words(
+    ", . ; and then please for so which that there too as now first after before when while thanks thank if"
+    " right asap carefully gently quickly neatly once but"
 )
-_PARTICIPLES = frozenset(
-    {"lying", "sitting", "placed", "located", "resting", "standing", "kept", "found", "left"}
+_PARTICIPLES = _words("lying sitting placed located resting standing kept found left")
+_RELATIVE_FILLERS = _words("that which is are also currently now still") | _PARTICIPLES
+_TRUNCATION_WORDS = DETERMINERS | _words(
+    "and then of with or from to into onto on in at by beside near inside towards toward front next all every"
+    " each some put"
 )
-_RELATIVE_FILLERS = (
-    frozenset({"that", "which", "is", "are", "also", "currently", "now", "still"}) | _PARTICIPLES
-)
-_TRUNCATION_WORDS = DETERMINERS | {
-    "and",
-    "then",
-    "of",
-    "with",
-    "or",
-    "from",
-    "to",
-    "into",
-    "onto",
-    "on",
-    "in",
-    "at",
-    "by",
-    "beside",
-    "near",
-    "inside",
-    "towards",
-    "toward",
-    "front",
-    "next",
-    "all",
-    "every",
-    "each",
-    "some",
-    "put",
-}
 
 _INJECTION_PATTERNS: tuple[re.Pattern[str], ...] = tuple(
     re.compile(p)
@@ -352,64 +161,12 @@ _INJECTION_PATTERNS: tuple[re.Pattern[str], ...] = tuple(
     )
 )
 # Function words of languages the parser does not read (German, French, Spanish, Italian, Dutch).
-_FOREIGN_WORDS = frozenset(
-    {
-        "der",
-        "die",
-        "das",
-        "und",
-        "auf",
-        "vom",
-        "dem",
-        "den",
-        "ein",
-        "eine",
-        "einen",
-        "bitte",
-        "alle",
-        "aus",
-        "nach",
-        "zum",
-        "zur",
-        "mit",
-        "ist",
-        "le",
-        "les",
-        "des",
-        "du",
-        "et",
-        "sur",
-        "dans",
-        "une",
-        "el",
-        "los",
-        "las",
-        "y",
-        "del",
-        "por",
-        "favor",
-        "il",
-        "di",
-        "che",
-        "nella",
-        "sul",
-        "het",
-        "een",
-        "mettez",
-        "pon",
-        "metti",
-        "pack's",
-        "packe",
-        "lege",
-        "stelle",
-        "bringe",
-        "nimm",
-        "wirf",
-    }
+_FOREIGN_WORDS = _words(
+    "der die das und auf vom dem den ein eine einen bitte alle aus nach zum zur mit ist le"
+    " les des du et sur dans une el los las y del por favor il di che nella sul het"
+    " een mettez pon metti packe lege stelle bringe nimm wirf"
 )
-_ENGLISH_WORDS = frozenset(
-    {"the", "to", "on", "from", "into", "all", "and", "of", "it", "please", "box", "blocks"}
-)
+_ENGLISH_WORDS = _words("the to on from into all and of it please box blocks")
 
 _PUNCT_MAP = {
     "\u2018": "'",
