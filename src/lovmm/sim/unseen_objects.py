@@ -58,7 +58,9 @@ class Part:
         return 4.0 / 3.0 * math.pi * self.size[0] ** 3
 
 
-def build_compound(world: World, parts: list[Part], pose: np.ndarray, mass: float, friction: float = 0.9) -> int:
+def build_compound(
+    world: World, parts: list[Part], pose: np.ndarray, mass: float, friction: float = 0.9
+) -> int:
     """Create one rigid body from primitive parts at a world ``pose`` (7,); mass 0 = fixed."""
     if len(parts) > MAX_VISUAL_PARTS:
         # PyBullet's createVisualShapeArray crashes the process beyond 16 shapes.
@@ -96,8 +98,15 @@ def build_compound(world: World, parts: list[Part], pose: np.ndarray, mass: floa
         physicsClientId=cid,
     )
     p.changeDynamics(
-        body, -1, lateralFriction=friction, spinningFriction=0.002, rollingFriction=0.0002,
-        restitution=0.0, linearDamping=0.1, angularDamping=0.1, physicsClientId=cid,
+        body,
+        -1,
+        lateralFriction=friction,
+        spinningFriction=0.002,
+        rollingFriction=0.0002,
+        restitution=0.0,
+        linearDamping=0.1,
+        angularDamping=0.1,
+        physicsClientId=cid,
     )
     return body
 
@@ -116,10 +125,30 @@ def _mass(volume: float, density: float) -> float:
     return max(0.02, volume * density)
 
 
-def _graspable(world: World, body: int, name: str, kind: str, color: str | None, half: np.ndarray, volume: float,
-               symmetry: float, **attrs: Any) -> SimObject:
-    return world.add(SimObject(body, name, kind, color=color, size=2 * np.asarray(half, dtype=np.float64),
-                               volume=float(volume), symmetry=symmetry, bottom=float(half[2]), attrs=dict(attrs)))
+def _graspable(
+    world: World,
+    body: int,
+    name: str,
+    kind: str,
+    color: str | None,
+    half: np.ndarray,
+    volume: float,
+    symmetry: float,
+    **attrs: Any,
+) -> SimObject:
+    return world.add(
+        SimObject(
+            body,
+            name,
+            kind,
+            color=color,
+            size=2 * np.asarray(half, dtype=np.float64),
+            volume=float(volume),
+            symmetry=symmetry,
+            bottom=float(half[2]),
+            attrs=dict(attrs),
+        )
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -137,11 +166,15 @@ SUPPLEMENT_BOTTLE_KINDS: dict[str, dict[str, Any]] = {
 BOTTLE_COLORS = ("white", "orange", "yellow", "cyan", "purple", "green", "brown")
 
 
-def supplement_bottle(world: World, rng: np.random.Generator, pose: np.ndarray, kind: str | None = None) -> SimObject:
+def supplement_bottle(
+    world: World, rng: np.random.Generator, pose: np.ndarray, kind: str | None = None
+) -> SimObject:
     """An upright supplement bottle: body cylinder, label band and a cap of another colour."""
     kind = kind or str(rng.choice(sorted(SUPPLEMENT_BOTTLE_KINDS)))
     if kind not in SUPPLEMENT_BOTTLE_KINDS:
-        raise ValueError(f"unknown bottle kind {kind!r}; expected one of {', '.join(SUPPLEMENT_BOTTLE_KINDS)}")
+        raise ValueError(
+            f"unknown bottle kind {kind!r}; expected one of {', '.join(SUPPLEMENT_BOTTLE_KINDS)}"
+        )
     spec = SUPPLEMENT_BOTTLE_KINDS[kind]
     r = float(rng.uniform(*spec["radius"]))
     h = float(rng.uniform(*spec["height"]))
@@ -154,13 +187,30 @@ def supplement_bottle(world: World, rng: np.random.Generator, pose: np.ndarray, 
         Part(p.GEOM_CYLINDER, (r, h), (0, 0, z_body), color_rgba(color)),
         Part(p.GEOM_CYLINDER, (cap_r, cap_h), (0, 0, total / 2 - cap_h / 2), color_rgba(cap_color)),
         # The label is a slightly wider visual band, so the bottle reads as a product.
-        Part(p.GEOM_CYLINDER, (r * 1.03, h * 0.45), (0, 0, z_body), _shade(color_rgba(cap_color), 0.8), collide=False),
+        Part(
+            p.GEOM_CYLINDER,
+            (r * 1.03, h * 0.45),
+            (0, 0, z_body),
+            _shade(color_rgba(cap_color), 0.8),
+            collide=False,
+        ),
     ]
     vol = _solid_volume(parts)
     hx = max(r, cap_r)
     body = build_compound(world, parts, pose, _mass(vol, 500.0))
-    return _graspable(world, body, f"{color} {kind}", "bottle", color, np.array([hx, hx, total / 2]), vol, 0.0,
-                      category="supplement bottles", subkind=kind, radius=max(r, cap_r))
+    return _graspable(
+        world,
+        body,
+        f"{color} {kind}",
+        "bottle",
+        color,
+        np.array([hx, hx, total / 2]),
+        vol,
+        0.0,
+        category="supplement bottles",
+        subkind=kind,
+        radius=max(r, cap_r),
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -168,7 +218,13 @@ def supplement_bottle(world: World, rng: np.random.Generator, pose: np.ndarray, 
 # --------------------------------------------------------------------------------------------
 
 SHOE_KINDS = ("boots", "sneakers", "slippers", "sandals", "high heels")
-SHOE_SINGULAR = {"boots": "boot", "sneakers": "sneaker", "slippers": "slipper", "sandals": "sandal", "high heels": "high heel"}
+SHOE_SINGULAR = {
+    "boots": "boot",
+    "sneakers": "sneaker",
+    "slippers": "slipper",
+    "sandals": "sandal",
+    "high heels": "high heel",
+}
 SHOE_COLORS = ("red", "blue", "white", "orange", "purple", "pink", "brown", "black")
 
 
@@ -186,7 +242,12 @@ def shoe(world: World, rng: np.random.Generator, pose: np.ndarray, kind: str | N
         top = sole_h + shaft_h
         parts = [
             Part(p.GEOM_BOX, (hl, hw, sole_h / 2), (0, 0, -top / 2 + sole_h / 2), sole_rgba),
-            Part(p.GEOM_BOX, (hl * 0.45, hw * 0.95, shaft_h / 2), (-hl * 0.5, 0, -top / 2 + sole_h + shaft_h / 2), main),
+            Part(
+                p.GEOM_BOX,
+                (hl * 0.45, hw * 0.95, shaft_h / 2),
+                (-hl * 0.5, 0, -top / 2 + sole_h + shaft_h / 2),
+                main,
+            ),
             Part(p.GEOM_BOX, (hl * 0.55, hw * 0.9, 0.02), (hl * 0.42, 0, -top / 2 + sole_h + 0.02), main),
         ]
     elif kind == "sneakers":
@@ -194,15 +255,28 @@ def shoe(world: World, rng: np.random.Generator, pose: np.ndarray, kind: str | N
         top = sole_h + up_h
         parts = [
             Part(p.GEOM_BOX, (hl, hw, sole_h / 2), (0, 0, -top / 2 + sole_h / 2), color_rgba("white")),
-            Part(p.GEOM_BOX, (hl * 0.92, hw * 0.9, up_h / 2), (-hl * 0.05, 0, -top / 2 + sole_h + up_h / 2), main),
-            Part(p.GEOM_BOX, (hl * 0.35, hw * 0.3, 0.0015), (hl * 0.2, 0, top / 2 + 0.0015), color_rgba("white"), collide=False),
+            Part(
+                p.GEOM_BOX,
+                (hl * 0.92, hw * 0.9, up_h / 2),
+                (-hl * 0.05, 0, -top / 2 + sole_h + up_h / 2),
+                main,
+            ),
+            Part(
+                p.GEOM_BOX,
+                (hl * 0.35, hw * 0.3, 0.0015),
+                (hl * 0.2, 0, top / 2 + 0.0015),
+                color_rgba("white"),
+                collide=False,
+            ),
         ]
     elif kind == "slippers":
         sole_h = 0.018
         top = sole_h + 0.022
         parts = [
             Part(p.GEOM_BOX, (hl, hw, sole_h / 2), (0, 0, -top / 2 + sole_h / 2), main),
-            Part(p.GEOM_BOX, (hl * 0.35, hw * 0.95, 0.011), (hl * 0.45, 0, top / 2 - 0.011), _shade(main, 1.3)),
+            Part(
+                p.GEOM_BOX, (hl * 0.35, hw * 0.95, 0.011), (hl * 0.45, 0, top / 2 - 0.011), _shade(main, 1.3)
+            ),
         ]
     elif kind == "sandals":
         sole_h = 0.015
@@ -219,15 +293,27 @@ def shoe(world: World, rng: np.random.Generator, pose: np.ndarray, kind: str | N
         parts = [
             # A flat plate (the insole) resting on a toe block and a thin heel.
             Part(p.GEOM_BOX, (hl, hw * 0.85, 0.006), (0, 0, top / 2 - 0.006), main),
-            Part(p.GEOM_BOX, (hl * 0.4, hw * 0.85, (top - 0.012) / 2), (hl * 0.6, 0, -0.006), _shade(main, 0.8)),
+            Part(
+                p.GEOM_BOX, (hl * 0.4, hw * 0.85, (top - 0.012) / 2), (hl * 0.6, 0, -0.006), _shade(main, 0.8)
+            ),
             Part(p.GEOM_BOX, (0.012, 0.012, (top - 0.012) / 2), (-hl + 0.015, 0, -0.006), sole_rgba),
         ]
     else:
         raise ValueError(f"unknown shoe kind {kind!r}; expected one of {', '.join(SHOE_KINDS)}")
     vol = _solid_volume(parts)
     body = build_compound(world, parts, pose, _mass(vol, 250.0))
-    return _graspable(world, body, f"{color} {SHOE_SINGULAR[kind]}", "shoe", color, np.array([hl, hw, top / 2]), vol,
-                      2 * math.pi, category=kind, subkind=kind)
+    return _graspable(
+        world,
+        body,
+        f"{color} {SHOE_SINGULAR[kind]}",
+        "shoe",
+        color,
+        np.array([hl, hw, top / 2]),
+        vol,
+        2 * math.pi,
+        category=kind,
+        subkind=kind,
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -256,12 +342,28 @@ def food_box(world: World, rng: np.random.Generator, pose: np.ndarray, kind: str
     label = str(rng.choice([c for c in ("white", "yellow", "red", "blue") if c != color]))
     parts = [
         Part(p.GEOM_BOX, (hl, hw, hh), (0, 0, 0), color_rgba(color)),
-        Part(p.GEOM_BOX, (hl * 0.55, hw * 0.6, 0.001), (hl * 0.15, 0, hh + 0.001), color_rgba(label), collide=False),
+        Part(
+            p.GEOM_BOX,
+            (hl * 0.55, hw * 0.6, 0.001),
+            (hl * 0.15, 0, hh + 0.001),
+            color_rgba(label),
+            collide=False,
+        ),
     ]
     vol = _solid_volume(parts)
     body = build_compound(world, parts, pose, _mass(vol, 150.0))
-    return _graspable(world, body, f"{color} {kind}", "food box", color, np.array([hl, hw, hh]), vol, math.pi,
-                      category="food boxes", subkind=kind)
+    return _graspable(
+        world,
+        body,
+        f"{color} {kind}",
+        "food box",
+        color,
+        np.array([hl, hw, hh]),
+        vol,
+        math.pi,
+        category="food boxes",
+        subkind=kind,
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -279,11 +381,13 @@ def plant_cup(world: World, pose: np.ndarray, color: str) -> SimObject:
     parts = [
         Part(p.GEOM_CYLINDER, (r * 0.88, h - rim_h), (0, 0, -rim_h / 2), main),
         Part(p.GEOM_CYLINDER, (r, rim_h), (0, 0, h / 2 - rim_h / 2), _shade(main, 0.8)),
-        Part(p.GEOM_CYLINDER, (r * 0.72, 0.0015), (0, 0, h / 2 + 0.00075), SOIL, collide=False),
+        Part(p.GEOM_CYLINDER, (r * 0.45, 0.0015), (0, 0, h / 2 + 0.00075), SOIL, collide=False),
     ]
     vol = _solid_volume(parts)
     body = build_compound(world, parts, pose, 0.06, friction=1.0)
-    return _graspable(world, body, f"{color} cup", "cup", color, np.array([r, r, h / 2]), vol, 0.0, category="cups")
+    return _graspable(
+        world, body, f"{color} cup", "cup", color, np.array([r, r, h / 2]), vol, 0.0, category="cups"
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -329,10 +433,16 @@ def toy(world: World, rng: np.random.Generator, pose: np.ndarray, kind: str | No
         hl, hw, hh, wr = 0.05 * s, 0.028 * s, 0.016 * s, 0.013 * s
         parts = [
             Part(p.GEOM_BOX, (hl, hw, hh), (0, 0, wr + hh - 0.004), c1),
-            Part(p.GEOM_BOX, (hl * 0.55, hw * 0.9, 0.0075 * s), (-hl * 0.1, 0, wr + 2 * hh - 0.004 + 0.0075 * s), c2),
+            Part(
+                p.GEOM_BOX,
+                (hl * 0.55, hw * 0.9, 0.0075 * s),
+                (-hl * 0.1, 0, wr + 2 * hh - 0.004 + 0.0075 * s),
+                c2,
+            ),
         ] + [
             Part(p.GEOM_CYLINDER, (wr, 0.01), (sx * hl * 0.65, sy * hw, wr), dark, q_roll90)  # type: ignore[arg-type]
-            for sx in (-1, 1) for sy in (-1, 1)
+            for sx in (-1, 1)
+            for sy in (-1, 1)
         ]
     elif kind == "toy robot":
         bh, head = 0.045 * s, 0.02 * s
@@ -361,7 +471,9 @@ def toy(world: World, rng: np.random.Generator, pose: np.ndarray, kind: str | No
             Part(p.GEOM_BOX, (0.035 * s, 0.018 * s, hh), (0, 0, hh), c1),
             Part(p.GEOM_BOX, (0.015 * s, 0.012 * s, head / 2), (0.028 * s, 0, 2 * hh + head / 2), c1),
             Part(p.GEOM_BOX, (0.025 * s, 0.008 * s, 0.008 * s), (-0.055 * s, 0, 0.008 * s), _shade(c1, 0.8)),
-            Part(p.GEOM_BOX, (0.02 * s, 0.019 * s, 0.0015), (-0.005 * s, 0, 2 * hh + 0.0015), c2, collide=False),
+            Part(
+                p.GEOM_BOX, (0.02 * s, 0.019 * s, 0.0015), (-0.005 * s, 0, 2 * hh + 0.0015), c2, collide=False
+            ),
         ]
     elif kind == "toy rocket":
         r, ln = 0.017 * s, 0.09 * s
@@ -390,7 +502,9 @@ TOWEL_SIZES: dict[str, tuple[float, float, float]] = {
 }
 
 
-def towel(world: World, rng: np.random.Generator, pose: np.ndarray, color: str, size: str | None = None) -> SimObject:
+def towel(
+    world: World, rng: np.random.Generator, pose: np.ndarray, color: str, size: str | None = None
+) -> SimObject:
     """A folded towel: a thin soft-looking slab with a darker fold line and hem."""
     size = size or str(rng.choice(sorted(TOWEL_SIZES)))
     hl, hw, hh = TOWEL_SIZES[size]
@@ -398,22 +512,44 @@ def towel(world: World, rng: np.random.Generator, pose: np.ndarray, color: str, 
     parts = [
         Part(p.GEOM_BOX, (hl, hw, hh), (0, 0, 0), main),
         Part(p.GEOM_BOX, (0.003, hw, 0.0008), (hl * 0.2, 0, hh + 0.0008), _shade(main, 0.75), collide=False),
-        Part(p.GEOM_BOX, (hl, 0.004, 0.0008), (0, hw - 0.006, hh + 0.0008), _shade(main, 0.85), collide=False),
+        Part(
+            p.GEOM_BOX, (hl, 0.004, 0.0008), (0, hw - 0.006, hh + 0.0008), _shade(main, 0.85), collide=False
+        ),
     ]
     vol = _solid_volume(parts)
     body = build_compound(world, parts, pose, _mass(vol, 200.0), friction=1.5)
-    return _graspable(world, body, f"{color} towel", "towel", color, np.array([hl, hw, hh]), vol, math.pi,
-                      category="towels", towel_size=size)
+    return _graspable(
+        world,
+        body,
+        f"{color} towel",
+        "towel",
+        color,
+        np.array([hl, hw, hh]),
+        vol,
+        math.pi,
+        category="towels",
+        towel_size=size,
+    )
 
 
-def _ring_parts(radius: float, thickness: float, height: float, z: float, n: int, rgba: tuple[float, ...]) -> list[Part]:
+def _ring_parts(
+    radius: float, thickness: float, height: float, z: float, n: int, rgba: tuple[float, ...]
+) -> list[Part]:
     """A polygonal ring of ``n`` wall boxes centred on a circle of ``radius`` at height ``z``."""
     seg = 2 * radius * math.tan(math.pi / n) + thickness * 0.5
     out = []
     for i in range(n):
         a = 2 * math.pi * i / n
         q = tuple(p.getQuaternionFromEuler([0, 0, a]))
-        out.append(Part(p.GEOM_BOX, (thickness / 2, seg / 2, height / 2), (radius * math.cos(a), radius * math.sin(a), z), rgba, q))  # type: ignore[arg-type]
+        out.append(
+            Part(
+                p.GEOM_BOX,
+                (thickness / 2, seg / 2, height / 2),
+                (radius * math.cos(a), radius * math.sin(a), z),
+                rgba,
+                q,
+            )
+        )  # type: ignore[arg-type]
     return out
 
 
@@ -425,10 +561,22 @@ def plate(world: World, pose: np.ndarray, color: str, radius: float, fixed: bool
     parts += _ring_parts(radius - rim_t / 2, rim_t, rim_h, rim_h / 2, 12, _shade(main, 0.85))
     inner_r = radius - rim_t
     body = build_compound(world, parts, pose, 0.0 if fixed else 0.3, friction=1.5)
-    return world.add(SimObject(body, f"{color} plate", "plate", color=color,
-                               size=np.array([2 * radius, 2 * radius, base_h + rim_h]), volume=_solid_volume(parts),
-                               symmetry=0.0, graspable=False, fixed=fixed, bottom=base_h,
-                               inner=np.array([inner_r, inner_r, rim_h]), attrs={"round": True, "category": "plates"}))
+    return world.add(
+        SimObject(
+            body,
+            f"{color} plate",
+            "plate",
+            color=color,
+            size=np.array([2 * radius, 2 * radius, base_h + rim_h]),
+            volume=_solid_volume(parts),
+            symmetry=0.0,
+            graspable=False,
+            fixed=fixed,
+            bottom=base_h,
+            inner=np.array([inner_r, inner_r, rim_h]),
+            attrs={"round": True, "category": "plates"},
+        )
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -466,25 +614,48 @@ def box_container(
         for k in range(n):
             x = -ix + (k + 0.5) * inner[0] / n
             parts.append(Part(p.GEOM_BOX, (0.004, iy, 0.0006), (x, 0, 0.0006), light, collide=False))
-        parts.append(Part(p.GEOM_BOX, (ox, 0.003, 0.0008), (0, oy - wall / 2, wall_h + 0.0008), light, collide=False))
-        parts.append(Part(p.GEOM_BOX, (ox, 0.003, 0.0008), (0, -oy + wall / 2, wall_h + 0.0008), light, collide=False))
+        parts.append(
+            Part(p.GEOM_BOX, (ox, 0.003, 0.0008), (0, oy - wall / 2, wall_h + 0.0008), light, collide=False)
+        )
+        parts.append(
+            Part(p.GEOM_BOX, (ox, 0.003, 0.0008), (0, -oy + wall / 2, wall_h + 0.0008), light, collide=False)
+        )
     else:
         # Grain lines on the floor.
         for k in range(3):
             y = -iy + (k + 1) * inner[1] / 4
-            parts.append(Part(p.GEOM_BOX, (ix, 0.002, 0.0006), (0, y, 0.0006), _shade(rgba, 0.8), collide=False))
+            parts.append(
+                Part(p.GEOM_BOX, (ix, 0.002, 0.0006), (0, y, 0.0006), _shade(rgba, 0.8), collide=False)
+            )
     body = build_compound(world, parts, pose, 0.0 if fixed else 1.0, friction=1.0)
-    return world.add(SimObject(body, name, kind, color=color, size=np.array([2 * ox, 2 * oy, wall_h + floor_h]),
-                               volume=_solid_volume(parts), symmetry=math.pi, graspable=False, fixed=fixed,
-                               bottom=floor_h, inner=np.array([ix, iy, wall_h]), attrs={"round": False}))
+    return world.add(
+        SimObject(
+            body,
+            name,
+            kind,
+            color=color,
+            size=np.array([2 * ox, 2 * oy, wall_h + floor_h]),
+            volume=_solid_volume(parts),
+            symmetry=math.pi,
+            graspable=False,
+            fixed=fixed,
+            bottom=floor_h,
+            inner=np.array([ix, iy, wall_h]),
+            attrs={"round": False},
+        )
+    )
 
 
-def brown_wood_box(world: World, pose: np.ndarray, inner: tuple[float, float, float] = (0.22, 0.2, 0.05)) -> SimObject:
+def brown_wood_box(
+    world: World, pose: np.ndarray, inner: tuple[float, float, float] = (0.22, 0.2, 0.05)
+) -> SimObject:
     """The brown wood box of Task-I."""
     return box_container(world, pose, inner, BROWN_WOOD, "brown wood box", "box", "brown", wall=0.012)
 
 
-def black_basket(world: World, pose: np.ndarray, inner: tuple[float, float, float] = (0.36, 0.3, 0.08)) -> SimObject:
+def black_basket(
+    world: World, pose: np.ndarray, inner: tuple[float, float, float] = (0.36, 0.3, 0.08)
+) -> SimObject:
     """The black basket of Task-J."""
     return box_container(world, pose, inner, BLACK, "black basket", "basket", "black", wall=0.01, woven=True)
 
@@ -494,12 +665,27 @@ def trash_bin(world: World, pose: np.ndarray, radius: float = 0.16, height: floa
     floor_h, wall = 0.008, 0.01
     parts = [Part(p.GEOM_CYLINDER, (radius + wall, floor_h), (0, 0, -floor_h / 2), _shade(GREY, 0.8))]
     parts += _ring_parts(radius + wall / 2, wall, height, height / 2, 12, GREY)
-    parts.append(Part(p.GEOM_CYLINDER, (radius * 0.6, 0.0012), (0, 0, 0.0006), _shade(GREY, 0.65), collide=False))
+    parts.append(
+        Part(p.GEOM_CYLINDER, (radius * 0.6, 0.0012), (0, 0, 0.0006), _shade(GREY, 0.65), collide=False)
+    )
     ro = radius + wall
     body = build_compound(world, parts, pose, 0.0, friction=1.0)
-    return world.add(SimObject(body, "grey trash bin", "trash bin", color="gray", size=np.array([2 * ro, 2 * ro, height + floor_h]),
-                               volume=_solid_volume(parts), symmetry=0.0, graspable=False, fixed=True, bottom=floor_h,
-                               inner=np.array([radius, radius, height]), attrs={"round": True}))
+    return world.add(
+        SimObject(
+            body,
+            "grey trash bin",
+            "trash bin",
+            color="gray",
+            size=np.array([2 * ro, 2 * ro, height + floor_h]),
+            volume=_solid_volume(parts),
+            symmetry=0.0,
+            graspable=False,
+            fixed=True,
+            bottom=floor_h,
+            inner=np.array([radius, radius, height]),
+            attrs={"round": True},
+        )
+    )
 
 
 # Task-M/O storage containers beside the dresser: (name, colour name, woven look)
@@ -513,14 +699,21 @@ STORAGE_CONTAINERS: tuple[tuple[str, str, bool], ...] = (
 )
 
 
-def storage_container(world: World, pose: np.ndarray, name: str, inner: tuple[float, float, float] = (0.2, 0.2, 0.07),
-                      fixed: bool = True) -> SimObject:
+def storage_container(
+    world: World,
+    pose: np.ndarray,
+    name: str,
+    inner: tuple[float, float, float] = (0.2, 0.2, 0.07),
+    fixed: bool = True,
+) -> SimObject:
     """One of the named ``STORAGE_CONTAINERS`` as an open box."""
     table = {n: (c, w) for n, c, w in STORAGE_CONTAINERS}
     if name not in table:
         raise ValueError(f"unknown container {name!r}; expected one of {', '.join(table)}")
     color, woven = table[name]
-    return box_container(world, pose, inner, color_rgba(color), name, "container", color, wall=0.01, woven=woven, fixed=fixed)
+    return box_container(
+        world, pose, inner, color_rgba(color), name, "container", color, wall=0.01, woven=woven, fixed=fixed
+    )
 
 
 def pantry_basket_rim(world: World, ws_pose: np.ndarray, bounds: np.ndarray) -> SimObject:
@@ -539,8 +732,19 @@ def pantry_basket_rim(world: World, ws_pose: np.ndarray, bounds: np.ndarray) -> 
 
     pose = poses.multiply(ws_pose, poses.make_pose([cx, cy, bounds[2, 0]]))
     body = build_compound(world, parts, pose, 0.0)
-    return world.add(SimObject(body, "pantry basket", "basket", color="brown", size=np.array([2 * hx + 2 * t, 2 * hy + 2 * t, h]),
-                               graspable=False, fixed=True, bottom=0.0, attrs={"scenery": True}))
+    return world.add(
+        SimObject(
+            body,
+            "pantry basket",
+            "basket",
+            color="brown",
+            size=np.array([2 * hx + 2 * t, 2 * hy + 2 * t, h]),
+            graspable=False,
+            fixed=True,
+            bottom=0.0,
+            attrs={"scenery": True},
+        )
+    )
 
 
 # --------------------------------------------------------------------------------------------
@@ -604,8 +808,9 @@ class Layout:
         self.margin, self.clearance = margin, clearance
         self.taken: list[np.ndarray] = []
 
-    def sample(self, rng: np.random.Generator, hx: float, hy: float, yaw: float | None = None,
-               tries: int = 400) -> tuple[float, float, float]:
+    def sample(
+        self, rng: np.random.Generator, hx: float, hy: float, yaw: float | None = None, tries: int = 400
+    ) -> tuple[float, float, float]:
         """A random (x, y, yaw) where a (2 hx, 2 hy) rectangle fits without touching the others."""
         from lovmm.sim.tasks.base import TaskResetError  # lazy: tasks import this module
 
@@ -627,8 +832,9 @@ class Layout:
         raise TaskResetError(f"no free spot for a {2 * hx:.2f} x {2 * hy:.2f} m footprint on the workspace")
 
 
-def shelf_pack(inner_hx: float, inner_hy: float, footprints: list[tuple[float, float]],
-               gap: float = 0.008) -> list[tuple[float, float, float]] | None:
+def shelf_pack(
+    inner_hx: float, inner_hy: float, footprints: list[tuple[float, float]], gap: float = 0.008
+) -> list[tuple[float, float, float]] | None:
     """Slots (x, y, yaw) in a container frame for footprints (hx, hy), in rows along x; None if they do not fit.
 
     Each object's long side runs along the container's x axis when it fits that way; rows stack
@@ -666,8 +872,13 @@ def shelf_pack(inner_hx: float, inner_hy: float, footprints: list[tuple[float, f
     return [slots[i] for i in range(len(footprints))]
 
 
-def layered_pack(inner_hx: float, inner_hy: float, footprints: list[tuple[float, float]], max_layers: int = 1,
-                 gap: float = 0.008) -> list[tuple[float, float, float, int]] | None:
+def layered_pack(
+    inner_hx: float,
+    inner_hy: float,
+    footprints: list[tuple[float, float]],
+    max_layers: int = 1,
+    gap: float = 0.008,
+) -> list[tuple[float, float, float, int]] | None:
     """``shelf_pack`` in up to ``max_layers`` layers: slots (x, y, yaw, layer) in input order, or None."""
     slots: list[tuple[float, float, float, int]] = []
     remaining = list(range(len(footprints)))
@@ -694,7 +905,12 @@ def top_of_objects_at(world: World, xy: np.ndarray, half_xy: float, exclude: set
         if body in exclude or not obj.graspable:
             continue
         lo, hi = p.getAABB(body, physicsClientId=world.cid)
-        if lo[0] > xy[0] + half_xy or hi[0] < xy[0] - half_xy or lo[1] > xy[1] + half_xy or hi[1] < xy[1] - half_xy:
+        if (
+            lo[0] > xy[0] + half_xy
+            or hi[0] < xy[0] - half_xy
+            or lo[1] > xy[1] + half_xy
+            or hi[1] < xy[1] - half_xy
+        ):
             continue
         top = hi[2] if top is None else max(top, hi[2])
     return top
@@ -703,7 +919,9 @@ def top_of_objects_at(world: World, xy: np.ndarray, half_xy: float, exclude: set
 SURFACE_STYLES = ("bedsheet", "carpet", "wood", "tiles", "wicker", "concrete")
 
 
-def decorate_surface(world: World, ws_pose: np.ndarray, bounds: np.ndarray, style: str, rng: np.random.Generator) -> int:
+def decorate_surface(
+    world: World, ws_pose: np.ndarray, bounds: np.ndarray, style: str, rng: np.random.Generator
+) -> int:
     """Visual-only texture on a workspace surface (stripes, weave, tiles, stains): a cluttered, unseen background.
 
     The patches have no collision shape, so they never touch physics or the suction ray; they lie
@@ -714,8 +932,12 @@ def decorate_surface(world: World, ws_pose: np.ndarray, bounds: np.ndarray, styl
     (x0, x1), (y0, y1) = bounds[0], bounds[1]
     hx, hy = (x1 - x0) / 2, (y1 - y0) / 2
     base = {
-        "bedsheet": (0.80, 0.78, 0.86, 1.0), "carpet": (0.45, 0.22, 0.20, 1.0), "wood": (0.62, 0.46, 0.30, 1.0),
-        "tiles": (0.74, 0.74, 0.70, 1.0), "wicker": (0.62, 0.47, 0.28, 1.0), "concrete": (0.55, 0.55, 0.53, 1.0),
+        "bedsheet": (0.80, 0.78, 0.86, 1.0),
+        "carpet": (0.45, 0.22, 0.20, 1.0),
+        "wood": (0.62, 0.46, 0.30, 1.0),
+        "tiles": (0.74, 0.74, 0.70, 1.0),
+        "wicker": (0.62, 0.47, 0.28, 1.0),
+        "concrete": (0.55, 0.55, 0.53, 1.0),
     }[style]
     t = 0.00025
     parts: list[Part] = [Part(p.GEOM_BOX, (hx, hy, t), (0, 0, t), base, collide=False)]
@@ -727,32 +949,68 @@ def decorate_surface(world: World, ws_pose: np.ndarray, bounds: np.ndarray, styl
             if style == "bedsheet":
                 w = float(rng.uniform(0.01, 0.04))
                 yaw = float(rng.uniform(-0.5, 0.5))
-                parts.append(Part(p.GEOM_BOX, (hx * 0.9, w / 2, t), (float(rng.uniform(-hx * 0.1, hx * 0.1)),
-                                  float(rng.uniform(-hy, hy)), 3 * t), shade, tuple(p.getQuaternionFromEuler([0, 0, yaw])), False))  # type: ignore[arg-type]
+                parts.append(
+                    Part(
+                        p.GEOM_BOX,
+                        (hx * 0.9, w / 2, t),
+                        (
+                            float(rng.uniform(-hx * 0.1, hx * 0.1)),
+                            float(rng.uniform(-hy, hy)),
+                            3 * t + k * 1e-4,
+                        ),
+                        shade,
+                        tuple(p.getQuaternionFromEuler([0, 0, yaw])),
+                        False,
+                    )
+                )  # type: ignore[arg-type]
             else:
                 y = -hy + (k + 0.5) * 2 * hy / n + float(rng.uniform(-0.005, 0.005))
-                parts.append(Part(p.GEOM_BOX, (hx, float(rng.uniform(0.002, 0.008)), t), (0, y, 3 * t), shade, collide=False))
+                parts.append(
+                    Part(
+                        p.GEOM_BOX,
+                        (hx, float(rng.uniform(0.002, 0.008)), t),
+                        (0, y, 3 * t),
+                        shade,
+                        collide=False,
+                    )
+                )
         elif style == "tiles":
             # Grout lines: a grid every ~12 cm.
             if k < 8:
                 x = -hx + (k + 1) * 2 * hx / 9
-                parts.append(Part(p.GEOM_BOX, (0.002, hy, t), (x, 0, 3 * t), _shade(base, 0.6), collide=False))
+                parts.append(
+                    Part(p.GEOM_BOX, (0.002, hy, t), (x, 0, 3 * t), _shade(base, 0.6), collide=False)
+                )
             else:
                 y = -hy + (k - 7) * 2 * hy / 8
-                parts.append(Part(p.GEOM_BOX, (hx, 0.002, t), (0, y, 3 * t), _shade(base, 0.6), collide=False))
+                parts.append(
+                    Part(p.GEOM_BOX, (hx, 0.002, t), (0, y, 3 * t), _shade(base, 0.6), collide=False)
+                )
         else:
             # Blotches and motifs: random rotated patches (carpet pattern, concrete stains).
             sx, sy = float(rng.uniform(0.02, 0.09)), float(rng.uniform(0.02, 0.09))
             yaw = float(rng.uniform(0, math.pi))
-            pos = (float(rng.uniform(-hx, hx)), float(rng.uniform(-hy, hy)), 3 * t)
-            accent = _shade((0.85, 0.70, 0.35, 1.0), float(rng.uniform(0.6, 1.1))) if style == "carpet" and k % 3 == 0 else shade
-            parts.append(Part(p.GEOM_BOX, (sx, sy, t), pos, accent, tuple(p.getQuaternionFromEuler([0, 0, yaw])), False))  # type: ignore[arg-type]
+            # Each patch a little higher than the last, so overlapping patches never z-fight.
+            pos = (float(rng.uniform(-hx, hx)), float(rng.uniform(-hy, hy)), 3 * t + k * 1e-4)
+            accent = (
+                _shade((0.85, 0.70, 0.35, 1.0), float(rng.uniform(0.6, 1.1)))
+                if style == "carpet" and k % 3 == 0
+                else shade
+            )
+            parts.append(
+                Part(
+                    p.GEOM_BOX, (sx, sy, t), pos, accent, tuple(p.getQuaternionFromEuler([0, 0, yaw])), False
+                )
+            )  # type: ignore[arg-type]
     from lovmm.sim import poses
 
     pose = poses.multiply(ws_pose, poses.make_pose([(x0 + x1) / 2, (y0 + y1) / 2, bounds[2, 0]]))
     vis = p.createVisualShapeArray(
-        shapeTypes=[pt.geom for pt in parts], halfExtents=[list(pt.size) for pt in parts],
-        visualFramePositions=[list(pt.pos) for pt in parts], visualFrameOrientations=[list(pt.orn) for pt in parts],
-        rgbaColors=[list(pt.rgba) for pt in parts], physicsClientId=world.cid,
+        shapeTypes=[pt.geom for pt in parts],
+        halfExtents=[list(pt.size) for pt in parts],
+        visualFramePositions=[list(pt.pos) for pt in parts],
+        visualFrameOrientations=[list(pt.orn) for pt in parts],
+        rgbaColors=[list(pt.rgba) for pt in parts],
+        physicsClientId=world.cid,
     )
     return p.createMultiBody(0.0, -1, vis, pose[:3].tolist(), pose[3:].tolist(), physicsClientId=world.cid)

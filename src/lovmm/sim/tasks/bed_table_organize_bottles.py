@@ -22,7 +22,8 @@ import numpy as np
 import pybullet as p
 
 from lovmm.registry import TASKS
-from lovmm.sim import objects, poses, unseen_objects as uo
+from lovmm.sim import objects, poses
+from lovmm.sim import unseen_objects as uo
 from lovmm.sim.tasks.base import Task, TaskResetError
 from lovmm.sim.world import SimObject
 
@@ -59,7 +60,9 @@ class ContainerPackingTask(Task):
         raise NotImplementedError
 
     # -- layout helpers -------------------------------------------------------------
-    def spawn(self, rng: np.random.Generator, make, half_xy: tuple[float, float], height: float, **kw) -> SimObject:
+    def spawn(
+        self, rng: np.random.Generator, make, half_xy: tuple[float, float], height: float, **kw
+    ) -> SimObject:
         """Create an object with ``make(world, rng, pose, **kw)`` at a free spot of the pick workspace."""
         x, y, yaw = self.pick_layout.sample(rng, *half_xy)
         pose = self.place_on(self.pick_ws, x, y, height / 2 + 0.001, yaw)
@@ -83,8 +86,11 @@ class ContainerPackingTask(Task):
     def add_target(self, obj: SimObject, container: SimObject) -> bool:
         """Make ``obj`` a target of ``container`` if all of that container's targets still fit; else remove it."""
         mine = [o for o, c in zip(self.targets, self.target_container) if c is container] + [obj]
-        packed = uo.layered_pack(*self.pack_inner(container), [(float(o.size[0] / 2), float(o.size[1] / 2)) for o in mine],
-                                 self.max_layers)
+        packed = uo.layered_pack(
+            *self.pack_inner(container),
+            [(float(o.size[0] / 2), float(o.size[1] / 2)) for o in mine],
+            self.max_layers,
+        )
         if packed is None:
             self.remove(obj)
             return False
@@ -97,7 +103,9 @@ class ContainerPackingTask(Task):
                 self.slots[i] = next(it)
         return True
 
-    def container_spot(self, rng: np.random.Generator, container_half: tuple[float, float]) -> tuple[float, float, float]:
+    def container_spot(
+        self, rng: np.random.Generator, container_half: tuple[float, float]
+    ) -> tuple[float, float, float]:
         """A free (x, y, yaw) for a container on the place workspace."""
         return self.place_layout.sample(rng, *container_half)
 
@@ -107,7 +115,9 @@ class ContainerPackingTask(Task):
         up = poses.rotate(self.world.pose(container.body)[3:], np.array([0.0, 0.0, 1.0]))
         return bool(up[2] > math.cos(math.radians(3)))
 
-    def slot_pose(self, obj: SimObject, container: SimObject, slot: tuple[float, float, float, int]) -> np.ndarray:
+    def slot_pose(
+        self, obj: SimObject, container: SimObject, slot: tuple[float, float, float, int]
+    ) -> np.ndarray:
         """World target pose of ``obj`` in its slot of ``container``."""
         x, y, yaw, _ = slot
         cpose = self.world.pose(container.body)
@@ -117,8 +127,10 @@ class ContainerPackingTask(Task):
             return target
         # Level container: rest on whatever is under the slot (the floor or a lower layer).
         hx, hy = float(obj.size[0] / 2) * 0.8, float(obj.size[1] / 2) * 0.8
-        probes = [poses.multiply(target, poses.make_pose([sx * hx, sy * hy, 0]))[:3]
-                  for sx, sy in ((0, 0), (1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (-1, 0), (0, 1), (0, -1))]
+        probes = [
+            poses.multiply(target, poses.make_pose([sx * hx, sy * hy, 0]))[:3]
+            for sx, sy in ((0, 0), (1, 1), (1, -1), (-1, 1), (-1, -1), (1, 0), (-1, 0), (0, 1), (0, -1))
+        ]
         floor_z = poses.multiply(cpose, poses.make_pose([x, y, 0.0]))[2]
         top = floor_z
         starts = [[q[0], q[1], floor_z + 0.5] for q in probes]
@@ -137,7 +149,11 @@ class ContainerPackingTask(Task):
 
     def tsr(self) -> float:
         total = sum(o.volume for o in self.targets)
-        inside = sum(o.volume for o, c in zip(self.targets, self.target_container) if uo.object_in_container(self.world, o, c))
+        inside = sum(
+            o.volume
+            for o, c in zip(self.targets, self.target_container)
+            if uo.object_in_container(self.world, o, c)
+        )
         return float(inside / total) if total > 0 else 0.0
 
 
@@ -158,11 +174,18 @@ def distractor(world, rng: np.random.Generator, pose: np.ndarray, kinds: tuple[s
 
 
 # Upper bounds of each distractor kind's footprint (half x, half y) and height, for spot sampling.
-DISTRACTOR_EXTENTS = {"bottle": ((0.037, 0.037), 0.1), "toy": ((0.07, 0.07), 0.07), "food box": ((0.08, 0.05), 0.06),
-                      "towel": ((0.06, 0.042), 0.025), "shoe": ((0.095, 0.036), 0.12)}
+DISTRACTOR_EXTENTS = {
+    "bottle": ((0.037, 0.037), 0.1),
+    "toy": ((0.07, 0.07), 0.07),
+    "food box": ((0.08, 0.05), 0.06),
+    "towel": ((0.06, 0.042), 0.025),
+    "shoe": ((0.095, 0.036), 0.12),
+}
 
 
-def spawn_distractors(task: ContainerPackingTask, rng: np.random.Generator, n: int, kinds: tuple[str, ...]) -> list[SimObject]:
+def spawn_distractors(
+    task: ContainerPackingTask, rng: np.random.Generator, n: int, kinds: tuple[str, ...]
+) -> list[SimObject]:
     """``n`` distractors of ``kinds`` at free spots of the pick workspace."""
     out = []
     for _ in range(n):
@@ -183,7 +206,9 @@ class BedTableOrganizeBottles(ContainerPackingTask):
     def build_scene(self, rng: np.random.Generator) -> None:
         inner = (float(rng.uniform(0.2, 0.25)), float(rng.uniform(0.17, 0.21)), 0.05)
         x, y, yaw = self.container_spot(rng, (inner[0] / 2 + 0.012, inner[1] / 2 + 0.012))
-        self.box = uo.brown_wood_box(self.world, self.place_on(self.place_ws, x, y, 0.008 + 0.0005, yaw), inner)
+        self.box = uo.brown_wood_box(
+            self.world, self.place_on(self.place_ws, x, y, 0.008 + 0.0005, yaw), inner
+        )
         kinds = objects.pick_split(self.split, SEEN_BOTTLE_KINDS, UNSEEN_BOTTLE_KINDS, self.unseen)
         for _ in range(int(rng.integers(3, 7))):
             kind = str(rng.choice(kinds))
