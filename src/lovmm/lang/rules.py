@@ -29,6 +29,10 @@ EXAMPLE = "pack all the red blocks on the bedroom sofa to the brown box"
 MAX_CHARS = 500
 
 
+def _words_in_order(text: str) -> list[str]:
+    return text.split()
+
+
 def _words(text: str) -> frozenset[str]:
     return frozenset(text.split())
 
@@ -41,50 +45,13 @@ def _longest_first(phrases: frozenset[str]) -> tuple[tuple[str, ...], ...]:
     return tuple(sorted((tuple(p.split()) for p in phrases), key=lambda p: (-len(p), p)))
 
 
-VERBS: tuple[str, ...] = tuple(  # the first twelve are named in error messages
-    [
-        "pack",
-        "put",
-        "pick",
-        "toss",
-        "take",
-        "stack",
-        "move",
-        "place",
-        "bring",
-        "carry",
-        "drop",
-        "throw",
-        "transfer",
-        "get",
-        "grab",
-        "fetch",
-        "load",
-        "set",
-        "relocate",
-        "deliver",
-        "store",
-        "stow",
-        "pile",
-        "sort",
-        "organize",
-        "organise",
-        "tidy",
-        "insert",
-        "fit",
-        "chuck",
-        "dump",
-        "lay",
-        "shift",
-        "collect",
-        "gather",
-        "return",
-        "assemble",
-        "lift",
-        "hand",
-        "clear",
-        "fill",
-    ]
+# The first twelve are the ones error messages name.
+VERBS: tuple[str, ...] = tuple(
+    _words_in_order(
+        "pack put pick toss take stack move place bring carry drop throw transfer get grab fetch load set"
+        " relocate deliver store stow pile sort organize organise tidy insert fit chuck dump lay shift collect"
+        " gather return assemble lift hand clear fill"
+    )
 )
 _VERB_SET = frozenset(VERBS)
 # Verbs that, followed directly by a workspace, mean "drive there" rather than a manipulation.
