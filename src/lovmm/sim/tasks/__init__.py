@@ -14,3 +14,13 @@ from lovmm.sim.tasks import (  # noqa: F401  (imported for their registrations)
 from lovmm.sim.tasks.base import Task, TaskResetError
 
 __all__ = ["Task", "TaskResetError"]
+
+# The unseen tasks (Task-I to Task-P), on the shared container-packing base where they pack.
+from lovmm.sim.tasks import (  # noqa: F401  (imported for their registrations)
+    basket_pack_shoes,
+    basket_table_put_towels,
+    bed_table_organize_bottles,
+    carpet_corner_stack_cups,
+    desk_corner_tidy_food,
+    ground_drawer_sort_toys,
+)
