@@ -44,8 +44,8 @@ def test_every_family_visits_named_workspaces() -> None:
 
 def test_scene_workspaces_cover_the_spec_table() -> None:
     assert vocab.SCENE_WORKSPACES["bedroom-a"] == ("bedroom sofa", "bedroom chair")
-    assert vocab.SCENE_WORKSPACES["livingroom-b"] == ("living room carpet", "living room corner")
-    assert vocab.SCENE_WORKSPACES["kitchen-livingroom-c"] == ("kitchen pantry basket", "living room table")
+    assert vocab.SCENE_WORKSPACES["living-room-b"] == ("living room carpet", "living room corner")
+    assert vocab.SCENE_WORKSPACES["kitchen-living-room-c"] == ("kitchen pantry basket", "living room table")
     assert sum(len(v) for v in vocab.SCENE_WORKSPACES.values()) == 16  # 4 seen + 12 unseen workspaces
 
 

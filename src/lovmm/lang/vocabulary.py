@@ -93,24 +93,24 @@ class WorkspaceName:
     scenes: tuple[str, ...]
 
 
-# The workspaces of the household scenes (SPEC.md section 4, paper appendix). Scene keys are
-# descriptive (the SPEC table's rows); the household scenes register under their own names.
+# The workspaces of the household scenes (SPEC.md section 4, paper appendix), with the names
+# the scenes are registered under in lovmm.sim.scenes.
 WORKSPACES: tuple[WorkspaceName, ...] = (
     WorkspaceName("bedroom sofa", "bedroom", "sofa", ("bedroom-a",)),
     WorkspaceName("bedroom chair", "bedroom", "chair", ("bedroom-a",)),
-    WorkspaceName("living room carpet", "living room", "carpet", ("livingroom-a", "livingroom-b")),
-    WorkspaceName("balcony bed", "balcony", "bed", ("livingroom-a",)),
-    WorkspaceName("guest room bed", "guest room", "bed", ("guestroom",)),
-    WorkspaceName("guest room table", "guest room", "table", ("guestroom",)),
+    WorkspaceName("living room carpet", "living room", "carpet", ("living-room-a", "living-room-b")),
+    WorkspaceName("balcony bed", "balcony", "bed", ("living-room-a",)),
+    WorkspaceName("guest room bed", "guest room", "bed", ("guest-room",)),
+    WorkspaceName("guest room table", "guest room", "table", ("guest-room",)),
     WorkspaceName("laundry room floor", "laundry room", "floor", ("laundry-bathroom",)),
     WorkspaceName("bathroom sink", "bathroom", "sink", ("laundry-bathroom",)),
-    WorkspaceName("office room desk", "office room", "desk", ("officeroom",)),
-    WorkspaceName("office room corner", "office room", "corner", ("officeroom",)),
-    WorkspaceName("living room corner", "living room", "corner", ("livingroom-b",)),
+    WorkspaceName("office room desk", "office room", "desk", ("office-room",)),
+    WorkspaceName("office room corner", "office room", "corner", ("office-room",)),
+    WorkspaceName("living room corner", "living room", "corner", ("living-room-b",)),
     WorkspaceName("bedroom floor", "bedroom", "floor", ("bedroom-b",)),
     WorkspaceName("drawer dresser", "bedroom", "drawer dresser", ("bedroom-b",)),
-    WorkspaceName("kitchen pantry basket", "kitchen", "pantry basket", ("kitchen-livingroom-c",)),
-    WorkspaceName("living room table", "living room", "table", ("kitchen-livingroom-c",)),
+    WorkspaceName("kitchen pantry basket", "kitchen", "pantry basket", ("kitchen-living-room-c",)),
+    WorkspaceName("living room table", "living room", "table", ("kitchen-living-room-c",)),
 )
 
 WORKSPACE_NAMES: tuple[str, ...] = tuple(dict.fromkeys(w.name for w in WORKSPACES))
