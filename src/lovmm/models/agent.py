@@ -33,6 +33,12 @@ def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
 def load_agent(ckpt_path: str | os.PathLike, map_location: str | torch.device = "cpu") -> LOVMMModule:
     """Rebuild the LOVMMModule a checkpoint was trained as and load its weights (eval mode)."""
     ckpt = read_checkpoint(ckpt_path)
+    module = ckpt.get("lovmm_module", "LOVMMModule")
+    if module != "LOVMMModule":
+        raise CheckpointMismatchError(
+            f"{ckpt_path} is not a LOVMMModule checkpoint (it was saved by {module}); "
+            f"load it with lovmm.models.{module}.load_from_checkpoint or train the agent (LOVMMModule)"
+        )
     hparams = dict(ckpt.get("hyper_parameters") or {})
     accepted = set(inspect.signature(LOVMMModule.__init__).parameters) - {"self"}
     foreign = sorted(k for k in hparams if k not in accepted and not k.startswith("_"))
@@ -46,6 +52,8 @@ def load_agent(ckpt_path: str | os.PathLike, map_location: str | torch.device = 
     with weights_from_checkpoint():
         model = LOVMMModule(**kwargs)
     sd = ckpt["state_dict"]
-    compare_state_dicts(model.state_dict(), sd, str(ckpt_path))
+    compare_state_dicts(
+        model.state_dict(), sd, str(ckpt_path), "its hyper-parameters do not match its weights (was it edited?)"
+    )
     model.load_state_dict(sd, strict=True)
     return model.to(map_location).eval()

@@ -314,8 +314,11 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     )
 
 
-def run_cli(argv: list[str]) -> Any:
-    """Run one LightningCLI verb in-process and return the LightningCLI object (raises on errors)."""
+def run_cli(argv: list[str], run: bool = True) -> Any:
+    """Run one LightningCLI verb in-process and return the LightningCLI object (raises on errors).
+
+    ``run=False`` parses and instantiates only (the verb is then ignored).
+    """
     if not argv or argv[0] not in VERBS:
         raise ConfigError(f"the first argument must be one of {', '.join(VERBS)}, got {argv[:1]}")
     from jsonargparse import lazy_instance
@@ -336,7 +339,8 @@ def run_cli(argv: list[str]) -> Any:
             return cli_class(
                 LOVMMModule,
                 subclass_mode_data=True,
-                args=args,
+                args=args if run else args[1:],
+                run=run,
                 seed_everything_default=0,
                 trainer_defaults={
                     "logger": lazy_instance(CSVLogger, save_dir="runs", name=run_name),
@@ -346,6 +350,16 @@ def run_cli(argv: list[str]) -> Any:
                 parser_kwargs={"exit_on_error": False},
                 auto_configure_optimizers=False,
             )
+
+
+def instantiate(configs: list[str], args: list[str] = ()) -> Any:
+    """Build the model, DataModule and Trainer of some config files (deep-merged) without running.
+
+    For notebooks and tests: ``cli = instantiate(["configs/tiny.yaml", "configs/ablations/3dof.yaml"])``
+    then ``cli.model``, ``cli.datamodule``, ``cli.trainer``.
+    """
+    argv = ["fit"] + [a for c in configs for a in ("--config", str(c))] + list(args)
+    return run_cli(argv, run=False)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -16,6 +16,7 @@ features, with a class attribute ``role`` (``"pick"``, ``"place"`` or ``"se3"``)
 from __future__ import annotations
 
 import math
+import warnings
 
 import torch
 import torch.nn.functional as F
@@ -53,7 +54,8 @@ def correlate_conv(query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
     lo = c // 2
     keypad = F.pad(key, (lo, c2 - 1 - lo, lo, c - 1 - lo))
     # oneDNN's conv for this shape is pathologically slow on CPU (SPEC §6); the native kernel is not
-    with torch.backends.mkldnn.flags(enabled=False):
+    with warnings.catch_warnings(), torch.backends.mkldnn.flags(enabled=False):
+        warnings.simplefilter("ignore")  # flags() warns about TF32 on Intel GPUs, irrelevant here
         out = F.conv2d(keypad.reshape(1, b * d, *keypad.shape[-2:]), query.reshape(b * k, d, c, c2), groups=b)
     return out.view(b, k, h, w)
 
@@ -66,8 +68,9 @@ def correlate_fft(query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
     keypad = F.pad(key, (lo, c2 - 1 - lo, lo, c - 1 - lo))  # (B, d, H+c-1, W+c-1)
     s = (_fft_size(keypad.shape[-2]), _fft_size(keypad.shape[-1]))
     dtype = key.dtype
-    kf = torch.fft.rfft2(keypad.float(), s=s)  # (B, d, F1, F2)
-    qf = torch.fft.rfft2(query.float(), s=s)  # (B, k, d, F1, F2)
+    work = torch.float64 if dtype == torch.float64 else torch.float32  # no half-precision FFTs
+    kf = torch.fft.rfft2(keypad.to(work), s=s)  # (B, d, F1, F2)
+    qf = torch.fft.rfft2(query.to(work), s=s)  # (B, k, d, F1, F2)
     prod = (kf.unsqueeze(1) * qf.conj()).sum(dim=2)  # (B, k, F1, F2)
     out = torch.fft.irfft2(prod, s=s)[..., :h, :w]
     return out.to(dtype)

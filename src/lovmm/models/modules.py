@@ -70,7 +70,12 @@ def angle_error(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return d.abs()
 
 
-def compare_state_dicts(own: Mapping[str, torch.Tensor], other: Mapping[str, torch.Tensor], source: str) -> None:
+def compare_state_dicts(
+    own: Mapping[str, torch.Tensor],
+    other: Mapping[str, torch.Tensor],
+    source: str,
+    hint: str = "use the config it was trained with (lovmm.models.load_agent rebuilds it from the checkpoint)",
+) -> None:
     """Raise one CheckpointMismatchError line naming the first difference of keys or shapes."""
     missing = [k for k in own if k not in other]
     unexpected = [k for k in other if k not in own]
@@ -86,8 +91,7 @@ def compare_state_dicts(own: Mapping[str, torch.Tensor], other: Mapping[str, tor
         k = shapes[0]
         parts.append(f"'{k}' is {tuple(other[k].shape)} there but {tuple(own[k].shape)} here")
     raise CheckpointMismatchError(
-        f"{source} is a checkpoint of another architecture: {'; '.join(parts)}; "
-        "use the config it was trained with (or lovmm.models.load_agent, which rebuilds it)"
+        f"{source} is a checkpoint of another architecture: {'; '.join(parts)}; {hint}"
     )
 
 
@@ -132,6 +136,9 @@ class _ManipulationModule(L.LightningModule):
     def configure_optimizers(self) -> torch.optim.Optimizer:
         params = [p for p in self.parameters() if p.requires_grad]
         return torch.optim.Adam(params, lr=self.lr)
+
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        checkpoint["lovmm_module"] = type(self).__name__  # which module rebuilds it (load_agent)
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         sd = checkpoint.get("state_dict")

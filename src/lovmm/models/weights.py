@@ -3,8 +3,9 @@ silent fallback.
 
 ``pretrained`` means, for every encoder that takes it:
 
-* ``"openai"`` (or another open_clip tag such as ``"yfcc15m"``): open_clip's own pretrained
-  mechanism, reading the Hugging Face cache offline (``HF_HUB_OFFLINE=1``); nothing is downloaded.
+* ``"openai"`` (or another open_clip tag such as ``"yfcc15m"``): the file open_clip's pretrained
+  config names, read from the local Hugging Face cache (``HF_HUB_CACHE`` / ``HF_HOME``) and never
+  downloaded (the lookup does not touch the network).
 * a path to a ``.safetensors`` or ``.pt``/``.pth``/``.bin`` state dict of the open_clip model
   (the whole CLIP model, or only its ``visual.*`` / text keys); ``.pt`` files are read with
   ``torch.load(weights_only=True)``.
@@ -43,22 +44,6 @@ def weights_from_checkpoint() -> Iterator[None]:
 
 class PretrainedWeightsError(RuntimeError):
     """Asked-for pretrained weights that are missing, unreadable or of the wrong model."""
-
-
-@contextmanager
-def _offline_hub() -> Iterator[None]:
-    """Make the Hugging Face hub read only its local cache while open_clip resolves weights."""
-    old = {k: os.environ.get(k) for k in ("HF_HUB_OFFLINE", "TRANSFORMERS_OFFLINE")}
-    os.environ["HF_HUB_OFFLINE"] = "1"
-    os.environ["TRANSFORMERS_OFFLINE"] = "1"
-    try:
-        yield
-    finally:
-        for k, v in old.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 def read_state_dict(path: str | os.PathLike) -> dict[str, torch.Tensor]:
@@ -159,20 +144,47 @@ def create_open_clip(model_name: str, pretrained: str | None, what: str, tower: 
             f"{what}: unknown pretrained '{pretrained}' for open_clip {model_name}; use one of "
             f"{', '.join(tags)}, a checkpoint path, or null for random initialisation"
         )
-    try:
-        with _offline_hub():
-            model = _quiet_create(open_clip, model_name, pretrained)
-    except Exception as exc:  # a missing cache entry surfaces as many different hub errors
-        cfg = open_clip.get_pretrained_cfg(model_name, pretrained)
-        where = (cfg.get("hf_hub") or cfg.get("url") or "?").rstrip("/")
+    cfg = open_clip.get_pretrained_cfg(model_name, pretrained)
+    repo = (cfg.get("hf_hub") or "").strip("/")
+    cached = find_cached_hf_file(repo) if repo else None
+    if cached is None:
+        where = f"Hugging Face repo {repo}" if repo else f"URL {cfg.get('url') or '?'}"
+        hub = _hf_hub_cache()
         raise PretrainedWeightsError(
-            f"{what}: open_clip {model_name} '{pretrained}' weights are not in the local cache "
-            f"(Hugging Face repo {where}; {type(exc).__name__}); put them in the HF cache "
-            f"(`huggingface-cli download {where}` on a machine with internet, then copy ~/.cache/huggingface), "
-            "give a checkpoint path in pretrained:, or set pretrained: null for random initialisation"
-        ) from None
-    log.info("%s: loaded open_clip %s '%s' weights from the local cache", what, model_name, pretrained)
+            f"{what}: open_clip {model_name} '{pretrained}' weights are not in the local cache {hub} "
+            f"({where}); put them there (`huggingface-cli download {repo or '...'}` on a machine with internet, "
+            "then copy the cache folder), give a checkpoint path in pretrained:, "
+            "or set pretrained: null for random initialisation"
+        )
+    model = _quiet_create(open_clip, model_name, None, quick_gelu=bool(cfg.get("quick_gelu", False)))
+    load_into(model, read_state_dict(cached), f"{what}: cached file {cached}", f"open_clip {model_name}")
+    log.info("%s: loaded open_clip %s '%s' weights from the local cache (%s)", what, model_name, pretrained, cached)
     return model
+
+
+# open_clip's file names in a Hugging Face repo, preferred first
+HF_WEIGHT_FILES = ("open_clip_model.safetensors", "open_clip_pytorch_model.bin")
+
+
+def _hf_hub_cache() -> Path:
+    """The Hugging Face hub cache folder, read from the environment at call time."""
+    if os.environ.get("HF_HUB_CACHE"):
+        return Path(os.environ["HF_HUB_CACHE"])
+    home = os.environ.get("HF_HOME") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "huggingface"
+    )
+    return Path(home) / "hub"
+
+
+def find_cached_hf_file(repo_id: str) -> Path | None:
+    """The locally cached open_clip weight file of ``repo_id`` (no network access), or None."""
+    from huggingface_hub import try_to_load_from_cache
+
+    for fname in HF_WEIGHT_FILES:
+        found = try_to_load_from_cache(repo_id, fname, cache_dir=str(_hf_hub_cache()))
+        if isinstance(found, str) and os.path.isfile(found):
+            return Path(found)
+    return None
 
 
 def _quiet_create(open_clip, model_name: str, pretrained: str | None, quick_gelu: bool = False) -> nn.Module:

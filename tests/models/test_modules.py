@@ -1,0 +1,196 @@
+"""LightningModules: batched training steps, act(), checkpoints and bad-input errors."""
+
+from __future__ import annotations
+
+import math
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+from torch.utils.data import DataLoader, Dataset
+
+from lovmm import geometry
+from lovmm.models import CheckpointMismatchError, LOVMMModule, PickModule, PlaceModule, SE3Module, load_agent
+from lovmm.registry import RegistryError
+from model_fixtures import TINY_IMAGE_ONLY, TINY_MODEL, TINY_SE3, TINY_SHAPE, TINY_STREAM, random_batch, random_observation
+
+
+def tiny_lovmm(**kw) -> LOVMMModule:
+    args = {"stream": TINY_STREAM, **TINY_MODEL, "se3": TINY_SE3, **kw}
+    return LOVMMModule(**args)
+
+
+@pytest.mark.parametrize("crop", ["feature", "input"])
+@pytest.mark.parametrize("se3", [TINY_SE3, None])
+def test_lovmm_training_step_batched(crop: str, se3) -> None:
+    model = tiny_lovmm(crop={"name": crop}, se3=se3)
+    batch = random_batch(3)
+    loss = model.training_step(batch, 0)
+    assert loss.ndim == 0 and torch.isfinite(loss)
+    loss.backward()
+    trained = [n for n, p in model.named_parameters() if p.requires_grad]
+    no_grad = [n for n, p in model.named_parameters() if p.requires_grad and p.grad is None]
+    assert trained and not no_grad, f"parameters without gradient: {no_grad[:5]}"
+
+
+def test_each_module_trains_its_head() -> None:
+    batch = random_batch(2)
+    for module in (
+        PickModule(TINY_STREAM, image_shape=TINY_SHAPE),
+        PlaceModule(TINY_STREAM, n_rotations=8, crop_size=16, image_shape=TINY_SHAPE),
+        SE3Module(TINY_STREAM, n_rotations=8, crop_size=16, se3=TINY_SE3, image_shape=TINY_SHAPE),
+    ):
+        loss = module.training_step(batch, 0)
+        loss.backward()
+        assert torch.isfinite(loss)
+        assert isinstance(module.configure_optimizers(), torch.optim.Adam)
+        assert module.configure_optimizers().param_groups[0]["lr"] == 1e-4
+
+
+def test_place_uses_pick_image_for_query_and_place_image_for_key() -> None:
+    model = tiny_lovmm().eval()
+    batch = random_batch(2)
+    lang = model.text(batch["lang"])
+    kw = dict(pick_px=batch["pick_px"], place_px=batch["place_px"], place_bin=torch.tensor([0, 3]))
+    with torch.no_grad():
+        base = model.place(batch["pick_img"], batch["place_img"], lang, **kw)["place_logits"]
+        # changing only the place image far from the pick changes the key features
+        other_place = batch["place_img"].clone()
+        other_place[:, :3] = 1 - other_place[:, :3]
+        new_key = model.place(batch["pick_img"], other_place, lang, **kw)["place_logits"]
+        # changing the pick image changes the query crop
+        other_pick = batch["pick_img"].clone()
+        other_pick[:, :3] = 1 - other_pick[:, :3]
+        new_query = model.place(other_pick, batch["place_img"], lang, **kw)["place_logits"]
+    assert not torch.allclose(base, new_key)
+    assert not torch.allclose(base, new_query)
+    # and a batch of differing pick/place images trains
+    model.train()
+    model.training_step(batch, 0).backward()
+
+
+def test_language_changes_the_prediction() -> None:
+    model = tiny_lovmm().eval()
+    img = random_batch(1)["pick_img"]
+    with torch.no_grad():
+        a = model.predict_batch(img, img, ["pack the red block"])["pick_logits"]
+        b = model.predict_batch(img, img, ["stack the green cups"])["pick_logits"]
+    assert not torch.allclose(a, b)
+
+
+@pytest.mark.parametrize("se3", [TINY_SE3, None])
+@pytest.mark.parametrize("cross_workspace", [False, True])
+def test_act_returns_poses_in_range(se3, cross_workspace: bool) -> None:
+    model = tiny_lovmm(se3=se3)
+    pick_obs = random_observation(seed=1)
+    place_obs = random_observation(seed=2) if cross_workspace else None
+    out = model.act(pick_obs, place_obs, "put the red block in the blue bowl")
+    place_ref = place_obs or pick_obs
+    k, (h, w) = TINY_MODEL["n_rotations"], TINY_SHAPE
+    for key, obs in (("pick", pick_obs), ("place", place_ref)):
+        pose = out[f"{key}_pose"]
+        assert pose.shape == (7,) and np.isfinite(pose).all()
+        b = obs.bounds
+        assert b[0, 0] <= pose[0] <= b[0, 1] and b[1, 0] <= pose[1] <= b[1, 1] and b[2, 0] <= pose[2] <= b[2, 1]
+        assert abs(np.linalg.norm(pose[3:]) - 1) < 1e-6
+        r, c = out[f"{key}_px"]
+        assert 0 <= r < h and 0 <= c < w
+        assert geometry.xyz_to_pixel(pose[:3], b) == (r, c)
+    assert 0 <= out["place_rot"] < k
+    rpy = geometry.euler_from_quat(out["place_pose"][3:])
+    assert abs(geometry.wrap_angle(rpy[2] - geometry.bin_to_yaw(out["place_rot"], k))) < 1e-6
+    assert out["pick_heatmap"].shape == (h, w) and out["pick_heatmap"].dtype == np.float32
+    assert out["place_heatmap"].shape == (k, h, w) and out["place_heatmap"].dtype == np.float32
+    assert abs(out["pick_heatmap"].sum() - 1) < 1e-3 and abs(out["place_heatmap"].sum() - 1) < 1e-3
+    # the argmax of the returned maps is the returned action
+    assert np.unravel_index(out["pick_heatmap"].argmax(), (h, w)) == out["pick_px"]
+    assert np.unravel_index(out["place_heatmap"].argmax(), (k, h, w)) == (out["place_rot"], *out["place_px"])
+    if se3 is None:
+        assert out["roll"] == 0.0 and out["pitch"] == 0.0
+        assert math.isclose(out["z"], float(place_ref.height[out["place_px"]]), abs_tol=1e-6)
+    assert model.training  # act() restores the mode
+
+
+def test_act_rejects_wrong_image_size() -> None:
+    model = tiny_lovmm()
+    with pytest.raises(ValueError, match="expects"):
+        model.act(random_observation(shape=(32, 32)), None, "x")
+
+
+def test_training_rejects_wrong_image_size_with_one_line() -> None:
+    model = tiny_lovmm()
+    with pytest.raises(ValueError) as exc:
+        model.training_step(random_batch(1, shape=(32, 16)), 0)
+    assert "image_shape" in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_unknown_plugin_and_stream_key_fail_clearly() -> None:
+    with pytest.raises(RegistryError, match="known encoders"):
+        tiny_lovmm(stream={**TINY_STREAM, "spatial": {"name": "no-such-net"}})
+    with pytest.raises(ValueError, match="unknown key"):
+        tiny_lovmm(stream={**TINY_STREAM, "spatail": {"name": "transporter-resnet"}})
+    with pytest.raises(RegistryError, match="unknown argument"):
+        tiny_lovmm(stream={**TINY_STREAM, "semantic": {"name": "small-semantic", "widht": 3}})
+
+
+class _Samples(Dataset):
+    def __init__(self, n: int) -> None:
+        self.batch = random_batch(n)
+
+    def __len__(self) -> int:
+        return len(self.batch["lang"])
+
+    def __getitem__(self, i: int) -> dict:
+        return {k: v[i] for k, v in self.batch.items()}
+
+
+def _fit_and_save(model: L.LightningModule, path) -> None:
+    loader = DataLoader(_Samples(4), batch_size=2)
+    trainer = L.Trainer(
+        max_steps=1, limit_val_batches=1, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+        enable_model_summary=False, accelerator="cpu", devices=1,
+    )
+    trainer.fit(model, loader, loader)
+    trainer.save_checkpoint(path)
+
+
+def test_lightning_checkpoint_roundtrip_with_load_agent(tmp_path) -> None:
+    model = tiny_lovmm()
+    ckpt = tmp_path / "agent.ckpt"
+    _fit_and_save(model, ckpt)
+    agent = load_agent(ckpt)
+    assert isinstance(agent, LOVMMModule) and not agent.training
+    obs = random_observation(seed=3)
+    a, b = model.act(obs, None, "stack the cups"), agent.act(obs, None, "stack the cups")
+    assert a["pick_px"] == b["pick_px"] and a["place_px"] == b["place_px"] and a["place_rot"] == b["place_rot"]
+    assert np.allclose(a["place_heatmap"], b["place_heatmap"], atol=1e-6)
+
+
+def test_checkpoint_of_another_architecture_fails_with_one_line(tmp_path) -> None:
+    ckpt = tmp_path / "agent.ckpt"
+    _fit_and_save(tiny_lovmm(), ckpt)
+    other = tiny_lovmm(stream=TINY_IMAGE_ONLY, se3=None)
+    with pytest.raises(CheckpointMismatchError) as exc:
+        other.on_load_checkpoint(torch.load(ckpt, weights_only=True))
+    msg = str(exc.value)
+    assert "another architecture" in msg and "\n" not in msg and "'" in msg
+    # through Lightning's own resume path the same error surfaces
+    trainer = L.Trainer(max_steps=2, logger=False, enable_checkpointing=False, enable_progress_bar=False,
+                        enable_model_summary=False, accelerator="cpu", devices=1)
+    with pytest.raises(CheckpointMismatchError):
+        trainer.fit(other, DataLoader(_Samples(2), batch_size=2), ckpt_path=str(ckpt))
+    # a PickModule checkpoint is not an agent
+    pick_ckpt = tmp_path / "pick.ckpt"
+    _fit_and_save(PickModule(TINY_STREAM, image_shape=TINY_SHAPE), pick_ckpt)
+    with pytest.raises(CheckpointMismatchError, match="not a LOVMMModule checkpoint") as exc:
+        load_agent(pick_ckpt)
+    assert "\n" not in str(exc.value)
+    # a tampered checkpoint: hyper-parameters of one architecture, weights of another
+    sd = torch.load(ckpt, weights_only=True)
+    sd["hyper_parameters"]["feature_dim"] = 5
+    torch.save(sd, tmp_path / "tampered.ckpt")
+    with pytest.raises(CheckpointMismatchError, match="transport.project_query"):
+        load_agent(tmp_path / "tampered.ckpt")
+    with pytest.raises(FileNotFoundError):
+        load_agent(tmp_path / "missing.ckpt")
