@@ -19,6 +19,7 @@ To add a home: subclass ``HouseholdScene``, implement ``furnish``, register it i
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,7 +35,7 @@ DOOR_WIDTH = 1.3
 STAND_OFFSET = 0.55
 # A standing pose observes a workspace when every corner of the region lies within this
 # horizontal distance of the base and the region centre lies within VIEW_HALF_ANGLE of its heading.
-OBSERVE_REACH = 1.25
+OBSERVE_REACH = 1.5
 VIEW_HALF_ANGLE = math.radians(50.0)
 
 # Categories the map treats as traversable ground rather than obstacles.
@@ -233,6 +234,27 @@ class SceneBuilder:
             p.GEOM_CYLINDER, radius=radius, length=height, rgbaColor=rgba, physicsClientId=self.client
         )
         body = p.createMultiBody(0, col, vis, basePosition=center, physicsClientId=self.client)
+        self.categories[body] = category
+        if obstacle:
+            self.obstacles.add(body)
+        return body
+
+    def urdf(
+        self,
+        category: str,
+        path: str,
+        position: tuple[float, float, float],
+        yaw: float = 0.0,
+        scale: float = 1.0,
+        obstacle: bool = True,
+    ) -> int:
+        """A static copy of a ``pybullet_data`` model (relative ``path``), e.g. a decoration or distractor."""
+        import pybullet_data
+
+        body = p.loadURDF(
+            os.path.join(pybullet_data.getDataPath(), path), position, _quat_yaw(yaw), useFixedBase=True,
+            globalScaling=scale, physicsClientId=self.client,
+        )
         self.categories[body] = category
         if obstacle:
             self.obstacles.add(body)

@@ -183,7 +183,7 @@ def plant(b: SceneBuilder, xy: tuple[float, float], height: float = 0.9) -> list
 
 def sink(b: SceneBuilder, origin: tuple[float, float], yaw: float) -> list[int]:
     """A bathroom vanity with a basin (a recessed top)."""
-    ids = cabinet(b, "bathroom sink", origin, yaw, (0.9, 0.5, 0.82), WHITE, drawers=0)
-    ids.append(b.local_box("bathroom sink", origin, yaw, (0, 0, 0.85), (0.3, 0.18, 0.03), (0.8, 0.85, 0.9, 1.0)))
+    ids = cabinet(b, "sink", origin, yaw, (0.9, 0.5, 0.82), WHITE, drawers=0)
+    ids.append(b.local_box("sink", origin, yaw, (0, 0, 0.85), (0.3, 0.18, 0.03), (0.8, 0.85, 0.9, 1.0)))
     ids.append(b.local_box("mirror", origin, yaw, (0, 0.22, 1.5), (0.4, 0.02, 0.35), (0.75, 0.85, 0.95, 1.0)))
     return ids

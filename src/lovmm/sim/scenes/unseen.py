@@ -1,8 +1,9 @@
 """The unseen scenes: guest room, laundry room + bathroom, office room, living room B,
 bedroom B, kitchen + living room C.
 
-Unseen scenes have textured or uneven workspaces (patchwork quilts, tiles, planks) and
-clutter (pillows, books, lamps, plants) beside the observed regions (paper appendix).
+Unseen scenes have textured or uneven workspaces (patchwork quilts, tiles, planks), clutter
+(pillows, books, lamps, plants) and distractor objects (``pybullet_data`` mugs, ducks, teddies)
+beside the observed regions (paper appendix).
 """
 
 from __future__ import annotations
@@ -32,6 +33,9 @@ class GuestRoom(HouseholdScene):
                 size=(1.3, 0.7), clutter=True)
         f.cabinet(b, "wardrobe", (3.9, 3.69), 0.0, (1.0, 0.6, 2.0), f.WOOD)
         f.plant(b, (0.35, 3.6))
+        # distractors outside the observed regions: a mug at the back of the table, a teddy on the bed
+        b.urdf("mug", "objects/mug.urdf", (4.43, 1.2, 0.72), HALF_PI)
+        b.urdf("teddy bear", "teddy_vhacd.urdf", (2.45, 3.55, 0.52), -0.4, scale=2.0)
 
 
 @SCENES.register("laundry-bathroom")
@@ -54,6 +58,8 @@ class LaundryBathroom(HouseholdScene):
         front = workspace_phrase("bathroom sink")
         f.floor_area(b, front, front, "bathroom", (5.28, 2.2), -HALF_PI, (0.35, 0.55, 0.6, 1.0), style="textured",
                      size=(1.2, 0.7))
+        b.urdf("toy duck", "duck_vhacd.urdf", (1.15, 3.19, 0.85), 0.5, scale=2.0)
+        b.urdf("mug", "objects/mug.urdf", (5.83, 2.75, 0.82), 0.0)
 
 
 @SCENES.register("office-room")
@@ -74,6 +80,8 @@ class OfficeRoom(HouseholdScene):
                      size=(1.1, 0.6))
         f.cabinet(b, "bookshelf", (4.28, 2.1), -HALF_PI, (1.0, 0.4, 1.8), f.LIGHT_WOOD, drawers=3)
         f.plant(b, (0.35, 0.35))
+        b.urdf("mug", "objects/mug.urdf", (0.95, 3.88, 0.75), 0.3)
+        b.urdf("toy duck", "duck_vhacd.urdf", (4.28, 2.1, 1.8), 2.0, scale=2.0)
 
 
 @SCENES.register("living-room-b")
@@ -94,6 +102,8 @@ class LivingRoomB(HouseholdScene):
         f.plant(b, (4.72, 1.6))
         f.armchair(b, "armchair", (0.43, 1.5), HALF_PI, (0.5, 0.4, 0.3, 1.0))
         f.cabinet(b, "tv stand", (2.2, 0.23), math.pi, (1.4, 0.45, 0.5), f.DARK)
+        b.urdf("toy duck", "duck_vhacd.urdf", (2.7, 0.23, 0.5), 1.0, scale=2.0)
+        b.urdf("teddy bear", "teddy_vhacd.urdf", (0.45, 1.1, 0.45), 0.8, scale=2.0)
 
 
 @SCENES.register("bedroom-b")
@@ -108,11 +118,13 @@ class BedroomB(HouseholdScene):
         ground = workspace_phrase("bedroom floor")
         f.floor_area(b, ground, ground, "bedroom", (1.6, 2.3), 0.0, (0.55, 0.42, 0.3, 1.0), style="textured",
                      size=(1.4, 0.8))
-        f.cabinet(b, "drawer dresser", (4.74, 2.6), -HALF_PI, (1.2, 0.5, 0.9), f.LIGHT_WOOD, drawers=4)
+        f.cabinet(b, "dresser", (4.74, 2.6), -HALF_PI, (1.2, 0.5, 0.9), f.LIGHT_WOOD, drawers=4)
         beside = workspace_phrase("drawer dresser")
         f.floor_area(b, beside, beside, "bedroom", (4.7, 1.3), -HALF_PI, (0.5, 0.45, 0.4, 1.0), style="textured",
                      size=(1.1, 0.6))
         f.plant(b, (0.35, 0.35))
+        b.urdf("teddy bear", "teddy_vhacd.urdf", (2.3, 4.0, 0.52), 0.0, scale=2.0)
+        b.urdf("toy duck", "duck_vhacd.urdf", (4.74, 2.9, 0.9), -1.0, scale=2.0)
 
 
 @SCENES.register("kitchen-living-room-c")
@@ -134,3 +146,5 @@ class KitchenLivingRoomC(HouseholdScene):
                 size=(1.4, 0.75), height=0.5, clutter=True)
         f.sofa(b, "sofa", (5.5, 0.46), math.pi, (0.4, 0.3, 0.25, 1.0))
         f.plant(b, (7.7, 3.6))
+        b.urdf("mug", "objects/mug.urdf", (2.2, 3.69, 0.9), 0.0)
+        b.urdf("teddy bear", "teddy_vhacd.urdf", (5.9, 0.5, 0.42), 3.0, scale=2.0)
