@@ -69,6 +69,7 @@ TRICKY: list[tuple[str, str]] = [
     ("what is the weather like in the kitchen", "no manipulation verb"),
     ("paint the red blocks on the bedroom sofa", "no manipulation verb"),
     ("?!.,;", "no words"),
+    ("pack the mug\x00 on the bedroom sofa into the brown box", "control characters"),
     ("the red blocks on the bedroom sofa, pack them", "could not understand"),
     (
         "Organize the supplement bottles: move them from the bed to the brown wood box on the table",

@@ -211,7 +211,12 @@ def check_instruction(text: object, max_chars: int = MAX_CHARS, ascii_only: bool
         )
     text = unicodedata.normalize("NFKC", text)
     text = "".join(_PUNCT_MAP.get(ch, ch) for ch in text)
-    foreign = [ch for ch in text if (ascii_only and ord(ch) > 127) or (ord(ch) < 32 and ch not in "\t\n\r")]
+    control = [ch for ch in text if (ord(ch) < 32 and ch not in "\t\n\r") or ord(ch) == 127]
+    if control:
+        raise InstructionError(
+            f"instruction contains control characters ({''.join(dict.fromkeys(control))!r})"
+        )
+    foreign = [ch for ch in text if ascii_only and ord(ch) > 127]
     if foreign:
         sample = "".join(dict.fromkeys(foreign))[:8]
         raise InstructionError(
