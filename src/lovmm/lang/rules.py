@@ -275,15 +275,14 @@ class _Clause:
         k = j
         while k < len(toks) and toks[k] in vocab.FURNITURE_ADJECTIVES:
             k += 1
+        has_adjectives = k > j
         room = _match(toks, k, _ROOM_WORDS)
         if room:
             k += len(room)
         furniture = _match(toks, k, _FURNITURE_WORDS)
         if furniture:
             k += len(furniture)
-        if room is None and furniture is None:
-            return None
-        if k > j and furniture is None and k != j + len(room or ()):  # adjectives without furniture
+        if furniture is None and (room is None or has_adjectives):  # "the far bedroom" is no workspace
             return None
         prep_s = " ".join(prep)
         room_s = " ".join(room) if room else None
@@ -327,10 +326,8 @@ class _Clause:
                 and m.start == prev.end
             ):
                 prev.room, m.absorbed = m.room, True
-        # "... in the guest room" ending (or "in the office room, ..." opening) the sentence
-        # qualifies every furniture mention that has no room yet
+        # "in the bedroom on the sofa": a room right before a piece of furniture it can hold
         for prev, m in itertools.pairwise(mentions):
-            # "in the bedroom on the sofa": a room right before a piece of furniture it can hold
             if (
                 prev.furniture is None
                 and not prev.absorbed
@@ -341,6 +338,8 @@ class _Clause:
                 and _room_fits(prev.room, m.furniture)
             ):
                 m.room, prev.absorbed = prev.room, True
+        # "... in the guest room" ending (or "in the office room, ..." opening) the sentence
+        # qualifies every furniture mention that has no room yet
         for m in mentions:
             if m.furniture is not None or m.absorbed:
                 continue
