@@ -169,10 +169,11 @@ def make_demos(task: str, split: str, n: int, out: str | os.PathLike, workers: i
     """Generate (or complete) ``n`` successful demos; returns the index written."""
     from tqdm import tqdm
 
-    from lovmm.registry import TASKS
+    from lovmm.sim.env import tabletop_task_names
 
-    if task not in TASKS:
-        raise DemoError(f"unknown task '{task}'; known tasks: {', '.join(TASKS.names())}")
+    known = tabletop_task_names()
+    if task not in known:
+        raise DemoError(f"unknown task '{task}'; known tasks: {', '.join(known)}")
     if split not in SPLITS:
         raise DemoError(f"unknown split '{split}'; choose one of {', '.join(SPLITS)}")
     if n < 0 or workers < 1:

@@ -51,9 +51,24 @@ class StepResult:
     done: bool
 
 
+def tabletop_task_names() -> list[str]:
+    """Registered tabletop tasks (``Task`` subclasses; the household OVMM tasks are not)."""
+    return [n for n, obj in TASKS.items() if isinstance(obj, type) and issubclass(obj, Task)]
+
+
 def task_class(name: str) -> type[Task]:
-    """The registered task class of ``name`` (an unknown name raises one line listing the tasks)."""
-    return TASKS.get(name)
+    """The registered tabletop task class of ``name``; anything else raises one line listing them."""
+    obj = TASKS.get(name)
+    if not (isinstance(obj, type) and issubclass(obj, Task)):
+        raise TaskNameError(
+            f"task '{name}' is not a tabletop task (it needs a household scene); "
+            f"tabletop tasks: {', '.join(tabletop_task_names())}"
+        )
+    return obj
+
+
+class TaskNameError(ValueError):
+    """A task name that is not a registered tabletop task."""
 
 
 def episode_rng(task: str, split: str, seed: int) -> np.random.Generator:

@@ -3,7 +3,9 @@
 Determinism: a fresh client per episode, a fixed time step, no wall-clock anywhere and the
 same sequence of calls for the same seed, so the same task, split and seed give the same
 bytes. Rendering uses PyBullet's built-in TinyRenderer; ``LOVMM_RENDERER=egl`` (or ``renderer="egl"``)
-switches to the EGL plugin (OpenGL, GPU when present), which pays a context per world.
+switches to the EGL plugin (OpenGL, GPU when present), which pays a context per world. (With
+Mesa's EGL, import torch *before* the first EGL world: importing it afterwards crashes in Mesa.
+The task registry's plugin loading does that import first in normal use.)
 
 A workspace observation is one orthographic top-down render whose pixels are exactly the
 heightmap cells (320 x 160 at 3.125 mm): the depth buffer of an orthographic camera is linear,
@@ -24,6 +26,7 @@ import pybullet as p
 from lovmm import geometry
 from lovmm.data.episode import Observation
 from lovmm.sim import poses
+from lovmm.sim._stdio import quiet_stdio as _quiet_stdout
 from lovmm.sim.workspace import Workspace
 
 TIME_STEP = 1.0 / 240.0
@@ -51,29 +54,6 @@ class SimObject:
     bottom: float = 0.0  # distance from the body origin down to its lowest point, at rest (m)
     inner: np.ndarray | None = None  # containers: interior half-extents (x, y) or (r, r), and wall height
     attrs: dict = field(default_factory=dict)
-
-
-@contextlib.contextmanager
-def _quiet_stdout() -> Iterator[None]:
-    """Silence C-level stdout and stderr (the EGL plugin prints its GL vendor and device there)."""
-    fds = []
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            stream.flush()
-            fds.append(stream.fileno())
-        except (AttributeError, ValueError, OSError):
-            pass
-    saved = [os.dup(fd) for fd in fds]
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        for fd in fds:
-            os.dup2(devnull, fd)
-        yield
-    finally:
-        for fd, s in zip(fds, saved):
-            os.dup2(s, fd)
-            os.close(s)
-        os.close(devnull)
 
 
 class World:
