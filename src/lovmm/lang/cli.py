@@ -18,6 +18,13 @@ import sys
 from typing import Any, NoReturn
 
 PROG = "lovmm parse"
+_EXAMPLES = """examples:
+  lovmm parse "pack the mug on the bedroom sofa into the brown box on the bedroom chair" --json
+  echo "toss the food boxes on the office room desk to the grey trash bin in the corner" | lovmm parse -
+  LOVMM_LLM_BASE_URL=http://localhost:11434/v1 LOVMM_LLM_MODEL=llama3.1:8b \\
+      lovmm parse "take the red towel from the pantry basket ..." --parser openai --fallback rules
+
+exit status: 0 parsed, 1 the instruction cannot be parsed (one line on stderr says why), 2 bad options"""
 
 
 class _UsageError(Exception):
@@ -32,7 +39,10 @@ class _Parser(argparse.ArgumentParser):
 def build_argparser() -> argparse.ArgumentParser:
     """The argument parser of ``lovmm parse``."""
     ap = _Parser(
-        prog=PROG, description="Parse an instruction into ordered (workspace, manipulation) subtasks."
+        prog=PROG,
+        description="Parse an instruction into ordered (workspace, manipulation) subtasks.",
+        epilog=_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     ap.add_argument(
         "instruction", nargs="+", help="the instruction (quoted, or as several words); '-' reads stdin"
