@@ -91,3 +91,13 @@ def test_clip_dense_loads_a_checkpoint_path(tmp_path):
     for key, value in loaded.model.state_dict().items():  # the text tower came along too
         assert np.array_equal(value.numpy(), src_state[key].numpy()), key
     assert loaded.embed_text(["sofa"]).shape == (1, loaded.dim)
+
+
+def test_semantic_with_another_text_encoder():
+    from lovmm.mapping.embedders import EmbedderError
+
+    emb = MAP_EMBEDDERS.build({"name": "semantic", "text_encoder": "hashed-bow"})
+    emb.prepare({0: "sofa"})
+    assert emb.codebook.shape == (2, 64) and emb.spec()["text_encoder"] == "hashed-bow"
+    with pytest.raises(EmbedderError, match="0-d"):
+        MAP_EMBEDDERS.build({"name": "semantic", "text_encoder": "none"}).prepare({0: "sofa"})

@@ -84,10 +84,16 @@ class MapBuilder:
         if not len(cells):
             return 0
         # geometry layers
-        np.add.at(self.floor_hits, cells[z < self.obstacle_min_z], 1)
-        np.add.at(self.obstacle_hits, cells[(z >= self.obstacle_min_z) & (z <= self.robot_height)], 1)
-        order = np.lexsort((z, cells))
-        last = np.r_[cells[order][1:] != cells[order][:-1], True]
+        n = self.count.size
+        self.floor_hits += np.bincount(cells[z < self.obstacle_min_z], minlength=n).astype(np.int32)
+        self.obstacle_hits += np.bincount(
+            cells[(z >= self.obstacle_min_z) & (z <= self.robot_height)], minlength=n
+        ).astype(np.int32)
+        # the highest point of each cell: sort by cell, then height (one argsort of cell + height rank)
+        zr = (z - z.min()) / (np.ptp(z) + 1e-9) * 0.999
+        order = np.argsort(cells + zr)
+        sc = cells[order]
+        last = np.r_[sc[1:] != sc[:-1], True]
         top = order[last]
         higher = z[top] > self.top_z[cells[top]]
         upd = top[higher]
@@ -109,10 +115,8 @@ class MapBuilder:
         elif codebook is not self.codebook and not np.array_equal(codebook, self.codebook):
             raise MapBuildError("the embedder changed its codebook between frames; prepare() once per map")
         k = self.hist.shape[1]
-        keys, n = np.unique(cells * k + codes, return_counts=True)
-        self.hist.reshape(-1)[keys] += n.astype(np.int32)
-        uc, nc = np.unique(cells, return_counts=True)
-        self.count[uc] += nc
+        self.hist += np.bincount(cells * k + codes, minlength=self.hist.size).astype(np.int32).reshape(self.hist.shape)
+        self.count += np.bincount(cells, minlength=self.count.size)
 
     def _add_dense(self, cells: np.ndarray, flat: np.ndarray, dense: np.ndarray, shape: tuple[int, int]) -> None:
         h, w = shape

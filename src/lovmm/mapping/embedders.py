@@ -107,6 +107,11 @@ class SemanticEmbedder(PixelEmbedder):
         index = {n: i for i, n in enumerate(names)}
         self.codebook = encode_texts(names, self.text_encoder)
         self.dim = int(self.codebook.shape[1])
+        if self.dim == 0:
+            raise EmbedderError(
+                f"semantic embedder: text encoder '{self.text_encoder}' gives 0-d embeddings; "
+                "use a language encoder such as 'minilm' or 'clip-text'"
+            )
         body = sorted((int(k), index[v]) for k, v in categories.items() if not isinstance(k, tuple))
         link = sorted((int(k[0]) + ((int(k[1]) + 1) << 24), index[v]) for k, v in categories.items() if isinstance(k, tuple))
         self._body_keys = np.array([k for k, _ in body], dtype=np.int64)

@@ -72,9 +72,30 @@ def _registry_encoder(name: str) -> Callable[[list[str]], np.ndarray] | None:
     return encode
 
 
+_CACHE: dict[tuple[str, str], np.ndarray] = {}
+_CACHE_SIZE = 4096
+
+
 def encode_texts(texts: Sequence[str], encoder: str = DEFAULT_TEXT_ENCODER) -> np.ndarray:
-    """(len(texts), d) L2-normalised float32 embeddings of ``texts`` with text encoder ``encoder``."""
+    """(len(texts), d) L2-normalised float32 embeddings of ``texts`` with text encoder ``encoder``.
+
+    Embeddings are cached per (encoder, text): a map's category names are embedded once per
+    process, not once per query.
+    """
     texts = [str(t) for t in texts]
+    todo = list(dict.fromkeys(t for t in texts if (encoder, t) not in _CACHE))
+    if todo:
+        new = _encode(todo, encoder)
+        if len(_CACHE) + len(todo) > _CACHE_SIZE:
+            _CACHE.clear()
+        for t, e in zip(todo, new):
+            _CACHE[(encoder, t)] = e
+    if not texts:
+        return np.zeros((0, 0), dtype=np.float32)
+    return np.stack([_CACHE[(encoder, t)] for t in texts]).astype(np.float32)
+
+
+def _encode(texts: list[str], encoder: str) -> np.ndarray:
     fn = _registry_encoder(encoder)
     if fn is None:
         if encoder != "minilm":
