@@ -1014,3 +1014,60 @@ def decorate_surface(
         physicsClientId=world.cid,
     )
     return p.createMultiBody(0.0, -1, vis, pose[:3].tolist(), pose[3:].tolist(), physicsClientId=world.cid)
+
+
+def footprint_in_container(
+    world: World, container: SimObject, obj: SimObject, inflate: float = 0.0
+) -> np.ndarray:
+    """Corners (4, 2) of ``obj``'s footprint in ``container``'s floor frame (objects rest flat on the floor)."""
+    from lovmm import geometry
+    from lovmm.sim import poses
+
+    local = poses.multiply(poses.invert(world.pose(container.body)), world.pose(obj.body))
+    yaw = float(geometry.euler_from_quat(local[3:])[2])
+    return _rect_corners(
+        float(local[0]), float(local[1]), yaw, obj.size[0] / 2 + inflate, obj.size[1] / 2 + inflate
+    )
+
+
+def free_slot_in_container(
+    world: World,
+    container: SimObject,
+    half_xy: tuple[float, float],
+    yaws: list[float],
+    occupants: list[SimObject],
+    clearance: float = 0.008,
+    step: float = 0.01,
+) -> tuple[float, float, float] | None:
+    """A free (x, y, yaw) on a container's floor for a footprint of ``half_xy``, or None.
+
+    Yaws are tried in order; for the first yaw with any free position, the position whose
+    centre lies lowest in the world wins (in a tilted container that is the downhill corner,
+    so what is placed there barely slides). A round container offers its inscribed square.
+    """
+    from lovmm.sim import poses
+
+    ix, iy = float(container.inner[0]), float(container.inner[1])
+    if container.attrs.get("round"):
+        ix = iy = ix / math.sqrt(2)
+    taken = [footprint_in_container(world, container, o, clearance / 2) for o in occupants]
+    cpose = world.pose(container.body)
+    hx, hy = half_xy
+    for yaw in yaws:
+        ex = abs(hx * math.cos(yaw)) + abs(hy * math.sin(yaw)) + clearance / 2
+        ey = abs(hx * math.sin(yaw)) + abs(hy * math.cos(yaw)) + clearance / 2
+        if ex > ix or ey > iy:
+            continue
+        best: tuple[float, float, float] | None = None
+        best_z = math.inf
+        for x in np.arange(-ix + ex, ix - ex + 1e-9, step):
+            for y in np.arange(-iy + ey, iy - ey + 1e-9, step):
+                rect = _rect_corners(float(x), float(y), yaw, hx + clearance / 2, hy + clearance / 2)
+                if any(rects_overlap(rect, t) for t in taken):
+                    continue
+                z = float(poses.multiply(cpose, poses.make_pose([x, y, 0.0]))[2])
+                if z < best_z - 1e-6:
+                    best, best_z = (float(x), float(y), float(yaw)), z
+        if best is not None:
+            return best
+    return None

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from lovmm import geometry
 from lovmm.registry import TASKS
 from lovmm.sim import objects, poses
 from lovmm.sim import unseen_objects as uo
@@ -108,9 +109,11 @@ class BasketTablePutTowels(Task):
         if i is None:
             return None
         towel, plate = self.pairs[i]
-        target = poses.multiply(
-            self.world.pose(plate.body), poses.make_pose([0, 0, towel.bottom + PLACE_CLEARANCE])
-        )
+        # Keep the towel's heading from the pick frame: the tool then has exactly the plate's
+        # roll and pitch (within the tilt range), and a round plate does not care about yaw.
+        heading = float(geometry.euler_from_quat(self.pick_ws.to_local(self.world.pose(towel.body))[3:])[2])
+        local = poses.make_pose([0, 0, towel.bottom + PLACE_CLEARANCE], poses.yaw_quat(heading))
+        target = poses.multiply(self.world.pose(plate.body), local)
         return towel.body, target
 
     def tsr(self) -> float:

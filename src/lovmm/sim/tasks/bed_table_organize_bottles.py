@@ -21,6 +21,7 @@ from typing import ClassVar
 import numpy as np
 import pybullet as p
 
+from lovmm import geometry
 from lovmm.registry import TASKS
 from lovmm.sim import objects, poses
 from lovmm.sim import unseen_objects as uo
@@ -121,10 +122,10 @@ class ContainerPackingTask(Task):
         """World target pose of ``obj`` in its slot of ``container``."""
         x, y, yaw, _ = slot
         cpose = self.world.pose(container.body)
+        if not self.is_level(container):
+            return self.tilted_slot_pose(obj, container, (x, y, yaw))
         local = poses.make_pose([x, y, obj.bottom + PLACE_CLEARANCE], poses.yaw_quat(yaw))
         target = poses.multiply(cpose, local)
-        if not self.is_level(container):
-            return target
         # Level container: rest on whatever is under the slot (the floor or a lower layer).
         hx, hy = float(obj.size[0] / 2) * 0.8, float(obj.size[1] / 2) * 0.8
         probes = [
@@ -140,6 +141,28 @@ class ContainerPackingTask(Task):
                 top = max(top, float(hit[3][2]))
         target[2] = top + obj.bottom + PLACE_CLEARANCE
         return target
+
+    def tilted_slot_pose(
+        self, obj: SimObject, container: SimObject, fallback: tuple[float, float, float]
+    ) -> np.ndarray:
+        """Target pose in a tilted container: the lowest free spot, keeping the object's heading if it fits.
+
+        What is already inside has slid downhill, away from its packing slot, so the slot is
+        chosen against where things are now. Keeping the object's yaw (relative to the pick
+        frame) makes the tool's roll and pitch those of the container, within the tilt range.
+        """
+        current = float(geometry.euler_from_quat(self.pick_ws.to_local(self.world.pose(obj.body))[3:])[2])
+        occupants = [
+            o
+            for o in self.world.objects.values()
+            if o.graspable and o.body != obj.body and uo.object_in_container(self.world, o, container)
+        ]
+        yaws = [current + k * math.pi / 2 for k in range(4)] + [fallback[2]]
+        half = (float(obj.size[0] / 2), float(obj.size[1] / 2))
+        spot = uo.free_slot_in_container(self.world, container, half, yaws, occupants) or fallback
+        x, y, yaw = spot
+        local = poses.make_pose([x, y, obj.bottom + PLACE_CLEARANCE], poses.yaw_quat(yaw))
+        return poses.multiply(self.world.pose(container.body), local)
 
     def plan(self) -> tuple[int, np.ndarray] | None:
         for obj, container, slot in zip(self.targets, self.target_container, self.slots):
