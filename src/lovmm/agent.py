@@ -121,8 +121,13 @@ class OvmmAgent:
             return dict(self.model.act(pick_obs, place_obs, lang))
 
     # -- the loop -------------------------------------------------------------------------
-    def run(self, env: Any, instruction: str | None = None, max_steps: int | None = None) -> AgentEpisode:
-        """Execute ``instruction`` (default: the env's own) in the reset ``env``."""
+    def run(self, env: Any, instruction: str | None = None, max_steps: int | None = None,
+            grid: Any = None) -> AgentEpisode:
+        """Execute ``instruction`` (default: the env's own) in the reset ``env``.
+
+        ``grid`` is a map of the scene built earlier (``lovmm map build``, or ``build_map``);
+        without one the map is built now from the scene as it is (task objects included).
+        """
         instruction = instruction if instruction is not None else env.instruction
         subtasks = self.parse(instruction)
         names = list(env.layout.workspaces)
@@ -135,7 +140,13 @@ class OvmmAgent:
         episode = AgentEpisode(instruction, subtasks, env.tsr)
         for i, sub in enumerate(subtasks, 1):
             self.log(f"subtask {i}/{len(subtasks)}: go to the '{sub.workspace}', then '{sub.manipulation}' ({sub.role})")
-        if self.nav == "map":
+        if self.nav == "map" and grid is not None:
+            scene = grid.meta.get("scene")
+            if scene and scene != env.layout.name:
+                raise RunError(f"the map is of scene '{scene}', not '{env.layout.name}'; build one with "
+                               f"`lovmm map build --scene {env.layout.name}`")
+            episode.grid = grid
+        elif self.nav == "map":
             self.log(f"building the map of '{env.layout.name}' ({self.embedder if isinstance(self.embedder, str) else 'custom'} embedder)...")
             episode.grid = self.build_map(env)
         budget = env.max_steps if max_steps is None else min(max_steps, env.max_steps)
@@ -316,6 +327,7 @@ def _arg_parser() -> argparse.ArgumentParser:
     ap.add_argument("--parser", default="rules", help="instruction parser plugin (default rules)")
     ap.add_argument("--nav", default="map", choices=NAV_MODES, help="map: the vision-language map; gt: ground-truth poses")
     ap.add_argument("--max-steps", type=int, default=None, help="cap on manipulation steps (default: the task's budget)")
+    ap.add_argument("--map", default=None, help="a map file of the scene (`lovmm map build`); default: build it now")
     return ap
 
 
@@ -353,7 +365,13 @@ def run_cli(args: argparse.Namespace) -> int:
     with OvmmEnv(task, args.split, args.seed) as env:
         env.reset()
         print(f"robot starts at ({env.base[0]:.2f}, {env.base[1]:.2f}, yaw {np.degrees(env.base[2]):.0f} deg)")
-        episode = agent.run(env, args.instruction, max_steps=args.max_steps)
+        grid = None
+        if args.map and args.nav == "map":
+            from lovmm.mapping.grid import GridMap
+
+            grid = GridMap.load(args.map)
+            print(f"map: {args.map}")
+        episode = agent.run(env, args.instruction, max_steps=args.max_steps, grid=grid)
         out = Path(args.out)
         written = save_episode_pictures(episode, out, env)
         summary = {
@@ -375,12 +393,13 @@ def run_cli(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``lovmm run`` (argv without the verb)."""
     args = _arg_parser().parse_args(argv)
+    from lovmm.mapping.grid import MapFileError
     from lovmm.registry import RegistryError
     from lovmm.sim.household import OvmmError
 
     try:
         return run_cli(args)
-    except (RunError, OvmmError, RegistryError, FileNotFoundError) as exc:
+    except (RunError, OvmmError, RegistryError, FileNotFoundError, MapFileError) as exc:
         if os.environ.get("LOVMM_DEBUG"):
             raise
         print(f"lovmm run: error: {exc}", file=sys.stderr)
