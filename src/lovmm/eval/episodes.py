@@ -38,6 +38,10 @@ class Policy(Protocol):
         ...
 
 
+class PolicyStop(RuntimeError):
+    """The policy has no move for this state (the oracle sees nothing left to do): the episode ends."""
+
+
 class OraclePolicy:
     """The expert of the simulator (``env.oracle_act()``): the sanity upper bound of every table."""
 
@@ -45,7 +49,10 @@ class OraclePolicy:
     model = None
 
     def act(self, env: Any, pick_obs: Observation, place_obs: Observation | None, lang: str) -> dict[str, Any]:
-        pick_pose, place_pose = env.oracle_act()
+        try:
+            pick_pose, place_pose = env.oracle_act()
+        except Exception as exc:  # noqa: BLE001 - the simulator's "no move" error ends the episode
+            raise PolicyStop(f"oracle has no move: {exc}") from exc
         return {"pick_pose": np.asarray(pick_pose, dtype=np.float64), "place_pose": np.asarray(place_pose, dtype=np.float64)}
 
 
@@ -53,14 +60,18 @@ class ModelPolicy:
     """A LOVMMModule (trained or not) choosing poses with ``act``."""
 
     def __init__(self, model: Any, name: str = "model") -> None:
+        from lovmm.eval.glue import ResolutionAdapter
+
         self.model = model
         self.name = name
+        # a model built for smaller images (the tiny CPU config) sees block-reduced observations
+        self._adapter = ResolutionAdapter(model)
 
     def act(self, env: Any, pick_obs: Observation, place_obs: Observation | None, lang: str) -> dict[str, Any]:
         import torch
 
         with torch.no_grad():
-            out = self.model.act(pick_obs, place_obs, lang)
+            out = self._adapter.act(pick_obs, place_obs, lang)
         return dict(out)
 
 
@@ -187,8 +198,13 @@ def run_tabletop_episode(
         while not env.done and len(steps) < budget:
             lang = env.lang
             pick_obs = env.observe("pick")
-            place_obs = env.observe("place")
-            action = policy.act(env, pick_obs, place_obs, lang)
+            # place_obs None = the pick workspace is also the place workspace (the agent API)
+            place_obs = None if getattr(env, "same_workspace", False) else env.observe("place")
+            try:
+                action = policy.act(env, pick_obs, place_obs, lang)
+            except PolicyStop as exc:
+                reasons.append(f"step {len(steps) + 1}: {exc}")
+                break
             result = env.step(action["pick_pose"], action["place_pose"])
             step = {
                 "lang": lang,

@@ -387,6 +387,9 @@ def table_iii(summary: Summary, n: int | None = None) -> Table:
     """Table III: the ablations' average TSR (each run's mean over the tasks it was evaluated on)."""
     rows: list[tuple[str, list[float | None]]] = []
     per_task: list[str] = []
+    methods = {k.method for (k, _, _) in summary.cells}
+    if not methods & (set(ABLATION_LABELS) - {"lovmm"}):
+        return Table("table3_ablations", "Table III: ablation study (TSR %)", [])  # no ablation run: no table
     for kind in ("ovmm", "tabletop"):
         for (_, kd, letter) in summary.cells:
             if kd == kind and f"{kind}:{letter}" not in per_task:

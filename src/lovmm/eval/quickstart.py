@@ -1,0 +1,369 @@
+"""``lovmm quickstart``: the README's main job, on a CPU, with no downloads, in about ten minutes.
+
+Stages (each one's size is a flag, so a test runs the whole job in a minute or two):
+
+1. ``lovmm demos``: a few oracle demonstrations of two seen tabletop tasks (train and val);
+2. ``lovmm fit --config configs/tiny.yaml`` on them for a fixed number of steps;
+3. ``lovmm eval`` of the trained checkpoint (and of the untrained model, for comparison) on a
+   few test episodes per task; the TSR table;
+4. the affordance figure of the trained model and an episode strip of one test episode;
+5. ``lovmm run``: one full OVMM instruction in a household scene with the trained checkpoint
+   (parse, map, navigate, observe, act), its strip and the map with the driven path;
+6. a report folder (README.md, index.html, the table as Markdown and CSV, the PNGs) whose
+   path is printed at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import html
+import json
+import os
+import shlex
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+from lovmm.eval.episodes import EvalError
+
+REPO = Path(__file__).resolve().parents[3]
+DEFAULT_TASKS = ("carpet-bed-put-block-in-bowl", "sofa-pack-boxes")
+# One household instruction whose manipulation phrase is what the tabletop task taught (Task-F).
+DEFAULT_INSTRUCTION = "put the red blocks on the living room carpet to the blue bowl on the balcony bed"
+
+
+def config_path(name: str) -> str:
+    """A config file: as given when it exists, else under the repository's configs/."""
+    p = Path(name)
+    if p.is_file():
+        return str(p)
+    for cand in (REPO / name, REPO / "configs" / name):
+        if cand.is_file():
+            return str(cand)
+    raise EvalError(f"config {name} not found (looked in the working directory and {REPO / 'configs'})")
+
+
+@dataclass
+class Report:
+    """What the quickstart found, stage by stage, for the report folder."""
+
+    out: Path
+    started: float = field(default_factory=time.time)
+    stages: list[dict[str, Any]] = field(default_factory=list)
+    commands: list[str] = field(default_factory=list)
+    images: list[tuple[str, str]] = field(default_factory=list)  # (file, caption)
+    sections: list[tuple[str, str]] = field(default_factory=list)  # (title, markdown)
+
+    def stage(self, name: str, seconds: float, **info: Any) -> None:
+        self.stages.append({"stage": name, "seconds": round(seconds, 1), **info})
+
+
+def say(msg: str) -> None:
+    """A progress line (stderr, so stdout ends with just the report path)."""
+    print(f"[quickstart] {msg}", file=sys.stderr, flush=True)
+
+
+def _run(cmd: list[str], log: Path, report: Report) -> None:
+    report.commands.append(shlex.join(cmd))
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with open(log, "a") as f:
+        f.write(f"$ {shlex.join(cmd)}\n")
+        f.flush()
+        proc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    if proc.returncode != 0:
+        lines = log.read_text().strip().splitlines()
+        tail = next((ln for ln in reversed(lines) if ln.strip()), "")
+        raise EvalError(f"`{shlex.join(cmd[2:])}` failed (exit {proc.returncode}); log {log}: {tail[:300]}")
+
+
+def stage_demos(args: argparse.Namespace, report: Report) -> Path:
+    """Oracle demos of the tasks (train + val), resumable."""
+    from lovmm.sim import demos as sim_demos
+
+    root = report.out / "demos"
+    t0 = time.time()
+    for task in args.tasks:
+        for split, n in (("train", args.demos), ("val", args.val_demos)):
+            if n <= 0:
+                continue
+            argv = ["--task", task, "--split", split, "--n", str(n), "--out", str(root)]
+            report.commands.append("lovmm demos " + shlex.join(argv))
+            rc = sim_demos.main(argv)
+            if rc:
+                raise EvalError(f"`lovmm demos {shlex.join(argv)}` failed with exit code {rc}")
+    report.stage("demos", time.time() - t0, tasks=list(args.tasks), train_per_task=args.demos, val_per_task=args.val_demos)
+    return root
+
+
+def latest_checkpoint(folder: Path) -> Path | None:
+    """The newest checkpoint under a training folder (``last.ckpt`` preferred)."""
+    ckpts = [p for p in folder.rglob("*.ckpt") if p.is_file()] if folder.is_dir() else []
+    if not ckpts:
+        return None
+    lasts = [p for p in ckpts if p.name.startswith("last")]
+    return max(lasts or ckpts, key=lambda p: p.stat().st_mtime)
+
+
+def fit_argv(config: list[str], demos: Path, tasks: list[str], n: int, n_val: int, steps: int, train_dir: Path,
+             max_minutes: float | None, extra: list[str]) -> list[str]:
+    """The ``lovmm fit`` argument list of a quickstart-sized training run."""
+    argv = ["fit"]
+    for c in config:
+        argv += ["--config", c]
+    argv += [
+        f"--data.root={demos}",
+        "--data.tasks=[" + ",".join(tasks) + "]",
+        f"--data.n_demos={n}",
+        f"--trainer.max_steps={steps}",
+        f"--trainer.default_root_dir={train_dir}",
+    ]
+    if n_val > 0:
+        argv.append(f"--data.n_val_demos={n_val}")
+    if max_minutes:
+        total = int(max_minutes * 60)
+        argv.append(f"--trainer.max_time=00:00:{total // 60:02d}:{total % 60:02d}")
+    return argv + extra
+
+
+def stage_fit(args: argparse.Namespace, demos: Path, report: Report) -> Path:
+    """Train the tiny config for a fixed step budget; the checkpoint it wrote."""
+    train_dir = report.out / "train"
+    ckpt = latest_checkpoint(train_dir)
+    t0 = time.time()
+    if ckpt is None or not (train_dir / "fit_done.json").is_file():
+        argv = fit_argv([config_path(c) for c in args.config], demos, list(args.tasks), args.demos, args.val_demos,
+                        args.steps, train_dir, args.train_minutes, args.fit_arg)
+        if ckpt is not None:
+            argv.append(f"--ckpt_path={ckpt}")
+        _run([sys.executable, "-m", "lovmm.cli", *argv], report.out / "logs" / "fit.log", report)
+        ckpt = latest_checkpoint(train_dir)
+        if ckpt is None:
+            raise EvalError(f"lovmm fit wrote no checkpoint under {train_dir}; see {report.out / 'logs' / 'fit.log'}")
+        atomic_write_json(train_dir / "fit_done.json", {"checkpoint": str(ckpt), "steps": args.steps})
+    report.stage("fit", time.time() - t0, config=list(args.config), steps=args.steps, checkpoint=str(ckpt))
+    return ckpt
+
+
+def stage_eval(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str, Any]:
+    """Evaluate the trained (and the untrained) model; write the TSR tables into the report."""
+    from lovmm.eval.runner import evaluate, mean_tsr
+    from lovmm.eval.tables import write_tables
+
+    t0 = time.time()
+    folders = []
+    results: dict[str, Any] = {}
+    trained = report.out / "eval" / "lovmm-tiny"
+    report.commands.append(
+        f"lovmm eval --checkpoint {ckpt} --tasks {','.join(args.tasks)} --episodes {args.episodes} --out {trained}"
+    )
+    recs = evaluate(str(ckpt), list(args.tasks), args.episodes, trained, method="lovmm-tiny", n=args.demos,
+                    workers=args.workers, max_steps=args.max_steps, progress=not args.no_progress)
+    folders.append(trained)
+    results["lovmm-tiny"] = mean_tsr(recs)
+    if args.compare_untrained:
+        spec = "untrained:" + "+".join(config_path(c) for c in args.config)
+        untrained = report.out / "eval" / "untrained"
+        report.commands.append(
+            f"lovmm eval --checkpoint {spec} --tasks {','.join(args.tasks)} --episodes {args.episodes} --out {untrained}"
+        )
+        recs_u = evaluate(spec, list(args.tasks), args.episodes, untrained, method="untrained-tiny", n=0,
+                          workers=args.workers, max_steps=args.max_steps, progress=not args.no_progress)
+        folders.append(untrained)
+        results["untrained-tiny"] = mean_tsr(recs_u)
+    write_tables(folders, report.out / "tables")
+    table_md = (report.out / "tables" / "tabletop_seen.md")
+    md = table_md.read_text() if table_md.is_file() else (report.out / "tables" / "tables.md").read_text()
+    report.sections.append(("Task success rate (tabletop, test episodes)", md))
+    report.stage("eval", time.time() - t0, mean_tsr=results, episodes_per_task=args.episodes)
+    return results
+
+
+def stage_figures(args: argparse.Namespace, ckpt: Path, report: Report) -> None:
+    """The affordance figure and an episode strip of the trained model on one test episode."""
+    from lovmm.eval.episodes import build_policy, run_tabletop_episode
+    from lovmm.eval.plots import plot_affordance, plot_episode_strip
+    from lovmm.eval.runner import eval_seeds
+
+    t0 = time.time()
+    policy = build_policy(str(ckpt))
+    task = args.tasks[0]
+    seed = eval_seeds("test", 1)[0]
+    record, frames = run_tabletop_episode(task, "test", seed, policy, max_steps=args.max_steps, keep_frames=True)
+    if frames is None or not frames.actions:
+        raise EvalError(f"the test episode of {task} (seed {seed}) took no step; nothing to draw")
+    plot_affordance(frames.pick_obs[0], frames.place_obs[0], frames.actions[0], report.out / "affordance.png",
+                    lang=frames.langs[0])
+    report.images.append(("affordance.png", f"Affordances of the trained model, {task}, test seed {seed}, step 1: "
+                          "pick heatmap, place heatmaps over rotations, chosen SE(3) poses"))
+    plot_episode_strip(frames, report.out / "episode_strip.png", title=f"{task} seed {seed}: TSR {record['tsr']:.2f}")
+    report.images.append(("episode_strip.png", f"Tabletop episode of the trained model ({task}, TSR {record['tsr']:.2f}); "
+                          "red = pick, green = place"))
+    report.stage("figures", time.time() - t0, task=task, seed=seed, tsr=record["tsr"])
+
+
+def stage_ovmm(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str, Any]:
+    """One household instruction end to end with ``lovmm run`` and the trained checkpoint."""
+    from lovmm.eval import glue
+
+    t0 = time.time()
+    out = report.out / "ovmm"
+    argv = [args.instruction, "--checkpoint", str(ckpt), "--out", str(out)]
+    if args.scene:
+        argv[1:1] = ["--scene", args.scene]
+    report.commands.append("lovmm run " + shlex.join(argv))
+    result = glue.run_instruction(argv, out)
+    for name, caption in (("strip", "OVMM episode strip"), ("map", "Vision-language map with the driven path")):
+        src = result.get(name)
+        if src and Path(src).is_file():
+            dst = report.out / f"ovmm_{name}{Path(src).suffix}"
+            atomic_write_bytes(dst, Path(src).read_bytes())
+            report.images.append((dst.name, f"{caption}: \"{args.instruction}\""))
+    lines = [f"Instruction: *{args.instruction}*", ""]
+    if result.get("scene"):
+        lines.append(f"Scene: `{result['scene']}`")
+    for i, sub in enumerate(result.get("subtasks", []), 1):
+        lines.append(f"{i}. {sub}")
+    if result.get("tsr") is not None:
+        lines += ["", f"**Task success rate: {float(result['tsr']):.2f}**"]
+    report.sections.append(("One OVMM instruction in a household scene (`lovmm run`)", "\n".join(lines)))
+    report.stage("ovmm", time.time() - t0, tsr=result.get("tsr"), scene=result.get("scene"))
+    return result
+
+
+def write_report(report: Report, args: argparse.Namespace) -> Path:
+    """README.md, index.html and summary.json of the report folder."""
+    total = time.time() - report.started
+    md = [
+        "# lovmm quickstart report",
+        "",
+        f"Two seen tabletop tasks ({', '.join(args.tasks)}), {args.demos} demos each, the tiny config trained "
+        f"{args.steps} steps, {args.episodes} test episodes per task, one household instruction. "
+        f"Total {total / 60:.1f} min.",
+        "",
+    ]
+    for title, body in report.sections:
+        md += [f"## {title}", "", body, ""]
+    md += ["## Figures", ""]
+    for file, caption in report.images:
+        md += [f"![{caption}]({file})", "", f"*{caption}*", ""]
+    md += ["## Stages", "", "| stage | seconds | details |", "|:---|---:|:---|"]
+    for s in report.stages:
+        details = ", ".join(f"{k}={v}" for k, v in s.items() if k not in ("stage", "seconds"))
+        md.append(f"| {s['stage']} | {s['seconds']} | {details} |")
+    md += ["", "## Commands", "", "```bash", *report.commands, "```", ""]
+    text = "\n".join(md)
+    atomic_write_bytes(report.out / "README.md", text.encode())
+    body = [f"<h1>lovmm quickstart report</h1><p>{html.escape(md[2])}</p>"]
+    for title, section in report.sections:
+        body.append(f"<h2>{html.escape(title)}</h2><pre>{html.escape(section)}</pre>")
+    body.append("<h2>Figures</h2>")
+    for file, caption in report.images:
+        body.append(f'<figure><img src="{html.escape(file)}" style="max-width:100%"><figcaption>{html.escape(caption)}</figcaption></figure>')
+    body.append("<h2>Commands</h2><pre>" + html.escape("\n".join(report.commands)) + "</pre>")
+    page = "<!doctype html><html><head><meta charset='utf-8'><title>lovmm quickstart</title></head><body>" + "".join(body) + "</body></html>"
+    atomic_write_bytes(report.out / "index.html", page.encode())
+    atomic_write_json(report.out / "summary.json", {"stages": report.stages, "commands": report.commands,
+                                                     "images": [f for f, _ in report.images], "seconds": round(total, 1)})
+    return report.out / "README.md"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``lovmm quickstart``."""
+    p = argparse.ArgumentParser(prog="lovmm quickstart", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", default="runs/quickstart", help="report folder (default runs/quickstart)")
+    p.add_argument("--minutes", type=float, default=10.0, help="the time the whole job aims at (sets the training cap)")
+    p.add_argument("--tiny", action="store_true", help="smallest sizes of every stage (a test runs this)")
+    p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="two (or more) seen tabletop tasks")
+    p.add_argument("--demos", type=int, default=None, help="training demos per task (default 10; --tiny 2)")
+    p.add_argument("--val-demos", type=int, default=None, help="validation demos per task (default 2; --tiny 1)")
+    p.add_argument("--steps", type=int, default=None, help="training steps (default 600; --tiny 10)")
+    p.add_argument("--train-minutes", type=float, default=None, help="cap on training wall time (default: half of --minutes)")
+    p.add_argument("--episodes", type=int, default=None, help="test episodes per task (default 5; --tiny 1)")
+    p.add_argument("--max-steps", type=int, default=None, help="cap on each episode's step budget (--tiny 2)")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--config", action="append", default=None, help="training config(s) (default configs/tiny.yaml)")
+    p.add_argument("--fit-arg", action="append", default=[], help="extra lovmm fit argument (repeatable)")
+    p.add_argument("--compare-untrained", dest="compare_untrained", action="store_true", default=None,
+                   help="also evaluate the untrained model (default on; off with --tiny)")
+    p.add_argument("--no-compare-untrained", dest="compare_untrained", action="store_false")
+    p.add_argument("--instruction", default=DEFAULT_INSTRUCTION, help="the household instruction of the OVMM stage")
+    p.add_argument("--scene", default=None, help="household scene (default: the parser's scene for the instruction)")
+    p.add_argument("--skip-ovmm", action="store_true", help="leave out the household stage")
+    p.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def _defaults(args: argparse.Namespace) -> argparse.Namespace:
+    tiny = args.tiny
+    args.tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    args.demos = args.demos if args.demos is not None else (2 if tiny else 10)
+    args.val_demos = args.val_demos if args.val_demos is not None else (1 if tiny else 2)
+    args.steps = args.steps if args.steps is not None else (10 if tiny else 600)
+    args.episodes = args.episodes if args.episodes is not None else (1 if tiny else 5)
+    args.max_steps = args.max_steps if args.max_steps is not None else (2 if tiny else None)
+    args.train_minutes = args.train_minutes if args.train_minutes is not None else args.minutes / 2
+    args.config = args.config or ["configs/tiny.yaml"]
+    if args.compare_untrained is None:
+        args.compare_untrained = not tiny
+    for name in ("demos", "steps", "episodes"):
+        if getattr(args, name) < 1:
+            raise EvalError(f"--{name} must be at least 1, got {getattr(args, name)}")
+    return args
+
+
+def run(args: argparse.Namespace) -> Path:
+    """Every stage in order; the report folder."""
+    from lovmm.eval.tasks import resolve_tasks, task_kind
+
+    args = _defaults(args)
+    for t in resolve_tasks(",".join(args.tasks)):
+        if task_kind(t) != "tabletop":
+            raise EvalError(f"--tasks takes tabletop tasks to train on; {t} is an OVMM task (use its tabletop name)")
+    import torch
+
+    torch.set_num_threads(max(1, min(2, os.cpu_count() or 1)))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    report = Report(out)
+    n_stages = 5 if args.skip_ovmm else 6
+    say(f"1/{n_stages} demonstrations: {args.demos} train + {args.val_demos} val per task of {', '.join(args.tasks)}")
+    demos = stage_demos(args, report)
+    say(f"2/{n_stages} training {', '.join(args.config)} for {args.steps} steps (log: {out / 'logs' / 'fit.log'})")
+    ckpt = stage_fit(args, demos, report)
+    say(f"3/{n_stages} evaluating {ckpt.name} on {args.episodes} test episode(s) per task")
+    results = stage_eval(args, ckpt, report)
+    say("   mean TSR: " + ", ".join(f"{k} {v:.2f}" for k, v in results.items()))
+    say(f"4/{n_stages} affordance figure and episode strip")
+    stage_figures(args, ckpt, report)
+    if not args.skip_ovmm:
+        say(f"5/{n_stages} household instruction: \"{args.instruction}\"")
+        res = stage_ovmm(args, ckpt, report)
+        if res.get("tsr") is not None:
+            say(f"   OVMM TSR {float(res['tsr']):.2f}")
+    say(f"{n_stages}/{n_stages} writing the report")
+    write_report(report, args)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``lovmm quickstart`` (argv without the verb)."""
+    args = build_parser().parse_args(argv)
+    try:
+        out = run(args)
+    except (EvalError, ValueError, FileNotFoundError) as exc:
+        if os.environ.get("LOVMM_DEBUG"):
+            raise
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"lovmm quickstart: error: {msg}", file=sys.stderr)
+        return 2
+    print(f"lovmm quickstart: report written to {out.resolve()}")
+    print(str((out / "README.md").resolve()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
