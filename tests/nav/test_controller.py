@@ -28,7 +28,7 @@ def test_drives_around_the_partition_to_the_table(nav_room, nav_map):
     goal = localize(nav_map, "table", start_xy=start[:2]).standing_xy_yaw
     moved = []
     ctl = BaseController(nav_room.client, start, ignore=nav_room.floor_ids, categories=nav_room.categories,
-                         set_base_pose=moved.append)
+                         footprint=0.3, set_base_pose=moved.append)
     result = navigate(ctl, nav_map, goal, planner="astar")
     assert result.ok, result.reason
     np.testing.assert_allclose(result.final[:2], goal[:2], atol=0.011)
@@ -45,7 +45,8 @@ def test_drives_around_the_partition_to_the_table(nav_room, nav_map):
 
 
 def test_stops_before_an_obstacle_in_the_way(nav_room):
-    ctl = BaseController(nav_room.client, (1.0, 0.7, 0.0), ignore=nav_room.floor_ids, categories=nav_room.categories)
+    ctl = BaseController(nav_room.client, (1.0, 0.7, 0.0), ignore=nav_room.floor_ids, categories=nav_room.categories,
+                         footprint=0.3)
     result = ctl.follow(np.array([[3.0, 0.7]]))
     assert not result.ok and "partition" in result.reason and result.collided_with
     assert 1.55 < result.final[0] < 1.7  # the footprint (0.3 m) stopped just short of x = 1.96
@@ -63,7 +64,19 @@ def test_unreachable_goal_is_reported(nav_room, nav_map, planner):
 
 
 def test_start_inside_the_margin_is_snapped(nav_map):
-    path = plan_path(nav_map, (1.0, 0.2), (1.2, 2.5))  # 0.2 m from the wall: inside the 0.35 m margin
+    path = plan_path(nav_map, (1.0, 0.2), (1.2, 2.5))  # 0.2 m from the wall: inside the 0.36 m margin
     assert np.allclose(path[0], (1.0, 0.2)) and np.allclose(path[-1], (1.2, 2.5))
-    blocked = nav_map.blocked(0.35)
+    blocked = nav_map.blocked(0.36)
     assert all(not blocked[nav_map.world_to_cell(q)] for q in path[1:])
+
+
+def test_box_footprint_and_pose_start(nav_room):
+    """A (7,) start pose and the default box footprint (the simulated base) turning near a wall."""
+    from lovmm.nav import planar_pose
+
+    start = planar_pose(1.0, 0.3, 0.0)  # 0.3 m from the wall at y = 0
+    ctl = BaseController(nav_room.client, start, ignore=nav_room.floor_ids, categories=nav_room.categories)
+    assert ctl.yaw == pytest.approx(0.0)
+    turned = ctl.follow(np.zeros((0, 2)), final_yaw=math.pi / 2)  # the long side swings toward the wall
+    assert not turned.ok and "wall" in turned.reason
+    assert 0.0 < turned.final[2] < math.pi / 2

@@ -27,7 +27,7 @@ from lovmm.mapping.embedders import OTHER, PixelEmbedder
 from lovmm.mapping.grid import GridMap
 from lovmm.registry import MAP_EMBEDDERS
 
-DEFAULT_ROBOT_RADIUS = 0.3
+DEFAULT_ROBOT_RADIUS = 0.36  # the simulated base (0.55 m x 0.45 m) turning on the spot: its half-diagonal
 DEFAULT_STANDOFF = (0.45, 0.35, 0.9)  # preferred, min, max distance (m) from the base centre to the region
 WALKABLE_REACH = (0.8, 0.5, 1.1)  # preferred, min, max distance (m) from the base centre to a floor region's centre
 

@@ -22,7 +22,11 @@ import numpy as np
 import pybullet as p
 
 from lovmm.geometry import quat_from_euler
+from lovmm.mapping.query import DEFAULT_ROBOT_RADIUS
 from lovmm.nav.planners import GridPlanner, NoPathError, plan_path
+
+# half extents (x, y) of the simulated robot's base box (lovmm.sim.robot: 0.55 m x 0.45 m) plus 5 mm
+DEFAULT_FOOTPRINT = (0.28, 0.23)
 
 
 def wrap_angle(a: float) -> float:
@@ -50,13 +54,19 @@ class DriveResult:
 
 
 class BaseController:
-    """Drives a footprint (and optionally the robot) along waypoints with collision checks."""
+    """Drives a footprint (and optionally the robot) along waypoints with collision checks.
+
+    ``footprint`` is a radius (a cylinder) or the (x, y) half extents of a box turning with the
+    base; ``start`` is (x, y[, yaw]) or a (7,) pose; ``ignore`` lists bodies the base may touch
+    (the floor, carpets, what it carries); ``clearance`` is the distance below which a body
+    counts as touched.
+    """
 
     def __init__(
         self,
         client: int,
         start: Sequence[float],
-        footprint: float | tuple[float, float] = 0.3,
+        footprint: float | tuple[float, float] = DEFAULT_FOOTPRINT,
         footprint_height: float = 1.0,
         ignore: Iterable[int] = (),
         categories: Mapping[Any, str] | None = None,
@@ -70,7 +80,12 @@ class BaseController:
         if speed <= 0 or turn_rate <= 0 or dt <= 0:
             raise ValueError(f"speed, turn_rate and dt must be positive, got {speed}, {turn_rate}, {dt}")
         self.client = client
-        self.x, self.y, self.yaw = float(start[0]), float(start[1]), float(start[2]) if len(start) > 2 else 0.0
+        start = np.asarray(start, dtype=np.float64).reshape(-1)
+        if len(start) == 7:  # a pose: position + quaternion
+            x, y, z, w = start[3:]
+            start = np.array([start[0], start[1], math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))])
+        self.x, self.y = float(start[0]), float(start[1])
+        self.yaw = float(start[2]) if len(start) > 2 else 0.0
         self.footprint = footprint
         self.footprint_height = float(footprint_height)
         self.ignore = set(int(b) for b in ignore)
@@ -187,7 +202,7 @@ def navigate(
     grid_map,
     goal: Sequence[float],
     planner: str | dict | GridPlanner = "astar",
-    robot_radius: float = 0.35,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
 ) -> DriveResult:
     """Plan on ``grid_map`` from the controller's pose to ``goal`` (x, y, yaw) and drive there.
 

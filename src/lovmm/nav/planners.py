@@ -21,6 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from lovmm.mapping.query import DEFAULT_ROBOT_RADIUS
 from lovmm.registry import PLANNERS
 
 SQRT2 = math.sqrt(2.0)
@@ -251,7 +252,7 @@ def plan_path(
     start_xy: Sequence[float],
     goal_xy: Sequence[float],
     planner: str | dict | GridPlanner = "astar",
-    robot_radius: float = 0.35,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
     smooth: bool = True,
     snap_start: float = 0.3,
 ) -> np.ndarray:
