@@ -104,3 +104,22 @@ def test_agent_model_path_picks_then_places_on_the_second_image() -> None:
 def test_unknown_navigation_mode_is_refused() -> None:
     with pytest.raises(RunError, match="navigation mode"):
         OvmmAgent(nav="teleport")
+
+
+@needs_sofa
+def test_lovmm_run_loads_a_prebuilt_map_and_refuses_another_scenes(tmp_path, capsys) -> None:
+    from lovmm.mapping.builder import build_map
+    from lovmm.registry import SCENES
+    from lovmm.sim.world import World
+
+    for scene, name in (("bedroom-a", "a.npz"), ("office-room", "b.npz")):
+        with World() as world:
+            build_map(SCENES.build(scene).load(world.cid), scene_name=scene).save(tmp_path / name)
+    text = "pack all the red blocks on the bedroom sofa to the brown box"
+    rc = agent_mod.main([text, "--scene", "bedroom-a", "--map", str(tmp_path / "a.npz"), "--out", str(tmp_path / "r"),
+                         "--max-steps", "1"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "map: " in out and "building the map" not in out and "observes 'bedroom sofa'" in out
+    rc = agent_mod.main([text, "--scene", "bedroom-a", "--map", str(tmp_path / "b.npz"), "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "the map is of scene 'office-room'" in err[0]

@@ -35,13 +35,24 @@ def _scene_map(scene: str):
 
 
 def _row(spec) -> dict:
-    oracle = localized = agent_ok = 0
+    """Counts over the first N_SEEDS seeds whose layout is valid (a seed the task cannot lay out is
+    skipped and counted, as demonstration generation skips it)."""
+    from lovmm.sim.tasks.base import TaskResetError
+
+    oracle = localized = agent_ok = n = skipped = 0
     failures = []
-    for seed in range(N_SEEDS):
+    seed = -1
+    while n < N_SEEDS:
+        seed += 1
         with OvmmEnv(spec.name, "test", seed) as env:
-            env.reset()
+            try:
+                env.reset()
+            except TaskResetError:
+                skipped += 1
+                continue
             ep = run_oracle(env)
             oracle += ep.tsr >= 1 - 1e-6
+        n += 1
         with OvmmEnv(spec.name, "test", seed) as env:
             env.reset()
             run = OvmmAgent(nav="map").run(env, grid=_scene_map(spec.scene))
@@ -50,7 +61,7 @@ def _row(spec) -> dict:
             agent_ok += run.tsr >= 1 - 1e-6
             if run.failures:
                 failures.append(f"seed {seed}: {run.failures[0]}")
-    return {"oracle": oracle / N_SEEDS, "localized": localized / N_SEEDS, "agent": agent_ok / N_SEEDS,
+    return {"oracle": oracle / n, "localized": localized / n, "agent": agent_ok / n, "skipped": skipped,
             "failures": failures}
 
 
@@ -65,6 +76,6 @@ def test_ovmm_oracle_and_localization_table(capsys) -> None:
         with capsys.disabled():
             r = rows[spec.name]
             print(f"{spec.letter} {spec.name:<48} oracle {r['oracle']:.2f}  localized {r['localized']:.2f}  "
-                  f"agent {r['agent']:.2f}  {'; '.join(r['failures'][:2])}", flush=True)
+                  f"agent {r['agent']:.2f}  skipped {r['skipped']}  {'; '.join(r['failures'][:2])}", flush=True)
     bad = {n: r for n, r in rows.items() if r["oracle"] < 0.95 or r["localized"] < 0.95}
     assert not bad, bad

@@ -156,3 +156,25 @@ def test_navigation_avoids_obstacles_and_reports_unreachable_goals() -> None:
         bad = env.navigate(inside_wall)
         assert not bad.ok and "no path" in bad.reason
         assert np.allclose(env.base, goal)  # it did not move
+
+
+def test_write_ovmm_demos_layout_and_resume(tmp_path) -> None:
+    import json
+
+    from lovmm.sim.demos import split_seed
+    from lovmm.sim.household import main, write_ovmm_demos
+
+    task = "livingroom-carpet-bed-put-block-in-bowl"
+    index_path = write_ovmm_demos(task, "val", 2, tmp_path)
+    index = json.loads(index_path.read_text())
+    assert index["task"] == task and index["split"] == "val" and len(index["episodes"]) == 2
+    for e in index["episodes"]:
+        assert e["seed"] in {split_seed("val", i) for i in range(10)}
+        data = load_episode(tmp_path / task / "val" / e["file"])
+        assert len(data["lang"]) == e["n_steps"] and e["tsr"] == pytest.approx(1.0)
+        record = json.loads((tmp_path / task / "val" / e["record"]).read_text())
+        assert record["ovmm"][0]["workspace"] == "living room carpet"
+    before = (tmp_path / task / "val" / index["episodes"][0]["file"]).stat().st_mtime_ns
+    write_ovmm_demos(task, "val", 2, tmp_path)  # resumes: files kept
+    assert (tmp_path / task / "val" / index["episodes"][0]["file"]).stat().st_mtime_ns == before
+    assert main(["--task", "castle", "--out", str(tmp_path)]) == 2
