@@ -141,6 +141,32 @@ def model_image_shape(model: Any) -> tuple[int, int] | None:
     return None if shape is None else (int(shape[0]), int(shape[1]))
 
 
+def downsample_steps(steps: list[Any], shape: tuple[int, int]) -> tuple[list[Any], int]:
+    """Demonstration steps at a lower resolution (see ``downsample_demos``) and the factor used."""
+    import numpy as np
+
+    from lovmm.data.episode import Observation, Step
+
+    if not steps:
+        return [], 1
+    f, _ = _block_factor(tuple(steps[0].pick_obs.color.shape[:2]), tuple(shape))
+    out = []
+    for s in steps:
+        obs = []
+        for o in (s.pick_obs, s.place_obs):
+            small = downsample_observation(o, shape)
+            bounds = np.array(o.bounds, dtype=np.float64)
+            bounds[:2] /= f
+            obs.append(Observation(small.color, small.height, bounds))
+        poses = []
+        for pose in (s.pick_pose, s.place_pose):
+            pose = np.array(pose, dtype=np.float64)
+            pose[:2] /= f
+            poses.append(pose)
+        out.append(Step(obs[0], obs[1], poses[0], poses[1], s.lang))
+    return out, f
+
+
 def downsample_demos(src: str | Path, dst: str | Path, tasks: list[str], shape: tuple[int, int],
                      splits: tuple[str, ...] = ("train", "val")) -> Path:
     """Copy demo folders at a lower resolution (resumable): images block-reduced, labels kept exact.
@@ -150,8 +176,6 @@ def downsample_demos(src: str | Path, dst: str | Path, tasks: list[str], shape: 
     label lands on the block that holds it, heights, z and all angles unchanged.
     """
     import json
-
-    import numpy as np
 
     from lovmm.data.episode import Observation, Step, atomic_write_json, episode_meta, load_episode, save_episode
 
@@ -167,21 +191,13 @@ def downsample_demos(src: str | Path, dst: str | Path, tasks: list[str], shape: 
                 if out.is_file():
                     continue
                 data = load_episode(src / task / split / ep["file"])
-                f, _ = _block_factor(tuple(data["pick_color"].shape[1:3]), shape)
-                steps = []
-                for t in range(len(data["lang"])):
-                    obs = []
-                    for role in ("pick", "place"):
-                        bounds = np.array(data[f"{role}_bounds"][t], dtype=np.float64)
-                        small = downsample_observation(Observation(data[f"{role}_color"][t], data[f"{role}_height"][t], bounds), shape)
-                        bounds[:2] /= f
-                        obs.append(Observation(small.color, small.height, bounds))
-                    poses = []
-                    for key in ("pick_pose", "place_pose"):
-                        pose = np.array(data[key][t], dtype=np.float64)
-                        pose[:2] /= f
-                        poses.append(pose)
-                    steps.append(Step(obs[0], obs[1], poses[0], poses[1], str(data["lang"][t])))
+                steps = [
+                    Step(Observation(data["pick_color"][t], data["pick_height"][t], data["pick_bounds"][t]),
+                         Observation(data["place_color"][t], data["place_height"][t], data["place_bounds"][t]),
+                         data["pick_pose"][t], data["place_pose"][t], str(data["lang"][t]))
+                    for t in range(len(data["lang"]))
+                ]
+                steps, f = downsample_steps(steps, shape)
                 meta = episode_meta(data)
                 meta.pop("n_steps", None)
                 save_episode(out, steps, {**meta, "downsampled_from": str(src / task / split / ep["file"]), "scale": f})

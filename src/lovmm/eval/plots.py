@@ -99,6 +99,12 @@ def _pixel(action: dict[str, Any], key: str, pose_key: str, obs: Observation | N
     return None
 
 
+def _overlay(ax: Any, heat: np.ndarray, shape: tuple[int, int], **kw: Any) -> None:
+    """A heatmap stretched over an image of ``shape`` (models may run at a lower resolution)."""
+    h, w = shape
+    ax.imshow(np.asarray(heat), extent=(-0.5, w - 0.5, h - 0.5, -0.5), **kw)
+
+
 def plot_affordance(
     pick_obs: Observation,
     place_obs: Observation | None,
@@ -127,7 +133,7 @@ def plot_affordance(
     axes[0].set_title("pick obs", fontsize=8)
     if pick_hm is not None:
         axes[1].imshow(pick_obs.color)
-        axes[1].imshow(np.asarray(pick_hm), cmap="inferno", alpha=0.65)
+        _overlay(axes[1], pick_hm, pick_obs.color.shape[:2], cmap="inferno", alpha=0.65)
         _draw_pose(axes[1], pick_px, pick_yaw, "cyan", "")
     axes[1].set_title("Q_pick", fontsize=8)
     axes[2].imshow(place_obs.color)
@@ -136,21 +142,23 @@ def plot_affordance(
     for key, unit, scale in (("roll", "°", 180 / math.pi), ("pitch", "°", 180 / math.pi), ("z", " cm", 100.0)):
         if action.get(key) is not None:
             extra.append(f"{key} {float(action[key]) * scale:.1f}{unit}")
-    axes[2].set_title("place obs\n" + ", ".join(extra), fontsize=7)
+    axes[2].set_title("place obs", fontsize=8)
+    axes[2].set_xlabel("\n".join(extra), fontsize=7)
     if place_hm is not None:
         axes[3].imshow(place_obs.color)
-        axes[3].imshow(np.asarray(place_hm).max(axis=0), cmap="inferno", alpha=0.65)
+        _overlay(axes[3], np.asarray(place_hm).max(axis=0), place_obs.color.shape[:2], cmap="inferno", alpha=0.65)
         _draw_pose(axes[3], place_px, place_yaw, "cyan", "")
     axes[3].set_title("Q_place (max over θ)", fontsize=8)
     vmax = float(np.asarray(place_hm).max()) if place_hm is not None else 1.0
     vmin = float(np.asarray(place_hm).min()) if place_hm is not None else 0.0
     for ax, rot in zip(axes[4:], shown):
-        ax.imshow(np.asarray(place_hm)[rot], cmap="inferno", vmin=vmin, vmax=vmax)
+        _overlay(ax, np.asarray(place_hm)[rot], place_obs.color.shape[:2], cmap="inferno", vmin=vmin, vmax=vmax)
         deg = 360.0 * rot / k
         ax.set_title(f"θ={deg:.0f}°" + (" *" if rot == chosen_rot else ""), fontsize=8)
     for ax in axes:
         ax.set_xticks([])
         ax.set_yticks([])
+    fig.tight_layout()
     if lang:
         fig.suptitle(lang, fontsize=9)
     return _save(fig, out)
