@@ -70,7 +70,7 @@ def test_kill_mid_run_then_resume_completes(tmp_path):
         proc.wait()
     done_before = len(list(folder.glob("*.npz")))
     assert 2 <= done_before < n
-    rc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, timeout=600)
+    rc = subprocess.run(cmd, check=False, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, timeout=600)
     assert rc.returncode == 0, rc.stderr.decode()
     leftovers = [p.name for p in folder.iterdir() if p.name.startswith(".")]
     assert not leftovers, f"partial files left: {leftovers}"

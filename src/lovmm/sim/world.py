@@ -16,8 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-import sys
-from collections.abc import Iterator
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -83,6 +82,7 @@ class World:
         self.objects: dict[int, SimObject] = {}
         self.n_renders = 0
         self.n_physics_steps = 0
+        self.render_seconds = 0.0  # profiling only; never feeds back into the simulation
 
     def _try_egl(self, required: bool) -> None:
         try:
@@ -98,7 +98,7 @@ class World:
             self._egl_plugin = plugin
             self.renderer_name = "egl"
             self._renderer = p.ER_BULLET_HARDWARE_OPENGL
-        except Exception as exc:  # EGL is an accelerator only; TinyRenderer always works
+        except Exception as exc:  # noqa: BLE001 (EGL is optional; any failure means "not available")
             if required:
                 raise SimError(f"LOVMM_RENDERER=egl but EGL is unavailable: {exc}") from None
 
@@ -164,12 +164,14 @@ class World:
         view = p.computeViewMatrix(eye.tolist(), target.tolist(), up.tolist(), physicsClientId=self.cid)
         hw, hh = (b[1, 1] - b[1, 0]) / 2, (b[0, 1] - b[0, 0]) / 2
         proj = _orthographic(-hw, hw, -hh, hh, near, far, tiny=self.renderer_name == "tiny")
+        t0 = time.perf_counter()
         with _quiet_stdout() if self.renderer_name == "egl" else contextlib.nullcontext():
             _, _, rgba, depth, seg = p.getCameraImage(
                 cols, rows, view, proj, shadow=0, renderer=self._renderer, physicsClientId=self.cid
             )
         self.n_renders += 1
         rgba = np.asarray(rgba, dtype=np.uint8).reshape(rows, cols, 4)
+        self.render_seconds += time.perf_counter() - t0
         depth = np.asarray(depth, dtype=np.float64).reshape(rows, cols)
         seg = np.asarray(seg, dtype=np.int32).reshape(rows, cols)
         if self.renderer_name == "tiny":  # see _orthographic: TinyRenderer reports depth perspective-style

@@ -18,7 +18,8 @@ Subclasses set the class attributes and implement ``build(rng)`` and ``plan()``:
   unseen attributes at test time; ``tilt_range`` / ``raise_range``: the 6-DoF target pose range.
 - ``build(rng)`` creates the objects with ``lovmm.sim.objects`` relative to ``self.pick_ws`` /
   ``self.place_ws`` (``self.place_on`` / ``self.free_spot`` help), and fills ``self.steps_lang``
-  or overrides ``lang``; it raises ``TaskResetError`` when a seed gives no valid layout.
+  or overrides ``lang``; it raises ``TaskResetError`` when a layout does not fit (``reset`` then
+  removes what it built and calls it again, up to ``layout_attempts`` times).
 - ``plan()`` returns the next oracle move as ``(body, target world pose of that body)`` or None
   when nothing is left; the base class turns it into poses: pick at the centre of the body's
   segmentation mask (suction pointing down), place at the target composed with the object's
@@ -36,6 +37,7 @@ import math
 from typing import ClassVar
 
 import numpy as np
+import pybullet as p
 from scipy import ndimage
 
 from lovmm import geometry
@@ -63,6 +65,7 @@ class Task:
     tilt_range: ClassVar[float] = 0.0  # max |roll|, |pitch| of tilted targets (rad)
     raise_range: ClassVar[float] = 0.0  # max raise of tilted targets (m)
     extra_steps: ClassVar[int] = 2
+    layout_attempts: ClassVar[int] = 10  # redraws of a layout that did not fit before giving up
 
     def __init__(self) -> None:
         self.world: World | None = None
@@ -77,8 +80,21 @@ class Task:
     def reset(self, world: World, pick_ws: Workspace, place_ws: Workspace, rng: np.random.Generator, split: str) -> None:
         """Build the task's objects onto the two workspaces from ``rng`` and settle them."""
         self.world, self.pick_ws, self.place_ws, self.split = world, pick_ws, place_ws, split
-        self._footprints = {}
-        self.build(rng)
+        before = {p.getBodyUniqueId(i, physicsClientId=world.cid) for i in range(p.getNumBodies(physicsClientId=world.cid))}
+        for attempt in range(self.layout_attempts):
+            self._footprints = {}
+            try:
+                self.build(rng)
+                break
+            except TaskResetError:
+                if attempt == self.layout_attempts - 1:
+                    raise
+                # Crowded layout: remove what this attempt built and draw again from the same stream.
+                for i in reversed(range(p.getNumBodies(physicsClientId=world.cid))):
+                    body = p.getBodyUniqueId(i, physicsClientId=world.cid)
+                    if body not in before:
+                        p.removeBody(body, physicsClientId=world.cid)
+                        world.objects.pop(body, None)
         world.settle(min_steps=12, max_steps=360)
 
     def build(self, rng: np.random.Generator) -> None:
