@@ -86,3 +86,21 @@ def test_bad_parameters(room):
         MapBuilder(room.floor_bounds, emb, cell_size=0.0)
     with pytest.raises(MapBuildError, match="no camera poses"):
         build_map(room, camera_poses=[])
+
+
+def test_map_from_a_given_path(room):
+    """A caller's path (x, y) gives camera poses looking along it; the map sees what is ahead."""
+    from lovmm.mapping.camera import poses_along_path
+
+    path = np.array([[1.2, 2.6], [0.8, 2.0], [0.9, 1.4]])  # driving toward the sofa (x ~ 0.35, y ~ 0.7)
+    poses = poses_along_path(path, n_yaws=1)
+    assert len(poses) == 3
+    fwd = np.asarray(p.getMatrixFromQuaternion(poses[0][3:].tolist())).reshape(3, 3)[:, 2]
+    d = (path[1] - path[0]) / np.linalg.norm(path[1] - path[0])
+    np.testing.assert_allclose(fwd[:2] / np.linalg.norm(fwd[:2]), d, atol=1e-6)
+    grid = build_map(room, camera_poses=poses, cell_size=0.1)
+    assert grid.meta["n_frames"] == 3
+    assert grid.observed_mask[grid.world_to_cell((0.4, 0.9))]  # the sofa, ahead of the path
+    assert not grid.observed_mask[grid.world_to_cell((3.5, 2.5))]  # behind the partition, never looked at
+    with pytest.raises(ValueError, match="camera path"):
+        poses_along_path(np.zeros((0, 2)))

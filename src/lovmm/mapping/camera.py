@@ -183,6 +183,30 @@ def coverage_poses(
             yield camera_pose(np.array([x, y, camera_height]), offset + 2 * math.pi * k / n_yaws, math.radians(pitch_down_deg))
 
 
+def poses_along_path(
+    path: np.ndarray, camera_height: float = 1.0, pitch_down_deg: float = 30.0, n_yaws: int = 1
+) -> list[np.ndarray]:
+    """Camera poses along a driven path of (x, y) or (x, y, yaw) rows.
+
+    Without yaws the camera looks along the direction of travel; ``n_yaws`` > 1 adds evenly
+    spaced extra headings at every waypoint (turning on the spot).
+    """
+    pts = np.asarray(path, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] not in (2, 3) or not len(pts):
+        raise ValueError(f"a camera path is an (n, 2) or (n, 3) array of x, y[, yaw], got shape {pts.shape}")
+    if pts.shape[1] == 2:
+        d = np.diff(pts, axis=0, append=pts[-1:] + (pts[-1:] - pts[-2:-1] if len(pts) > 1 else [[1.0, 0.0]]))
+        yaws = np.arctan2(d[:, 1], d[:, 0])
+    else:
+        yaws = pts[:, 2]
+    out = []
+    for (x, y), yaw in zip(pts[:, :2], yaws):
+        for k in range(n_yaws):
+            out.append(camera_pose(np.array([x, y, camera_height]), yaw + 2 * math.pi * k / n_yaws,
+                                   math.radians(pitch_down_deg)))
+    return out
+
+
 def base_pose(x: float, y: float, yaw: float) -> np.ndarray:
     """(7,) planar pose of a robot base at (x, y) with heading ``yaw`` (z = 0)."""
     return np.concatenate([[x, y, 0.0], quat_from_euler(0.0, 0.0, yaw)])

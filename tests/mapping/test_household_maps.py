@@ -1,0 +1,35 @@
+"""Maps of the household scenes: every workspace is localised and its standing pose observes it.
+
+One scene runs by default; all of them with ``-m slow``. The check is the scene's own
+``observed_from`` (all region corners within reach, the centre in the field of view).
+"""
+
+from __future__ import annotations
+
+import pybullet as p
+import pytest
+
+from lovmm.registry import SCENES
+
+try:
+    ALL_SCENES = SCENES.names()
+except ImportError:  # the scenes package is not importable in this checkout
+    ALL_SCENES = []
+DEFAULT_SCENE = "bedroom-a"
+PARAMS = [pytest.param(s, marks=() if s == DEFAULT_SCENE else pytest.mark.slow) for s in ALL_SCENES]
+
+
+@pytest.mark.skipif(not ALL_SCENES, reason="no household scenes registered")
+@pytest.mark.parametrize("scene_name", PARAMS)
+def test_every_workspace_is_localised(scene_name):
+    from lovmm.mapping import build_map, localize
+
+    client = p.connect(p.DIRECT)
+    try:
+        layout = SCENES.build(scene_name, seed=0).load(client)
+        grid = build_map(layout, scene_name=scene_name)
+        for ws in layout.workspaces.values():
+            q = localize(grid, ws.name)
+            assert ws.observed_from(q.standing_xy_yaw), (ws.name, q.standing_xy_yaw, ws.standing_pose)
+    finally:
+        p.disconnect(client)
