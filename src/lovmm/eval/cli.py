@@ -78,6 +78,7 @@ def select_checkpoint(
     # ties go to the later checkpoint (more training at the same validation score)
     best = max(reversed(scores), key=lambda s: s["mean_tsr"])
     link = out / "best.ckpt"
+    out.mkdir(parents=True, exist_ok=True)
     if link.is_symlink() or link.exists():
         link.unlink()
     try:

@@ -147,6 +147,20 @@ def evaluate(
         "nav": nav,
         "split": split,
     }
+    extra = {"method": meta["method"], "n": meta["n"], "checkpoint": meta["checkpoint"]}
+    seeds = eval_seeds(split, episodes)
+    jobs, done = [], []
+    for task in tasks:
+        kind = task_kind(task)
+        for seed in seeds:
+            rec = read_finished(episode_path(out, task, seed))
+            if rec is not None:
+                done.append(rec)
+            else:
+                job_nav = nav if kind == "ovmm" else "none"
+                jobs.append((task, split, seed, job_nav, str(out), {**extra, "nav": job_nav}, max_steps))
+    # build (and so check) the policy before anything is written: a bad checkpoint is one error line
+    pol = policy if policy is not None or not jobs else build_policy(checkpoint, device if workers <= 1 else "cpu")
     old = json.loads((out / "run.json").read_text()) if (out / "run.json").is_file() else None
     if old is not None:
         clash = [k for k in ("checkpoint", "method", "n", "nav", "split") if old.get(k) != meta[k]]
@@ -159,25 +173,12 @@ def evaluate(
     else:
         tasks_all = list(tasks)
     atomic_write_json(out / "run.json", {**meta, "tasks": tasks_all, "episodes": max(episodes, (old or {}).get("episodes", 0))})
-    extra = {"method": meta["method"], "n": meta["n"], "checkpoint": meta["checkpoint"]}
 
-    seeds = eval_seeds(split, episodes)
-    jobs, done = [], []
-    for task in tasks:
-        kind = task_kind(task)
-        for seed in seeds:
-            rec = read_finished(episode_path(out, task, seed))
-            if rec is not None:
-                done.append(rec)
-            else:
-                job_nav = nav if kind == "ovmm" else "none"
-                jobs.append((task, split, seed, job_nav, str(out), {**extra, "nav": job_nav}, max_steps))
     bar = tqdm(total=len(jobs) + len(done), initial=len(done), desc=f"eval {meta['method']}", unit="ep",
                disable=not progress)
     records = list(done)
     try:
         if workers <= 1 or len(jobs) <= 1:
-            pol = policy or build_policy(checkpoint, device)
             for task, sp, seed, job_nav, o, ex, ms in jobs:
                 record, _ = run_episode(task, sp, seed, pol, nav=job_nav, max_steps=ms)
                 record.update(ex)

@@ -341,7 +341,7 @@ def table_i(summary: Summary) -> Table:
         summary, "table1_seen_ovmm", "Table I: seen OVMM tasks (TSR %)", "ovmm", SEEN_LETTERS,
         [f"Task-{x}" for x in SEEN_LETTERS], 4,
         "Mean task success rate (%) over the test episodes of each seen OVMM task; columns are the number of "
-        "training demonstrations per task.", ("map",),
+        "training demonstrations per task (FNR rows: fixed navigation routes instead of the map).", ("fnr", "map"),
     )
 
 
