@@ -23,7 +23,14 @@ from typing import Any
 import numpy as np
 
 from lovmm import geometry
-from lovmm.data.episode import EpisodeFileError, Step, atomic_write_bytes, atomic_write_json, load_episode, save_episode
+from lovmm.data.episode import (
+    EpisodeFileError,
+    Step,
+    atomic_write_bytes,
+    atomic_write_json,
+    load_episode,
+    save_episode,
+)
 
 SPLITS = ("train", "val", "test")
 _SPLIT_OFFSET = {"train": 0, "val": 1, "test": 2}
@@ -200,7 +207,7 @@ def make_demos(task: str, split: str, n: int, out: str | os.PathLike, workers: i
             continue
         entries[seed] = known.get(seed) or {
             "seed": seed, "file": path.name, "lang": meta.get("lang", str(data["lang"][0])),
-            "tsr": float(meta.get("tsr", 1.0)), "n_steps": int(len(data["lang"])),
+            "tsr": float(meta.get("tsr", 1.0)), "n_steps": len(data["lang"]),
         }
 
     def write_index() -> dict[str, Any]:

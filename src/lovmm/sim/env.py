@@ -13,7 +13,6 @@ import zlib
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
 from lovmm import geometry
 from lovmm.data.episode import Observation

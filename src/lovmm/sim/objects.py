@@ -21,7 +21,7 @@ import pybullet as p
 import pybullet_data
 
 from lovmm.sim import poses
-from lovmm.sim.world import SimObject, SimError, World
+from lovmm.sim.world import SimError, SimObject, World
 
 # --- colours (CLIPort's palette and split) --------------------------------------------
 COLORS: dict[str, tuple[float, float, float, float]] = {

@@ -13,7 +13,6 @@ import numpy as np
 import pybullet as p
 
 from lovmm import geometry
-
 from lovmm.registry import TASKS
 from lovmm.sim import objects, poses
 from lovmm.sim.tasks.base import Task, TaskResetError
