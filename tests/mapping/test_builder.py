@@ -104,3 +104,19 @@ def test_map_from_a_given_path(room):
     assert not grid.observed_mask[grid.world_to_cell((3.5, 2.5))]  # behind the partition, never looked at
     with pytest.raises(ValueError, match="camera path"):
         poses_along_path(np.zeros((0, 2)))
+
+
+def test_clip_dense_map_builds_and_round_trips(room, tmp_path):
+    """The dense-feature path end to end with the clip-dense embedder (random weights, tiny input)."""
+    from lovmm.mapping.grid import GridMap
+    from lovmm.mapping.query import embedder_from_map
+
+    spec = {"name": "clip-dense", "pretrained": None, "input_size": (64, 64)}
+    poses = [camera_pose(np.array([1.2, 1.5, 1.0]), yaw, math.radians(30)) for yaw in (0.0, math.pi)]
+    grid = build_map(room, embedder=spec, camera_poses=poses, cell_size=0.1, camera=PinholeCamera(40, 30))
+    assert grid.dim == 1024 and len(grid.observed) > 50
+    assert np.isfinite(grid.embeddings.astype(np.float32)).all()
+    back = GridMap.load(grid.save(tmp_path / "clip.npz"))
+    assert back.equals(grid) and back.meta["embedder"]["name"] == "clip-dense"
+    text = embedder_from_map(back).embed_text(["sofa"])
+    assert text.shape == (1, grid.dim)
