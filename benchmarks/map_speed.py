@@ -53,7 +53,7 @@ def bench_scene(name: str, cell: float, repeats: int) -> dict:
         "frames_per_s": round(grid.meta["n_frames"] / build_s, 1),
         "query_ms": round(query_ms, 2),
         "grid": list(grid.shape),
-        "observed_cells": int(len(grid.observed)),
+        "observed_cells": len(grid.observed),
         "dim": grid.dim,
         "map_mb": round(size / 1e6, 4),
         "dense_float32_mb": round(dense / 1e6, 3),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -36,7 +37,7 @@ def reference_length(blocked: np.ndarray, start, goal) -> float:
 
 def assert_valid(blocked, path, start, goal, any_angle):
     assert tuple(path[0]) == start and tuple(path[-1]) == goal
-    for a, b in zip(path, path[1:]):
+    for a, b in itertools.pairwise(path):
         assert not blocked[a] and not blocked[b]
         if any_angle:
             assert line_of_sight(blocked, a, b)
@@ -122,7 +123,7 @@ def test_smoothing_keeps_the_path_free_and_shorter():
     path = PLANNERS.build("astar").plan(blocked, (0, 0), (29, 29))
     smooth = smooth_path(blocked, path)
     assert smooth[0] == path[0] and smooth[-1] == path[-1] and len(smooth) < len(path)
-    assert all(line_of_sight(blocked, a, b) for a, b in zip(smooth, smooth[1:]))
+    assert all(line_of_sight(blocked, a, b) for a, b in itertools.pairwise(smooth))
     assert path_length(smooth) <= path_length(path) + 1e-9
 
 

@@ -18,7 +18,14 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from lovmm.mapping.camera import Frame, PinholeCamera, backproject, coverage_poses, coverage_positions, render_frame
+from lovmm.mapping.camera import (
+    Frame,
+    PinholeCamera,
+    backproject,
+    coverage_poses,
+    coverage_positions,
+    render_frame,
+)
 from lovmm.mapping.embedders import PixelEmbedder, PixelEmbedding
 from lovmm.mapping.grid import GridMap
 from lovmm.mapping.scene import MapScene, as_map_scene
@@ -51,8 +58,8 @@ class MapBuilder:
         self.origin = bounds[:, 0].copy()
         self.cell_size = float(cell_size)
         self.shape = (
-            max(1, int(math.ceil((bounds[0, 1] - bounds[0, 0]) / cell_size - 1e-9))),
-            max(1, int(math.ceil((bounds[1, 1] - bounds[1, 0]) / cell_size - 1e-9))),
+            max(1, math.ceil((bounds[0, 1] - bounds[0, 0]) / cell_size - 1e-9)),
+            max(1, math.ceil((bounds[1, 1] - bounds[1, 0]) / cell_size - 1e-9)),
         )
         n = self.shape[0] * self.shape[1]
         self.embedder = embedder
@@ -104,7 +111,7 @@ class MapBuilder:
             self._add_codes(cells, embedding.codes.reshape(-1)[flat], embedding.codebook)
         else:
             self._add_dense(cells, flat, embedding.dense, frame.depth.shape)
-        return int(len(cells))
+        return len(cells)
 
     def _add_codes(self, cells: np.ndarray, codes: np.ndarray, codebook: np.ndarray) -> None:
         keep = codes >= 0

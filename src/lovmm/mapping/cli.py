@@ -6,7 +6,6 @@ import argparse
 import json
 import sys
 import time
-from pathlib import Path
 
 from lovmm.registry import RegistryError
 
@@ -44,7 +43,7 @@ def _build(args: argparse.Namespace) -> int:
     except json.JSONDecodeError as exc:
         raise ValueError(f"--embedder-args is not JSON ({exc.msg}); give e.g. '{{\"pretrained\": null}}'") from None
     if not isinstance(kwargs, dict):
-        raise ValueError("--embedder-args must be a JSON object")
+        raise ValueError(f"--embedder-args must be a JSON object like '{{\"pretrained\": null}}', got {args.embedder_args!r}")
     scene = open_scene(args.scene, seed=args.seed)
     try:
         t0 = time.perf_counter()
@@ -57,7 +56,7 @@ def _build(args: argparse.Namespace) -> int:
     size = path.stat().st_size
     print(json.dumps({
         "map": str(path), "scene": args.scene, "frames": grid.meta["n_frames"], "seconds": round(dt, 2),
-        "shape": list(grid.shape), "cell": grid.cell_size, "observed_cells": int(len(grid.observed)),
+        "shape": list(grid.shape), "cell": grid.cell_size, "observed_cells": len(grid.observed),
         "dim": grid.dim, "mb": round(size / 1e6, 4), "dense_float32_mb": round(grid.dense_float32_bytes() / 1e6, 3),
     }))
     return 0

@@ -70,8 +70,8 @@ class GridMap:
     def world_to_cell(self, xy: np.ndarray | tuple[float, float]) -> tuple[int, int]:
         """World (x, y) to the (row, col) of the cell that contains it (may lie outside the grid)."""
         return (
-            int(math.floor((float(xy[0]) - self.origin[0]) / self.cell_size)),
-            int(math.floor((float(xy[1]) - self.origin[1]) / self.cell_size)),
+            math.floor((float(xy[0]) - self.origin[0]) / self.cell_size),
+            math.floor((float(xy[1]) - self.origin[1]) / self.cell_size),
         )
 
     def cell_to_world(self, cell: tuple[int, int] | np.ndarray) -> np.ndarray:
@@ -104,7 +104,7 @@ class GridMap:
         if unknown_is_blocked:
             blocked |= ~(self.floor | self.obstacle)
         if robot_radius > 0:
-            r = int(math.ceil(robot_radius / self.cell_size - 1e-9))
+            r = math.ceil(robot_radius / self.cell_size - 1e-9)
             yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
             disk = (yy**2 + xx**2) * self.cell_size**2 <= robot_radius**2 + 1e-12
             blocked = ndimage.binary_dilation(blocked, structure=disk)

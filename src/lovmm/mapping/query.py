@@ -130,7 +130,7 @@ def localize(
     phrase_cells = label_map == 0
     if merge_distance > 0:
         # parts of one piece of furniture split by clutter on it are one instance
-        r = int(round(merge_distance / 2 / grid.cell_size))
+        r = round(merge_distance / 2 / grid.cell_size)
         grown = ndimage.binary_dilation(phrase_cells, structure=np.ones((2 * r + 1, 2 * r + 1), dtype=bool))
         instances, n_regions = ndimage.label(grown, structure=np.ones((3, 3), dtype=bool))
         regions = np.where(phrase_cells, instances, 0)

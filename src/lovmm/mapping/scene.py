@@ -127,7 +127,9 @@ def open_scene(name: str, seed: int = 0) -> MapScene:
     """Load scene ``name`` (``test-room`` or a SCENES plugin) into a new DIRECT client."""
     if name in TEST_SCENES:
         return TEST_SCENES[name]()
-    from lovmm.registry import SCENES, RegistryError, check_arguments
+    import inspect
+
+    from lovmm.registry import SCENES, RegistryError
 
     try:
         builder = SCENES.get(name)
@@ -135,13 +137,11 @@ def open_scene(name: str, seed: int = 0) -> MapScene:
         raise SceneError(f"{exc}; or the mapping test scene: {', '.join(TEST_SCENES)}") from None
     except ImportError as exc:
         raise SceneError(f"the scene registry could not be loaded ({exc}); known here: {', '.join(TEST_SCENES)}") from None
-    kwargs: dict[str, Any] = {}
     try:
-        check_arguments(builder, {"seed": seed}, "scene")
-        kwargs["seed"] = seed
-    except Exception:
-        pass
-    scene = builder(**kwargs)
+        takes_seed = "seed" in inspect.signature(builder).parameters
+    except (TypeError, ValueError):  # a builder without an introspectable signature
+        takes_seed = False
+    scene = builder(seed=seed) if takes_seed else builder()
     if not hasattr(scene, "client") and hasattr(scene, "load") and callable(scene.load):
         client = p.connect(p.DIRECT)
         loaded = scene.load(client)

@@ -88,7 +88,7 @@ class BaseController:
         self.yaw = float(start[2]) if len(start) > 2 else 0.0
         self.footprint = footprint
         self.footprint_height = float(footprint_height)
-        self.ignore = set(int(b) for b in ignore)
+        self.ignore = {int(b) for b in ignore}
         self.categories = dict(categories or {})
         self.set_base_pose = set_base_pose
         self.speed, self.turn_rate, self.dt = float(speed), float(turn_rate), float(dt)

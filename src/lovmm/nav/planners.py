@@ -267,7 +267,7 @@ def plan_path(
     blocked = grid_map.blocked(robot_radius)
     start = grid_map.world_to_cell(start_xy)
     goal = grid_map.world_to_cell(goal_xy)
-    snapped = nearest_free_cell(blocked, start, int(math.ceil(snap_start / grid_map.cell_size)))
+    snapped = nearest_free_cell(blocked, start, math.ceil(snap_start / grid_map.cell_size))
     if snapped is None:
         raise NoPathError(
             f"the start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) has no free cell within {snap_start} m "
