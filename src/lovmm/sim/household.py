@@ -168,7 +168,8 @@ class OvmmTask:
 
 def _register_all() -> None:
     for spec in OVMM_TASKS:
-        doc = f"Task-{spec.letter}: {spec.tabletop} in the {spec.scene} scene (household OVMM task)."
+        doc = (f"Task-{spec.letter} (OVMM, {spec.scene}: {' -> '.join(spec.workspaces)}): {spec.tabletop}; "
+               f"verbs {'/'.join(spec.verbs)}.")
         cls = type(f"OvmmTask{spec.letter}", (OvmmTask,), {"spec": spec, "__doc__": doc,
                                                               "__module__": __name__})
         TASKS.add(spec.name, cls)
