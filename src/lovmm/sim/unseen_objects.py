@@ -21,6 +21,8 @@ from typing import Any
 import numpy as np
 import pybullet as p
 
+from lovmm import geometry
+from lovmm.sim import poses
 from lovmm.sim.objects import COLORS
 from lovmm.sim.world import SimObject, World
 
@@ -728,8 +730,6 @@ def pantry_basket_rim(world: World, ws_pose: np.ndarray, bounds: np.ndarray) -> 
         Part(p.GEOM_BOX, (hx, t / 2, h / 2), (0, hy + t / 2, h / 2), wicker),
         Part(p.GEOM_BOX, (hx, t / 2, h / 2), (0, -hy - t / 2, h / 2), wicker),
     ]
-    from lovmm.sim import poses  # local: only this helper composes frames
-
     pose = poses.multiply(ws_pose, poses.make_pose([cx, cy, bounds[2, 0]]))
     body = build_compound(world, parts, pose, 0.0)
     return world.add(
@@ -898,24 +898,6 @@ def layered_pack(
     return slots
 
 
-def top_of_objects_at(world: World, xy: np.ndarray, half_xy: float, exclude: set[int]) -> float | None:
-    """Highest AABB top of graspable objects whose AABB reaches into a square of ``half_xy`` around world ``xy``."""
-    top = None
-    for body, obj in world.objects.items():
-        if body in exclude or not obj.graspable:
-            continue
-        lo, hi = p.getAABB(body, physicsClientId=world.cid)
-        if (
-            lo[0] > xy[0] + half_xy
-            or hi[0] < xy[0] - half_xy
-            or lo[1] > xy[1] + half_xy
-            or hi[1] < xy[1] - half_xy
-        ):
-            continue
-        top = hi[2] if top is None else max(top, hi[2])
-    return top
-
-
 SURFACE_STYLES = ("bedsheet", "carpet", "wood", "tiles", "wicker", "concrete")
 
 
@@ -1002,8 +984,6 @@ def decorate_surface(
                     p.GEOM_BOX, (sx, sy, t), pos, accent, tuple(p.getQuaternionFromEuler([0, 0, yaw])), False
                 )
             )  # type: ignore[arg-type]
-    from lovmm.sim import poses
-
     pose = poses.multiply(ws_pose, poses.make_pose([(x0 + x1) / 2, (y0 + y1) / 2, bounds[2, 0]]))
     vis = p.createVisualShapeArray(
         shapeTypes=[pt.geom for pt in parts],
@@ -1020,9 +1000,6 @@ def footprint_in_container(
     world: World, container: SimObject, obj: SimObject, inflate: float = 0.0
 ) -> np.ndarray:
     """Corners (4, 2) of ``obj``'s footprint in ``container``'s floor frame (objects rest flat on the floor)."""
-    from lovmm import geometry
-    from lovmm.sim import poses
-
     local = poses.multiply(poses.invert(world.pose(container.body)), world.pose(obj.body))
     yaw = float(geometry.euler_from_quat(local[3:])[2])
     return _rect_corners(
@@ -1045,8 +1022,6 @@ def free_slot_in_container(
     centre lies lowest in the world wins (in a tilted container that is the downhill corner,
     so what is placed there barely slides). A round container offers its inscribed square.
     """
-    from lovmm.sim import poses
-
     ix, iy = float(container.inner[0]), float(container.inner[1])
     if container.attrs.get("round"):
         ix = iy = ix / math.sqrt(2)

@@ -10,13 +10,15 @@ creates the containers on the place workspace and adds each target with ``add_ta
 keeps a target only if every target assigned to that container still fits (packed in rows,
 in layers where the container allows). The oracle moves the first target not yet inside its
 container to its slot: on a level container at the height of whatever lies under the slot
-(measured by rays), in a tilted container at the slot pose in the container's frame.
+(measured by rays); in a tilted container, where earlier objects have slid downhill, at the
+lowest free spot of its floor (``tilted_slot_pose``).
 """
 
 from __future__ import annotations
 
 import math
-from typing import ClassVar
+from collections.abc import Callable
+from typing import Any, ClassVar
 
 import numpy as np
 import pybullet as p
@@ -26,7 +28,7 @@ from lovmm.registry import TASKS
 from lovmm.sim import objects, poses
 from lovmm.sim import unseen_objects as uo
 from lovmm.sim.tasks.base import Task, TaskResetError
-from lovmm.sim.world import SimObject
+from lovmm.sim.world import SimObject, World
 
 PLACE_CLEARANCE = 0.004  # target pose sits this far above its support, then settles
 VERBS_PACK = ("pack", "put", "pick")
@@ -62,7 +64,12 @@ class ContainerPackingTask(Task):
 
     # -- layout helpers -------------------------------------------------------------
     def spawn(
-        self, rng: np.random.Generator, make, half_xy: tuple[float, float], height: float, **kw
+        self,
+        rng: np.random.Generator,
+        make: Callable[..., SimObject],
+        half_xy: tuple[float, float],
+        height: float,
+        **kw: Any,
     ) -> SimObject:
         """Create an object with ``make(world, rng, pose, **kw)`` at a free spot of the pick workspace."""
         x, y, yaw = self.pick_layout.sample(rng, *half_xy)
@@ -180,7 +187,7 @@ class ContainerPackingTask(Task):
         return float(inside / total) if total > 0 else 0.0
 
 
-def distractor(world, rng: np.random.Generator, pose: np.ndarray, kinds: tuple[str, ...]) -> SimObject:
+def distractor(world: World, rng: np.random.Generator, pose: np.ndarray, kinds: tuple[str, ...]) -> SimObject:
     """One distractor object of a random kind among ``kinds`` (bottle, toy, food box, towel, shoe)."""
     kind = str(rng.choice(kinds))
     if kind == "bottle":
