@@ -26,7 +26,10 @@ from lovmm.sim.world import SimObject
 VERBS_TOWELS = ("take", "put", "pick")
 PLACE_CLEARANCE = 0.004
 PLATE_RADIUS = (0.085, 0.1)
-BASKET_WALL = 0.03  # the pantry basket's rim runs this far inside the observed region
+BASKET_WALL = 0.03
+TOWEL_PALETTE_EXCLUDE = (
+    "brown",
+)  # vanishes against the wicker basket and the wood table  # the pantry basket's rim runs this far inside the observed region
 
 
 @TASKS.register("basket-table-put-towels")
@@ -46,14 +49,15 @@ class BasketTablePutTowels(Task):
         uo.pantry_basket_rim(self.world, self.pick_ws.pose, inside)
         pick_layout = uo.Layout(inside, margin=0.01)
         place_layout = uo.Layout(self.place_ws.bounds, margin=0.015, clearance=0.02)
-        palette = list(
-            objects.pick_split(self.split, objects.SEEN_COLORS, objects.UNSEEN_COLORS, self.unseen)
-        )
+        split_colors = objects.pick_split(self.split, objects.SEEN_COLORS, objects.UNSEEN_COLORS, self.unseen)
+        palette = [c for c in split_colors if c not in TOWEL_PALETTE_EXCLUDE]
         n_pairs = int(rng.integers(1, 3))
         n_plates = int(rng.integers(max(2, n_pairs), 4))
         n_towels = int(rng.integers(n_pairs + 1, 5))
         plate_colors = [str(c) for c in rng.choice(palette, size=n_plates, replace=False)]
-        towel_colors = [str(c) for c in rng.choice(palette, size=n_towels, replace=False)]
+        # A target towel never matches its target plate's colour, so it stays visible on it.
+        towel_palette = [c for c in palette if c not in plate_colors[:n_pairs]]
+        towel_colors = [str(c) for c in rng.choice(towel_palette, size=n_towels, replace=False)]
         tilted = self.tilt_range > 0
         self.plates: list[SimObject] = []
         for i, color in enumerate(plate_colors):
