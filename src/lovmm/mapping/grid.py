@@ -53,6 +53,23 @@ class GridMap:
     color: np.ndarray  # (rows, cols, 3) uint8
     height: np.ndarray  # (rows, cols) float32, nan where unobserved
     meta: dict[str, Any] = field(default_factory=dict)
+    # (unique rows, code per observed cell) of ``embeddings``, computed once; not part of equality
+    _unique: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
+
+    def unique_embeddings(self) -> tuple[np.ndarray, np.ndarray]:
+        """(U, dim) float16 distinct embedding rows and the (n_observed,) row index of every cell.
+
+        Cells of one category share one embedding, so queries score U rows instead of every cell.
+        """
+        if self._unique is None or len(self._unique[1]) != len(self.embeddings):
+            emb = np.ascontiguousarray(self.embeddings, dtype=np.float16)
+            bits = emb.view(np.uint16)
+            if len(bits):
+                rows, codes = np.unique(bits, axis=0, return_inverse=True)
+            else:
+                rows, codes = bits.reshape(0, emb.shape[1]), np.zeros(0, dtype=np.int64)
+            self._unique = (rows.view(np.float16), codes.reshape(-1).astype(np.int64))
+        return self._unique
 
     # -- geometry ---------------------------------------------------------------------
     @property
@@ -138,14 +155,9 @@ class GridMap:
         if path.suffix != ".npz":
             raise MapFileError(f"map files end in .npz, got '{path}'")
         path.parent.mkdir(parents=True, exist_ok=True)
-        emb = np.ascontiguousarray(self.embeddings, dtype=np.float16)
         # unique rows of the raw float16 bits: lossless, and one row per category for `semantic`
-        bits = emb.view(np.uint16)
-        if len(bits):
-            codebook_bits, codes = np.unique(bits, axis=0, return_inverse=True)
-        else:
-            codebook_bits, codes = bits.reshape(0, emb.shape[1]), np.zeros(0, dtype=np.int64)
-        code_dtype = np.uint16 if len(codebook_bits) <= np.iinfo(np.uint16).max else np.uint32
+        codebook, codes = self.unique_embeddings()
+        code_dtype = np.uint16 if len(codebook) <= np.iinfo(np.uint16).max else np.uint32
         meta = dict(self.meta)
         header = {
             "format": "lovmm-grid-map",
@@ -153,13 +165,13 @@ class GridMap:
             "origin": [float(v) for v in self.origin],
             "cell_size": float(self.cell_size),
             "shape": [int(v) for v in self.shape],
-            "dim": int(emb.shape[1]),
+            "dim": self.dim,
             "meta": meta,
         }
         arrays = {
             "header": np.array(json.dumps(header, sort_keys=True)),
             "observed": self.observed.astype(np.uint32),
-            "codebook": codebook_bits.view(np.float16),
+            "codebook": codebook,
             "codes": codes.reshape(-1).astype(code_dtype),
             "obstacle": np.packbits(self.obstacle.reshape(-1)),
             "floor": np.packbits(self.floor.reshape(-1)),
@@ -204,6 +216,7 @@ class GridMap:
                     color=data["color"],
                     height=data["height"],
                     meta=header.get("meta", {}),
+                    _unique=(codebook, codes),
                 )
         except MapFileError:
             raise

@@ -113,14 +113,16 @@ def localize(
     others = [c for c in cats if c not in (referent, OTHER) and c != phrase]
     labels = [phrase] + others + [OTHER]
     text = embedder.embed_text(labels)  # (L, C), normalised
-    emb = grid.embeddings.astype(np.float32)
+    # score the distinct embeddings once, then index per cell (cells of one category share a row)
+    rows, codes = grid.unique_embeddings()
+    emb = rows.astype(np.float32)
     emb /= np.maximum(np.linalg.norm(emb, axis=1, keepdims=True), 1e-12)
-    sims = emb @ text.T  # (n_obs, L)
-    arg = np.argmax(sims, axis=1)
+    sims = emb @ text.T  # (U, L)
     logits = sims / temperature
     logits -= logits.max(axis=1, keepdims=True)
     prob = np.exp(logits)
-    prob = prob[:, 0] / prob.sum(axis=1)
+    arg = np.argmax(sims, axis=1)[codes]
+    prob = (prob[:, 0] / prob.sum(axis=1))[codes]
     n = grid.shape[0] * grid.shape[1]
     label_map = np.full(n, -1, dtype=np.int32)
     label_map[grid.observed] = arg
