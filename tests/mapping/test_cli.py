@@ -35,3 +35,11 @@ def test_errors_are_one_line(tmp_path, capsys):
     assert main(["map", "build", "--scene", "test-room", "--out", str(tmp_path / "m.npz"), "--embedder", "nope"]) == 2
     err = capsys.readouterr().err
     assert "unknown map embedder 'nope'" in err and "semantic" in err
+
+
+def test_show_with_an_unmatched_query_is_one_line(room_map, tmp_path, capsys):
+    path = room_map.save(tmp_path / "room.npz")
+    assert main(["map", "show", str(path), "--query", "refrigerator", "--out", str(tmp_path / "q.png")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "refrigerator" in err[0] and err[0].startswith("lovmm map: error:")
+    assert not (tmp_path / "q.png").exists()
