@@ -140,7 +140,6 @@ class MobileSuctionRobot:
         self.tip_link = self.joint_ids[-1]
         for link in [-1, *self.joint_ids]:  # the arm is kinematic: it must not push the scene
             p.setCollisionFilterGroupMask(self.body, link, 0, 0, physicsClientId=self.cid)
-            p.changeDynamics(self.body, link, mass=0.0, physicsClientId=self.cid) if link == -1 else None
         for j in self.joint_ids:
             p.setJointMotorControl2(self.body, j, p.VELOCITY_CONTROL, force=0, physicsClientId=self.cid)
         self.base_pose = poses.check_pose(base_pose, "robot base pose")

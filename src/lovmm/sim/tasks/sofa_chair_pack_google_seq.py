@@ -28,8 +28,9 @@ class SofaChairPackGoogleSeq(Task):
 
     def build(self, rng: np.random.Generator) -> None:
         names = list(objects.pick_split(self.split, self.object_names, self.unseen_object_names, self.unseen))
-        n = int(rng.integers(2, 4))
-        chosen = [str(x) for x in rng.choice(names, size=n + int(rng.integers(1, 3)), replace=False)]
+        n = min(int(rng.integers(2, 4)), len(names) - 1)
+        n_all = min(n + int(rng.integers(1, 3)), len(names))
+        chosen = [str(x) for x in rng.choice(names, size=n_all, replace=False)]
         inner = np.array([rng.uniform(0.30, 0.33), rng.uniform(0.20, 0.23), 0.08])
         bx, by = self.free_spot(rng, self.place_ws, float(np.hypot(*inner[:2]) / 2 + 0.012))
         self.box = objects.brown_box(self.world, self.place_on(self.place_ws, bx, by, 0.011, float(rng.uniform(0, 2 * math.pi))), inner)

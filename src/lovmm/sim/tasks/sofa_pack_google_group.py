@@ -65,7 +65,7 @@ class SofaPackGoogleGroup(Task):
         self.box = objects.brown_box(self.world, self.place_on(self.place_ws, bx, by, 0.011, float(rng.uniform(0, 2 * math.pi))), inner)
         self.targets = [spawn_google(self, rng, self.pick_ws, target) for _ in range(n)]
         others = [x for x in names if x != target]
-        for name in rng.choice(others, size=int(rng.integers(2, 4)), replace=False):
+        for name in rng.choice(others, size=min(int(rng.integers(2, 4)), len(others)), replace=False):
             spawn_google(self, rng, self.pick_ws, str(name))
         cells = box_cells(inner, 3, 2)
         order = rng.permutation(len(cells))[:n]
