@@ -308,3 +308,17 @@ def run_instruction(instruction: str, scene: str, policy: Any, out: str | Path, 
         }
     atomic_write_json(out / "run.json", summary)
     return summary
+
+
+def demos_for_model(configs: list[str], root: str | Path, tasks: list[str]) -> Path:
+    """The demo folder a training config can read: ``root`` itself, or block-reduced copies at its image_shape."""
+    from lovmm import geometry
+
+    model_cfg = merged_config(configs).get("model") or {}
+    if "init_args" in model_cfg:
+        model_cfg = model_cfg["init_args"]
+    shape = tuple(int(v) for v in model_cfg.get("image_shape", geometry.IMAGE_SHAPE))
+    if shape == tuple(geometry.IMAGE_SHAPE):
+        return Path(root)
+    root = Path(root)
+    return downsample_demos(root, root.with_name(f"{root.name}_{shape[0]}x{shape[1]}"), tasks, shape)

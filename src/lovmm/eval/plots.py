@@ -167,26 +167,37 @@ def plot_affordance(
 def plot_episode_strip(
     frames: Any, out: str | Path, title: str = "", max_frames: int = 8
 ) -> Path:
-    """One panel per step: the pick observation with the chosen pick (red) and, when same workspace, place (green)."""
+    """One column per step: the pick observation with the chosen pick (red) and, below it for a
+    cross-workspace task, the place observation with the chosen place (green)."""
     plt = _plt()
     n = min(len(frames.pick_obs), max_frames)
     if n == 0:
         raise ValueError("an episode strip needs at least one step")
-    fig, axes = plt.subplots(1, n, figsize=(1.7 * n + 0.4, 3.8))
-    axes = np.atleast_1d(axes)
+    cross = any(p is not None and p is not q for p, q in zip(frames.place_obs[:n], frames.pick_obs[:n]))
+    rows = 2 if cross else 1
+    fig, axes = plt.subplots(rows, n, figsize=(1.7 * n + 0.4, 3.8 * rows), squeeze=False)
     for i in range(n):
         pick_obs, place_obs, action = frames.pick_obs[i], frames.place_obs[i], frames.actions[i]
-        ax = axes[i]
+        same = place_obs is None or place_obs is pick_obs
+        ax = axes[0, i]
         ax.imshow(pick_obs.color)
         _draw_pose(ax, _pixel(action, "pick_px", "pick_pose", pick_obs), _yaw_of(action["pick_pose"]), "red", "")
-        same = place_obs is None or np.array_equal(place_obs.bounds, pick_obs.bounds)
-        if same:
-            ppx = _pixel(action, "place_px", "place_pose", pick_obs)
-            _draw_pose(ax, ppx, _yaw_of(action["place_pose"]), "lime", "")
+        place_ax, place_img = (ax, pick_obs) if same else (axes[1, i], place_obs)
+        if not same:
+            place_ax.imshow(place_obs.color)
+        place_px = _pixel(action, "place_px", "place_pose", place_img)
+        _draw_pose(place_ax, place_px, _yaw_of(action["place_pose"]), "lime", "")
         ok = frames.results[i] if i < len(frames.results) else None
         ax.set_title(f"step {i + 1}" + ("" if ok is None else (" ✓" if ok else " ✗")), fontsize=8)
-        ax.set_xticks([])
-        ax.set_yticks([])
+        for a in axes[:, i]:
+            a.set_xticks([])
+            a.set_yticks([])
+    if cross:
+        axes[0, 0].set_ylabel("pick workspace", fontsize=8)
+        axes[1, 0].set_ylabel("place workspace", fontsize=8)
+        for i in range(n):
+            if frames.place_obs[i] is None or frames.place_obs[i] is frames.pick_obs[i]:
+                axes[1, i].axis("off")
     if title:
         fig.suptitle(title, fontsize=9)
     return _save(fig, out)

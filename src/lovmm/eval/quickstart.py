@@ -108,21 +108,31 @@ def latest_checkpoint(folder: Path) -> Path | None:
     return max(lasts or ckpts, key=lambda p: p.stat().st_mtime)
 
 
+DEMO_DATA_CONFIG = "configs/data/demos_two_tasks.yaml"
+
+
 def fit_argv(config: list[str], demos: Path, tasks: list[str], n: int, n_val: int, steps: int, train_dir: Path,
-             max_minutes: float | None, extra: list[str]) -> list[str]:
-    """The ``lovmm fit`` argument list of a quickstart-sized training run."""
+             max_minutes: float | None, extra: list[str], batch_size: int = 8) -> list[str]:
+    """The ``lovmm fit`` argument list of a quickstart-sized training run on demo folders."""
     argv = ["fit"]
     for c in config:
         argv += ["--config", c]
     argv += [
-        f"--data.root={demos}",
-        "--data.tasks=[" + ",".join(tasks) + "]",
-        f"--data.n_demos={n}",
+        "--config", config_path(DEMO_DATA_CONFIG),
+        f"--data.init_args.root={demos}",
+        "--data.init_args.tasks=[" + ",".join(tasks) + "]",
+        f"--data.init_args.n_demos={n}",
+        f"--data.init_args.batch_size={batch_size}",
         f"--trainer.max_steps={steps}",
+        f"--trainer.val_check_interval={max(1, min(steps, 100))}",
+        "--trainer.limit_val_batches=4",
+        f"--trainer.log_every_n_steps={max(1, min(steps, 20))}",
         f"--trainer.default_root_dir={train_dir}",
+        f"--trainer.logger.init_args.save_dir={train_dir}",
+        f"--checkpoint.dirpath={train_dir / 'checkpoints'}",
     ]
     if n_val > 0:
-        argv.append(f"--data.n_val_demos={n_val}")
+        argv.append(f"--data.init_args.n_val_demos={n_val}")
     if max_minutes:
         total = int(max_minutes * 60)
         argv.append(f"--trainer.max_time=00:00:{total // 60:02d}:{total % 60:02d}")
@@ -135,8 +145,13 @@ def stage_fit(args: argparse.Namespace, demos: Path, report: Report) -> Path:
     ckpt = latest_checkpoint(train_dir)
     t0 = time.time()
     if ckpt is None or not (train_dir / "fit_done.json").is_file():
-        argv = fit_argv([config_path(c) for c in args.config], demos, list(args.tasks), args.demos, args.val_demos,
-                        args.steps, train_dir, args.train_minutes, args.fit_arg)
+        from lovmm.eval.glue import demos_for_model
+
+        configs = [config_path(c) for c in args.config]
+        # the tiny config runs at 64 x 32: it trains on block-reduced copies of the demos
+        demos = demos_for_model(configs, demos, list(args.tasks))
+        argv = fit_argv(configs, demos, list(args.tasks), args.demos, args.val_demos,
+                        args.steps, train_dir, args.train_minutes, args.fit_arg, args.batch_size)
         if ckpt is not None:
             argv.append(f"--ckpt_path={ckpt}")
         _run([sys.executable, "-m", "lovmm.cli", *argv], report.out / "logs" / "fit.log", report)
@@ -175,8 +190,7 @@ def stage_eval(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str
         folders.append(untrained)
         results["untrained-tiny"] = mean_tsr(recs_u)
     write_tables(folders, report.out / "tables")
-    table_md = (report.out / "tables" / "tabletop_seen.md")
-    md = table_md.read_text() if table_md.is_file() else (report.out / "tables" / "tables.md").read_text()
+    md = (report.out / "tables" / "results_by_task.md").read_text()
     report.sections.append(("Task success rate (tabletop, test episodes)", md))
     report.stage("eval", time.time() - t0, mean_tsr=results, episodes_per_task=args.episodes)
     return results
@@ -209,13 +223,15 @@ def stage_ovmm(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str
     """One household instruction end to end with ``lovmm run`` and the trained checkpoint."""
     from lovmm.eval import glue
 
+    from lovmm.eval.episodes import build_policy
+
     t0 = time.time()
     out = report.out / "ovmm"
-    argv = [args.instruction, "--checkpoint", str(ckpt), "--out", str(out)]
-    if args.scene:
-        argv[1:1] = ["--scene", args.scene]
+    argv = [args.instruction, "--scene", args.scene, "--checkpoint", str(ckpt), "--out", str(out)]
     report.commands.append("lovmm run " + shlex.join(argv))
-    result = glue.run_instruction(argv, out)
+    # OvmmAgent in this process, with the eval policy (it shows the tiny model 64 x 32 observations)
+    result = glue.run_instruction(args.instruction, args.scene, build_policy(str(ckpt)), out,
+                                  max_steps=args.ovmm_max_steps, log=lambda m: say("   " + m))
     for name, caption in (("strip", "OVMM episode strip"), ("map", "Vision-language map with the driven path")):
         src = result.get(name)
         if src and Path(src).is_file():
@@ -224,9 +240,12 @@ def stage_ovmm(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str
             report.images.append((dst.name, f"{caption}: \"{args.instruction}\""))
     lines = [f"Instruction: *{args.instruction}*", ""]
     if result.get("scene"):
-        lines.append(f"Scene: `{result['scene']}`")
+        lines.append(f"Scene: `{result['scene']}`, task `{result.get('task')}`")
+    lines += ["", "Parsed subtasks:", ""]
     for i, sub in enumerate(result.get("subtasks", []), 1):
         lines.append(f"{i}. {sub}")
+    if result.get("failures"):
+        lines += ["", "Failures: " + "; ".join(result["failures"][:6])]
     if result.get("tsr") is not None:
         lines += ["", f"**Task success rate: {float(result['tsr']):.2f}**"]
     report.sections.append(("One OVMM instruction in a household scene (`lovmm run`)", "\n".join(lines)))
@@ -291,7 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="also evaluate the untrained model (default on; off with --tiny)")
     p.add_argument("--no-compare-untrained", dest="compare_untrained", action="store_false")
     p.add_argument("--instruction", default=DEFAULT_INSTRUCTION, help="the household instruction of the OVMM stage")
-    p.add_argument("--scene", default=None, help="household scene (default: the parser's scene for the instruction)")
+    p.add_argument("--scene", default="living-room-a", help="household scene of the instruction (default living-room-a)")
+    p.add_argument("--ovmm-max-steps", type=int, default=None, help="cap on the household episode's steps (--tiny 1)")
+    p.add_argument("--batch-size", type=int, default=8, help="training batch size")
     p.add_argument("--skip-ovmm", action="store_true", help="leave out the household stage")
     p.add_argument("--no-progress", action="store_true")
     return p
@@ -305,6 +326,7 @@ def _defaults(args: argparse.Namespace) -> argparse.Namespace:
     args.steps = args.steps if args.steps is not None else (10 if tiny else 600)
     args.episodes = args.episodes if args.episodes is not None else (1 if tiny else 5)
     args.max_steps = args.max_steps if args.max_steps is not None else (2 if tiny else None)
+    args.ovmm_max_steps = args.ovmm_max_steps if args.ovmm_max_steps is not None else (1 if tiny else None)
     args.train_minutes = args.train_minutes if args.train_minutes is not None else args.minutes / 2
     args.config = args.config or ["configs/tiny.yaml"]
     if args.compare_untrained is None:

@@ -46,10 +46,10 @@ class SweepConfigError(ValueError):
 
 
 DEFAULT_DATA_ARGS = (
-    "--data.root={root}",
-    "--data.tasks={tasks}",
-    "--data.n_demos={n}",
-    "--data.n_val_demos={val}",
+    "--data.init_args.root={root}",
+    "--data.init_args.tasks={tasks}",
+    "--data.init_args.n_demos={n}",
+    "--data.init_args.n_val_demos={val}",
 )
 
 TOP_KEYS = {"name", "out", "demos", "fit", "eval", "runs", "grid", "plot"}
@@ -84,6 +84,7 @@ class Sweep:
     eval_split: str
     eval_workers: int
     eval_nav: str
+    eval_max_steps: int | None
     select_tasks: str
     select_episodes: int
     runs: list[RunSpec]
@@ -178,6 +179,7 @@ def load_sweep(path: str | Path, out: str | None = None) -> Sweep:
         eval_split=str(ev.get("split", "test")),
         eval_workers=int(ev.get("workers", 1)),
         eval_nav=str(ev.get("nav", "map")),
+        eval_max_steps=None if ev.get("max_steps") is None else int(ev["max_steps"]),
         select_tasks=str(ev.get("select_tasks", ev.get("tasks", "tabletop-seen"))),
         select_episodes=int(ev.get("select_episodes", 10)),
         runs=runs,
@@ -215,17 +217,25 @@ def find_last_checkpoint(train_dir: Path) -> Path | None:
 
 def fit_command(sweep: Sweep, run: RunSpec, run_dir: Path, extra: list[str]) -> list[str]:
     """The ``lovmm fit`` command line of a run (LightningCLI; resumes from last.ckpt when present)."""
+    from lovmm.eval.glue import demos_for_model
+
     cmd = [sys.executable, "-m", "lovmm.cli", "fit"]
-    for c in sweep.base_configs + run.configs:
+    configs = sweep.base_configs + run.configs
+    for c in configs:
         cmd += ["--config", c]
+    # a model built for smaller images than the simulator's trains on block-reduced demo copies
+    root = demos_for_model(configs, sweep.demos_root, sweep.train_tasks) if sweep.demos_root.is_dir() else sweep.demos_root
     fields = {
-        "root": str(sweep.demos_root),
+        "root": str(root),
         "tasks": "[" + ",".join(sweep.train_tasks) + "]",
         "n": str(run.n),
         "val": str(sweep.n_val),
     }
     cmd += [a.format(**fields) for a in sweep.data_args]
-    cmd += [f"--trainer.default_root_dir={run_dir / 'train'}"]
+    train = run_dir / "train"
+    # checkpoints and logs inside the run folder, so resuming and selection find them
+    cmd += [f"--trainer.default_root_dir={train}", f"--trainer.logger.init_args.save_dir={train}",
+            f"--checkpoint.dirpath={train / 'checkpoints'}"]
     cmd += sweep.fit_args + run.args + extra
     last = find_last_checkpoint(run_dir / "train")
     if last is not None:
@@ -286,6 +296,7 @@ def run_one(sweep: Sweep, run: RunSpec, extra: list[str], progress: bool = True,
     records = evaluate(
         str(best), resolve_tasks(sweep.eval_tasks), sweep.eval_episodes, run_dir / "eval", split=sweep.eval_split,
         nav=sweep.eval_nav, workers=sweep.eval_workers, method=run.method, n=run.n, progress=progress,
+        max_steps=sweep.eval_max_steps,
     )
     result = {**meta, "checkpoint": str(best), "mean_tsr": mean_tsr(records), "episodes": len(records),
               "seconds": round(time.time() - t0, 1)}

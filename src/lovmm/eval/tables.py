@@ -442,7 +442,23 @@ def table_other(summary: Summary) -> Table:
     return Table("other_tasks", "Other tasks (TSR %)", blocks)
 
 
-ALL_TABLES = (table_i, table_ii, table_iii, table_iv, table_vi, table_tabletop_seen, table_other)
+def table_by_task(summary: Summary, kind: str | None = None) -> Table:
+    """A compact table of only the tasks evaluated: (method, n) rows, one column per task, an average."""
+    cols = sorted({(kd, letter) for (_, kd, letter) in summary.cells if kind is None or kd == kind})
+    runs = sorted({k for (k, kd, _) in summary.cells if kind is None or kd == kind}, key=_run_order)
+    rows = []
+    for r in runs:
+        vals = [_pct(summary.get(r, kd, letter)) for kd, letter in cols]
+        label = method_label(r.method, r.nav) + ("" if r.n is None else f" (n={r.n})")
+        counts = [c.count for kd, letter in cols if (c := summary.get(r, kd, letter)) is not None]
+        label += f" [{min(counts)}-{max(counts)} ep]" if counts and min(counts) != max(counts) else (f" [{counts[0]} ep]" if counts else "")
+        rows.append((label, vals + [_mean(vals)]))
+    names = [summary.names.get(c, c[1]) for c in cols]
+    return Table("results_by_task", "Task success rate by task (TSR %)", [Block(names + ["Average"], rows)],
+                 "Mean TSR (%) over the test episodes of each task; [k ep] = episodes per task.")
+
+
+ALL_TABLES = (table_i, table_ii, table_iii, table_iv, table_vi, table_tabletop_seen, table_other, table_by_task)
 
 
 def build_tables(folders: Iterable[str | Path]) -> list[Table]:
