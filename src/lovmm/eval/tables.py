@@ -29,6 +29,10 @@ METHOD_LABELS: dict[str, str] = {
     "transporter6dof": "Transporter6DoF",
     "oracle": "Oracle",
     "untrained": "Untrained",
+    "no_aug": "LOVMM (no aug)",
+    "input_crop": "LOVMM (input crop)",
+    "no_bottleneck": "LOVMM (no bottleneck)",
+    "3dof": "LOVMM (3-DoF)",
 }
 
 # Table III: the ablation runs' method names and the paper's row labels, in the paper's order.
