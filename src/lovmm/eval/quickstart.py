@@ -134,8 +134,7 @@ def fit_argv(config: list[str], demos: Path, tasks: list[str], n: int, n_val: in
     if n_val > 0:
         argv.append(f"--data.init_args.n_val_demos={n_val}")
     if max_minutes:
-        total = int(max_minutes * 60)
-        argv.append(f"--trainer.max_time=00:00:{total // 60:02d}:{total % 60:02d}")
+        argv.append("--trainer.max_time=00:" + time.strftime("%H:%M:%S", time.gmtime(int(max_minutes * 60))))
     return argv + extra
 
 

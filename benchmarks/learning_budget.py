@@ -1,0 +1,189 @@
+"""The CPU learning result: LOVMM (tiny) vs the CLIPort baseline vs an untrained model, in one budget.
+
+Within one fixed wall-clock budget (default 2 hours on 2 cores), trained on n = 10 oracle
+demonstrations of each of two seen tabletop tasks, both trained models get the same share of
+the budget for training (Lightning's ``--trainer.max_time``), and all three are tested on
+100 test episodes per task::
+
+    python benchmarks/learning_budget.py                       # the full run (2 h budget)
+    python benchmarks/learning_budget.py --budget-minutes 30 --episodes 20
+    python benchmarks/learning_budget.py --dry-run             # print the commands only
+
+It runs exactly the commands it prints (``lovmm demos``, ``lovmm fit``, ``lovmm eval``), each
+resumable, and writes ``<out>/learning_budget.json`` and ``<out>/learning_budget.md`` (TSR per
+task and method, seconds per phase, the commands).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_TASKS = "carpet-bed-put-block-in-bowl,sofa-pack-boxes"
+
+# method name -> training configs (the CLIPort baseline at the tiny config's size: tiny + its override)
+METHODS: dict[str, list[str]] = {
+    "lovmm-tiny": ["configs/tiny.yaml"],
+    "cliport-tiny": ["configs/tiny.yaml", "configs/baselines/cliport.yaml"],
+}
+DATA_CONFIG = "configs/data/demos_two_tasks.yaml"
+
+
+def lovmm_cmd(*args: str) -> list[str]:
+    """``lovmm ARGS`` as run by this interpreter."""
+    return [sys.executable, "-m", "lovmm.cli", *args]
+
+
+def shown(cmd: list[str]) -> str:
+    """The command as a user would type it."""
+    return shlex.join(["lovmm", *cmd[3:]] if cmd[:3] == [sys.executable, "-m", "lovmm.cli"] else cmd)
+
+
+def run(cmd: list[str], log: Path, dry: bool, commands: list[str]) -> float:
+    """Run one command (output to ``log``); its wall-clock seconds."""
+    commands.append(shown(cmd))
+    print(f"$ {shown(cmd)}", flush=True)
+    if dry:
+        return 0.0
+    log.parent.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    with open(log, "a") as f:
+        f.write(f"$ {shown(cmd)}\n")
+        f.flush()
+        rc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO).returncode
+    if rc != 0:
+        tail = [ln for ln in log.read_text().splitlines() if ln.strip()][-1:]
+        raise SystemExit(f"learning_budget: `{shown(cmd)}` failed (exit {rc}); see {log}: {tail[0] if tail else ''}")
+    return time.time() - t0
+
+
+def best_checkpoint(train_dir: Path) -> Path | None:
+    """The best-on-validation-loss checkpoint of a run (``best-*.ckpt``), else its last one."""
+    ckpts = sorted(train_dir.rglob("*.ckpt")) if train_dir.is_dir() else []
+    best = [p for p in ckpts if p.name.startswith("best")]
+    pool = best or ckpts
+    return max(pool, key=lambda p: p.stat().st_mtime) if pool else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the learning-budget benchmark; print the table; 0 on success."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--budget-minutes", type=float, default=120.0, help="total wall-clock budget (default 120)")
+    ap.add_argument("--train-share", type=float, default=0.5,
+                    help="share of the budget for training, split equally between the trained models (default 0.5)")
+    ap.add_argument("--tasks", default=DEFAULT_TASKS, help="seen tabletop tasks (default: two)")
+    ap.add_argument("--demos", type=int, default=10, help="training demos per task (default 10)")
+    ap.add_argument("--val-demos", type=int, default=2, help="validation demos per task (val loss, best checkpoint)")
+    ap.add_argument("--episodes", type=int, default=100, help="test episodes per task (default 100)")
+    ap.add_argument("--max-steps", type=int, default=100000, help="training step cap (time is the real limit)")
+    ap.add_argument("--batch-size", type=int, default=8)
+    ap.add_argument("--workers", type=int, default=1, help="eval worker processes")
+    ap.add_argument("--out", default="runs/learning_budget")
+    ap.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
+    args = ap.parse_args(argv)
+    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    out = (REPO / args.out) if not Path(args.out).is_absolute() else Path(args.out)
+    commands: list[str] = []
+    phases: dict[str, float] = {}
+    t_start = time.time()
+
+    demos = out / "demos"
+    t0 = time.time()
+    for task in tasks:
+        for split, n in (("train", args.demos), ("val", args.val_demos)):
+            run(lovmm_cmd("demos", "--task", task, "--split", split, "--n", str(n), "--out", str(demos)),
+                out / "logs" / "demos.log", args.dry_run, commands)
+    phases["demos"] = round(time.time() - t0, 1)
+
+    train_seconds = args.budget_minutes * 60 * args.train_share / len(METHODS)
+    hms = time.strftime("%H:%M:%S", time.gmtime(int(train_seconds)))
+    ckpts: dict[str, str] = {}
+    for method, configs in METHODS.items():
+        cfgs = [str(REPO / c) for c in configs]
+        train_dir = out / "train" / method
+        data_root = demos
+        if not args.dry_run:
+            from lovmm.eval.glue import demos_for_model
+
+            data_root = demos_for_model(cfgs, demos, tasks)  # block-reduced copies at the tiny config's 64 x 32
+        ckpt = best_checkpoint(train_dir) if (train_dir / "done").is_file() else None
+        if ckpt is None:
+            cmd = ["fit"]
+            for c in configs:
+                cmd += ["--config", c]
+            cmd += [
+                "--config", DATA_CONFIG,
+                f"--data.init_args.root={data_root}",
+                "--data.init_args.tasks=[" + ",".join(tasks) + "]",
+                f"--data.init_args.n_demos={args.demos}",
+                f"--data.init_args.n_val_demos={args.val_demos}",
+                f"--data.init_args.batch_size={args.batch_size}",
+                f"--trainer.max_steps={args.max_steps}",
+                f"--trainer.max_time=00:{hms}",
+                "--trainer.val_check_interval=100",
+                "--trainer.limit_val_batches=8",
+                f"--trainer.default_root_dir={train_dir}",
+                f"--trainer.logger.init_args.save_dir={train_dir}",
+                f"--checkpoint.dirpath={train_dir / 'checkpoints'}",
+            ]
+            phases[f"fit {method}"] = round(run(lovmm_cmd(*cmd), out / "logs" / f"fit-{method}.log", args.dry_run, commands), 1)
+            if not args.dry_run:
+                (train_dir / "done").write_text("ok\n")
+            ckpt = best_checkpoint(train_dir) if not args.dry_run else train_dir / "checkpoints" / "best.ckpt"
+        if ckpt is None:
+            raise SystemExit(f"learning_budget: lovmm fit wrote no checkpoint under {train_dir}")
+        ckpts[method] = str(ckpt)
+    ckpts["untrained-tiny"] = "untrained:configs/tiny.yaml"
+
+    folders = []
+    for method, ckpt in ckpts.items():
+        res = out / "eval" / method
+        folders.append(res)
+        cmd = lovmm_cmd("eval", "--checkpoint", ckpt, "--tasks", ",".join(tasks), "--episodes", str(args.episodes),
+                        "--split", "test", "--method", method, "--n", str(args.demos if "untrained" not in method else 0),
+                        "--workers", str(args.workers), "--out", str(res), "--no-progress")
+        phases[f"eval {method}"] = round(run(cmd, out / "logs" / f"eval-{method}.log", args.dry_run, commands), 1)
+    phases["total"] = round(time.time() - t_start, 1)
+    if args.dry_run:
+        return 0
+
+    from lovmm.eval.tables import collect_episodes, summarise, table_by_task
+
+    records = collect_episodes(folders)
+    summary = summarise(records)
+    table = table_by_task(summary)
+    per_method: dict[str, dict[str, float]] = {}
+    for rec in records:
+        per_method.setdefault(rec["method"], {}).setdefault(rec["task"], []).append(float(rec["tsr"]))
+    results = {
+        m: {**{t: sum(v) / len(v) for t, v in per_task.items()},
+            "mean": sum(sum(v) / len(v) for v in per_task.values()) / len(per_task),
+            "episodes": {t: len(v) for t, v in per_task.items()}}
+        for m, per_task in per_method.items()
+    }
+    report = {
+        "budget_minutes": args.budget_minutes, "train_seconds_per_model": round(train_seconds, 1), "tasks": tasks,
+        "demos_per_task": args.demos, "episodes_per_task": args.episodes, "checkpoints": ckpts,
+        "results": results, "seconds": phases, "commands": commands,
+    }
+    from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+
+    atomic_write_json(out / "learning_budget.json", report)
+    md = table.to_markdown() + "\n" + "\n".join(
+        ["### Seconds per phase", "", "| phase | seconds |", "|:---|---:|", *[f"| {k} | {v} |" for k, v in phases.items()],
+         "", "### Commands", "", "```bash", *commands, "```", ""]
+    )
+    atomic_write_bytes(out / "learning_budget.md", md.encode())
+    print(md)
+    print(json.dumps({"results": results, "seconds": phases}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
