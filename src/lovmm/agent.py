@@ -26,7 +26,7 @@ import argparse
 import json
 import os
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable
 
@@ -36,6 +36,7 @@ from lovmm import geometry
 from lovmm.data.episode import Observation
 
 NAV_MODES = ("map", "gt")
+KEEP_OUT = 0.32  # metres around a floor-level workspace region the base's centre stays out of
 
 
 class RunError(ValueError):
@@ -67,8 +68,35 @@ class AgentEpisode:
     queries: dict[str, Any] = field(default_factory=dict)  # workspace phrase -> QueryResult (nav="map")
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     grid: Any = None  # the GridMap used (nav="map")
+    keep_out: Any = None  # (rows, cols) bool: workspace regions the base does not cross
     failures: list[str] = field(default_factory=list)
     n_steps: int = 0
+
+
+def _keep_out_map_class() -> type:
+    from lovmm.mapping.grid import GridMap
+
+    @dataclass
+    class KeepOutMap(GridMap):
+        """A map whose planning grid also forbids ``keep_out`` cells to the robot's centre."""
+
+        keep_out: np.ndarray | None = None
+
+        def blocked(self, robot_radius: float = 0.0, unknown_is_blocked: bool = True) -> np.ndarray:
+            base = super().blocked(robot_radius, unknown_is_blocked)
+            return base if self.keep_out is None else base | self.keep_out
+
+    return KeepOutMap
+
+
+def _KeepOutMap(**kwargs: Any) -> Any:
+    global _KEEP_OUT_CLS
+    if _KEEP_OUT_CLS is None:
+        _KEEP_OUT_CLS = _keep_out_map_class()
+    return _KEEP_OUT_CLS(**kwargs)
+
+
+_KEEP_OUT_CLS: type | None = None
 
 
 class OvmmAgent:
@@ -190,6 +218,40 @@ class OvmmAgent:
         out = self._act(pick_obs, place_obs, lang)
         return np.asarray(out["pick_pose"], dtype=np.float64), np.asarray(out["place_pose"], dtype=np.float64)
 
+    def _planning_grid(self, episode: AgentEpisode, env: Any) -> Any:
+        """The map whose planning grid also keeps the base's centre off every floor-level workspace.
+
+        Furniture workspaces are obstacles already; a carpet or a floor patch is walkable, and a
+        map may not show the objects lying on it (built before they were put down, or too flat to
+        count as obstacles), so the planner would route the robot over them. The agent knows the
+        observed region's size (``geometry.WORKSPACE_SIZE``): it keeps out of that rectangle,
+        grown by ``KEEP_OUT`` and laid along the patch's major axis at its centre.
+        """
+        from lovmm.mapping.query import QueryError, localize
+
+        grid = episode.grid
+        if episode.keep_out is None:
+            keep = np.zeros(grid.shape, dtype=bool)
+            rows, cols = np.indices(grid.shape)
+            cells = grid.cell_to_world(np.stack([rows.ravel(), cols.ravel()], axis=1))
+            half = np.array(geometry.WORKSPACE_SIZE) / 2 + KEEP_OUT
+            for name in grid.meta.get("workspace_names") or list(env.layout.workspaces):
+                try:
+                    mask = localize(grid, name).mask
+                except QueryError:
+                    continue
+                if float(grid.obstacle[mask].mean()) >= 0.5:  # furniture: an obstacle already
+                    continue
+                rr, cc = np.nonzero(mask)
+                pts = grid.cell_to_world(np.stack([rr, cc], axis=1))
+                centre = pts.mean(axis=0)
+                major = np.linalg.eigh(np.cov((pts - centre).T))[1][:, -1] if len(pts) >= 3 else np.array([1.0, 0.0])
+                rel = cells - centre
+                along, across = rel @ major, rel @ np.array([-major[1], major[0]])
+                keep |= ((np.abs(along) <= half[0]) & (np.abs(across) <= half[1])).reshape(grid.shape)
+            episode.keep_out = keep
+        return _KeepOutMap(**{f.name: getattr(grid, f.name) for f in fields(grid)}, keep_out=episode.keep_out)
+
     def _go(self, env: Any, phrase: str, episode: AgentEpisode) -> bool:
         """Localise ``phrase`` and drive there; whether the robot now observes that workspace."""
         if self.nav == "gt":
@@ -205,7 +267,7 @@ class OvmmAgent:
                     episode.localized[phrase] = False
                     self.log(f"  could not localise '{phrase}': {exc}")
                     return False
-            goal, grid = episode.queries[phrase].standing_xy_yaw, episode.grid
+            goal, grid = episode.queries[phrase].standing_xy_yaw, self._planning_grid(episode, env)
         nav = env.navigate(goal, grid=grid)
         ws = env.observed_workspace()
         seen = ws is not None and ws.name == phrase

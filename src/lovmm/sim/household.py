@@ -332,10 +332,13 @@ class OvmmEnv:
         rr, cc = np.nonzero(free)
         if not len(rr):
             raise OvmmError(f"scene '{self.layout.name}' has no free start pose")
-        # start away from the workspaces' standing poses, so navigation has something to do
+        # start away from the workspaces' standing poses, so navigation has something to do, and
+        # off the workspaces themselves (a robot is not parked on the carpet it is to work on)
         xy = self.grid.cell_to_world(np.stack([rr, cc], axis=1))
         stands = np.array([ws.standing_pose[:2] for ws in self.layout.workspaces.values()])
         far = np.min(np.hypot(xy[:, None, 0] - stands[None, :, 0], xy[:, None, 1] - stands[None, :, 1]), axis=1) > 0.5
+        for ws in self.layout.workspaces.values():
+            far &= np.array([not ws.contains_xy(q, margin=START_CLEARANCE) for q in xy])
         xy = xy[far] if far.any() else xy
         i = int(rng.integers(len(xy)))
         return np.array([xy[i, 0], xy[i, 1], float(rng.uniform(-math.pi, math.pi))])
