@@ -219,11 +219,13 @@ def occupancy_map(layout: SceneLayout, world: World, exclude: set[int] | None = 
         cols = (ys + cell / 2 > lo[1]) & (ys - cell / 2 < hi[1])
         obstacle[np.ix_(rows, cols)] = True
     # wall openings between rooms (doorways) are floor; the walls themselves are obstacles
-    floor |= obstacle
+    floor = floor | obstacle | _doorways(layout, xs, ys)
+    known = np.flatnonzero(floor)
+    color = np.where(obstacle[..., None], 70, np.where(floor[..., None], 215, 0)).astype(np.uint8).repeat(3, axis=2)
     return GridMap(
-        origin=origin.astype(np.float64), cell_size=cell, shape=shape, observed=np.zeros(0, dtype=np.int64),
-        embeddings=np.zeros((0, 1), dtype=np.float16), obstacle=obstacle, floor=floor | _doorways(layout, xs, ys),
-        color=np.zeros((*shape, 3), dtype=np.uint8), height=np.full(shape, np.nan, dtype=np.float32),
+        origin=origin.astype(np.float64), cell_size=cell, shape=shape, observed=known.astype(np.int64),
+        embeddings=np.zeros((len(known), 1), dtype=np.float16), obstacle=obstacle, floor=floor,
+        color=color, height=np.full(shape, np.nan, dtype=np.float32),
         meta={"scene": layout.name, "ground_truth": True},
     )
 
