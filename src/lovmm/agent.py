@@ -165,6 +165,8 @@ class OvmmAgent:
                     f"the instruction names the workspace '{sub.workspace}', which scene '{env.layout.name}' "
                     f"does not have; its workspaces: {', '.join(names)}"
                 )
+        from lovmm.sim.tasks.base import TaskResetError
+
         episode = AgentEpisode(instruction, subtasks, env.tsr)
         for i, sub in enumerate(subtasks, 1):
             self.log(f"subtask {i}/{len(subtasks)}: go to the '{sub.workspace}', then '{sub.manipulation}' ({sub.role})")
@@ -186,12 +188,15 @@ class OvmmAgent:
                 break
             pick_obs = env.observe()
             lang = pick_sub.manipulation
-            if place_sub is None:
+            try:
                 pick_pose, place_pose = self._choose(env, pick_obs, None, lang)
+            except TaskResetError as exc:  # the oracle sees nothing left to move
+                episode.failures.append(str(exc))
+                break
+            if place_sub is None:
                 res = env.step(pick_pose, place_pose)
                 episode.frames.append(StepFrame(pick_obs, pick_obs, pick_pose, place_pose, res.ok, res.reason, lang))
             else:
-                pick_pose, place_pose = self._choose(env, pick_obs, None, lang)
                 res = env.pick(pick_pose)
                 if res.ok:
                     if not self._go(env, place_sub.workspace, episode):

@@ -178,3 +178,17 @@ def test_write_ovmm_demos_layout_and_resume(tmp_path) -> None:
     write_ovmm_demos(task, "val", 2, tmp_path)  # resumes: files kept
     assert (tmp_path / task / "val" / index["episodes"][0]["file"]).stat().st_mtime_ns == before
     assert main(["--task", "castle", "--out", str(tmp_path)]) == 2
+
+
+def test_malformed_poses_fail_the_step_not_the_episode() -> None:
+    task = "livingroom-carpet-bed-put-block-in-bowl"
+    with OvmmEnv(task, "test", 0) as env:
+        env.reset()
+        env.navigate(env.standing_pose("living room carpet"))
+        res = env.pick(np.full(7, np.nan))
+        assert not res.ok and "7 finite numbers" in res.reason and env.n_steps == 1
+        pick_pose, _ = env.oracle_act()
+        assert env.pick(pick_pose).ok and env.held is not None
+        env.navigate(env.standing_pose("balcony bed"))
+        res = env.place(np.array([0.0, 0.0, 0.1]))
+        assert not res.ok and "7 finite numbers" in res.reason and env.held is None and env.n_steps == 2

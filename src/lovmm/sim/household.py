@@ -478,7 +478,11 @@ class OvmmEnv:
             self.n_steps += 1
             return OvmmStepResult(False, str(exc), task.tsr(), self.done)
         frame = self._frame(ws)
-        res = self.robot.pick_and_place(frame, pick_pose, frame, place_pose, self.graspable)
+        try:
+            res = self.robot.pick_and_place(frame, pick_pose, frame, place_pose, self.graspable)
+        except ValueError as exc:  # a pose that is not a pose (NaN, wrong shape): the step is lost
+            self.n_steps += 1
+            return OvmmStepResult(False, str(exc), task.tsr(), self.done)
         self.n_steps += 1
         self._obs_cache = {}
         return OvmmStepResult(res.ok, res.reason, task.tsr(), self.done)
@@ -496,7 +500,11 @@ class OvmmEnv:
             self.n_steps += 1
             return OvmmStepResult(False, str(exc), task.tsr(), self.done)
         frame = self._frame(ws)
-        pick_pose = poses.check_pose(pick_pose, "pick pose")
+        try:
+            pick_pose = poses.check_pose(pick_pose, "pick pose")
+        except ValueError as exc:
+            self.n_steps += 1
+            return OvmmStepResult(False, str(exc), task.tsr(), self.done)
         fail = self._pick(frame, pick_pose, approach)
         self._obs_cache = {}
         if fail:
@@ -542,9 +550,14 @@ class OvmmEnv:
         task = self._require()
         if self.held is None:
             return OvmmStepResult(False, "not holding anything; pick first", task.tsr(), self.done)
-        place_pose = poses.check_pose(place_pose, "place pose")
         reason = ""
         try:
+            place_pose = poses.check_pose(place_pose, "place pose")
+        except ValueError as exc:
+            reason, place_pose = f"{exc}; the object was dropped", None
+        try:
+            if place_pose is None:
+                raise OvmmError("no valid place pose")
             _, _, ws = self._render()
             frame = self._frame(ws)
             if not frame.contains_xy(place_pose[:3]):
@@ -557,7 +570,7 @@ class OvmmEnv:
                     self.robot.set_joints(self.robot.joint_values(place_w))
                     self.world.set_pose(self.held.body, poses.multiply(place_w, self.held.rel))
         except OvmmError as exc:
-            reason = f"{exc}; the object was dropped"
+            reason = reason or f"{exc}; the object was dropped"
         if reason:  # dropped where the robot stands
             tool = self.robot.tool_pose()
             drop = poses.make_pose([self.base[0], self.base[1], 0.3], tool[3:])
