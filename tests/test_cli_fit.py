@@ -1,0 +1,91 @@
+"""`lovmm fit|validate|test|predict` through the real entry point, on the tiny config."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+import yaml
+
+from lovmm.cli import main as lovmm_main
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = str(ROOT / "configs" / "tiny.yaml")
+QUICK = ["--trainer.enable_progress_bar=false", "--trainer.enable_model_summary=false"]
+
+
+def short_fit(tmp_path: Path, *extra: str) -> Path:
+    """Two training steps with a validation at the end; returns the run folder."""
+    rc = lovmm_main(
+        [
+            "fit", "--config", TINY,
+            "--trainer.max_steps=2", "--trainer.val_check_interval=2", "--trainer.limit_val_batches=1", "--trainer.log_every_n_steps=1",
+            f"--trainer.logger.init_args.save_dir={tmp_path}",
+            "--data.init_args.n_train=16", "--data.init_args.n_val=4", "--data.init_args.batch_size=2",
+            *QUICK, *extra,
+        ]
+    )
+    assert rc == 0
+    runs = sorted((tmp_path / "tiny").glob("version_*"))
+    assert runs, f"no run folder under {tmp_path}"
+    return runs[-1]
+
+
+def test_fast_dev_run_of_the_tiny_config():
+    assert lovmm_main(["fit", "--config", TINY, "--trainer.fast_dev_run=true", *QUICK]) == 0
+
+
+def test_fit_saves_config_metrics_best_and_last_checkpoints(tmp_path):
+    run = short_fit(tmp_path)
+    saved = yaml.safe_load((run / "config.yaml").read_text())
+    assert saved["model"]["n_rotations"] == 8 and saved["trainer"]["max_steps"] == 2
+    ckpts = sorted(p.name for p in (run / "checkpoints").glob("*.ckpt"))
+    assert "last.ckpt" in ckpts and any(n.startswith("best-") for n in ckpts)
+    rows = list(csv.DictReader((run / "metrics.csv").open()))
+    logged = {k for row in rows for k, v in row.items() if v}
+    assert {"val/loss", "val/pick_px_err", "val/place_px_err", "train/loss_pick_step"} <= logged
+
+    # resume from last.ckpt: training continues to the new max_steps
+    last = run / "checkpoints" / "last.ckpt"
+    rc = lovmm_main(
+        [
+            "fit", "--config", TINY, "--ckpt_path", str(last),
+            "--trainer.max_steps=3", "--trainer.val_check_interval=1", "--trainer.limit_val_batches=1",
+            f"--trainer.logger.init_args.save_dir={tmp_path}",
+            "--data.init_args.n_train=16", "--data.init_args.n_val=4", "--data.init_args.batch_size=2", *QUICK,
+        ]
+    )
+    assert rc == 0
+    import torch
+
+    resumed = sorted((tmp_path / "tiny").glob("version_*"))[-1] / "checkpoints" / "last.ckpt"
+    assert torch.load(resumed, weights_only=True)["global_step"] == 3
+
+    # validate and test the checkpoint; with no model settings its own hyper-parameters are used
+    data = ["--config", str(ROOT / "configs" / "tiny.yaml")]
+    assert lovmm_main(["validate", *data, "--ckpt_path", str(last), "--trainer.limit_val_batches=1", *QUICK]) == 0
+    assert lovmm_main(["test", *data, "--ckpt_path", str(last), "--trainer.limit_test_batches=1", *QUICK]) == 0
+    assert lovmm_main(["predict", *data, "--ckpt_path", str(last), "--trainer.limit_predict_batches=1", *QUICK]) == 0
+
+
+def test_print_config_shows_the_merged_config(capsys):
+    rc = lovmm_main(["fit", "--config", TINY, "--config", str(ROOT / "configs/ablations/no_bottleneck.yaml"), "--print_config"])
+    assert rc == 0
+    cfg = yaml.safe_load(capsys.readouterr().out)
+    spatial = cfg["model"]["stream"]["spatial"]
+    assert spatial["bottleneck"] is False and spatial["widths"] == [8, 16, 16, 32]
+    assert cfg["checkpoint"]["monitor"] == "val/loss" and cfg["checkpoint"]["save_last"] is True
+
+
+def test_plugin_config_runs_fast_dev_run():
+    rc = lovmm_main(
+        ["fit", "--config", TINY, "--config", str(ROOT / "configs/plugins/timm_spatial.yaml"), "--trainer.fast_dev_run=true", *QUICK]
+    )
+    assert rc == 0
+
+
+@pytest.mark.parametrize("override", ["baselines/transporter6dof.yaml", "baselines/cliport.yaml"])
+def test_baselines_run_fast_dev_run(override):
+    rc = lovmm_main(["fit", "--config", TINY, "--config", str(ROOT / "configs" / override), "--trainer.fast_dev_run=true", *QUICK])
+    assert rc == 0
