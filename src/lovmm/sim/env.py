@@ -13,6 +13,7 @@ import zlib
 from dataclasses import dataclass
 
 import numpy as np
+import pybullet as p
 
 from lovmm import geometry
 from lovmm.data.episode import Observation
@@ -23,7 +24,7 @@ from lovmm.sim.tasks.base import Task, TaskResetError
 from lovmm.sim.workspace import Workspace
 from lovmm.sim.world import World
 
-# surface name -> (colour, height of its top above the floor in m, texture stripe colour or None)
+# surface name -> (colour, height of its top above the floor in m); SURFACE_TEXTURES patterns some
 SURFACES: dict[str, tuple[tuple[float, float, float, float], float]] = {
     "sofa": ((0.33, 0.37, 0.52, 1.0), 0.45),
     "chair": ((0.30, 0.42, 0.36, 1.0), 0.50),
@@ -48,6 +49,42 @@ class StepResult:
     reason: str
     tsr: float
     done: bool
+
+
+def carpet_texture() -> np.ndarray:
+    """A woven-carpet pattern (uint8 RGB): diamonds, a checked core and fibre noise, fixed seed."""
+    h, w = 256, 512
+    y, x = np.mgrid[0:h, 0:w]
+    d = np.abs((x % 64) - 32) + np.abs((y % 64) - 32)
+    img = np.zeros((h, w, 3)) + (143, 69, 61)
+    img[(d > 26) & (d < 30)] = (190, 150, 90)
+    img[((x // 8 + y // 8) % 2 == 0) & (d < 10)] = (105, 45, 40)
+    img += np.random.Generator(np.random.PCG64(7)).integers(-8, 9, (h, w, 1))
+    return np.clip(img, 0, 255).astype(np.uint8)
+
+
+SURFACE_TEXTURES = {"carpet": carpet_texture}
+
+
+def _texture_path(name: str) -> str:
+    """The surface texture PNG in the cache directory (written once, atomically)."""
+    import io
+    import os
+    import tempfile
+    from pathlib import Path
+
+    import imageio.v3 as iio
+
+    from lovmm.data.episode import atomic_write_bytes
+
+    root = Path(os.environ.get("LOVMM_CACHE", Path(tempfile.gettempdir()) / f"lovmm-cache-{os.getuid()}"))
+    img = SURFACE_TEXTURES[name]()
+    path = root / "textures" / f"{name}_{zlib.crc32(img.tobytes()):08x}.png"
+    if not path.is_file():
+        buf = io.BytesIO()
+        iio.imwrite(buf, img, extension=".png")
+        atomic_write_bytes(path, buf.getvalue())
+    return str(path)
 
 
 def tabletop_task_names() -> list[str]:
@@ -99,8 +136,12 @@ class TabletopEnv:
             raise ValueError(f"unknown surface '{name}'; known surfaces: {', '.join(SURFACES)}")
         color, h = SURFACES[name]
         sx, sy = geometry.WORKSPACE_SIZE[0] + 2 * _SURFACE_MARGIN, geometry.WORKSPACE_SIZE[1] + 2 * _SURFACE_MARGIN
-        objects.make_box_body(self.world, poses.make_pose([center_xy[0], center_xy[1], h / 2]), np.array([sx, sy, h]),
-                              color, mass=0.0)
+        body = objects.make_box_body(self.world, poses.make_pose([center_xy[0], center_xy[1], h / 2]),
+                                     np.array([sx, sy, h]), (1.0, 1.0, 1.0, 1.0) if name in SURFACE_TEXTURES else color,
+                                     mass=0.0)
+        if name in SURFACE_TEXTURES:  # the carpet's pattern: the "complex background" of Tasks E-H
+            tex = p.loadTexture(_texture_path(name), physicsClientId=self.world.cid)
+            p.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.world.cid)
         return Workspace(name, poses.make_pose([center_xy[0], center_xy[1], h]))
 
     def reset(self) -> None:
