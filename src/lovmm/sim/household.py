@@ -330,7 +330,16 @@ class OvmmEnv:
         self.n_steps, self.held, self._obs_cache = 0, None, {}
 
     def _random_start(self, rng: np.random.Generator) -> np.ndarray:
+        from scipy import ndimage
+
         free = ~self.grid.blocked(START_CLEARANCE)
+        # only where the robot can drive to the task's workspaces (not a pocket behind a plant)
+        comp, _ = ndimage.label(~self.grid.blocked(ROBOT_RADIUS), structure=np.ones((3, 3), dtype=bool))
+        goals = {comp[self.grid.world_to_cell(self.standing_pose(n)[:2])] for n in self.spec.workspaces}
+        if 0 in goals or len(goals) != 1:
+            raise OvmmError(f"scene '{self.layout.name}': the standing poses of {', '.join(self.spec.workspaces)} "
+                            "are not connected by free floor")
+        free &= comp == goals.pop()
         rr, cc = np.nonzero(free)
         if not len(rr):
             raise OvmmError(f"scene '{self.layout.name}' has no free start pose")
