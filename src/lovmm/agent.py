@@ -23,12 +23,12 @@ with the chosen pick and place marked) and ``map.png`` (the map with the driven 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -317,11 +317,11 @@ def strip_image(frames: list[StepFrame]) -> np.ndarray:
 
 
 def _write_png(path: Path, img: np.ndarray) -> None:
+    import io
+
     import imageio.v2 as imageio
 
     from lovmm.data.episode import atomic_write_bytes
-
-    import io
 
     buf = io.BytesIO()
     imageio.imwrite(buf, img, format="png")

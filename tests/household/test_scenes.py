@@ -88,7 +88,7 @@ def test_standing_pose_is_free_and_observes(layout: SceneLayout) -> None:
 def test_seen_scenes_are_flat_and_unseen_are_messy(layout: SceneLayout) -> None:
     world = layout.world
     for ws in layout.workspaces.values():
-        obs, seg = world.render_workspace(ws.as_workspace())
+        obs, _seg = world.render_workspace(ws.as_workspace())
         assert obs.color.shape == (320, 160, 3)
         inner = obs.height[20:-20, 20:-20]
         colours = len(np.unique(obs.color[20:-20, 20:-20].reshape(-1, 3), axis=0))

@@ -25,6 +25,7 @@ returns the manipulation steps (tabletop npz format) and the paper's demonstrati
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -202,7 +203,7 @@ def occupancy_map(layout: SceneLayout, world: World, exclude: set[int] | None = 
     """
     ext = layout.floor_extent
     origin = ext[:, 0] - 0.2
-    shape = (int(math.ceil((ext[0, 1] - ext[0, 0] + 0.4) / cell)), int(math.ceil((ext[1, 1] - ext[1, 0] + 0.4) / cell)))
+    shape = (math.ceil((ext[0, 1] - ext[0, 0] + 0.4) / cell), math.ceil((ext[1, 1] - ext[1, 0] + 0.4) / cell))
     xs = origin[0] + (np.arange(shape[0]) + 0.5) * cell
     ys = origin[1] + (np.arange(shape[1]) + 0.5) * cell
     floor = np.zeros(shape, dtype=bool)
@@ -402,9 +403,9 @@ class OvmmEnv:
         truth = self.grid.blocked(ROBOT_RADIUS - 0.08, unknown_is_blocked=True)
         driven = [self.base[:2].copy()]
         heading = float(self.base[2])
-        for a, b in zip(waypoints[:-1], waypoints[1:]):
+        for a, b in itertools.pairwise(waypoints):
             seg = np.asarray(b) - np.asarray(a)
-            n = max(1, int(math.ceil(np.linalg.norm(seg) / NAV_STEP)))
+            n = max(1, math.ceil(np.linalg.norm(seg) / NAV_STEP))
             if np.linalg.norm(seg) > 1e-6:
                 heading = math.atan2(seg[1], seg[0])
             for k in range(1, n + 1):

@@ -367,7 +367,7 @@ class SceneBuilder:
             body = self.box(category, (center[0], center[1], top_z - thickness / 2),
                             (size[0] / 2, size[1] / 2, thickness / 2), base_rgba, yaw, obstacle)
             return [body]
-        n_x, n_y = max(2, int(round(size[0] / 0.2))), max(2, int(round(size[1] / 0.2)))
+        n_x, n_y = max(2, round(size[0] / 0.2)), max(2, round(size[1] / 0.2))
         tx, ty = size[0] / n_x, size[1] / n_y
         c, s = math.cos(yaw), math.sin(yaw)
         ids = []
