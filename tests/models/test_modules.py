@@ -194,3 +194,29 @@ def test_checkpoint_of_another_architecture_fails_with_one_line(tmp_path) -> Non
         load_agent(tmp_path / "tampered.ckpt")
     with pytest.raises(FileNotFoundError):
         load_agent(tmp_path / "missing.ckpt")
+
+
+def test_frozen_clip_trunk_is_shared_and_run_once_per_image(tmp_path) -> None:
+    """f_pick, ψ and φ share one frozen trunk of equal weights, run once per distinct image."""
+    from safetensors.torch import save_file
+    import open_clip
+
+    sd = {k: v.contiguous() for k, v in open_clip.create_model("RN50").state_dict().items() if k.startswith("visual.")}
+    save_file(sd, str(tmp_path / "rn50_visual.safetensors"))
+    stream = {
+        "spatial": {"name": "transporter-resnet", "widths": [8, 8, 16, 16]},
+        "semantic": {"name": "clip-rn50", "pretrained": str(tmp_path / "rn50_visual.safetensors"),
+                     "decoder_widths": [16, 16, 8, 8, 8, 8]},
+        "text": {"name": "hashed-bow", "dim": 8},
+    }
+    model = LOVMMModule(stream, n_rotations=4, crop_size=8, image_shape=(64, 32))
+    trunks = {id(s.semantic.trunk) for s in (model.pick.stream, model.place.query, model.place.key)}
+    assert len(trunks) == 1
+    calls = []
+    model.pick.stream.semantic.trunk.layer1.register_forward_hook(lambda *a: calls.append(1))
+    batch = random_batch(2, shape=(64, 32))
+    model.training_step(batch, 0)
+    assert len(calls) == 2  # the pick image (f_pick and ψ) and the place image (φ)
+    calls.clear()
+    model.training_step({**batch, "place_img": batch["pick_img"].clone()}, 0)
+    assert len(calls) == 1  # one workspace: equal pixels are recognised, the trunk runs once

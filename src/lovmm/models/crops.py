@@ -54,7 +54,7 @@ def rotated_crops(x: torch.Tensor, centers: torch.Tensor, n_rotations: int, size
     b, ch, h, w = x.shape
     grid = rotation_grid(centers, n_rotations, size, h, w, x.dtype)
     out = F.grid_sample(x, grid, mode="bilinear", padding_mode="zeros", align_corners=True)  # (B, C, k*s, s)
-    return out.view(b, ch, n_rotations, size, size).transpose(1, 2)
+    return out.reshape(b, ch, n_rotations, size, size).transpose(1, 2)
 
 
 @CROPS.register("feature")
@@ -91,4 +91,4 @@ class InputCrop(nn.Module):
         crops = rotated_crops(image, pick_px, n_rotations, crop_size)  # (B, k, 4, c, c)
         crops = crops.reshape(b * n_rotations, *crops.shape[2:])
         feats = query_fn(crops, lang.repeat_interleave(n_rotations, dim=0))  # (B*k, C, c, c)
-        return feats.view(b, n_rotations, *feats.shape[1:])
+        return feats.reshape(b, n_rotations, *feats.shape[1:])

@@ -51,12 +51,14 @@ def _norm(kind: str, channels: int) -> nn.Module:
     raise ValueError(f"norm must be 'none', 'batch' or 'group', not {kind!r}")
 
 
-class BottleneckBlock(nn.Module):
-    """Transporter's residual block: 1x1 -> 3x3 -> 1x1 convolutions with a (projected) shortcut."""
+class ResidualBlock(nn.Module):
+    """Residual block 1x1 -> 3x3 -> 1x1 with a (projected) shortcut; the inner width is
+    ``mid_ratio`` x ``out_ch`` but at least min(out_ch, 16) (Transporter: 1.0, ResNet-50: 0.25)."""
 
-    def __init__(self, in_ch: int, out_ch: int, stride: int = 1, norm: str = "none") -> None:
+    def __init__(self, in_ch: int, out_ch: int, stride: int = 1, norm: str = "none", mid_ratio: float = 1.0) -> None:
         super().__init__()
-        mid = out_ch
+        # never thinner than 16 channels (or the block's width): tiny configs keep full blocks
+        mid = max(1, int(round(out_ch * mid_ratio)), min(out_ch, 16))
         self.conv1 = nn.Conv2d(in_ch, mid, 1, bias=norm == "none")
         self.n1 = _norm(norm, mid)
         self.conv2 = nn.Conv2d(mid, mid, 3, stride=stride, padding=1, bias=norm == "none")
@@ -76,12 +78,18 @@ class BottleneckBlock(nn.Module):
         return F.relu(y + self.shortcut(x))
 
 
+_Block = ResidualBlock
+
+
 @ENCODERS.register("transporter-resnet")
 class TransporterResNet(nn.Module):
     """Transporter ResNet-43-style hourglass on RGB-D: 8x down, optional bottleneck blocks, 8x up.
 
     ``widths`` are the channels at strides 1, 2, 4, 8 (the decoder mirrors them);
-    ``bottleneck`` adds ``n_bottleneck`` extra residual blocks at the lowest resolution (LOVMM).
+    ``bottleneck`` adds ``n_bottleneck`` extra residual blocks at the lowest resolution (LOVMM);
+    ``mid_ratio`` is the inner width of every residual block relative to its output (at least
+    16 channels): 0.25 (the default, ResNet-50 style) costs 11 GFLOP per 320 x 160 forward at
+    the default widths, 1.0 (Transporter's [64, 64, 64] blocks) 80 GFLOP.
     """
 
     kind = "spatial"
@@ -93,11 +101,16 @@ class TransporterResNet(nn.Module):
         bottleneck: bool = True,
         n_bottleneck: int = 2,
         norm: str = "none",
+        mid_ratio: float = 0.25,
     ) -> None:
         super().__init__()
         if len(widths) != 4:
             raise ValueError(f"transporter-resnet widths are 4 channel counts (strides 1, 2, 4, 8), got {widths}")
         w1, w2, w4, w8 = (int(w) for w in widths)
+
+        def BottleneckBlock(i: int, o: int, stride: int, norm: str) -> nn.Module:  # noqa: N802
+            return _Block(i, o, stride, norm, mid_ratio)
+
         self.stem = nn.Sequential(nn.Conv2d(in_channels, w1, 3, padding=1), nn.ReLU(inplace=True))
         self.down = nn.ModuleList(
             [
@@ -199,6 +212,8 @@ class ClipRN50Encoder(nn.Module):
 
     ``pretrained``: ``"openai"`` (local cache), a checkpoint path, or ``None`` (random, logged).
     ``freeze`` keeps the trunk fixed (CLIPort does the same); its BatchNorms stay in eval mode.
+    ``decoder_widths``: channels at strides 32, 16, 8, 4, 2, 1 (the default costs 2.7 GFLOP per
+    320 x 160 forward; CLIPort-like (512, 256, 128, 64, 32, 16) 7 GFLOP).
     """
 
     kind = "semantic"
@@ -207,7 +222,7 @@ class ClipRN50Encoder(nn.Module):
         self,
         pretrained: str | None = "openai",
         freeze: bool = True,
-        decoder_widths: tuple[int, ...] = (512, 256, 128, 64, 32, 16),
+        decoder_widths: tuple[int, ...] = (256, 128, 64, 32, 16, 16),
     ) -> None:
         super().__init__()
         clip = create_open_clip("RN50", pretrained, "encoder 'clip-rn50'", tower="visual")

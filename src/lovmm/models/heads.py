@@ -57,7 +57,7 @@ def correlate_conv(query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
     with warnings.catch_warnings(), torch.backends.mkldnn.flags(enabled=False):
         warnings.simplefilter("ignore")  # flags() warns about TF32 on Intel GPUs, irrelevant here
         out = F.conv2d(keypad.reshape(1, b * d, *keypad.shape[-2:]), query.reshape(b * k, d, c, c2), groups=b)
-    return out.view(b, k, h, w)
+    return out.reshape(b, k, h, w)
 
 
 def correlate_fft(query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:

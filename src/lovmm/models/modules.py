@@ -95,6 +95,15 @@ def compare_state_dicts(
     )
 
 
+def same_workspace_images(batch: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Let place_img be the pick_img tensor itself when both hold the same pixels (one workspace),
+    so features of frozen trunks are computed once for both."""
+    pick, place = batch.get("pick_img"), batch.get("place_img")
+    if pick is None or place is None or pick is place or pick.shape != place.shape or not torch.equal(pick, place):
+        return batch
+    return {**batch, "place_img": pick}
+
+
 def _check_batch(batch: Mapping[str, Any], keys: tuple[str, ...], image_shape: tuple[int, int]) -> None:
     missing = [k for k in keys if k not in batch]
     if missing:
@@ -340,6 +349,7 @@ class LOVMMModule(_ManipulationModule):
         _check_batch(batch, self._keys(), self.image_shape)
         lang = self.text(batch["lang"])
         cache: dict = {}  # frozen-trunk features shared by f_pick, ψ and φ within this step
+        batch = same_workspace_images(batch)
         losses = self._pick_losses(batch, lang, cache, stage)
         losses.update(self._place_losses(batch, lang, cache, stage))
         return losses

@@ -105,10 +105,15 @@ class Stream(nn.Module):
     ) -> torch.Tensor:
         """(B, 4, H, W) image and (B, lang_dim) embedding -> (B, out_channels, H, W) features."""
         h, w = image.shape[-2:]
+        # identify the caller's image before padding/format copies make new tensors
+        cache_key = (image.data_ptr(), tuple(image.shape), image.device)
+        source_image = image
         m = self.input_multiple
         ph, pw = (-h) % m, (-w) % m
         if ph or pw:
             image = F.pad(image, (0, pw, 0, ph))
+        # channels_last: oneDNN's 3x3 convolutions run ~2x faster in NHWC on CPU (measured)
+        image = image.contiguous(memory_format=torch.channels_last)
         spatial = self.spatial(spatial_input(image)) if self.spatial is not None else None
         if self.semantic is None:
             out = spatial[-1]
@@ -124,10 +129,10 @@ class Stream(nn.Module):
             rgb = rgb_input(image)
             sem = self.semantic
             if trunk_cache is not None and getattr(sem, "freeze", False) and hasattr(sem, "encode"):
-                key = (id(sem.trunk), image.data_ptr(), tuple(image.shape), image.device)
+                key = (id(sem.trunk), *cache_key)
                 if key not in trunk_cache:
                     # keep the image alive with its features so its address cannot be reused
-                    trunk_cache[key] = (image, sem.encode(rgb))
+                    trunk_cache[key] = (source_image, sem.encode(rgb))
                 out = sem.decoder(trunk_cache[key][1], condition)[-1]
             else:
                 out = sem(rgb, condition)[-1]

@@ -1,0 +1,67 @@
+"""The SE(3) heads learn roll, pitch and z from data where they are visible in the heightmap."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from lovmm.geometry import PIXEL_SIZE
+from lovmm.models import SE3Module
+
+SHAPE = (32, 32)
+
+
+def tilted_target_batch(n: int, rng: np.random.Generator) -> dict:
+    """Pick a block; place onto a disc tilted by (roll, pitch) and raised to z at a random pixel."""
+    h, w = SHAPE
+    rows, cols = np.mgrid[0:h, 0:w]
+    pick_img = np.zeros((n, 4, h, w), np.float32)
+    place_img = np.zeros((n, 4, h, w), np.float32)
+    pick_px = rng.integers(6, [h - 6, w - 6], size=(n, 2))
+    place_px = rng.integers(8, [h - 8, w - 8], size=(n, 2))
+    roll = rng.uniform(-0.5, 0.5, n)
+    pitch = rng.uniform(-0.5, 0.5, n)
+    z = rng.uniform(0.0, 0.1, n)
+    for i in range(n):
+        block = (abs(rows - pick_px[i, 0]) <= 2) & (abs(cols - pick_px[i, 1]) <= 2)
+        pick_img[i, 0][block] = 1.0
+        pick_img[i, 3][block] = 0.03
+        dx, dy = (rows - place_px[i, 0]) * PIXEL_SIZE, (cols - place_px[i, 1]) * PIXEL_SIZE
+        disc = dx**2 + dy**2 <= (6 * PIXEL_SIZE) ** 2
+        # a plane through (place, z): pitch (about y) raises it along x, roll (about x) along -y
+        height = z[i] + np.tan(pitch[i]) * dx * 4 - np.tan(roll[i]) * dy * 4  # x4: steeper, easier to see
+        place_img[i, 2][disc] = 0.8
+        place_img[i, 3][disc] = np.clip(height[disc], 0, 0.28)
+    f = lambda a: torch.from_numpy(np.asarray(a))  # noqa: E731
+    return {
+        "pick_img": f(pick_img), "place_img": f(place_img), "lang": ["place it on the tilted disc"] * n,
+        "pick_px": f(pick_px).long(), "place_px": f(place_px).long(), "place_yaw": torch.zeros(n),
+        "place_roll": f(roll).float(), "place_pitch": f(pitch).float(), "place_z": f(z).float(),
+    }
+
+
+def test_se3_heads_learn_roll_pitch_z() -> None:
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    model = SE3Module(
+        stream={"spatial": {"name": "transporter-resnet", "widths": [8, 8, 8, 8], "bottleneck": False, "mid_ratio": 1.0}},
+        n_rotations=4, crop_size=8, se3={"window": 5, "hidden": 64}, image_shape=SHAPE, lr=3e-3,
+    )
+    model.log = lambda *a, **k: None  # plain loop, no trainer
+    opt = model.configure_optimizers()
+    test = tilted_target_batch(128, np.random.default_rng(99))
+    target = torch.stack([test["place_roll"], test["place_pitch"], test["place_z"]], 1)
+    baseline = (target - target.mean(0)).abs().mean(0)  # error of always predicting the mean
+    for step in range(400):
+        batch = tilted_target_batch(16, rng)
+        opt.zero_grad()
+        model.training_step(batch, step).backward()
+        opt.step()
+    model.eval()
+    with torch.no_grad():
+        lang = model.text(test["lang"])
+        out = model.place(test["pick_img"], test["place_img"], lang, test["pick_px"], test["place_px"],
+                          torch.zeros(128, dtype=torch.long))
+    err = (out["se3"] - target).abs().mean(0)
+    ratio = (err / baseline).tolist()
+    assert all(r < 0.5 for r in ratio), f"roll/pitch/z error vs predict-the-mean baseline: {ratio}"
