@@ -143,3 +143,31 @@ def test_fnr_oracle_ovmm_episode(tmp_path):
     write_tables([out], table)
     assert "| FNR+Oracle | – | – | – | – |" in (table / "table1_seen_ovmm.md").read_text()
     assert "| FNR+Oracle | – | 100.0 | – | – | 100.0 |" in (table / "table1_seen_ovmm.md").read_text()
+
+
+@pytest.mark.parametrize(
+    "configs, method",
+    [
+        (["tiny.yaml"], "lovmm"),
+        (["lovmm.yaml"], "lovmm"),
+        (["tiny.yaml", "baselines/cliport.yaml"], "cliport"),
+        (["tiny.yaml", "baselines/transporter6dof.yaml"], "transporter6dof"),
+        (["tiny.yaml", "ablations/3dof.yaml"], "3dof"),
+        (["tiny.yaml", "ablations/input_crop.yaml"], "input_crop"),
+        (["tiny.yaml", "ablations/no_bottleneck.yaml"], "no_bottleneck"),
+        (["lovmm.yaml", "ablations/no_aug.yaml"], "no_aug"),
+    ],
+)
+def test_method_read_from_the_training_config(configs, method):
+    from lovmm.eval.glue import merged_config
+
+    cfg = merged_config([str(ROOT / "configs" / c) for c in configs])
+    assert runner.infer_method(cfg) == method
+    assert runner.infer_method({}, "+".join(Path(c).stem for c in configs)) == method
+
+
+def test_process_pool_workers(tmp_path):
+    records = evaluate("oracle", [TASK], 2, tmp_path / "pool", workers=2, progress=False)
+    assert sorted(r["seed"] for r in records) == eval_seeds("test", 2)
+    assert all(r["tsr"] == pytest.approx(1.0) for r in records)
+    assert len(list((tmp_path / "pool" / "episodes" / TASK).glob("*.json"))) == 2

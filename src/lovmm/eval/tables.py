@@ -231,6 +231,7 @@ def _fmt(v: float | None) -> str:
 
 
 def _column_best(block: Block) -> list[float | None]:
+    """Per column the value to bold: the best of the non-oracle rows, None when all of them tie."""
     best: list[float | None] = []
     for j in range(len(block.columns)):
         vals = [
@@ -238,7 +239,7 @@ def _column_best(block: Block) -> list[float | None]:
             for label, vals_ in block.rows
             if vals_[j] is not None and not label.startswith("Oracle")
         ]
-        best.append(max(vals) if vals else None)
+        best.append(max(vals) if vals and len({_fmt(v) for v in vals}) > 1 else None)
     return best
 
 
