@@ -116,7 +116,7 @@ def test_checkpoint_of_another_architecture_by_weights(tiny_checkpoint, tmp_path
     torch.save(ckpt, bare)
     line = run_err(
         ["validate", "--config", TINY, "--config", str(ROOT / "configs/ablations/3dof.yaml"), "--ckpt_path", str(bare),
-         "--trainer.limit_val_batches=1"],
+         "--trainer.limit_val_batches=1", f"--trainer.logger.init_args.save_dir={tmp_path}"],
         capsys,
     )
     assert "another architecture" in line

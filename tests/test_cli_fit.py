@@ -63,7 +63,7 @@ def test_fit_saves_config_metrics_best_and_last_checkpoints(tmp_path):
     assert torch.load(resumed, weights_only=True)["global_step"] == 3
 
     # validate and test the checkpoint; with no model settings its own hyper-parameters are used
-    data = ["--config", str(ROOT / "configs" / "tiny.yaml")]
+    data = ["--config", str(ROOT / "configs" / "tiny.yaml"), f"--trainer.logger.init_args.save_dir={tmp_path / 'eval'}"]
     assert lovmm_main(["validate", *data, "--ckpt_path", str(last), "--trainer.limit_val_batches=1", *QUICK]) == 0
     assert lovmm_main(["test", *data, "--ckpt_path", str(last), "--trainer.limit_test_batches=1", *QUICK]) == 0
     assert lovmm_main(["predict", *data, "--ckpt_path", str(last), "--trainer.limit_predict_batches=1", *QUICK]) == 0
