@@ -299,7 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--demos", type=int, default=None, help="training demos per task (default 10; --tiny 2)")
     p.add_argument("--val-demos", type=int, default=None, help="validation demos per task (default 2; --tiny 1)")
     p.add_argument("--steps", type=int, default=None, help="training steps (default 600; --tiny 10)")
-    p.add_argument("--train-minutes", type=float, default=None, help="cap on training wall time (default: half of --minutes)")
+    p.add_argument("--train-minutes", type=float, default=None, help="cap on training wall time (default: 40%% of --minutes)")
     p.add_argument("--episodes", type=int, default=None, help="test episodes per task (default 5; --tiny 1)")
     p.add_argument("--max-steps", type=int, default=None, help="cap on each episode's step budget (--tiny 2)")
     p.add_argument("--workers", type=int, default=1)
@@ -326,7 +326,7 @@ def _defaults(args: argparse.Namespace) -> argparse.Namespace:
     args.episodes = args.episodes if args.episodes is not None else (1 if tiny else 5)
     args.max_steps = args.max_steps if args.max_steps is not None else (2 if tiny else None)
     args.ovmm_max_steps = args.ovmm_max_steps if args.ovmm_max_steps is not None else (1 if tiny else None)
-    args.train_minutes = args.train_minutes if args.train_minutes is not None else args.minutes / 2
+    args.train_minutes = args.train_minutes if args.train_minutes is not None else args.minutes * 0.4
     args.config = args.config or ["configs/tiny.yaml"]
     if args.compare_untrained is None:
         args.compare_untrained = not tiny
