@@ -89,3 +89,25 @@ def test_plugin_config_runs_fast_dev_run():
 def test_baselines_run_fast_dev_run(override):
     rc = lovmm_main(["fit", "--config", TINY, "--config", str(ROOT / "configs" / override), "--trainer.fast_dev_run=true", *QUICK])
     assert rc == 0
+
+
+@pytest.mark.parametrize("mode", [None, "online"])
+def test_wandb_logger_is_offline_unless_wandb_mode_says_otherwise(tmp_path, monkeypatch, mode):
+    pytest.importorskip("wandb")
+    from lovmm.models.cli import instantiate
+
+    if mode is None:
+        monkeypatch.delenv("WANDB_MODE", raising=False)
+    else:
+        monkeypatch.setenv("WANDB_MODE", mode)
+    cli = instantiate([TINY, str(ROOT / "configs/trainer/wandb.yaml")], [f"--trainer.logger.init_args.save_dir={tmp_path}"])
+    logger = cli.trainer.logger
+    assert type(logger).__name__ == "WandbLogger"
+    assert logger._offline is (mode is None)
+
+
+def test_tensorboard_logger_config(tmp_path):
+    from lovmm.models.cli import instantiate
+
+    cli = instantiate([TINY, str(ROOT / "configs/trainer/tensorboard.yaml")], [f"--trainer.logger.init_args.save_dir={tmp_path}"])
+    assert type(cli.trainer.logger).__name__ == "TensorBoardLogger"
