@@ -20,7 +20,8 @@ demos:                       # generated once with `lovmm demos`, shared by ever
 
 fit:
   configs: [configs/lovmm.yaml]            # the paper-scale model; every run stacks its own configs on top
-  args: [--trainer.max_steps=600000]       # LightningCLI arguments for every run
+  # LightningCLI arguments for every run; a checkpoint every 50K steps for the selection on val episodes
+  args: [--trainer.max_steps=600000, --checkpoint.save_top_k=-1, --checkpoint.every_n_train_steps=50000]
   # data_args: templates filled with {root} {tasks} {n} {val}; the default fits DemoDataModule:
   # [--data.root={root}, --data.tasks={tasks}, --data.n_demos={n}, --data.n_val_demos={val}]
 

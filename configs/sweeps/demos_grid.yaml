@@ -22,7 +22,7 @@ grid:
 
 fit:
   configs: [configs/lovmm.yaml]
-  args: [--trainer.max_steps=600000]
+  args: [--trainer.max_steps=600000, --checkpoint.save_top_k=-1, --checkpoint.every_n_train_steps=50000]
 
 eval:
   tasks: tabletop            # Table IV: tabletop versions of the unseen tasks I-P

@@ -39,6 +39,13 @@ def _write_sweep(tmp_path: Path, extra_fit_args: list[str] | None = None, grid: 
     return path
 
 
+@pytest.mark.parametrize("path", sorted((ROOT / "configs" / "sweeps").glob("*.yaml")), ids=lambda p: p.name)
+def test_every_sweep_config_loads(path):
+    s = sweep.load_sweep(path)
+    assert s.runs and all(Path(c).is_file() for r in s.runs for c in s.base_configs + r.configs)
+    assert {r.method for r in s.runs} <= {"lovmm", "cliport", "transporter6dof", "no_aug", "input_crop", "no_bottleneck", "3dof"}
+
+
 def test_repository_sweep_configs_parse():
     abl = sweep.load_sweep(ROOT / "configs" / "sweeps" / "ablations.yaml")
     assert [r.name for r in abl.runs] == ["original", "no_aug", "input_crop", "no_bottleneck", "3dof"]
