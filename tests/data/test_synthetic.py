@@ -79,3 +79,23 @@ def test_datamodule_batches_follow_the_sample_contract():
     val = next(iter(dm.val_dataloader()))
     assert val["pick_img"].shape[0] == 3
     assert chance_pixel_error((64, 32)) > 20
+
+
+def test_roll_and_pitch_can_be_read_back_from_the_floor():
+    # axis-aligned bowls: the floor plane's slopes are dz/dx = -tan(pitch), dz/dy = tan(roll) / cos(pitch)
+    ds = SyntheticPickPlaceDataset(10, image_size=(320, 160), yaw_range=0.0, n_blocks=1, n_bowls=1, seed=4)
+    px = ds.pixel_size
+    for i in range(10):
+        s = ds.make_sample(i)
+        assert float(s["pick_yaw"]) == 0 and float(s["place_yaw"]) == 0
+        r0, c0 = s["place_px"]
+        rad = int(0.5 * ds.bowl_radius / px)
+        rows, cols = np.mgrid[r0 - rad : r0 + rad + 1, c0 - rad : c0 + rad + 1]
+        z = s["place_img"][3, rows, cols]
+        ok = (z > 0) & (z < 0.28)
+        a = np.c_[rows[ok] * px, cols[ok] * px, np.ones(ok.sum())]
+        (gx, gy, _), *_ = np.linalg.lstsq(a, z[ok], rcond=None)
+        pitch = math.atan(-gx)
+        roll = math.atan(gy * math.cos(pitch))
+        assert pitch == pytest.approx(float(s["place_pitch"]), abs=0.03)
+        assert roll == pytest.approx(float(s["place_roll"]), abs=0.03)

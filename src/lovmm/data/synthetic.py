@@ -71,13 +71,18 @@ class SyntheticPickPlaceDataset(Dataset):
         six_dof: bool = True,
         max_tilt: float = math.pi / 6,
         z_range: tuple[float, float] = (0.03, 0.12),
+        yaw_range: float = math.pi,
         cross_workspace: bool = False,
         split: str = "train",
         seed: int = 0,
         augmentations: AugmentationSpec = None,
         task: str = "synthetic-put-block-in-bowl",
     ) -> None:
-        """Sizes in metres; ``image_size`` = (rows, cols) over the 1.0 m x 0.5 m workspace."""
+        """Sizes in metres; ``image_size`` = (rows, cols) over the 1.0 m x 0.5 m workspace.
+
+        ``yaw_range``: block and bowl yaws are uniform in [-yaw_range, yaw_range] (0: all axis-aligned,
+        which makes roll and pitch readable from the floor gradient alone).
+        """
         colors = list(COLORS) if colors is None else list(colors)
         unknown = [c for c in colors if c not in COLORS]
         if unknown:
@@ -101,6 +106,7 @@ class SyntheticPickPlaceDataset(Dataset):
         self.six_dof = bool(six_dof)
         self.max_tilt = float(max_tilt)
         self.z_range = (float(z_range[0]), float(z_range[1]))
+        self.yaw_range = float(yaw_range)
         self.cross_workspace = bool(cross_workspace)
         self.split = split
         self.seed = int(seed)
@@ -158,8 +164,8 @@ class SyntheticPickPlaceDataset(Dataset):
         taken = [] if self.cross_workspace else [(c, block_r) for c in block_centres]
         bowl_centres = self._centres(rng, self.n_bowls, bowl_r, taken)
 
-        block_yaws = rng.uniform(-math.pi, math.pi, size=self.n_blocks)
-        bowl_yaws = rng.uniform(-math.pi, math.pi, size=self.n_bowls)
+        block_yaws = rng.uniform(-self.yaw_range, self.yaw_range, size=self.n_blocks)
+        bowl_yaws = rng.uniform(-self.yaw_range, self.yaw_range, size=self.n_bowls)
         if self.six_dof:
             tilts = rng.uniform(-self.max_tilt, self.max_tilt, size=(self.n_bowls, 2))
             floors = rng.uniform(*self.z_range, size=self.n_bowls)
@@ -256,6 +262,7 @@ class SyntheticDataModule(L.LightningDataModule):
         six_dof: bool = True,
         max_tilt: float = math.pi / 6,
         z_range: tuple[float, float] = (0.03, 0.12),
+        yaw_range: float = math.pi,
         cross_workspace: bool = False,
         augmentations: list[str | dict[str, Any]] | None = None,
         batch_size: int = 8,
@@ -275,6 +282,7 @@ class SyntheticDataModule(L.LightningDataModule):
             six_dof=six_dof,
             max_tilt=max_tilt,
             z_range=tuple(z_range),
+            yaw_range=yaw_range,
             cross_workspace=cross_workspace,
             seed=seed,
         )
