@@ -33,6 +33,7 @@ METHODS: dict[str, list[str]] = {
     "cliport-tiny": ["configs/tiny.yaml", "configs/baselines/cliport.yaml"],
 }
 DATA_CONFIG = "configs/data/demos_two_tasks.yaml"
+ENV: dict[str, str] | None = None  # the subprocesses' environment (torch threads), set in main
 
 
 def lovmm_cmd(*args: str) -> list[str]:
@@ -56,7 +57,7 @@ def run(cmd: list[str], log: Path, dry: bool, commands: list[str]) -> float:
     with open(log, "a") as f:
         f.write(f"$ {shown(cmd)}\n")
         f.flush()
-        rc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO).returncode
+        rc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=ENV).returncode
     if rc != 0:
         tail = [ln for ln in log.read_text().splitlines() if ln.strip()][-1:]
         raise SystemExit(f"learning_budget: `{shown(cmd)}` failed (exit {rc}); see {log}: {tail[0] if tail else ''}")
@@ -84,10 +85,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-steps", type=int, default=100000, help="training step cap (time is the real limit)")
     ap.add_argument("--batch-size", type=int, default=8)
     ap.add_argument("--workers", type=int, default=1, help="eval worker processes")
+    ap.add_argument("--threads", type=int, default=None,
+                    help="torch threads per process (default: auto, 1 when the CPU is busy; see lovmm.eval.glue)")
     ap.add_argument("--out", default="runs/learning_budget")
     ap.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     args = ap.parse_args(argv)
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    global ENV
+    from lovmm.eval.glue import auto_threads, thread_env
+
+    threads = args.threads or auto_threads()
+    ENV = thread_env(threads)
+    print(f"torch threads per process: {threads}", flush=True)
     out = (REPO / args.out) if not Path(args.out).is_absolute() else Path(args.out)
     commands: list[str] = []
     phases: dict[str, float] = {}
@@ -147,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         folders.append(res)
         cmd = lovmm_cmd("eval", "--checkpoint", ckpt, "--tasks", ",".join(tasks), "--episodes", str(args.episodes),
                         "--split", "test", "--method", method, "--n", str(args.demos if "untrained" not in method else 0),
-                        "--workers", str(args.workers), "--out", str(res), "--no-progress")
+                        "--workers", str(args.workers), "--threads", str(threads), "--out", str(res), "--no-progress")
         phases[f"eval {method}"] = round(run(cmd, out / "logs" / f"eval-{method}.log", args.dry_run, commands), 1)
     phases["total"] = round(time.time() - t_start, 1)
     if args.dry_run:
@@ -168,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         for m, per_task in per_method.items()
     }
     report = {
-        "budget_minutes": args.budget_minutes, "train_seconds_per_model": round(train_seconds, 1), "tasks": tasks,
+        "budget_minutes": args.budget_minutes, "threads": threads, "train_seconds_per_model": round(train_seconds, 1), "tasks": tasks,
         "demos_per_task": args.demos, "episodes_per_task": args.episodes, "checkpoints": ckpts,
         "results": results, "seconds": phases, "commands": commands,
     }

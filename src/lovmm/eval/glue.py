@@ -322,3 +322,34 @@ def demos_for_model(configs: list[str], root: str | Path, tasks: list[str]) -> P
         return Path(root)
     root = Path(root)
     return downsample_demos(root, root.with_name(f"{root.name}_{shape[0]}x{shape[1]}"), tasks, shape)
+
+
+# --- CPU threads -----------------------------------------------------------------------------------
+#
+# Measured on this project's 2-core machines while other processes were busy (load ~9): the tiny
+# config's training step took 10-45 s with 2 intra-op threads and 0.5 s with 1; act() 0.5-4.5 s
+# against 0.05 s. Multi-threaded kernels spin-wait on preempted threads, so on an oversubscribed
+# CPU one thread per process is much faster.
+
+
+def auto_threads() -> int:
+    """Intra-op threads for torch: all cores on an idle machine, 1 when the CPU is already busy."""
+    import os
+
+    n = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except (OSError, AttributeError):
+        load = 0.0
+    return 1 if load >= n - 0.5 else n
+
+
+def thread_env(threads: int | None) -> dict[str, str]:
+    """The environment for a subprocess (``lovmm fit``) limited to ``threads`` intra-op threads."""
+    import os
+
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    if threads:
+        for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            env.setdefault(var, str(int(threads)))
+    return env

@@ -52,6 +52,7 @@ class Report:
     """What the quickstart found, stage by stage, for the report folder."""
 
     out: Path
+    threads: int | None = None
     started: float = field(default_factory=time.time)
     stages: list[dict[str, Any]] = field(default_factory=list)
     commands: list[str] = field(default_factory=list)
@@ -73,7 +74,9 @@ def _run(cmd: list[str], log: Path, report: Report) -> None:
     with open(log, "a") as f:
         f.write(f"$ {shlex.join(cmd)}\n")
         f.flush()
-        proc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        from lovmm.eval.glue import thread_env
+
+        proc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=thread_env(report.threads))
     if proc.returncode != 0:
         lines = log.read_text().strip().splitlines()
         tail = next((ln for ln in reversed(lines) if ln.strip()), "")
@@ -158,8 +161,20 @@ def stage_fit(args: argparse.Namespace, demos: Path, report: Report) -> Path:
         if ckpt is None:
             raise EvalError(f"lovmm fit wrote no checkpoint under {train_dir}; see {report.out / 'logs' / 'fit.log'}")
         atomic_write_json(train_dir / "fit_done.json", {"checkpoint": str(ckpt), "steps": args.steps})
-    report.stage("fit", time.time() - t0, config=list(args.config), steps=args.steps, checkpoint=str(ckpt))
+    report.stage("fit", time.time() - t0, config=list(args.config), steps_cap=args.steps,
+                 steps_trained=trained_steps(ckpt), checkpoint=str(ckpt))
     return ckpt
+
+
+def trained_steps(ckpt: Path) -> int | None:
+    """The optimisation steps a Lightning checkpoint was saved at (None when it does not say)."""
+    import torch
+
+    try:
+        step = torch.load(ckpt, map_location="cpu", weights_only=True).get("global_step")
+    except Exception:  # noqa: BLE001 - a checkpoint without the counter still evaluates
+        return None
+    return None if step is None else int(step)
 
 
 def stage_eval(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str, Any]:
@@ -255,12 +270,15 @@ def stage_ovmm(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str
 def write_report(report: Report, args: argparse.Namespace) -> Path:
     """README.md, index.html and summary.json of the report folder."""
     total = time.time() - report.started
+    fit = next((s for s in report.stages if s["stage"] == "fit"), {})
+    steps = fit.get("steps_trained")
+    trained = f"{steps} steps" if steps is not None else f"up to {args.steps} steps"
     md = [
         "# lovmm quickstart report",
         "",
-        f"Two seen tabletop tasks ({', '.join(args.tasks)}), {args.demos} demos each, the tiny config trained "
-        f"{args.steps} steps, {args.episodes} test episodes per task, one household instruction. "
-        f"Total {total / 60:.1f} min.",
+        f"Two seen tabletop tasks ({', '.join(args.tasks)}), {args.demos} demos each, {', '.join(args.config)} trained "
+        f"{trained} (cap {args.steps} steps or {args.train_minutes:.1f} min), {args.episodes} test episodes per task, "
+        f"one household instruction; {report.threads} torch thread(s) per process. Total {total / 60:.1f} min.",
         "",
     ]
     for title, body in report.sections:
@@ -303,6 +321,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=None, help="test episodes per task (default 5; --tiny 1)")
     p.add_argument("--max-steps", type=int, default=None, help="cap on each episode's step budget (--tiny 2)")
     p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--threads", type=int, default=None, help="torch threads per process (default: auto)")
     p.add_argument("--config", action="append", default=None, help="training config(s) (default configs/tiny.yaml)")
     p.add_argument("--fit-arg", action="append", default=[], help="extra lovmm fit argument (repeatable)")
     p.add_argument("--compare-untrained", dest="compare_untrained", action="store_true", default=None,
@@ -346,10 +365,14 @@ def run(args: argparse.Namespace) -> Path:
             raise EvalError(f"--tasks takes tabletop tasks to train on; {t} is an OVMM task (use its tabletop name)")
     import torch
 
-    torch.set_num_threads(max(1, min(2, os.cpu_count() or 1)))
+    from lovmm.eval.glue import auto_threads
+
+    threads = args.threads or auto_threads()
+    torch.set_num_threads(threads)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    report = Report(out)
+    report = Report(out, threads=threads)
+    say(f"torch threads per process: {threads}" + ("" if args.threads else " (auto: 1 when the CPU is already busy)"))
     n_stages = 5 if args.skip_ovmm else 6
     say(f"1/{n_stages} demonstrations: {args.demos} train + {args.val_demos} val per task of {', '.join(args.tasks)}")
     demos = stage_demos(args, report)

@@ -243,13 +243,15 @@ def fit_command(sweep: Sweep, run: RunSpec, run_dir: Path, extra: list[str]) -> 
     return cmd
 
 
-def run_fit(cmd: list[str], log_path: Path, log: Any = print) -> None:
+def run_fit(cmd: list[str], log_path: Path, log: Any = print, threads: int | None = None) -> None:
     """Run ``lovmm fit`` as a subprocess, its output appended to ``log_path``; a failure names the log."""
     log_path.parent.mkdir(parents=True, exist_ok=True)
     with open(log_path, "a") as f:
         f.write(f"\n$ {shlex.join(cmd)}\n")
         f.flush()
-        proc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        from lovmm.eval.glue import thread_env
+
+        proc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=thread_env(threads))
     if proc.returncode != 0:
         tail = log_path.read_text().strip().splitlines()[-1:] or [""]
         raise EvalError(f"lovmm fit failed (exit {proc.returncode}); see {log_path}: {tail[0][:300]}")
@@ -271,7 +273,8 @@ def choose_checkpoint(sweep: Sweep, run: RunSpec, run_dir: Path, progress: bool)
     return Path(summary["best"]["checkpoint"])
 
 
-def run_one(sweep: Sweep, run: RunSpec, extra: list[str], progress: bool = True, log: Any = print) -> dict[str, Any]:
+def run_one(sweep: Sweep, run: RunSpec, extra: list[str], progress: bool = True, log: Any = print,
+            threads: int | None = None) -> dict[str, Any]:
     """Fit, select and evaluate one run (each stage skipped when already done); its done.json."""
     from lovmm.eval.runner import evaluate, mean_tsr
 
@@ -289,7 +292,7 @@ def run_one(sweep: Sweep, run: RunSpec, extra: list[str], progress: bool = True,
         resumed = any(a.startswith("--ckpt_path=") for a in cmd)
         log(f"[sweep] {run.name}: {'resuming' if resumed else 'starting'} lovmm fit (log: {run_dir / 'fit.log'})")
         log(f"[sweep]   $ {shlex.join(cmd)}")
-        run_fit(cmd, run_dir / "fit.log", log)
+        run_fit(cmd, run_dir / "fit.log", log, threads=threads)
         atomic_write_json(run_dir / "fit_done.json", {"command": cmd, "seconds": round(time.time() - t0, 1)})
     best = choose_checkpoint(sweep, run, run_dir, progress)
     log(f"[sweep] {run.name}: evaluating {best}")
@@ -333,6 +336,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="output folder (default: the config's 'out')")
     p.add_argument("--runs", default=None, help="only these runs (comma-separated names)")
     p.add_argument("--dry-run", action="store_true", help="print each run's lovmm fit command and stop")
+    p.add_argument("--threads", type=int, default=None,
+                   help="torch threads of each fit and of the evaluation (default: auto; ignored on GPUs)")
     p.add_argument("--no-progress", action="store_true")
     return p
 
@@ -359,10 +364,16 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"# {run.name} (method {run.method}, n={run.n})")
                 print(shlex.join(fit_command(sweep, run, sweep.out / run.name, extra)))
             return 0
-        print(f"[sweep] {sweep.name}: {len(runs)} run(s) -> {sweep.out}")
+        import torch
+
+        from lovmm.eval.glue import auto_threads
+
+        threads = args.threads or auto_threads()
+        torch.set_num_threads(threads)
+        print(f"[sweep] {sweep.name}: {len(runs)} run(s) -> {sweep.out} ({threads} torch thread(s) per process)")
         ensure_demos(sweep.demos_root, sweep.train_tasks, max(r.n for r in runs), sweep.n_val)
         for run in runs:
-            run_one(sweep, run, extra, progress=not args.no_progress)
+            run_one(sweep, run, extra, progress=not args.no_progress, threads=threads)
         written = assemble(sweep)
         tables_md = sweep.out / "tables" / "tables.md"
         if tables_md.is_file():
