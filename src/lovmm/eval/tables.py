@@ -291,13 +291,14 @@ def _task_by_n_table(
     for gi, group in enumerate(groups):
         cols: list[str] = []
         keys: list[tuple[str, int | None]] = []
+        suffix = (lambda n: "") if ns == [None] else (lambda n: f" {_n_label(n)}")  # no n known: plain task names
         for i in group:
             for n in ns:
-                cols.append(f"{column_names[i]} {_n_label(n)}")
+                cols.append(f"{column_names[i]}{suffix(n)}")
                 keys.append((letters[i], n))
         if gi == len(groups) - 1:
             for n in ns:
-                cols.append(f"Average {_n_label(n)}")
+                cols.append(f"Average{suffix(n)}")
                 keys.append(("avg", n))
         rows = []
         for method, nav in methods:
