@@ -318,7 +318,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--val-demos", type=int, default=None, help="validation demos per task (default 2; --tiny 1)")
     p.add_argument("--steps", type=int, default=None, help="training steps (default 600; --tiny 10)")
     p.add_argument("--train-minutes", type=float, default=None, help="cap on training wall time (default: 40%% of --minutes)")
-    p.add_argument("--episodes", type=int, default=None, help="test episodes per task (default 5; --tiny 1)")
+    p.add_argument("--episodes", type=int, default=None, help="test episodes per task (default 10; --tiny 1)")
     p.add_argument("--max-steps", type=int, default=None, help="cap on each episode's step budget (--tiny 2)")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--threads", type=int, default=None, help="torch threads per process (default: auto)")
@@ -342,7 +342,7 @@ def _defaults(args: argparse.Namespace) -> argparse.Namespace:
     args.demos = args.demos if args.demos is not None else (2 if tiny else 10)
     args.val_demos = args.val_demos if args.val_demos is not None else (1 if tiny else 2)
     args.steps = args.steps if args.steps is not None else (10 if tiny else 600)
-    args.episodes = args.episodes if args.episodes is not None else (1 if tiny else 5)
+    args.episodes = args.episodes if args.episodes is not None else (1 if tiny else 10)
     args.max_steps = args.max_steps if args.max_steps is not None else (2 if tiny else None)
     args.ovmm_max_steps = args.ovmm_max_steps if args.ovmm_max_steps is not None else (1 if tiny else None)
     args.train_minutes = args.train_minutes if args.train_minutes is not None else args.minutes * 0.4
