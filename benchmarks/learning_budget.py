@@ -140,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"--trainer.default_root_dir={train_dir}",
                 f"--trainer.logger.init_args.save_dir={train_dir}",
                 f"--checkpoint.dirpath={train_dir / 'checkpoints'}",
+                "--checkpoint.every_n_train_steps=100",
             ]
             phases[f"fit {method}"] = round(run(lovmm_cmd(*cmd), out / "logs" / f"fit-{method}.log", args.dry_run, commands), 1)
             if not args.dry_run:

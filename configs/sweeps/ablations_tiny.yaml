@@ -14,7 +14,7 @@ demos:
 fit:
   configs: [configs/tiny.yaml, configs/data/demos_two_tasks.yaml]
   args: [--trainer.max_steps=100000, --trainer.max_time=00:00:12:00, --trainer.val_check_interval=100,
-         --trainer.limit_val_batches=8]
+         --trainer.limit_val_batches=8, --checkpoint.every_n_train_steps=100]
 
 eval:
   tasks: carpet-bed-put-block-in-bowl,sofa-pack-boxes

@@ -133,6 +133,8 @@ def fit_argv(config: list[str], demos: Path, tasks: list[str], n: int, n_val: in
         f"--trainer.default_root_dir={train_dir}",
         f"--trainer.logger.init_args.save_dir={train_dir}",
         f"--checkpoint.dirpath={train_dir / 'checkpoints'}",
+        # also save on the step grid, so last.ckpt holds the final step (validation does not run on it)
+        f"--checkpoint.every_n_train_steps={max(1, min(steps, 100))}",
     ]
     if n_val > 0:
         argv.append(f"--data.init_args.n_val_demos={n_val}")
