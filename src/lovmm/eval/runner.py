@@ -116,7 +116,7 @@ def describe_policy(spec: str) -> dict[str, Any]:
         base = next((s for s in reversed(stems) if s not in ("tiny", "lovmm")), stems[0] if stems else "model")
         suffix = "" if base in ("tiny", "lovmm") else f"-{base}"
         return {"method": f"untrained{suffix}", "n": 0}
-    path = Path(spec)
+    path = Path(spec).resolve()  # a best.ckpt link from `lovmm eval --select` describes its target
     meta = _find_up(path, ("sweep_run.json",))
     if meta is not None:
         data = json.loads(meta.read_text())
