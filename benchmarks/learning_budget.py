@@ -57,7 +57,7 @@ def run(cmd: list[str], log: Path, dry: bool, commands: list[str]) -> float:
     with open(log, "a") as f:
         f.write(f"$ {shown(cmd)}\n")
         f.flush()
-        rc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=ENV).returncode
+        rc = subprocess.run(cmd, check=False, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=ENV).returncode
     if rc != 0:
         tail = [ln for ln in log.read_text().splitlines() if ln.strip()][-1:]
         raise SystemExit(f"learning_budget: `{shown(cmd)}` failed (exit {rc}); see {log}: {tail[0] if tail else ''}")

@@ -51,7 +51,7 @@ class OraclePolicy:
     def act(self, env: Any, pick_obs: Observation, place_obs: Observation | None, lang: str) -> dict[str, Any]:
         try:
             pick_pose, place_pose = env.oracle_act()
-        except Exception as exc:  # noqa: BLE001 - the simulator's "no move" error ends the episode
+        except Exception as exc:
             raise PolicyStop(f"oracle has no move: {exc}") from exc
         return {"pick_pose": np.asarray(pick_pose, dtype=np.float64), "place_pose": np.asarray(place_pose, dtype=np.float64)}
 
@@ -186,7 +186,7 @@ def run_tabletop_episode(
 ) -> tuple[dict[str, Any], EpisodeFrames | None]:
     """Run one tabletop episode to completion or its step budget; the result record (and frames)."""
     if env_factory is None:
-        from lovmm.sim.env import TabletopEnv as env_factory  # noqa: N813 - a class used as a factory
+        from lovmm.sim.env import TabletopEnv as env_factory
     t0 = time.perf_counter()
     env = env_factory(task, split=split, seed=int(seed))
     frames = EpisodeFrames([], [], [], [], []) if keep_frames else None

@@ -33,7 +33,9 @@ def merged_config(configs: list[str]) -> dict[str, Any]:
     for c in configs:
         data = yaml.safe_load(Path(c).read_text()) or {}
         if not isinstance(data, dict):
-            raise ValueError(f"config {c} is not a mapping")
+            from lovmm.eval.episodes import EvalError
+
+            raise EvalError(f"config {c} is not a mapping (model:, data:, trainer:, ...)")
         merged = _deep_merge(merged, data)
     return merged
 
@@ -51,7 +53,7 @@ def model_from_configs(configs: list[str]) -> Any:
         cls = getattr(importlib.import_module(module_name), cls_name)
         kwargs = dict(model_cfg.get("init_args") or {})
     else:
-        from lovmm.models import LOVMMModule as cls  # noqa: N813
+        from lovmm.models import LOVMMModule as cls
 
         kwargs = dict(model_cfg)
     try:
@@ -177,7 +179,14 @@ def downsample_demos(src: str | Path, dst: str | Path, tasks: list[str], shape: 
     """
     import json
 
-    from lovmm.data.episode import Observation, Step, atomic_write_json, episode_meta, load_episode, save_episode
+    from lovmm.data.episode import (
+        Observation,
+        Step,
+        atomic_write_json,
+        episode_meta,
+        load_episode,
+        save_episode,
+    )
 
     src, dst = Path(src), Path(dst)
     for task in tasks:

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import html
-import json
 import os
 import shlex
 import subprocess
@@ -76,7 +75,7 @@ def _run(cmd: list[str], log: Path, report: Report) -> None:
         f.flush()
         from lovmm.eval.glue import thread_env
 
-        proc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=thread_env(report.threads))
+        proc = subprocess.run(cmd, check=False, stdout=f, stderr=subprocess.STDOUT, env=thread_env(report.threads))
     if proc.returncode != 0:
         lines = log.read_text().strip().splitlines()
         tail = next((ln for ln in reversed(lines) if ln.strip()), "")
@@ -227,18 +226,17 @@ def stage_figures(args: argparse.Namespace, ckpt: Path, report: Report) -> None:
         raise EvalError(f"the test episode of {task} (seed {seed}) took no step; nothing to draw")
     plot_affordance(frames.pick_obs[0], frames.place_obs[0], frames.actions[0], report.out / "affordance.png",
                     lang=frames.langs[0])
-    report.images.append(("affordance.png", f"Affordances of the trained model, {task}, test seed {seed}, step 1: "
-                          "pick heatmap, place heatmaps over rotations, chosen SE(3) poses"))
+    report.images.append(("affordance.png", (f"Affordances of the trained model, {task}, test seed {seed}, step 1: "
+                          "pick heatmap, place heatmaps over rotations, chosen SE(3) poses")))
     plot_episode_strip(frames, report.out / "episode_strip.png", title=f"{task} seed {seed}: TSR {record['tsr']:.2f}")
-    report.images.append(("episode_strip.png", f"Tabletop episode of the trained model ({task}, TSR {record['tsr']:.2f}); "
-                          "red = pick, green = place"))
+    report.images.append(("episode_strip.png", (f"Tabletop episode of the trained model ({task}, TSR {record['tsr']:.2f}); "
+                          "red = pick, green = place")))
     report.stage("figures", time.time() - t0, task=task, seed=seed, tsr=record["tsr"])
 
 
 def stage_ovmm(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str, Any]:
     """One household instruction end to end with ``lovmm run`` and the trained checkpoint."""
     from lovmm.eval import glue
-
     from lovmm.eval.episodes import build_policy
 
     t0 = time.time()
@@ -278,9 +276,9 @@ def write_report(report: Report, args: argparse.Namespace) -> Path:
     md = [
         "# lovmm quickstart report",
         "",
-        f"Two seen tabletop tasks ({', '.join(args.tasks)}), {args.demos} demos each, {', '.join(args.config)} trained "
+        (f"Two seen tabletop tasks ({', '.join(args.tasks)}), {args.demos} demos each, {', '.join(args.config)} trained "
         f"{trained} (cap {args.steps} steps or {args.train_minutes:.1f} min), {args.episodes} test episodes per task, "
-        f"one household instruction; {report.threads} torch thread(s) per process. Total {total / 60:.1f} min.",
+        f"one household instruction; {report.threads} torch thread(s) per process. Total {total / 60:.1f} min."),
         "",
     ]
     for title, body in report.sections:

@@ -251,7 +251,7 @@ def run_fit(cmd: list[str], log_path: Path, log: Any = print, threads: int | Non
         f.flush()
         from lovmm.eval.glue import thread_env
 
-        proc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT, env=thread_env(threads))
+        proc = subprocess.run(cmd, check=False, stdout=f, stderr=subprocess.STDOUT, env=thread_env(threads))
     if proc.returncode != 0:
         tail = log_path.read_text().strip().splitlines()[-1:] or [""]
         raise EvalError(f"lovmm fit failed (exit {proc.returncode}); see {log_path}: {tail[0][:300]}")
