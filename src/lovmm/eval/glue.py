@@ -283,27 +283,36 @@ def run_ovmm_episode(task: str, split: str, seed: int, policy: Any, nav: str = "
     return record, frames
 
 
-def run_instruction(instruction: str, scene: str, policy: Any, out: str | Path, seed: int = 0,
+def run_instruction(instruction: str | None, scene: str | None, policy: Any, out: str | Path, seed: int = 0,
                     task: str | None = None, nav: str = "map", max_steps: int | None = None,
                     log: Any = None) -> dict[str, Any]:
-    """``lovmm run`` with an eval Policy (so low-resolution models work): run.json, strip.png, map.png."""
+    """``lovmm run`` with an eval Policy (so low-resolution models work): run.json, strip.png, map.png.
+
+    ``instruction=None`` runs the episode's own Table V instruction of ``task`` (whose objects
+    then match the words); otherwise the task is the one of ``scene`` the instruction names.
+    """
     import numpy as np
 
     from lovmm.agent import OvmmAgent, save_episode_pictures, task_for_instruction
     from lovmm.data.episode import atomic_write_json
-    from lovmm.eval.episodes import OraclePolicy
+    from lovmm.eval.episodes import EvalError, OraclePolicy
     from lovmm.registry import PARSERS
     from lovmm.sim.household import OvmmEnv, ovmm_spec
 
     out = Path(out)
-    subtasks = PARSERS.build("rules").parse(instruction)
-    task = task or task_for_instruction(scene, subtasks)
+    if instruction is None:
+        if task is None:
+            raise EvalError("give an instruction or the OVMM task whose own instruction to run")
+    else:
+        if scene is None and task is None:
+            raise EvalError("give the scene (or the task) of the instruction")
+        task = task or task_for_instruction(scene, PARSERS.build("rules").parse(instruction))
+    scene = scene or ovmm_spec(task).scene
     if ovmm_spec(task).scene != scene:
-        from lovmm.eval.episodes import EvalError
-
         raise EvalError(f"task '{task}' takes place in scene '{ovmm_spec(task).scene}', not '{scene}'")
     with OvmmEnv(task, "test", int(seed)) as env:
         env.reset()
+        instruction = instruction or env.instruction
         agent = OvmmAgent(model=None if isinstance(policy, OraclePolicy) else _PolicyAsModel(policy, env),
                           nav="gt" if nav == "fnr" else nav, log=log)
         episode = agent.run(env, instruction, max_steps=max_steps)
@@ -317,7 +326,6 @@ def run_instruction(instruction: str, scene: str, policy: Any, out: str | Path, 
         }
     atomic_write_json(out / "run.json", summary)
     return summary
-
 
 def demos_for_model(configs: list[str], root: str | Path, tasks: list[str]) -> Path:
     """The demo folder a training config can read: ``root`` itself, or block-reduced copies at its image_shape."""

@@ -31,8 +31,8 @@ from lovmm.eval.episodes import EvalError
 
 REPO = Path(__file__).resolve().parents[3]
 DEFAULT_TASKS = ("carpet-bed-put-block-in-bowl", "sofa-pack-boxes")
-# One household instruction whose manipulation phrase is what the tabletop task taught (Task-F).
-DEFAULT_INSTRUCTION = "put the red blocks on the living room carpet to the blue bowl on the balcony bed"
+# The household task of the OVMM stage: Task-F, the household version of the first training task.
+DEFAULT_OVMM_TASK = "livingroom-carpet-bed-put-block-in-bowl"
 
 
 def config_path(name: str) -> str:
@@ -241,18 +241,21 @@ def stage_ovmm(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str
 
     t0 = time.time()
     out = report.out / "ovmm"
-    argv = [args.instruction, "--scene", args.scene, "--checkpoint", str(ckpt), "--out", str(out)]
-    report.commands.append("lovmm run " + shlex.join(argv))
-    # OvmmAgent in this process, with the eval policy (it shows the tiny model 64 x 32 observations)
-    result = glue.run_instruction(args.instruction, args.scene, build_policy(str(ckpt)), out,
+    # OvmmAgent in this process, with the eval policy (it shows the tiny model 64 x 32 observations);
+    # without --instruction, the episode's own Table V instruction, whose colours match its objects
+    result = glue.run_instruction(args.instruction, args.scene, build_policy(str(ckpt)), out, seed=args.ovmm_seed,
+                                  task=args.ovmm_task if args.instruction is None else None,
                                   max_steps=args.ovmm_max_steps, log=lambda m: say("   " + m))
+    argv = [result["instruction"], "--scene", result["scene"], "--task", result["task"], "--seed", str(args.ovmm_seed),
+            "--checkpoint", str(ckpt), "--out", str(out)]
+    report.commands.append("lovmm run " + shlex.join(argv))
     for name, caption in (("strip", "OVMM episode strip"), ("map", "Vision-language map with the driven path")):
         src = result.get(name)
         if src and Path(src).is_file():
             dst = report.out / f"ovmm_{name}{Path(src).suffix}"
             atomic_write_bytes(dst, Path(src).read_bytes())
-            report.images.append((dst.name, f"{caption}: \"{args.instruction}\""))
-    lines = [f"Instruction: *{args.instruction}*", ""]
+            report.images.append((dst.name, f"{caption}: \"{result['instruction']}\""))
+    lines = [f"Instruction: *{result['instruction']}*", ""]
     if result.get("scene"):
         lines.append(f"Scene: `{result['scene']}`, task `{result.get('task')}`")
     lines += ["", "Parsed subtasks:", ""]
@@ -327,8 +330,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--compare-untrained", dest="compare_untrained", action="store_true", default=None,
                    help="also evaluate the untrained model (default on; off with --tiny)")
     p.add_argument("--no-compare-untrained", dest="compare_untrained", action="store_false")
-    p.add_argument("--instruction", default=DEFAULT_INSTRUCTION, help="the household instruction of the OVMM stage")
-    p.add_argument("--scene", default="living-room-a", help="household scene of the instruction (default living-room-a)")
+    p.add_argument("--instruction", default=None,
+                   help="a household instruction for the OVMM stage (default: the --ovmm-task episode's own)")
+    p.add_argument("--scene", default=None, help="household scene of --instruction (default: the task's)")
+    p.add_argument("--ovmm-task", default=DEFAULT_OVMM_TASK, help=f"OVMM task of the household stage ({DEFAULT_OVMM_TASK})")
+    p.add_argument("--ovmm-seed", type=int, default=0, help="test seed of the household episode (default 0)")
     p.add_argument("--ovmm-max-steps", type=int, default=None, help="cap on the household episode's steps (--tiny 1)")
     p.add_argument("--batch-size", type=int, default=8, help="training batch size")
     p.add_argument("--skip-ovmm", action="store_true", help="leave out the household stage")
@@ -384,7 +390,7 @@ def run(args: argparse.Namespace) -> Path:
     say(f"4/{n_stages} affordance figure and episode strip")
     stage_figures(args, ckpt, report)
     if not args.skip_ovmm:
-        say(f"5/{n_stages} household instruction: \"{args.instruction}\"")
+        say(f"5/{n_stages} household instruction ({args.instruction or args.ovmm_task + ', its own instruction'})")
         res = stage_ovmm(args, ckpt, report)
         if res.get("tsr") is not None:
             say(f"   OVMM TSR {float(res['tsr']):.2f}")
