@@ -136,3 +136,12 @@ def test_the_installed_command_prints_one_line(tmp_path):
     assert proc.returncode == 2
     errors = [line for line in proc.stderr.splitlines() if line.startswith("lovmm fit: error:")]
     assert len(errors) == 1 and "no_such_key" in errors[0] and "Traceback" not in proc.stderr
+
+
+def test_data_of_another_image_size_than_the_model(tmp_path, capsys):
+    line = run_err(
+        ["fit", "--config", TINY, "--data.init_args.image_size=[96, 48]", "--trainer.fast_dev_run=true",
+         f"--trainer.logger.init_args.save_dir={tmp_path}"],
+        capsys,
+    )
+    assert "image_shape" in line and "(96, 48)" in line

@@ -389,7 +389,9 @@ def _raised_while_configuring(exc: BaseException) -> bool:
     """Whether an exception came from building the model/data (a config problem), not from running."""
     tb = exc.__traceback__
     while tb is not None:
-        if tb.tb_frame.f_code.co_name in ("instantiate_classes", "_instantiate_trainer", "setup"):
+        # building the classes, DataModule.setup, and the model's check that a batch fits its
+        # config (image_shape vs the data's image size) are configuration problems, not bugs
+        if tb.tb_frame.f_code.co_name in ("instantiate_classes", "_instantiate_trainer", "setup", "_check_batch"):
             return True
         tb = tb.tb_next
     return False
