@@ -39,3 +39,17 @@ def test_timm_spatial_follows_the_stream_interface(depth):
 def test_bad_backbone_fails_with_one_clear_line():
     with pytest.raises(ValueError, match="timm-spatial cannot build backbone 'no-such-net'"):
         ENCODERS.build({"name": "timm-spatial", "backbone": "no-such-net"})
+
+
+def test_plugin_discovery_does_not_import_torch_or_timm():
+    """Entry points load on every first lookup, so discovering the plugin must stay cheap."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from lovmm.registry import PLANNERS; PLANNERS.names(); "
+        "import lovmm.registry as r; assert r._ENTRY_POINTS_LOADED; "
+        "print('timm' in sys.modules, 'torch' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False"]

@@ -1,5 +1,9 @@
 """lovmm plugins built on timm: importing this module registers them (entry point ``lovmm.plugins``).
 
+Discovery must stay cheap: lovmm imports every ``lovmm.plugins`` entry point on the first
+registry lookup of any kind (``lovmm parse`` and ``lovmm demos`` included), so this module only
+registers a builder and imports torch and timm when an encoder is actually built.
+
 ``timm-spatial``: a spatial-stream encoder (stream interface of ``lovmm.models.encoders``) on a
 timm CNN backbone created with ``features_only=True`` and ``pretrained=False`` (nothing is
 downloaded), followed by a skip-connected upsampling decoder back to full resolution.
@@ -7,37 +11,24 @@ downloaded), followed by a skip-connected upsampling decoder back to full resolu
 
 from __future__ import annotations
 
-import timm
-import torch
-import torch.nn.functional as F
-from torch import nn
+from typing import TYPE_CHECKING
 
 from lovmm.registry import ENCODERS
 
-__all__ = ["TimmSpatialEncoder"]
+if TYPE_CHECKING:
+    from lovmm_timm_plugins.encoder import TimmSpatialEncoder
 
-
-class _Up(nn.Module):
-    """2x bilinear upsampling, concatenation with the skip of that stride (if any), two 3x3 convs."""
-
-    def __init__(self, in_ch: int, skip_ch: int, out_ch: int) -> None:
-        super().__init__()
-        self.body = nn.Sequential(
-            nn.Conv2d(in_ch + skip_ch, out_ch, 3, padding=1),
-            nn.ReLU(inplace=True),
-            nn.Conv2d(out_ch, out_ch, 3, padding=1),
-            nn.ReLU(inplace=True),
-        )
-
-    def forward(self, x: torch.Tensor, skip: torch.Tensor | None) -> torch.Tensor:
-        x = F.interpolate(x, scale_factor=2.0, mode="bilinear", align_corners=False)
-        if skip is not None:
-            x = torch.cat([x, skip], dim=1)
-        return self.body(x)
+__all__ = ["TimmSpatialEncoder", "timm_spatial"]
 
 
 @ENCODERS.register("timm-spatial")
-class TimmSpatialEncoder(nn.Module):
+def timm_spatial(
+    in_channels: int = 6,
+    backbone: str = "resnet18",
+    depth: int = 5,
+    decoder_width: int = 256,
+    min_width: int = 16,
+) -> TimmSpatialEncoder:
     """Spatial stream on a timm CNN backbone (features_only, random init) + skip-connected decoder.
 
     ``backbone``: any timm model with ``features_only`` support (``resnet18``, ``resnet34``,
@@ -45,48 +36,14 @@ class TimmSpatialEncoder(nn.Module):
     stride 8 for resnets, cheaper on small images); ``decoder_width``: channels of the coarsest
     decoder level, halved at each 2x upsampling down to ``min_width``.
     """
+    from lovmm_timm_plugins.encoder import TimmSpatialEncoder
 
-    kind = "spatial"
+    return TimmSpatialEncoder(in_channels, backbone, depth, decoder_width, min_width)
 
-    def __init__(
-        self,
-        in_channels: int = 6,
-        backbone: str = "resnet18",
-        depth: int = 5,
-        decoder_width: int = 256,
-        min_width: int = 16,
-    ) -> None:
-        super().__init__()
-        if depth < 1:
-            raise ValueError(f"timm-spatial depth must be >= 1, got {depth}")
-        try:
-            self.trunk = timm.create_model(
-                backbone, pretrained=False, features_only=True, in_chans=in_channels, out_indices=tuple(range(depth))
-            )
-        except (RuntimeError, ValueError, IndexError) as exc:
-            raise ValueError(f"timm-spatial cannot build backbone '{backbone}' with depth {depth}: {exc}") from None
-        channels = list(self.trunk.feature_info.channels())
-        strides = list(self.trunk.feature_info.reduction())
-        if any(s & (s - 1) for s in strides):
-            raise ValueError(f"timm-spatial needs power-of-two feature strides, '{backbone}' has {strides}")
-        self.skip_channels = dict(zip(strides, channels))
-        coarsest = strides[-1]
-        n_up = coarsest.bit_length() - 1  # stride 32 -> 5 upsamplings to stride 1
-        widths = [max(min_width, decoder_width >> i) for i in range(n_up + 1)]
-        self.reduce = nn.Sequential(nn.Conv2d(channels[-1], widths[0], 1), nn.ReLU(inplace=True))
-        self.up = nn.ModuleList(
-            _Up(widths[i], self.skip_channels.get(coarsest >> (i + 1), 0), widths[i + 1]) for i in range(n_up)
-        )
-        self.decoder_channels = tuple(widths)
-        self.decoder_strides = tuple(coarsest >> i for i in range(n_up + 1))
-        self.input_multiple = coarsest
 
-    def forward(self, x: torch.Tensor) -> list[torch.Tensor]:
-        feats = self.trunk(x)
-        by_stride = {s: f for s, f in zip(self.trunk.feature_info.reduction(), feats)}
-        y = self.reduce(feats[-1])
-        out = [y]
-        for i, up in enumerate(self.up):
-            y = up(y, by_stride.get(self.decoder_strides[i + 1]))
-            out.append(y)
-        return out
+def __getattr__(name: str):  # ``from lovmm_timm_plugins import TimmSpatialEncoder`` still works
+    if name == "TimmSpatialEncoder":
+        from lovmm_timm_plugins.encoder import TimmSpatialEncoder
+
+        return TimmSpatialEncoder
+    raise AttributeError(name)
