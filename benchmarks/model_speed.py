@@ -230,7 +230,7 @@ def main(argv: list[str] | None = None) -> int:
                "--correlation", args.correlation, "--precision", precision]
         cmd += ["--channels-last"] * args.channels_last + ["--no-flops"] * args.no_flops
         print(f"model_speed: {config} batch {b} precision {precision} ...", file=sys.stderr, flush=True)
-        proc = subprocess.run(cmd, capture_output=True, text=True)
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
         if proc.returncode != 0:
             print(proc.stderr[-2000:], file=sys.stderr)
             print(f"model_speed: error: the {config} batch {b} run failed", file=sys.stderr)

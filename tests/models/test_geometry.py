@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 import torch
+from model_fixtures import tiny_bounds
 
 from lovmm import geometry
 from lovmm.data.episode import step_to_sample
@@ -15,8 +16,6 @@ from lovmm.models.crops import rotated_crops
 from lovmm.models.heads import correlate_conv, correlate_fft, window_correlation
 from lovmm.models.streams import unravel_place
 from lovmm.registry import CROPS
-
-from model_fixtures import tiny_bounds
 
 
 def template(dr: torch.Tensor, dc: torch.Tensor) -> torch.Tensor:

@@ -8,12 +8,20 @@ import lightning as L
 import numpy as np
 import pytest
 import torch
+from model_fixtures import (
+    TINY_IMAGE_ONLY,
+    TINY_MODEL,
+    TINY_SE3,
+    TINY_SHAPE,
+    TINY_STREAM,
+    random_batch,
+    random_observation,
+)
 from torch.utils.data import DataLoader, Dataset
 
 from lovmm import geometry
 from lovmm.models import CheckpointMismatchError, LOVMMModule, PickModule, PlaceModule, SE3Module, load_agent
 from lovmm.registry import RegistryError
-from model_fixtures import TINY_IMAGE_ONLY, TINY_MODEL, TINY_SE3, TINY_SHAPE, TINY_STREAM, random_batch, random_observation
 
 
 def tiny_lovmm(**kw) -> LOVMMModule:
@@ -198,8 +206,8 @@ def test_checkpoint_of_another_architecture_fails_with_one_line(tmp_path) -> Non
 
 def test_frozen_clip_trunk_is_shared_and_run_once_per_image(tmp_path) -> None:
     """f_pick, ψ and φ share one frozen trunk of equal weights, run once per distinct image."""
-    from safetensors.torch import save_file
     import open_clip
+    from safetensors.torch import save_file
 
     sd = {k: v.contiguous() for k, v in open_clip.create_model("RN50").state_dict().items() if k.startswith("visual.")}
     save_file(sd, str(tmp_path / "rn50_visual.safetensors"))
@@ -220,3 +228,14 @@ def test_frozen_clip_trunk_is_shared_and_run_once_per_image(tmp_path) -> None:
     calls.clear()
     model.training_step({**batch, "place_img": batch["pick_img"].clone()}, 0)
     assert len(calls) == 1  # one workspace: equal pixels are recognised, the trunk runs once
+
+
+def test_act_in_bf16_autocast_returns_valid_poses() -> None:
+    model = tiny_lovmm()
+    model.act_precision = "bf16-mixed"
+    out = model.act(random_observation(seed=4), None, "stack the cups")
+    assert np.isfinite(out["place_pose"]).all() and 0 <= out["place_rot"] < TINY_MODEL["n_rotations"]
+    assert out["place_heatmap"].dtype == np.float32 and abs(out["place_heatmap"].sum() - 1) < 1e-2
+    model.act_precision = "fp8"
+    with pytest.raises(ValueError, match="act_precision"):
+        model.act(random_observation(seed=4), None, "stack the cups")

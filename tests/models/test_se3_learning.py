@@ -32,7 +32,7 @@ def tilted_target_batch(n: int, rng: np.random.Generator) -> dict:
         height = z[i] + np.tan(pitch[i]) * dx * 4 - np.tan(roll[i]) * dy * 4  # x4: steeper, easier to see
         place_img[i, 2][disc] = 0.8
         place_img[i, 3][disc] = np.clip(height[disc], 0, 0.28)
-    f = lambda a: torch.from_numpy(np.asarray(a))  # noqa: E731
+    f = lambda a: torch.from_numpy(np.asarray(a))
     return {
         "pick_img": f(pick_img), "place_img": f(place_img), "lang": ["place it on the tilted disc"] * n,
         "pick_px": f(pick_px).long(), "place_px": f(place_px).long(), "place_yaw": torch.zeros(n),

@@ -25,7 +25,7 @@ _LAZY = {
     "PretrainedWeightsError": "lovmm.models.weights",
 }
 
-__all__ = sorted(_LAZY)
+__all__ = ["CheckpointMismatchError", "LOVMMModule", "PickModule", "PlaceModule", "PretrainedWeightsError", "SE3Module", "load_agent"]
 
 
 def __getattr__(name: str) -> Any:

@@ -30,8 +30,15 @@ def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     return ckpt
 
 
-def load_agent(ckpt_path: str | os.PathLike, map_location: str | torch.device = "cpu") -> LOVMMModule:
-    """Rebuild the LOVMMModule a checkpoint was trained as and load its weights (eval mode)."""
+def load_agent(
+    ckpt_path: str | os.PathLike, map_location: str | torch.device = "cpu", precision: str = "32"
+) -> LOVMMModule:
+    """Rebuild the LOVMMModule a checkpoint was trained as and load its weights (eval mode).
+
+    ``precision``: ``"32"`` or ``"bf16-mixed"`` for act() (see ``LOVMMModule.act_precision``).
+    """
+    if precision not in ("32", "bf16-mixed"):
+        raise ValueError(f"precision must be '32' or 'bf16-mixed', not {precision!r}")
     ckpt = read_checkpoint(ckpt_path)
     module = ckpt.get("lovmm_module", "LOVMMModule")
     if module != "LOVMMModule":
@@ -56,4 +63,5 @@ def load_agent(ckpt_path: str | os.PathLike, map_location: str | torch.device = 
         model.state_dict(), sd, str(ckpt_path), "its hyper-parameters do not match its weights (was it edited?)"
     )
     model.load_state_dict(sd, strict=True)
+    model.act_precision = precision
     return model.to(map_location).eval()

@@ -24,6 +24,12 @@ list of conditioned decoder features coarse -> fine, like spatial encoders.
 
 The lateral fusion pairs each semantic level with the spatial level of the same stride (or
 the nearest one, resized), so a spatial encoder only needs to report its strides honestly.
+
+Optional, for speed: a semantic encoder with a frozen pretrained trunk may expose ``freeze =
+True``, ``trunk`` (the module), ``encode(rgb) -> pyramid`` and ``decoder(pyramid, condition)``;
+the streams then share one trunk between f_pick, ψ and φ and run it once per image and step.
+Activations arrive in channels_last memory format (faster convolutions on CPU); use
+``reshape`` rather than ``view`` on them.
 """
 
 from __future__ import annotations
@@ -58,7 +64,7 @@ class ResidualBlock(nn.Module):
     def __init__(self, in_ch: int, out_ch: int, stride: int = 1, norm: str = "none", mid_ratio: float = 1.0) -> None:
         super().__init__()
         # never thinner than 16 channels (or the block's width): tiny configs keep full blocks
-        mid = max(1, int(round(out_ch * mid_ratio)), min(out_ch, 16))
+        mid = max(1, round(out_ch * mid_ratio), min(out_ch, 16))
         self.conv1 = nn.Conv2d(in_ch, mid, 1, bias=norm == "none")
         self.n1 = _norm(norm, mid)
         self.conv2 = nn.Conv2d(mid, mid, 3, stride=stride, padding=1, bias=norm == "none")
@@ -108,7 +114,7 @@ class TransporterResNet(nn.Module):
             raise ValueError(f"transporter-resnet widths are 4 channel counts (strides 1, 2, 4, 8), got {widths}")
         w1, w2, w4, w8 = (int(w) for w in widths)
 
-        def BottleneckBlock(i: int, o: int, stride: int, norm: str) -> nn.Module:  # noqa: N802
+        def BottleneckBlock(i: int, o: int, stride: int, norm: str) -> nn.Module:
             return _Block(i, o, stride, norm, mid_ratio)
 
         self.stem = nn.Sequential(nn.Conv2d(in_channels, w1, 3, padding=1), nn.ReLU(inplace=True))
@@ -238,7 +244,7 @@ class ClipRN50Encoder(nn.Module):
         self.decoder_strides = self.decoder.strides
         self.input_multiple = 32
 
-    def train(self, mode: bool = True) -> "ClipRN50Encoder":
+    def train(self, mode: bool = True) -> ClipRN50Encoder:
         super().train(mode)
         if self.freeze:
             self.trunk.eval()

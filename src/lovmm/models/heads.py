@@ -15,7 +15,6 @@ features, with a class attribute ``role`` (``"pick"``, ``"place"`` or ``"se3"``)
 
 from __future__ import annotations
 
-import math
 import warnings
 
 import torch
@@ -62,7 +61,7 @@ def correlate_conv(query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
 
 def correlate_fft(query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
     """The same cross-correlation as :func:`correlate_conv`, through real FFTs."""
-    b, k, d, c, c2 = query.shape
+    c, c2 = query.shape[-2:]
     h, w = key.shape[-2:]
     lo = c // 2
     keypad = F.pad(key, (lo, c2 - 1 - lo, lo, c - 1 - lo))  # (B, d, H+c-1, W+c-1)
@@ -92,7 +91,7 @@ def window_correlation(query: torch.Tensor, key: torch.Tensor, centers: torch.Te
     with the same alignment as :func:`correlate_conv` but not summed over channels; only the
     w^2 positions that are read are ever computed.
     """
-    bsz, r, ch, c, c2 = query.shape
+    bsz, c, c2 = query.shape[0], query.shape[-2], query.shape[-1]
     span = window + c - 1
     lo = c // 2 + window // 2
     keypad = F.pad(key, (lo, span, lo, span))

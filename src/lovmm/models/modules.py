@@ -30,6 +30,7 @@ the expert's pick), ``val/yaw_err_deg``, ``val/{roll,pitch}_err_deg`` and ``val/
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -309,7 +310,13 @@ class SE3Module(_ManipulationModule):
 
 
 class LOVMMModule(_ManipulationModule):
-    """The LOVMM agent: f_pick, ψ, φ (+ SE(3) heads) trained jointly; ``act`` gives SE(3) poses."""
+    """The LOVMM agent: f_pick, ψ, φ (+ SE(3) heads) trained jointly; ``act`` gives SE(3) poses.
+
+    ``act_precision`` (an attribute, not a hyper-parameter): ``"32"`` or ``"bf16-mixed"`` (autocast
+    to bfloat16 in act(); about 2x faster on CPUs with AMX / AVX512-BF16, measured).
+    """
+
+    act_precision: str = "32"
 
     def __init__(
         self,
@@ -408,7 +415,16 @@ class LOVMMModule(_ManipulationModule):
                     raise ValueError(
                         f"{name} observation is {tuple(img.shape[-2:])} pixels but the model expects {self.image_shape}"
                     )
-            out = self.predict_batch(pick_img, place_img, [lang])
+            if self.act_precision not in ("32", "bf16-mixed"):
+                raise ValueError(f"act_precision must be '32' or 'bf16-mixed', not {self.act_precision!r}")
+            # "32" leaves any autocast the caller opened in force (no nested enabled=False)
+            ctx = (
+                torch.autocast(dev.type, dtype=torch.bfloat16)
+                if self.act_precision == "bf16-mixed"
+                else contextlib.nullcontext()
+            )
+            with ctx:
+                out = self.predict_batch(pick_img, place_img, [lang])
         finally:
             self.train(was_training)
         k = self.place.n_rotations

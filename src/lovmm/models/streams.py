@@ -260,7 +260,7 @@ class PlaceNet(nn.Module):
 
 def unravel_place(logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Argmax of place logits (B, k, H, W) -> (bin (B,), pixel (B, 2))."""
-    b, k, h, w = logits.shape
+    b, h, w = logits.shape[0], logits.shape[-2], logits.shape[-1]
     idx = logits.reshape(b, -1).argmax(dim=1)
     rot = idx // (h * w)
     rest = idx % (h * w)
@@ -269,7 +269,7 @@ def unravel_place(logits: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
 
 def unravel_pick(logits: torch.Tensor) -> torch.Tensor:
     """Argmax of pick logits (B, H, W) -> pixel (B, 2)."""
-    b, h, w = logits.shape
+    b, w = logits.shape[0], logits.shape[-1]
     idx = logits.reshape(b, -1).argmax(dim=1)
     return torch.stack([idx // w, idx % w], dim=1)
 

@@ -53,7 +53,7 @@ class FrozenTextEncoder(nn.Module):
             return torch.zeros(0, self.dim, device=dev, dtype=dtype)
         return torch.stack([self._cache[t] for t in texts]).to(device=dev, dtype=dtype)
 
-    def train(self, mode: bool = True) -> "FrozenTextEncoder":
+    def train(self, mode: bool = True) -> FrozenTextEncoder:
         return super().train(False)  # frozen: dropout etc. never on
 
 
