@@ -111,3 +111,14 @@ def test_tensorboard_logger_config(tmp_path):
 
     cli = instantiate([TINY, str(ROOT / "configs/trainer/tensorboard.yaml")], [f"--trainer.logger.init_args.save_dir={tmp_path}"])
     assert type(cli.trainer.logger).__name__ == "TensorBoardLogger"
+
+
+def test_checkpoints_are_read_weights_only_unless_asked(tmp_path):
+    from lovmm.models.cli import prepare_argv
+
+    argv, _, _ = prepare_argv(["fit", "--ckpt_path", "x.ckpt"], str(tmp_path))
+    assert "--weights_only=true" in argv
+    argv, _, _ = prepare_argv(["fit", "--ckpt_path=x.ckpt", "--weights_only=false"], str(tmp_path))
+    assert argv.count("--weights_only=false") == 1 and "--weights_only=true" not in argv
+    argv, _, _ = prepare_argv(["fit"], str(tmp_path))
+    assert not any(a.startswith("--weights_only") for a in argv)

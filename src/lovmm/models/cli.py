@@ -163,6 +163,10 @@ def prepare_argv(argv: list[str], workdir: str) -> tuple[list[str], list[str], b
             model_given = True
         out.append(arg)
         i += 1
+    flags = {a.partition("=")[0] for a in out}
+    if "--ckpt_path" in flags and "--weights_only" not in flags:
+        # Checkpoints are read without unpickling arbitrary objects unless the user opts out.
+        out.append("--weights_only=true")
     if insert_at is not None:
         path = Path(workdir) / "config.yaml"
         path.write_text(yaml.safe_dump(merged, sort_keys=False))
