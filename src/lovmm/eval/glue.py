@@ -350,7 +350,7 @@ def demos_for_model(configs: list[str], root: str | Path, tasks: list[str]) -> P
 
 
 def auto_threads() -> int:
-    """Intra-op threads for torch: all cores on an idle machine, 1 when the CPU is already busy."""
+    """Intra-op threads for torch: all cores on an idle machine (1-minute load < 0.5), else 1."""
     import os
 
     n = os.cpu_count() or 1
@@ -358,7 +358,10 @@ def auto_threads() -> int:
         load = os.getloadavg()[0]
     except (OSError, AttributeError):
         load = 0.0
-    return 1 if load >= n - 0.5 else n
+    # Any other runnable process takes a core from a multi-threaded step, and one preempted thread
+    # stalls the rest (the quickstart trained 85 instead of 600 steps in its cap with 2 threads
+    # beside one busy core), so all cores only on a machine that is really idle.
+    return 1 if load >= 0.5 else n
 
 
 def thread_env(threads: int | None) -> dict[str, str]:
