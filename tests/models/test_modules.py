@@ -116,7 +116,10 @@ def test_act_returns_poses_in_range(se3, cross_workspace: bool) -> None:
     assert np.unravel_index(out["place_heatmap"].argmax(), (k, h, w)) == (out["place_rot"], *out["place_px"])
     if se3 is None:
         assert out["roll"] == 0.0 and out["pitch"] == 0.0
-        assert math.isclose(out["z"], float(place_ref.height[out["place_px"]]), abs_tol=1e-6)
+        # the carried object keeps its pick height above the surface: its bottom lands on the place surface
+        z_top = float(place_ref.height[out["place_px"]]) + float(pick_obs.height[out["pick_px"]])
+        z_max = float(place_ref.bounds[2, 1] - place_ref.bounds[2, 0])
+        assert math.isclose(out["z"], min(z_top, z_max), abs_tol=1e-6)
     assert model.training  # act() restores the mode
 
 

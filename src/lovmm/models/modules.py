@@ -435,8 +435,10 @@ class LOVMMModule(_ManipulationModule):
         if "se3" in out:
             roll, pitch, z = (float(v) for v in out["se3"][0].tolist())
         else:
+            # SE(2) place: the carried object keeps the height it had at the pick (the suction
+            # height above the pick surface), so its bottom lands on the place surface.
             roll, pitch = 0.0, 0.0
-            z = float(place_obs.height[place_px])
+            z = float(place_obs.height[place_px]) + float(pick_obs.height[pick_px])
         z = float(np.clip(z, 0.0, float(place_obs.bounds[2, 1] - place_obs.bounds[2, 0])))
         pick_xyz = geometry.pixel_to_xyz(pick_px, pick_obs.height, pick_obs.bounds)
         place_xyz = geometry.pixel_to_xyz(place_px, z, place_obs.bounds)
