@@ -477,6 +477,11 @@ class OvmmEnv:
             raise TaskResetError(f"{self.task_name}: the oracle has no move (nothing left, or the target is hidden)")
         return act
 
+    def _lose_step(self, reason: str) -> OvmmStepResult:
+        """Count a step that failed (bad pose, nothing in view, failed pick) and report why."""
+        self.n_steps += 1
+        return OvmmStepResult(False, reason, self._require().tsr(), self.done)
+
     def step(self, pick_pose: np.ndarray, place_pose: np.ndarray) -> OvmmStepResult:
         """Pick and place on the one workspace in front of the robot (single-workspace tasks)."""
         task = self._require()
@@ -485,14 +490,12 @@ class OvmmEnv:
         try:
             _, _, ws = self._render()
         except OvmmError as exc:
-            self.n_steps += 1
-            return OvmmStepResult(False, str(exc), task.tsr(), self.done)
+            return self._lose_step(str(exc))
         frame = self._frame(ws)
         try:
             res = self.robot.pick_and_place(frame, pick_pose, frame, place_pose, self.graspable)
         except ValueError as exc:  # a pose that is not a pose (NaN, wrong shape): the step is lost
-            self.n_steps += 1
-            return OvmmStepResult(False, str(exc), task.tsr(), self.done)
+            return self._lose_step(str(exc))
         self.n_steps += 1
         self._obs_cache = {}
         return OvmmStepResult(res.ok, res.reason, task.tsr(), self.done)
@@ -507,19 +510,16 @@ class OvmmEnv:
         try:
             _, _, ws = self._render()
         except OvmmError as exc:
-            self.n_steps += 1
-            return OvmmStepResult(False, str(exc), task.tsr(), self.done)
+            return self._lose_step(str(exc))
         frame = self._frame(ws)
         try:
             pick_pose = poses.check_pose(pick_pose, "pick pose")
         except ValueError as exc:
-            self.n_steps += 1
-            return OvmmStepResult(False, str(exc), task.tsr(), self.done)
+            return self._lose_step(str(exc))
         fail = self._pick(frame, pick_pose, approach)
         self._obs_cache = {}
         if fail:
-            self.n_steps += 1  # a failed pick uses up the step
-            return OvmmStepResult(False, fail, task.tsr(), self.done)
+            return self._lose_step(fail)  # a failed pick uses up the step
         return OvmmStepResult(True, "holding", task.tsr(), self.done)
 
     def _pick(self, frame, pick_pose: np.ndarray, approach: float) -> str:
