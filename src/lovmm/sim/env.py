@@ -113,7 +113,35 @@ def episode_rng(task: str, split: str, seed: int) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64([int(seed), key]))
 
 
-class TabletopEnv:
+class EpisodeStatus:
+    """Step budget, TSR and end of episode: what the tabletop and the household env share."""
+
+    task: Task | None
+    n_steps: int
+
+    def _require(self) -> Task:
+        if self.task is None:
+            raise RuntimeError(f"call {type(self).__name__}.reset() before using the environment")
+        return self.task
+
+    @property
+    def max_steps(self) -> int:
+        """The step budget of this episode."""
+        return self._require().max_steps
+
+    @property
+    def tsr(self) -> float:
+        """Task success rate so far."""
+        return self._require().tsr()
+
+    @property
+    def done(self) -> bool:
+        """All goals met or the step budget used up."""
+        task = self._require()
+        return self.n_steps >= task.max_steps or task.done()
+
+
+class TabletopEnv(EpisodeStatus):
     """A task on its tabletop workspaces with the mobile suction robot (see the module docstring)."""
 
     def __init__(self, task: str, split: str = "test", seed: int = 0, renderer: str | None = None) -> None:
@@ -165,11 +193,6 @@ class TabletopEnv:
         self.last_result = None
 
     # -- the interface ------------------------------------------------------------------
-    def _require(self) -> Task:
-        if self.task is None:
-            raise RuntimeError("call TabletopEnv.reset() before using the environment")
-        return self.task
-
     def _render(self, role: str) -> tuple[Observation, np.ndarray]:
         if role not in ("pick", "place"):
             raise ValueError(f"observation role must be 'pick' or 'place'; got '{role}'")
@@ -197,22 +220,6 @@ class TabletopEnv:
     def lang(self) -> str:
         """The instruction of the current step."""
         return self._require().lang
-
-    @property
-    def max_steps(self) -> int:
-        """The step budget of this episode."""
-        return self._require().max_steps
-
-    @property
-    def tsr(self) -> float:
-        """Task success rate so far."""
-        return self._require().tsr()
-
-    @property
-    def done(self) -> bool:
-        """All goals met or the step budget used up."""
-        task = self._require()
-        return self.n_steps >= task.max_steps or task.done()
 
     def oracle_act(self) -> tuple[np.ndarray, np.ndarray]:
         """The expert's (pick_pose, place_pose) for the current state, in workspace frames."""

@@ -40,6 +40,7 @@ from lovmm.data.episode import Observation, Step
 from lovmm.mapping.grid import GridMap
 from lovmm.registry import SCENES, TASKS, RegistryError
 from lovmm.sim import poses
+from lovmm.sim.env import EpisodeStatus
 from lovmm.sim.robot import MobileSuctionRobot
 from lovmm.sim.scenes.base import SceneLayout, SceneWorkspace
 from lovmm.sim.tasks.base import Task, TaskResetError
@@ -285,7 +286,7 @@ class _Held:
     rel: np.ndarray  # object pose in the tool frame
 
 
-class OvmmEnv:
+class OvmmEnv(EpisodeStatus):
     """One OVMM episode: the scene, the task's objects on its workspaces, the mobile robot."""
 
     def __init__(self, task: str, split: str = "test", seed: int = 0, renderer: str | None = None) -> None:
@@ -354,11 +355,6 @@ class OvmmEnv:
         xy = xy[far] if far.any() else xy
         i = int(rng.integers(len(xy)))
         return np.array([xy[i, 0], xy[i, 1], float(rng.uniform(-math.pi, math.pi))])
-
-    def _require(self) -> Task:
-        if self.task is None:
-            raise RuntimeError("call OvmmEnv.reset() before using the environment")
-        return self.task
 
     # -- language ---------------------------------------------------------------------
     @property
@@ -592,23 +588,7 @@ class OvmmEnv:
         self._obs_cache = {}
         return OvmmStepResult(not reason, reason or "placed", task.tsr(), self.done)
 
-    # -- status ---------------------------------------------------------------------------
-    @property
-    def max_steps(self) -> int:
-        """The step budget (pick-and-place steps)."""
-        return self._require().max_steps
-
-    @property
-    def tsr(self) -> float:
-        """Task success rate so far."""
-        return self._require().tsr()
-
-    @property
-    def done(self) -> bool:
-        """All goals met or the step budget used up."""
-        task = self._require()
-        return self.n_steps >= task.max_steps or task.done()
-
+    # -- lifetime -------------------------------------------------------------------------
     def close(self) -> None:
         """Release the simulator."""
         if self.world is not None:
