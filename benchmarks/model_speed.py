@@ -84,13 +84,59 @@ def _rss_gb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6  # kB on Linux
 
 
+def fft_flop_mapping() -> dict[Any, Any]:
+    """FLOP formulas for the FFT ops (torch's FlopCounterMode counts none): 5 N log2 N per complex
+    transform of N points, half that for a real one (the usual convention)."""
+    import math
+
+    import torch
+
+    aten = torch.ops.aten
+
+    def transform(shape: Any, dim: Any, complex_: bool) -> int:
+        dims = [d % len(shape) for d in (dim if isinstance(dim, (list, tuple)) else [dim])]
+        n = math.prod(shape[d] for d in dims)
+        count = math.prod(shape) // max(n, 1)
+        per = 5 * n * math.log2(max(n, 2))
+        return int(count * (per if complex_ else per / 2))
+
+    def r2c(x_shape, dim, *args, out_shape=None, **kwargs) -> int:
+        return transform(x_shape, dim, False)
+
+    def c2c(x_shape, dim, *args, out_shape=None, **kwargs) -> int:
+        return transform(x_shape, dim, True)
+
+    def c2r(x_shape, dim, *args, out_shape=None, **kwargs) -> int:
+        return transform(out_shape, dim, False)  # the real output has the transform's full length
+
+    return {aten._fft_r2c: r2c, aten._fft_c2c: c2c, aten._fft_c2r: c2r}
+
+
+def sgemm_gflops(threads: int, n: int = 2048, repeats: int = 5) -> float:
+    """This machine's float32 matrix-multiply rate on ``threads`` threads (an upper bound for convs)."""
+    import torch
+
+    torch.set_num_threads(threads)
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    for _ in range(2):
+        a @ b
+    t = time.perf_counter()
+    for _ in range(repeats):
+        a @ b
+    return 2 * n**3 * repeats / (time.perf_counter() - t) / 1e9
+
+
 def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int, flops: bool,
-           correlation: str, channels_last: bool, precision: str = "32") -> dict[str, Any]:
+           correlation: str, channels_last: bool, precision: str = "32", malloc: str = "tuned") -> dict[str, Any]:
     """Measure one (config, batch) in this process."""
     import logging
 
     import numpy as np
     import torch
+
+    from lovmm import allocator
+
+    malloc_applied = allocator.tune(malloc)  # what `lovmm fit` does (lovmm.cli), unless --malloc default
 
     logging.getLogger("lovmm").setLevel(logging.ERROR)  # the random-init warning is expected here
     torch.set_num_threads(threads)
@@ -118,7 +164,11 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
             return torch.autocast("cpu", dtype=torch.bfloat16)
         return contextlib.nullcontext()
 
+    faults: list[int] = []
+    sys_s: list[float] = []
+
     def step() -> float:
+        r0 = resource.getrusage(resource.RUSAGE_SELF)
         t, c = time.perf_counter(), _cpu_s()
         opt.zero_grad(set_to_none=True)
         with autocast():
@@ -126,7 +176,10 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
         loss.backward()
         opt.step()
         wall = time.perf_counter() - t
+        r1 = resource.getrusage(resource.RUSAGE_SELF)
         cpu_used.append((_cpu_s() - c) / (wall * threads))
+        faults.append(r1.ru_minflt - r0.ru_minflt)
+        sys_s.append(r1.ru_stime - r0.ru_stime)
         return wall
 
     model.train()
@@ -141,6 +194,7 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
         "correlation": correlation,
         "channels_last": channels_last,
         "precision": precision,
+        "malloc": malloc_applied,
         "params_M": round(n_params / 1e6, 2),
         "trainable_params_M": round(n_trainable / 1e6, 2),
         "step_s": round(statistics.median(times), 3),
@@ -152,20 +206,34 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
         "cpu_share": round(share, 3),
         "step_s_if_uncontended_est": round(statistics.median(times) * min(1.0, share / 0.95), 3),
         "loadavg_1min": round(os.getloadavg()[0], 2),
+        # minor page faults and kernel time per timed step: high values mean the allocator hands
+        # big tensors back to the kernel and gets them zero-filled again (see lovmm.allocator)
+        "page_faults_per_step": int(statistics.median(faults[1:])),
+        "sys_s_per_step": round(statistics.median(sys_s[1:]), 3),
     }
     if flops:
         from torch.utils.flop_counter import FlopCounterMode
 
-        counter = FlopCounterMode(display=False)
+        counter = FlopCounterMode(display=False, custom_mapping=fft_flop_mapping())
         with counter, autocast():
             loss = model.training_step(data, 0)
             loss.backward()
         opt.zero_grad(set_to_none=True)
         total = counter.get_total_flops()
+        by_op = {str(k): v for k, v in counter.get_flop_counts().get("Global", {}).items()}
+        fft = sum(v for k, v in by_op.items() if "_fft_" in k)
+        conv = sum(v for k, v in by_op.items() if "convolution" in k)
+        peak = sgemm_gflops(threads)
+        torch.set_num_threads(threads)
         out["step_gflop"] = round(total / 1e9, 1)
+        out["step_gflop_conv"] = round(conv / 1e9, 1)
+        out["step_gflop_fft"] = round(fft / 1e9, 2)
+        out["step_gflop_other"] = round((total - conv - fft) / 1e9, 1)  # matmuls and the rest FlopCounterMode counts
         out["achieved_gflops"] = round(total / 1e9 / out["step_s"], 1)
         out["fraction_of_42_gflops"] = round(total / 1e9 / out["step_s"] / MACHINE_GFLOPS, 3)
         out["floor_s_at_42_gflops"] = round(total / 1e9 / MACHINE_GFLOPS, 2)
+        out["machine_sgemm_gflops"] = round(peak, 1)  # measured here: 2048^3 float32 matmul on `threads` threads
+        out["fraction_of_sgemm_peak"] = round(total / 1e9 / out["step_s"] / peak, 3)
     if act_repeats > 0 and batch == 1:
         rng = np.random.default_rng(0)
         obs = Observation(
@@ -205,11 +273,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--correlation", default="fft", choices=["fft", "conv"])
     p.add_argument("--channels-last", action="store_true", help="also store the weights channels_last (activations always are)")
     p.add_argument("--no-flops", action="store_true", help="skip the FlopCounterMode pass")
+    p.add_argument("--malloc", default="tuned", choices=["tuned", "default"],
+                   help="tuned: glibc keeps freed memory, as `lovmm fit` does (lovmm.allocator); default: glibc's defaults")
     p.add_argument("--worker", nargs=2, metavar=("CONFIG", "BATCH"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.worker:
         res = worker(args.worker[0], int(args.worker[1]), args.repeats, args.act_repeats, args.threads,
-                     not args.no_flops, args.correlation, args.channels_last, args.precision)
+                     not args.no_flops, args.correlation, args.channels_last, args.precision, args.malloc)
         print(json.dumps(res))
         return 0
     if args.runs:
@@ -227,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
     for config, b, precision in plan:
         cmd = [sys.executable, os.path.abspath(__file__), "--worker", config, str(b), "--repeats", str(args.repeats),
                "--act-repeats", str(args.act_repeats), "--threads", str(args.threads),
-               "--correlation", args.correlation, "--precision", precision]
+               "--correlation", args.correlation, "--precision", precision, "--malloc", args.malloc]
         cmd += ["--channels-last"] * args.channels_last + ["--no-flops"] * args.no_flops
         print(f"model_speed: {config} batch {b} precision {precision} ...", file=sys.stderr, flush=True)
         proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
@@ -238,7 +308,8 @@ def main(argv: list[str] | None = None) -> int:
         runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
     summary: dict[str, Any] = {}
     for r in runs:
-        tag = f"{r['config']}_b{r['batch']}" + ("_bf16" if r["precision"] == "bf16-mixed" else "")
+        tag = f"{r['config']}_b{r['batch']}" + ("_bf16" if r["precision"] == "bf16-mixed" else "") + (
+            "_mallocdefault" if r.get("malloc") == "default" else "")
         summary[f"{tag}_step_speedup_vs_cliport_ref"] = round(REFERENCE["cliport_step_s"] / r["step_s"], 2)
         summary[f"{tag}_per_sample_speedup_vs_cliport_ref"] = round(REFERENCE["cliport_step_s"] / r["s_per_sample"], 2)
         summary[f"{tag}_step_speedup_if_uncontended_est"] = round(REFERENCE["cliport_step_s"] / r["step_s_if_uncontended_est"], 2)

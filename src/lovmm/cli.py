@@ -51,6 +51,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"lovmm: unknown verb '{verb}'; known verbs: {', '.join(VERBS)}", file=sys.stderr)
         return 2
     module, func, _ = VERBS[verb]
+    from lovmm import allocator
+
+    try:
+        allocator.tune()  # big tensors reuse freed heap memory instead of page-faulting (see lovmm.allocator)
+    except ValueError as exc:
+        print(f"lovmm {verb}: error: {exc}", file=sys.stderr)
+        return 2
     from lovmm.data.episode import EpisodeFileError
     from lovmm.registry import RegistryError
 
