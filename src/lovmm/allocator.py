@@ -5,15 +5,17 @@ a fresh ``mmap`` and hands it back to the kernel on ``free``. At the paper's 320
 training step at batch 8 makes and drops hundreds of such activations (8 x 64 x 320 x 160 floats
 is 105 MB), so the kernel zero-fills every page again on first touch: ``benchmarks/model_speed.py``
 measured 6.6 million minor page faults and 23 s of system time in a 29 s step. Tuned, the same
-step takes 13-14 s (see the closing note of issue 2 and ``benchmarks/results/``).
+step takes about 13 s (see the closing note of issue 2 and ``benchmarks/results/``).
 
 :func:`tune` sets, for this process and the workers it forks:
 
 - ``M_MMAP_MAX = 0``: large blocks come from the heap, whose freed memory is reused;
-- ``M_TRIM_THRESHOLD = 2 GiB - 1`` and ``M_TOP_PAD = 1 GiB``: the heap's free top is handed back
-  to the kernel only when more than 2 GiB of it is unused, and then down to 1 GiB.
+- ``M_TRIM_THRESHOLD = -1``: the heap's free top is never handed back (mallopt(3): -1 disables
+  trimming), so the next step finds its pages already mapped;
+- ``M_TOP_PAD = 64 MiB``: the heap grows in steps of at least 64 MiB.
 
-The cost is that up to about 2 GiB of freed memory stays in the process after a peak. Set
+The cost: a process keeps the memory of its peak until it exits (training and evaluation runs
+peak every step anyway, so their resident size is unchanged). Set
 ``LOVMM_MALLOC=default`` to leave glibc's defaults alone. On other C libraries (macOS, musl) or
 platforms :func:`tune` does nothing and says so.
 """
@@ -32,7 +34,7 @@ log = logging.getLogger(__name__)
 M_TRIM_THRESHOLD = -1
 M_TOP_PAD = -2
 M_MMAP_MAX = -4
-SETTINGS = {M_MMAP_MAX: 0, M_TRIM_THRESHOLD: 2**31 - 1, M_TOP_PAD: 2**30}
+SETTINGS = {M_MMAP_MAX: 0, M_TRIM_THRESHOLD: -1, M_TOP_PAD: 2**26}  # -1: never trim (mallopt(3))
 ENV = "LOVMM_MALLOC"
 CHOICES = ("tuned", "default")
 
@@ -74,6 +76,6 @@ def tune(mode: str | None = None) -> str:
         log.warning("allocator: glibc mallopt refused parameter(s) %s; large tensors may page-fault", failed)
         _state["applied"] = "unsupported"
         return "unsupported"
-    log.debug("allocator: glibc keeps freed memory (mmap_max=0, trim_threshold=2 GiB, top_pad=1 GiB)")
+    log.debug("allocator: glibc keeps freed memory (mmap_max=0, no trimming, top_pad=64 MiB)")
     _state["applied"] = "tuned"
     return "tuned"
