@@ -2,7 +2,10 @@
 
 Within one fixed wall-clock budget (default 2 hours on 2 cores), trained on n = 10 oracle
 demonstrations of each of two seen tabletop tasks, both trained models get the same share of
-the budget for training (Lightning's ``--trainer.max_time``), and all three are tested on
+the budget for training (Lightning's ``--trainer.max_time``). By default they train at the same
+time, one core and one torch thread each (``--sequential``: one after the other, sharing the
+training share). As in the paper, each model's checkpoint is then selected on validation
+episodes (``lovmm eval --select``, every ``--ckpt-every`` steps), and all three are tested on
 100 test episodes per task::
 
     python benchmarks/learning_budget.py                       # the full run (2 h budget)
@@ -18,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
 import subprocess
 import sys
@@ -48,20 +52,43 @@ def shown(cmd: list[str]) -> str:
 
 def run(cmd: list[str], log: Path, dry: bool, commands: list[str]) -> float:
     """Run one command (output to ``log``); its wall-clock seconds."""
-    commands.append(shown(cmd))
-    print(f"$ {shown(cmd)}", flush=True)
+    return run_parallel([(cmd, log)], dry, commands, 1)[0]
+
+
+def run_parallel(jobs: list[tuple[list[str], Path]], dry: bool, commands: list[str], at_once: int) -> list[float]:
+    """Run (command, log) jobs, ``at_once`` at a time; the wall-clock seconds of each."""
+    for cmd, _ in jobs:
+        commands.append(shown(cmd))
+        print(f"$ {shown(cmd)}", flush=True)
     if dry:
-        return 0.0
-    log.parent.mkdir(parents=True, exist_ok=True)
-    t0 = time.time()
-    with open(log, "a") as f:
-        f.write(f"$ {shown(cmd)}\n")
-        f.flush()
-        rc = subprocess.run(cmd, check=False, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=ENV).returncode
-    if rc != 0:
-        tail = [ln for ln in log.read_text().splitlines() if ln.strip()][-1:]
-        raise SystemExit(f"learning_budget: `{shown(cmd)}` failed (exit {rc}); see {log}: {tail[0] if tail else ''}")
-    return time.time() - t0
+        return [0.0] * len(jobs)
+    seconds = [0.0] * len(jobs)
+    pending = list(enumerate(jobs))
+    running: list[tuple[int, subprocess.Popen, Path, float, object]] = []
+    while pending or running:
+        while pending and len(running) < max(1, at_once):
+            i, (cmd, log) = pending.pop(0)
+            log.parent.mkdir(parents=True, exist_ok=True)
+            f = open(log, "a")
+            f.write(f"$ {shown(cmd)}\n")
+            f.flush()
+            proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=ENV)
+            running.append((i, proc, log, time.time(), f))
+        time.sleep(0.5)
+        for item in list(running):
+            i, proc, log, t0, f = item
+            rc = proc.poll()
+            if rc is None:
+                continue
+            running.remove(item)
+            f.close()
+            seconds[i] = time.time() - t0
+            if rc != 0:
+                for _, other, *_ in running:
+                    other.terminate()
+                tail = [ln for ln in log.read_text().splitlines() if ln.strip()][-1:]
+                raise SystemExit(f"learning_budget: `{shown(jobs[i][0])}` failed (exit {rc}); see {log}: {tail[0] if tail else ''}")
+    return seconds
 
 
 def best_checkpoint(train_dir: Path) -> Path | None:
@@ -85,6 +112,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-steps", type=int, default=100000, help="training step cap (time is the real limit)")
     ap.add_argument("--batch-size", type=int, default=8)
     ap.add_argument("--workers", type=int, default=1, help="eval worker processes")
+    ap.add_argument("--sequential", action="store_true",
+                    help="train the models one after the other (default: at the same time, one core each)")
+    ap.add_argument("--ckpt-every", type=int, default=1000, help="keep a checkpoint every N steps for selection")
+    ap.add_argument("--select-episodes", type=int, default=10,
+                    help="validation episodes per task for checkpoint selection (0: best validation loss instead)")
     ap.add_argument("--threads", type=int, default=None,
                     help="torch threads per process (default: auto, 1 when the CPU is busy; see lovmm.eval.glue)")
     ap.add_argument("--out", default="runs/learning_budget")
@@ -94,7 +126,9 @@ def main(argv: list[str] | None = None) -> int:
     global ENV
     from lovmm.eval.glue import auto_threads, thread_env
 
-    threads = args.threads or auto_threads()
+    cores = os.cpu_count() or 1
+    parallel = not args.sequential and cores >= 2
+    threads = args.threads or (max(1, cores // len(METHODS)) if parallel else auto_threads())
     ENV = thread_env(threads)
     print(f"torch threads per process: {threads}", flush=True)
     out = (REPO / args.out) if not Path(args.out).is_absolute() else Path(args.out)
@@ -110,9 +144,11 @@ def main(argv: list[str] | None = None) -> int:
                 out / "logs" / "demos.log", args.dry_run, commands)
     phases["demos"] = round(time.time() - t0, 1)
 
-    train_seconds = args.budget_minutes * 60 * args.train_share / len(METHODS)
+    # in parallel each model trains for the whole training share; in sequence they split it
+    train_seconds = args.budget_minutes * 60 * args.train_share / (1 if parallel else len(METHODS))
     hms = time.strftime("%H:%M:%S", time.gmtime(int(train_seconds)))
     ckpts: dict[str, str] = {}
+    fit_jobs: list[tuple[str, list[str], Path]] = []
     for method, configs in METHODS.items():
         cfgs = [str(REPO / c) for c in configs]
         train_dir = out / "train" / method
@@ -121,44 +157,72 @@ def main(argv: list[str] | None = None) -> int:
             from lovmm.eval.glue import demos_for_model
 
             data_root = demos_for_model(cfgs, demos, tasks)  # block-reduced copies at the tiny config's 64 x 32
-        ckpt = best_checkpoint(train_dir) if (train_dir / "done").is_file() else None
-        if ckpt is None:
-            cmd = ["fit"]
-            for c in configs:
-                cmd += ["--config", c]
-            cmd += [
-                "--config", DATA_CONFIG,
-                f"--data.init_args.root={data_root}",
-                "--data.init_args.tasks=[" + ",".join(tasks) + "]",
-                f"--data.init_args.n_demos={args.demos}",
-                f"--data.init_args.n_val_demos={args.val_demos}",
-                f"--data.init_args.batch_size={args.batch_size}",
-                f"--trainer.max_steps={args.max_steps}",
-                f"--trainer.max_time=00:{hms}",
-                "--trainer.val_check_interval=100",
-                "--trainer.limit_val_batches=8",
-                f"--trainer.default_root_dir={train_dir}",
-                f"--trainer.logger.init_args.save_dir={train_dir}",
-                f"--checkpoint.dirpath={train_dir / 'checkpoints'}",
-                "--checkpoint.every_n_train_steps=100",
-            ]
-            phases[f"fit {method}"] = round(run(lovmm_cmd(*cmd), out / "logs" / f"fit-{method}.log", args.dry_run, commands), 1)
+        if (train_dir / "done").is_file() and best_checkpoint(train_dir) is not None:
+            continue  # resumable: this model has trained
+        cmd = ["fit"]
+        for c in configs:
+            cmd += ["--config", c]
+        cmd += [
+            "--config", DATA_CONFIG,
+            f"--data.init_args.root={data_root}",
+            "--data.init_args.tasks=[" + ",".join(tasks) + "]",
+            f"--data.init_args.n_demos={args.demos}",
+            f"--data.init_args.n_val_demos={args.val_demos}",
+            f"--data.init_args.batch_size={args.batch_size}",
+            f"--trainer.max_steps={args.max_steps}",
+            f"--trainer.max_time=00:{hms}",
+            f"--trainer.val_check_interval={min(250, args.ckpt_every)}",
+            "--trainer.limit_val_batches=8",
+            f"--trainer.default_root_dir={train_dir}",
+            f"--trainer.logger.init_args.save_dir={train_dir}",
+            f"--checkpoint.dirpath={train_dir / 'checkpoints'}",
+            f"--checkpoint.every_n_train_steps={args.ckpt_every}",
+        ]
+        if args.select_episodes > 0:  # keep every periodic checkpoint; validation episodes choose
+            cmd += ["--checkpoint.save_top_k=-1", "--checkpoint.filename=step-{step}"]
+        fit_jobs.append((method, lovmm_cmd(*cmd), train_dir))
+    if fit_jobs:
+        secs = run_parallel([(cmd, out / "logs" / f"fit-{m}.log") for m, cmd, _ in fit_jobs], args.dry_run, commands,
+                            len(fit_jobs) if parallel else 1)
+        for (method, _, train_dir), sec in zip(fit_jobs, secs):
+            phases[f"fit {method}"] = round(sec, 1)
             if not args.dry_run:
                 (train_dir / "done").write_text("ok\n")
+    select_jobs = []
+    for method in METHODS:
+        train_dir = out / "train" / method
+        if args.select_episodes > 0:
+            sel = out / "select" / method
+            ckpts[method] = str(sel / "best.ckpt")
+            if not (sel / "selection.json").is_file():
+                select_jobs.append((method, lovmm_cmd(
+                    "eval", "--select", str(train_dir / "checkpoints"), "--tasks", ",".join(tasks),
+                    "--episodes", str(args.select_episodes), "--split", "val", "--method", method, "--n", str(args.demos),
+                    "--threads", str(threads), "--out", str(sel), "--no-progress")))
+        else:
             ckpt = best_checkpoint(train_dir) if not args.dry_run else train_dir / "checkpoints" / "best.ckpt"
-        if ckpt is None:
-            raise SystemExit(f"learning_budget: lovmm fit wrote no checkpoint under {train_dir}")
-        ckpts[method] = str(ckpt)
+            if ckpt is None:
+                raise SystemExit(f"learning_budget: lovmm fit wrote no checkpoint under {train_dir}")
+            ckpts[method] = str(ckpt)
+    if select_jobs:
+        secs = run_parallel([(cmd, out / "logs" / f"select-{m}.log") for m, cmd in select_jobs], args.dry_run, commands,
+                            len(select_jobs) if parallel else 1)
+        for (method, _), sec in zip(select_jobs, secs):
+            phases[f"select {method}"] = round(sec, 1)
     ckpts["untrained-tiny"] = "untrained:configs/tiny.yaml"
 
-    folders = []
+    folders, eval_jobs = [], []
     for method, ckpt in ckpts.items():
         res = out / "eval" / method
         folders.append(res)
         cmd = lovmm_cmd("eval", "--checkpoint", ckpt, "--tasks", ",".join(tasks), "--episodes", str(args.episodes),
                         "--split", "test", "--method", method, "--n", str(args.demos if "untrained" not in method else 0),
                         "--workers", str(args.workers), "--threads", str(threads), "--out", str(res), "--no-progress")
-        phases[f"eval {method}"] = round(run(cmd, out / "logs" / f"eval-{method}.log", args.dry_run, commands), 1)
+        eval_jobs.append((method, cmd))
+    secs = run_parallel([(cmd, out / "logs" / f"eval-{m}.log") for m, cmd in eval_jobs], args.dry_run, commands,
+                        max(1, cores // max(1, threads * args.workers)) if parallel else 1)
+    for (method, _), sec in zip(eval_jobs, secs):
+        phases[f"eval {method}"] = round(sec, 1)
     phases["total"] = round(time.time() - t_start, 1)
     if args.dry_run:
         return 0
@@ -178,7 +242,9 @@ def main(argv: list[str] | None = None) -> int:
         for m, per_task in per_method.items()
     }
     report = {
-        "budget_minutes": args.budget_minutes, "threads": threads, "train_seconds_per_model": round(train_seconds, 1), "tasks": tasks,
+        "budget_minutes": args.budget_minutes, "threads": threads, "parallel": parallel,
+        "train_seconds_per_model": round(train_seconds, 1), "tasks": tasks,
+        "selection": f"{args.select_episodes} val episodes per task" if args.select_episodes > 0 else "best val loss",
         "demos_per_task": args.demos, "episodes_per_task": args.episodes, "checkpoints": ckpts,
         "results": results, "seconds": phases, "commands": commands,
     }
