@@ -99,6 +99,25 @@ def best_checkpoint(train_dir: Path) -> Path | None:
     return max(pool, key=lambda p: p.stat().st_mtime) if pool else None
 
 
+def paired_difference(records: list[dict], a: str, b: str, n_boot: int = 10000, seed: int = 0) -> dict | None:
+    """TSR of method ``a`` minus method ``b`` over the (task, seed) episodes both ran: mean, standard
+    error and a 95 % bootstrap interval, in TSR points (0-100). None when they share no episode."""
+    import numpy as np
+
+    by = {(r["method"], r["task"], r["seed"]): float(r["tsr"]) for r in records}
+    keys = sorted({(t, s) for m, t, s in by if m == a} & {(t, s) for m, t, s in by if m == b})
+    if not keys:
+        return None
+    d = 100.0 * np.array([by[(a, t, s)] - by[(b, t, s)] for t, s in keys])
+    boot = np.random.default_rng(seed).choice(d, (n_boot, len(d))).mean(axis=1)
+    return {
+        "a": a, "b": b, "episodes": len(d), "mean": round(float(d.mean()), 2),
+        "se": round(float(d.std(ddof=1) / np.sqrt(len(d))) if len(d) > 1 else 0.0, 2),
+        "ci95": [round(float(np.percentile(boot, 2.5)), 2), round(float(np.percentile(boot, 97.5)), 2)],
+        "a_better": int((d > 0).sum()), "b_better": int((d < 0).sum()),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the learning-budget benchmark; print the table; 0 on success."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -241,18 +260,24 @@ def main(argv: list[str] | None = None) -> int:
             "episodes": {t: len(v) for t, v in per_task.items()}}
         for m, per_task in per_method.items()
     }
+    first = next(iter(METHODS))
+    paired = [p for p in (paired_difference(records, first, m) for m in ckpts if m != first) if p]
     report = {
         "budget_minutes": args.budget_minutes, "threads": threads, "parallel": parallel,
         "train_seconds_per_model": round(train_seconds, 1), "tasks": tasks,
         "selection": f"{args.select_episodes} val episodes per task" if args.select_episodes > 0 else "best val loss",
         "demos_per_task": args.demos, "episodes_per_task": args.episodes, "checkpoints": ckpts,
-        "results": results, "seconds": phases, "commands": commands,
+        "results": results, "paired_differences": paired, "seconds": phases, "commands": commands,
     }
     from lovmm.data.episode import atomic_write_bytes, atomic_write_json
 
     atomic_write_json(out / "learning_budget.json", report)
     md = table.to_markdown() + "\n" + "\n".join(
-        ["### Seconds per phase", "", "| phase | seconds |", "|:---|---:|", *[f"| {k} | {v} |" for k, v in phases.items()],
+        ["### Paired differences (same test seeds; TSR points, 95 % bootstrap interval)", "",
+         "| comparison | mean | SE | 95 % CI | episodes better / worse |", "|:---|---:|---:|:---:|:---:|",
+         *[f"| {p['a']} - {p['b']} | {p['mean']:+.1f} | {p['se']:.1f} | {p['ci95'][0]:.1f} to {p['ci95'][1]:.1f} | "
+           f"{p['a_better']} / {p['b_better']} |" for p in paired], "",
+         "### Seconds per phase", "", "| phase | seconds |", "|:---|---:|", *[f"| {k} | {v} |" for k, v in phases.items()],
          "", "### Commands", "", "```bash", *commands, "```", ""]
     )
     atomic_write_bytes(out / "learning_budget.md", md.encode())
