@@ -155,6 +155,12 @@ def main(argv: list[str] | None = None) -> int:
     phases: dict[str, float] = {}
     t_start = time.time()
 
+    def run_phase(phase: str, jobs: list[tuple[str, list[str]]], at_once: int) -> None:
+        """Run one (method, command) job per method, logs in logs/PHASE-METHOD.log; time each."""
+        secs = run_parallel([(cmd, out / "logs" / f"{phase}-{m}.log") for m, cmd in jobs], args.dry_run, commands, at_once)
+        for (method, _), sec in zip(jobs, secs):
+            phases[f"{phase} {method}"] = round(sec, 1)
+
     demos = out / "demos"
     t0 = time.time()
     for task in tasks:
@@ -167,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     train_seconds = args.budget_minutes * 60 * args.train_share / (1 if parallel else len(METHODS))
     hms = time.strftime("%H:%M:%S", time.gmtime(int(train_seconds)))
     ckpts: dict[str, str] = {}
-    fit_jobs: list[tuple[str, list[str], Path]] = []
+    fit_jobs: list[tuple[str, list[str]]] = []
     for method, configs in METHODS.items():
         cfgs = [str(REPO / c) for c in configs]
         train_dir = out / "train" / method
@@ -199,14 +205,12 @@ def main(argv: list[str] | None = None) -> int:
         ]
         if args.select_episodes > 0:  # keep every periodic checkpoint; validation episodes choose
             cmd += ["--checkpoint.save_top_k=-1", "--checkpoint.filename=step-{step}"]
-        fit_jobs.append((method, lovmm_cmd(*cmd), train_dir))
+        fit_jobs.append((method, lovmm_cmd(*cmd)))
     if fit_jobs:
-        secs = run_parallel([(cmd, out / "logs" / f"fit-{m}.log") for m, cmd, _ in fit_jobs], args.dry_run, commands,
-                            len(fit_jobs) if parallel else 1)
-        for (method, _, train_dir), sec in zip(fit_jobs, secs):
-            phases[f"fit {method}"] = round(sec, 1)
+        run_phase("fit", fit_jobs, len(fit_jobs) if parallel else 1)
+        for method, _ in fit_jobs:
             if not args.dry_run:
-                (train_dir / "done").write_text("ok\n")
+                (out / "train" / method / "done").write_text("ok\n")
     select_jobs = []
     for method in METHODS:
         train_dir = out / "train" / method
@@ -224,10 +228,7 @@ def main(argv: list[str] | None = None) -> int:
                 raise SystemExit(f"learning_budget: lovmm fit wrote no checkpoint under {train_dir}")
             ckpts[method] = str(ckpt)
     if select_jobs:
-        secs = run_parallel([(cmd, out / "logs" / f"select-{m}.log") for m, cmd in select_jobs], args.dry_run, commands,
-                            len(select_jobs) if parallel else 1)
-        for (method, _), sec in zip(select_jobs, secs):
-            phases[f"select {method}"] = round(sec, 1)
+        run_phase("select", select_jobs, len(select_jobs) if parallel else 1)
     ckpts["untrained-tiny"] = "untrained:configs/tiny.yaml"
 
     folders, eval_jobs = [], []
@@ -238,10 +239,7 @@ def main(argv: list[str] | None = None) -> int:
                         "--split", "test", "--method", method, "--n", str(args.demos if "untrained" not in method else 0),
                         "--workers", str(args.workers), "--threads", str(threads), "--out", str(res), "--no-progress")
         eval_jobs.append((method, cmd))
-    secs = run_parallel([(cmd, out / "logs" / f"eval-{m}.log") for m, cmd in eval_jobs], args.dry_run, commands,
-                        max(1, cores // max(1, threads * args.workers)) if parallel else 1)
-    for (method, _), sec in zip(eval_jobs, secs):
-        phases[f"eval {method}"] = round(sec, 1)
+    run_phase("eval", eval_jobs, max(1, cores // max(1, threads * args.workers)) if parallel else 1)
     phases["total"] = round(time.time() - t_start, 1)
     if args.dry_run:
         return 0

@@ -75,8 +75,9 @@ def _batch(b: int, shape: tuple[int, int], k: int):
     }
 
 
-def _cpu_s() -> float:
-    r = resource.getrusage(resource.RUSAGE_SELF)
+def _cpu_s(r: resource.struct_rusage | None = None) -> float:
+    """User + system CPU seconds of this process (now, or of a getrusage taken earlier)."""
+    r = r or resource.getrusage(resource.RUSAGE_SELF)
     return r.ru_utime + r.ru_stime
 
 
@@ -168,8 +169,7 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
     sys_s: list[float] = []
 
     def step() -> float:
-        r0 = resource.getrusage(resource.RUSAGE_SELF)
-        t, c = time.perf_counter(), _cpu_s()
+        r0, t = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter()
         opt.zero_grad(set_to_none=True)
         with autocast():
             loss = model.training_step(data, 0)
@@ -177,7 +177,7 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
         opt.step()
         wall = time.perf_counter() - t
         r1 = resource.getrusage(resource.RUSAGE_SELF)
-        cpu_used.append((_cpu_s() - c) / (wall * threads))
+        cpu_used.append((_cpu_s(r1) - _cpu_s(r0)) / (wall * threads))
         faults.append(r1.ru_minflt - r0.ru_minflt)
         sys_s.append(r1.ru_stime - r0.ru_stime)
         return wall
@@ -224,7 +224,6 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
         fft = sum(v for k, v in by_op.items() if "_fft_" in k)
         conv = sum(v for k, v in by_op.items() if "convolution" in k)
         peak = sgemm_gflops(threads)
-        torch.set_num_threads(threads)
         out["step_gflop"] = round(total / 1e9, 1)
         out["step_gflop_conv"] = round(conv / 1e9, 1)
         out["step_gflop_fft"] = round(fft / 1e9, 2)

@@ -2,25 +2,14 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-from pathlib import Path
 
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "model_speed.py"
 
-
-def _bench():
-    spec = importlib.util.spec_from_file_location("model_speed", PATH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_fft_flops_are_counted():
-    ms = _bench()
+def test_fft_flops_are_counted(load_benchmark):
+    ms = load_benchmark("model_speed")
     x = torch.randn(3, 16, 8)
     counter = FlopCounterMode(display=False, custom_mapping=ms.fft_flop_mapping())
     with counter:
@@ -36,8 +25,8 @@ def test_fft_flops_are_counted():
     assert plain.get_total_flops() == 0  # what the benchmark would miss without the mapping
 
 
-def test_model_config_reads_the_project_configs():
-    ms = _bench()
+def test_model_config_reads_the_project_configs(load_benchmark):
+    ms = load_benchmark("model_speed")
     cfg = ms.model_config("cliport")
     assert cfg["crop"]["name"] == "input" and cfg.get("se3") is None
     assert cfg["stream"]["semantic"]["pretrained"] is None

@@ -2,19 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "oracle_3dof.py"
 
-
-def test_yaw_only_drops_roll_and_pitch():
-    spec = importlib.util.spec_from_file_location("oracle_3dof", PATH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+def test_yaw_only_drops_roll_and_pitch(load_benchmark):
+    mod = load_benchmark("oracle_3dof")
     for roll, pitch, yaw in [(0.3, -0.4, 1.2), (0.0, 0.0, -2.5), (-0.5, 0.2, 3.0)]:
         q = Rotation.from_euler("xyz", [roll, pitch, yaw]).as_quat()
         out = Rotation.from_quat(mod.yaw_only(q)).as_euler("xyz")

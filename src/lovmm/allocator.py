@@ -38,7 +38,7 @@ SETTINGS = {M_MMAP_MAX: 0, M_TRIM_THRESHOLD: -1, M_TOP_PAD: 2**26}  # -1: never 
 ENV = "LOVMM_MALLOC"
 CHOICES = ("tuned", "default")
 
-_state: dict[str, str] = {}
+_applied: str | None = None  # what tune() did in this process
 
 
 def mode_from_env() -> str:
@@ -55,27 +55,28 @@ def tune(mode: str | None = None) -> str:
     'tuned' when the settings were applied (glibc), 'default' when ``mode`` (or ``LOVMM_MALLOC``)
     asked to leave glibc alone, 'unsupported' on a C library without ``mallopt``.
     """
+    global _applied
     mode = mode or mode_from_env()
     if mode not in CHOICES:
         raise ValueError(f"allocator mode {mode!r} is not understood; use one of: {', '.join(CHOICES)}")
-    if _state.get("applied"):
-        return _state["applied"]
+    if _applied is not None:
+        return _applied
     if mode == "default":
-        _state["applied"] = "default"
-        return "default"
+        _applied = "default"
+        return _applied
     if platform.system() != "Linux" or platform.libc_ver()[0] != "glibc":
         log.debug("allocator: %s / %s has no glibc mallopt; leaving the allocator alone",
                   platform.system(), platform.libc_ver()[0] or "unknown libc")
-        _state["applied"] = "unsupported"
-        return "unsupported"
+        _applied = "unsupported"
+        return _applied
     libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
     libc.mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
     libc.mallopt.restype = ctypes.c_int
     failed = [param for param, value in SETTINGS.items() if libc.mallopt(param, value) != 1]
     if failed:  # glibc refused a value; report it rather than pretend
         log.warning("allocator: glibc mallopt refused parameter(s) %s; large tensors may page-fault", failed)
-        _state["applied"] = "unsupported"
-        return "unsupported"
+        _applied = "unsupported"
+        return _applied
     log.debug("allocator: glibc keeps freed memory (mmap_max=0, no trimming, top_pad=64 MiB)")
-    _state["applied"] = "tuned"
-    return "tuned"
+    _applied = "tuned"
+    return _applied
