@@ -137,13 +137,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--select-episodes", type=int, default=10,
                     help="validation episodes per task for checkpoint selection (0: best validation loss instead)")
     ap.add_argument("--threads", type=int, default=None,
-                    help="torch threads per process (default: auto, 1 when the CPU is busy; see lovmm.eval.glue)")
+                    help="torch threads per process (default: auto, one per core nothing else is running on; see lovmm.threads)")
     ap.add_argument("--out", default="runs/learning_budget")
     ap.add_argument("--dry-run", action="store_true", help="print the commands, run nothing")
     args = ap.parse_args(argv)
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     global ENV
-    from lovmm.eval.glue import auto_threads, thread_env
+    from lovmm.threads import auto_threads, thread_env
 
     cores = os.cpu_count() or 1
     parallel = not args.sequential and cores >= 2

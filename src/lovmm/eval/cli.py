@@ -46,7 +46,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default=None, help="method name in the tables (default: from the run's metadata)")
     p.add_argument("--n", type=int, default=None, help="demonstrations per task the model was trained on")
     p.add_argument("--max-steps", type=int, default=None, help="cap the step budget of each episode")
-    p.add_argument("--threads", type=int, default=None, help="torch threads (default: auto, 1 on a busy CPU)")
+    p.add_argument("--threads", type=int, default=None, help="torch threads (default: auto, one per core nothing else is running on)")
     p.add_argument("--out", required=True, help="result folder (episodes/, run.json, tables/)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     tasks = resolve_tasks(args.tasks)
     import torch
 
-    from lovmm.eval.glue import auto_threads
+    from lovmm.threads import auto_threads
 
     torch.set_num_threads(args.threads or auto_threads())
     if args.select:

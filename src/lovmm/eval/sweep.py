@@ -249,7 +249,7 @@ def run_fit(cmd: list[str], log_path: Path, log: Any = print, threads: int | Non
     with open(log_path, "a") as f:
         f.write(f"\n$ {shlex.join(cmd)}\n")
         f.flush()
-        from lovmm.eval.glue import thread_env
+        from lovmm.threads import thread_env
 
         proc = subprocess.run(cmd, check=False, stdout=f, stderr=subprocess.STDOUT, env=thread_env(threads))
     if proc.returncode != 0:
@@ -366,7 +366,7 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         import torch
 
-        from lovmm.eval.glue import auto_threads
+        from lovmm.threads import auto_threads
 
         threads = args.threads or auto_threads()
         torch.set_num_threads(threads)
