@@ -357,10 +357,10 @@ _TASK_HINTS: dict[str, tuple[str, ...]] = {
 
 def task_for_instruction(scene: str, subtasks: list[Any]) -> str:
     """The OVMM task of ``scene`` whose workspaces (and objects) the parsed instruction names."""
-    from lovmm.sim.household import OVMM_TASKS
+    from lovmm.task_table import TASK_TABLE
 
     visited = tuple(dict.fromkeys(s.workspace for s in subtasks))
-    in_scene = [s for s in OVMM_TASKS if s.scene == scene]
+    in_scene = [s for s in TASK_TABLE if s.scene == scene]
     same = [s for s in in_scene if s.workspaces == visited]
     if not same:
         options = "; ".join(f"{s.name} ({' -> '.join(s.workspaces)})" for s in in_scene)
@@ -402,7 +402,8 @@ def run_cli(args: argparse.Namespace) -> int:
     """Carry out a parsed ``lovmm run`` command."""
     from lovmm.lang.subtask import ParserError
     from lovmm.registry import PARSERS, SCENES
-    from lovmm.sim.household import OvmmEnv, ovmm_spec
+    from lovmm.sim.household_env import OvmmEnv
+    from lovmm.sim.ovmm_tasks import ovmm_spec
 
     if not args.instruction.strip():
         raise RunError("the instruction is empty; give one such as \"pack all the red blocks on the bedroom sofa to the brown box\"")
@@ -462,7 +463,7 @@ def main(argv: list[str] | None = None) -> int:
     args = _arg_parser().parse_args(argv)
     from lovmm.mapping.grid import MapFileError
     from lovmm.registry import RegistryError
-    from lovmm.sim.household import OvmmError
+    from lovmm.sim.ovmm_tasks import OvmmError
 
     try:
         return run_cli(args)

@@ -4,14 +4,14 @@ from __future__ import annotations
 
 import pytest
 
-from lovmm.sim.household import OVMM_TASKS, OvmmTaskSpec
+from lovmm.task_table import TASK_TABLE, OvmmTaskSpec
 
 
 def available_specs() -> list[OvmmTaskSpec]:
     """OVMM tasks whose tabletop task is registered (the second sim batch adds the rest)."""
     from lovmm.registry import TASKS
 
-    return [s for s in OVMM_TASKS if s.tabletop in TASKS]
+    return [s for s in TASK_TABLE if s.tabletop in TASKS]
 
 
 def spec_params() -> list:
@@ -19,7 +19,7 @@ def spec_params() -> list:
     from lovmm.registry import TASKS
 
     out = []
-    for s in OVMM_TASKS:
+    for s in TASK_TABLE:
         marks = [] if s.tabletop in TASKS else [pytest.mark.skip(reason=f"tabletop task '{s.tabletop}' not registered")]
         out.append(pytest.param(s, id=f"{s.letter}-{s.name}", marks=marks))
     return out

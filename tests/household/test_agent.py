@@ -11,7 +11,7 @@ from lovmm import agent as agent_mod
 from lovmm.agent import OvmmAgent, RunError, strip_image, task_for_instruction
 from lovmm.lang import parse_instruction
 from lovmm.registry import TASKS
-from lovmm.sim.household import OvmmEnv
+from lovmm.sim.household_env import OvmmEnv
 
 needs_sofa = pytest.mark.skipif("sofa-pack-boxes" not in TASKS, reason="tabletop sofa-pack-boxes not registered")
 

@@ -17,7 +17,9 @@ import pytest
 
 from lovmm.agent import OvmmAgent
 from lovmm.registry import SCENES, TASKS
-from lovmm.sim.household import OVMM_TASKS, OvmmEnv, run_oracle
+from lovmm.sim.household_env import OvmmEnv
+from lovmm.sim.household_oracle import run_oracle
+from lovmm.task_table import TASK_TABLE as OVMM_TASKS
 
 N_SEEDS = 20
 _MAPS: dict[str, object] = {}

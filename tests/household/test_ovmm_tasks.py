@@ -8,15 +8,10 @@ import pytest
 from lovmm.data.episode import load_episode, save_episode, step_to_sample
 from lovmm.lang import parse_instruction
 from lovmm.registry import SCENES, TASKS
-from lovmm.sim.household import (
-    OVMM_TASKS,
-    OvmmEnv,
-    OvmmError,
-    generate_ovmm_episode,
-    household_instruction,
-    is_ovmm_task,
-    run_oracle,
-)
+from lovmm.sim.household_env import OvmmEnv
+from lovmm.sim.household_oracle import generate_ovmm_episode, run_oracle
+from lovmm.sim.ovmm_tasks import OvmmError, household_instruction, is_ovmm_task
+from lovmm.task_table import TASK_TABLE
 from tests.household.conftest import spec_params
 
 PAPER_NAMES = [
@@ -42,15 +37,15 @@ PHRASES = {
 
 
 def test_all_sixteen_registered_under_the_paper_names() -> None:
-    assert [s.name for s in OVMM_TASKS] == PAPER_NAMES
-    assert [s.letter for s in OVMM_TASKS] == list("ABCDEFGHIJKLMNOP")
-    for s in OVMM_TASKS:
+    assert [s.name for s in TASK_TABLE] == PAPER_NAMES
+    assert [s.letter for s in TASK_TABLE] == list("ABCDEFGHIJKLMNOP")
+    for s in TASK_TABLE:
         assert s.name in TASKS and is_ovmm_task(s.name) and TASKS.get(s.name).spec is s
         assert s.scene in SCENES
     assert not is_ovmm_task("sofa-pack-boxes")
 
 
-@pytest.mark.parametrize("spec", OVMM_TASKS, ids=lambda s: s.letter)
+@pytest.mark.parametrize("spec", TASK_TABLE, ids=lambda s: s.letter)
 def test_table_v_instruction_parses_back(spec) -> None:
     phrase = PHRASES[spec.letter]
     for verb in spec.verbs:
@@ -63,7 +58,7 @@ def test_table_v_instruction_parses_back(spec) -> None:
 
 
 def test_table_v_wording() -> None:
-    by = {s.letter: s for s in OVMM_TASKS}
+    by = {s.letter: s for s in TASK_TABLE}
     assert household_instruction(by["A"], PHRASES["A"]) == "pack all the red blocks on the bedroom sofa to the brown box"
     assert household_instruction(by["K"], PHRASES["K"], "put") == (
         "put the food boxes on the office room desk to the grey trash bin in the corner")
@@ -91,7 +86,7 @@ def test_oracle_with_ground_truth_navigation_solves(spec) -> None:
 
 
 def test_demo_records_subtasks_and_writes_the_tabletop_format(tmp_path) -> None:
-    spec = next(s for s in OVMM_TASKS if s.tabletop in TASKS and s.place_workspace is not None)
+    spec = next(s for s in TASK_TABLE if s.tabletop in TASKS and s.place_workspace is not None)
     out = None
     for seed in range(5):
         out = generate_ovmm_episode(spec.name, "train", seed)
@@ -114,7 +109,7 @@ def test_demo_records_subtasks_and_writes_the_tabletop_format(tmp_path) -> None:
 
 
 def test_same_seed_same_episode() -> None:
-    spec = next(s for s in OVMM_TASKS if s.tabletop in TASKS)
+    spec = next(s for s in TASK_TABLE if s.tabletop in TASKS)
     starts = []
     for _ in range(2):
         with OvmmEnv(spec.name, "val", 7) as env:
@@ -128,7 +123,7 @@ def test_env_rejects_bad_input_and_unobserved_actions() -> None:
         OvmmEnv("castle")
     with pytest.raises(OvmmError, match="unknown split"):
         OvmmEnv("bedroom-sofa-pack-boxes", "dev")
-    spec = next(s for s in OVMM_TASKS if s.tabletop in TASKS)
+    spec = next(s for s in TASK_TABLE if s.tabletop in TASKS)
     with OvmmEnv(spec.name, "test", 0) as env:
         env.reset()
         stand = env.standing_pose(spec.pick_workspace)
@@ -143,7 +138,7 @@ def test_env_rejects_bad_input_and_unobserved_actions() -> None:
 
 
 def test_navigation_avoids_obstacles_and_reports_unreachable_goals() -> None:
-    spec = next(s for s in OVMM_TASKS if s.tabletop in TASKS)
+    spec = next(s for s in TASK_TABLE if s.tabletop in TASKS)
     with OvmmEnv(spec.name, "test", 1) as env:
         env.reset()
         goal = env.standing_pose(spec.pick_workspace)
@@ -162,7 +157,7 @@ def test_write_ovmm_demos_layout_and_resume(tmp_path) -> None:
     import json
 
     from lovmm.sim.demos import split_seed
-    from lovmm.sim.household import main, write_ovmm_demos
+    from lovmm.sim.household_demos import main, write_ovmm_demos
 
     task = "livingroom-carpet-bed-put-block-in-bowl"
     index_path = write_ovmm_demos(task, "val", 2, tmp_path)

@@ -1,6 +1,6 @@
 """The household tasks' instructions parse back into their workspaces and manipulation phrase.
 
-``lovmm.sim.household`` writes each OVMM task's instruction from its tabletop language goal;
+``lovmm.sim.ovmm_tasks`` writes each OVMM task's instruction from its tabletop language goal;
 the parser must undo exactly that, so the model hears in the house what it heard in training.
 """
 
@@ -12,10 +12,11 @@ from test_lang_table_v import SLOTS
 from lovmm.lang.families import FAMILIES
 from lovmm.lang.rules import RulesParser
 
-household = pytest.importorskip("lovmm.sim.household")
+household = pytest.importorskip("lovmm.sim.ovmm_tasks")
+task_table = pytest.importorskip("lovmm.task_table")
 
 
-@pytest.mark.parametrize("spec", household.OVMM_TASKS, ids=lambda s: s.letter)
+@pytest.mark.parametrize("spec", task_table.TASK_TABLE, ids=lambda s: s.letter)
 def test_household_instruction_round_trips(spec) -> None:
     family = FAMILIES[spec.letter]
     assert family.task == spec.name and family.verbs == spec.verbs and family.workspaces == spec.workspaces

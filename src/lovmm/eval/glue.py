@@ -237,7 +237,7 @@ def run_ovmm_episode(task: str, split: str, seed: int, policy: Any, nav: str = "
     from lovmm.agent import OvmmAgent
     from lovmm.eval.episodes import EpisodeFrames, OraclePolicy, _pose_list
     from lovmm.eval.tasks import task_letter
-    from lovmm.sim.household import OvmmEnv
+    from lovmm.sim.household_env import OvmmEnv
 
     t0 = time.perf_counter()
     reasons: list[str] = []
@@ -297,7 +297,8 @@ def run_instruction(instruction: str | None, scene: str | None, policy: Any, out
     from lovmm.data.episode import atomic_write_json
     from lovmm.eval.episodes import EvalError, OraclePolicy
     from lovmm.registry import PARSERS
-    from lovmm.sim.household import OvmmEnv, ovmm_spec
+    from lovmm.sim.household_env import OvmmEnv
+    from lovmm.sim.ovmm_tasks import ovmm_spec
 
     out = Path(out)
     if instruction is None:
