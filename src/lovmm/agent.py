@@ -1,4 +1,4 @@
-"""The end-to-end OVMM agent and ``lovmm run``: parse, localise, navigate, observe, act, repeat.
+"""The end-to-end OVMM agent: parse, localise, navigate, observe, act, repeat.
 
 ``OvmmAgent`` runs one instruction in a reset ``OvmmEnv``:
 
@@ -15,19 +15,14 @@
    task it picks, carries the object to the place workspace, observes there and places;
 5. it repeats until the task is done or the step budget is spent.
 
-``lovmm run "INSTRUCTION" --scene S [--checkpoint CKPT] [--out DIR] [--seed N] [--task NAME]``
-prints each subtask and the final TSR and writes ``strip.png`` (the observations of every step
-with the chosen pick and place marked) and ``map.png`` (the map with the driven path).
+``task_for_instruction`` picks the OVMM task of a scene that a parsed instruction names.
+``lovmm run`` (``lovmm.run``) drives the agent from the command line and draws its pictures.
 """
 
 from __future__ import annotations
 
-import argparse
-import os
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -150,14 +145,15 @@ class OvmmAgent:
 
     # -- the loop -------------------------------------------------------------------------
     def run(self, env: Any, instruction: str | None = None, max_steps: int | None = None,
-            grid: Any = None) -> AgentEpisode:
+            grid: Any = None, subtasks: list[Any] | None = None) -> AgentEpisode:
         """Execute ``instruction`` (default: the env's own) in the reset ``env``.
 
         ``grid`` is a map of the scene built earlier (``lovmm map build``, or ``build_map``);
         without one the map is built now from the scene as it is (task objects included).
+        ``subtasks``: the instruction's parse when the caller has it already (not parsed again).
         """
         instruction = instruction if instruction is not None else env.instruction
-        subtasks = self.parse(instruction)
+        subtasks = list(subtasks) if subtasks is not None else self.parse(instruction)
         names = list(env.layout.workspaces)
         for sub in subtasks:
             if sub.workspace not in env.layout.workspaces:
@@ -286,66 +282,6 @@ class OvmmAgent:
         return seen
 
 
-# -- pictures ---------------------------------------------------------------------------
-
-
-def _mark(img: np.ndarray, px: tuple[int, int], color: tuple[int, int, int], r: int = 6) -> None:
-    h, w = img.shape[:2]
-    rr, cc = np.ogrid[:h, :w]
-    ring = np.abs(np.hypot(rr - px[0], cc - px[1]) - r) <= 1.5
-    img[ring] = color
-    img[max(px[0] - 1, 0):px[0] + 2, max(px[1] - 1, 0):px[1] + 2] = color
-
-
-def strip_image(frames: list[StepFrame]) -> np.ndarray:
-    """(H, W, 3) uint8: per step the pick observation (pick in red) and the place one (place in green)."""
-    if not frames:
-        raise RunError("no manipulation step was taken, so there is no episode strip to draw")
-    tiles = []
-    for f in frames:
-        pick = f.pick_obs.color.copy()
-        place = f.place_obs.color.copy()
-        pp = geometry.xyz_to_pixel(f.pick_pose[:3], f.pick_obs.bounds)
-        lp = geometry.xyz_to_pixel(f.place_pose[:3], f.place_obs.bounds)
-        if geometry.in_image(pp, pick.shape[:2]):
-            _mark(pick, pp, (255, 0, 0))
-        if geometry.in_image(lp, place.shape[:2]):
-            _mark(place, lp, (0, 200, 0))
-        sep = np.full((pick.shape[0], 4, 3), 255, dtype=np.uint8)
-        tiles += [pick, sep, place, np.zeros((pick.shape[0], 10, 3), dtype=np.uint8)]
-    return np.concatenate(tiles[:-1], axis=1)
-
-
-def _write_png(path: Path, img: np.ndarray) -> None:
-    import io
-
-    import imageio.v2 as imageio
-
-    from lovmm.data.episode import atomic_write_bytes
-
-    buf = io.BytesIO()
-    imageio.imwrite(buf, img, format="png")
-    atomic_write_bytes(path, buf.getvalue())
-
-
-def save_episode_pictures(episode: AgentEpisode, out: Path, env: Any) -> dict[str, Path]:
-    """Write ``strip.png`` and ``map.png`` (map with the driven path; the ground-truth grid with nav="gt")."""
-    from lovmm.mapping.render import save_map_png
-
-    out.mkdir(parents=True, exist_ok=True)
-    written = {}
-    if episode.frames:
-        written["strip"] = out / "strip.png"
-        _write_png(written["strip"], strip_image(episode.frames))
-    grid = episode.grid if episode.grid is not None else env.grid
-    query = next(iter(episode.queries.values()), None) if episode.queries else None
-    tmp = out / ".map.tmp.png"
-    save_map_png(grid, tmp, query=query, path_xy=episode.path, title=f"{env.layout.name}: driven path")
-    os.replace(tmp, out / "map.png")
-    written["map"] = out / "map.png"
-    return written
-
-
 # -- choosing the task from an instruction ------------------------------------------------
 
 # Words of a manipulation phrase that pick one OVMM task among those sharing a scene and workspaces.
@@ -377,102 +313,3 @@ def task_for_instruction(scene: str, subtasks: list[Any]) -> str:
         return (hits - (len(hints) - hits) if hints else 0, -int(sixdof))
 
     return max(same, key=score).name
-
-
-# -- the CLI ------------------------------------------------------------------------------
-
-
-def _arg_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="lovmm run", description="Run one instruction end to end in a household scene.")
-    ap.add_argument("instruction", help='e.g. "toss the food boxes on the office room desk to the grey trash bin in the corner"')
-    ap.add_argument("--scene", required=True, help="a household scene (`lovmm plugins scene`)")
-    ap.add_argument("--checkpoint", default=None, help="a trained LOVMM checkpoint; without it the oracle manipulates")
-    ap.add_argument("--out", default="runs/ovmm-run", help="output folder for strip.png, map.png and run.json")
-    ap.add_argument("--seed", type=int, default=0, help="episode seed (object layout and robot start)")
-    ap.add_argument("--task", default=None, help="the OVMM task whose objects to set up (default: from the instruction)")
-    ap.add_argument("--split", default="test", choices=("train", "val", "test"))
-    ap.add_argument("--parser", default="rules", help="instruction parser plugin (default rules)")
-    ap.add_argument("--nav", default="map", choices=NAV_MODES, help="map: the vision-language map; gt: ground-truth poses")
-    ap.add_argument("--max-steps", type=int, default=None, help="cap on manipulation steps (default: the task's budget)")
-    ap.add_argument("--map", default=None, help="a map file of the scene (`lovmm map build`); default: build it now")
-    return ap
-
-
-def run_cli(args: argparse.Namespace) -> int:
-    """Carry out a parsed ``lovmm run`` command."""
-    from lovmm.lang.subtask import ParserError
-    from lovmm.registry import PARSERS, SCENES
-    from lovmm.sim.household_env import OvmmEnv
-    from lovmm.sim.ovmm_tasks import ovmm_spec
-
-    if not args.instruction.strip():
-        raise RunError("the instruction is empty; give one such as \"pack all the red blocks on the bedroom sofa to the brown box\"")
-    if args.scene not in SCENES:
-        raise RunError(f"unknown scene '{args.scene}'; known scenes: {', '.join(SCENES.names())}")
-    if args.seed < 0:
-        raise RunError(f"--seed must be a non-negative integer, got {args.seed}")
-    try:
-        subtasks = PARSERS.build(args.parser).parse(args.instruction)
-    except ParserError as exc:
-        raise RunError(f"could not parse the instruction: {exc}") from None
-    task = args.task or task_for_instruction(args.scene, subtasks)
-    spec = ovmm_spec(task)
-    if spec.scene != args.scene:
-        raise RunError(f"task '{task}' takes place in scene '{spec.scene}', not '{args.scene}'")
-    model = None
-    if args.checkpoint:
-        if not Path(args.checkpoint).is_file():
-            raise RunError(f"checkpoint {args.checkpoint} does not exist; train one with `lovmm fit` or omit --checkpoint")
-        from lovmm.models import load_agent
-
-        model = load_agent(args.checkpoint)
-        print(f"model: {args.checkpoint}")
-    print(f"instruction: {args.instruction}")
-    print(f"scene: {args.scene}; task: {task} (seed {args.seed})")
-    agent = OvmmAgent(model=model, parser=args.parser, nav=args.nav, log=print)
-    with OvmmEnv(task, args.split, args.seed) as env:
-        env.reset()
-        print(f"robot starts at ({env.base[0]:.2f}, {env.base[1]:.2f}, yaw {np.degrees(env.base[2]):.0f} deg)")
-        grid = None
-        if args.map and args.nav == "map":
-            from lovmm.mapping.grid import GridMap
-
-            grid = GridMap.load(args.map)
-            print(f"map: {args.map}")
-        episode = agent.run(env, args.instruction, max_steps=args.max_steps, grid=grid)
-        out = Path(args.out)
-        written = save_episode_pictures(episode, out, env)
-        summary = {
-            "instruction": args.instruction, "scene": args.scene, "task": task, "seed": args.seed,
-            "checkpoint": args.checkpoint, "nav": args.nav, "tsr": episode.tsr, "n_steps": episode.n_steps,
-            "subtasks": [s.to_dict() for s in episode.subtasks], "localized": episode.localized,
-            "failures": episode.failures, "path": np.round(episode.path, 3).tolist(),
-            "pictures": {k: str(v) for k, v in written.items()},
-        }
-    from lovmm.data.episode import atomic_write_json
-
-    atomic_write_json(out / "run.json", summary)
-    for name, path in written.items():
-        print(f"wrote {name}: {path}")
-    print(f"TSR: {episode.tsr:.3f}")
-    return 0
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``lovmm run`` (argv without the verb)."""
-    args = _arg_parser().parse_args(argv)
-    from lovmm.mapping.grid import MapFileError
-    from lovmm.registry import RegistryError
-    from lovmm.sim.ovmm_tasks import OvmmError
-
-    try:
-        return run_cli(args)
-    except (RunError, OvmmError, RegistryError, FileNotFoundError, MapFileError) as exc:
-        if os.environ.get("LOVMM_DEBUG"):
-            raise
-        print(f"lovmm run: error: {exc}", file=sys.stderr)
-        return 2
-
-
-if __name__ == "__main__":
-    sys.exit(main())

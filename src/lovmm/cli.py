@@ -21,7 +21,7 @@ VERBS: dict[str, tuple[str, str, str]] = {
     "demos": ("lovmm.sim.demos", "main", "generate oracle demonstrations for a task"),
     "map": ("lovmm.mapping.cli", "main", "build or show a vision-language map of a scene"),
     "parse": ("lovmm.lang.cli", "main", "parse an instruction into subtasks"),
-    "run": ("lovmm.agent", "main", "run one instruction end to end in a household scene"),
+    "run": ("lovmm.run", "main", "run one instruction end to end in a household scene"),
     "eval": ("lovmm.eval.cli", "main", "evaluate a checkpoint on tasks, write TSR tables"),
     "sweep": ("lovmm.eval.sweep", "main", "train and evaluate ablations and the n=1,10,100 grid"),
     "quickstart": ("lovmm.eval.quickstart", "main", "the README's main job: demos, train, eval, OVMM run, report"),

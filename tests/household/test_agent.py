@@ -1,4 +1,4 @@
-"""``lovmm run`` end to end with the oracle, the agent's model path, and bad input."""
+"""``lovmm run`` end to end with the oracle, the agent's model path, and bad input (checkpoints: tests/test_run.py)."""
 
 from __future__ import annotations
 
@@ -7,10 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from lovmm import agent as agent_mod
-from lovmm.agent import OvmmAgent, RunError, strip_image, task_for_instruction
+from lovmm import run as run_mod
+from lovmm.agent import OvmmAgent, RunError, task_for_instruction
 from lovmm.lang import parse_instruction
 from lovmm.registry import TASKS
+from lovmm.run import strip_image
 from lovmm.sim.household_env import OvmmEnv
 
 needs_sofa = pytest.mark.skipif("sofa-pack-boxes" not in TASKS, reason="tabletop sofa-pack-boxes not registered")
@@ -19,7 +20,7 @@ needs_sofa = pytest.mark.skipif("sofa-pack-boxes" not in TASKS, reason="tabletop
 @needs_sofa
 def test_lovmm_run_with_the_oracle_writes_strip_map_and_tsr(tmp_path, capsys) -> None:
     out = tmp_path / "run"
-    rc = agent_mod.main(["pack all the red blocks on the bedroom sofa to the brown box", "--scene", "bedroom-a",
+    rc = run_mod.main(["pack all the red blocks on the bedroom sofa to the brown box", "--scene", "bedroom-a",
                          "--out", str(out), "--seed", "2"])
     text = capsys.readouterr().out
     assert rc == 0, text
@@ -33,8 +34,25 @@ def test_lovmm_run_with_the_oracle_writes_strip_map_and_tsr(tmp_path, capsys) ->
     strip, mp = imageio.imread(out / "strip.png"), imageio.imread(out / "map.png")
     assert strip.shape[0] == 320 and strip.shape[1] > 160 and mp.ndim == 3
     summary = json.loads((out / "run.json").read_text())
+    assert set(summary) == {*run_mod.RUN_JSON_KEYS, "argv", "command"}
     assert summary["task"] == "bedroom-sofa-pack-boxes" and summary["localized"] == {"bedroom sofa": True}
+    assert summary["checkpoint"] is None and summary["seed"] == 2 and summary["split"] == "test"
+    assert summary["subtasks"][0]["workspace"] == "bedroom sofa" and summary["tsr"] == pytest.approx(1.0)
+    assert summary["command"].startswith("lovmm run 'pack all the red blocks") and "--seed 2" in summary["command"]
+    assert summary["pictures"] == {"strip": str(out / "strip.png"), "map": str(out / "map.png")}
     assert len(summary["path"]) > 2
+
+
+def test_lovmm_run_of_a_task_runs_its_own_instruction(tmp_path, capsys) -> None:
+    from lovmm.run import run_instruction
+
+    out = tmp_path / "own"
+    summary = run_instruction(None, None, None, out, seed=0, task="livingroom-carpet-bed-put-block-in-bowl", nav="gt",
+                              max_steps=1, log=None)
+    assert summary["scene"] == "living-room-a" and summary["n_steps"] == 1 and "argv" not in summary
+    assert summary["instruction"].startswith("put the ") and "living room carpet" in summary["instruction"]
+    assert [s["workspace"] for s in summary["subtasks"]] == ["living room carpet", "balcony bed"]
+    assert json.loads((out / "run.json").read_text()) == summary
 
 
 @pytest.mark.parametrize(
@@ -49,10 +67,16 @@ def test_lovmm_run_with_the_oracle_writes_strip_map_and_tsr(tmp_path, capsys) ->
           "/nonexistent.ckpt"], "does not exist"),
         (["pack all the red blocks on the bedroom sofa to the brown box", "--scene", "bedroom-a", "--task",
           "officeroom-table-corner-tidy-food"], "takes place in scene 'office-room'"),
+        (["--scene", "bedroom-a"], "give an instruction"),
+        (["pack all the red blocks on the bedroom sofa to the brown box"], "--scene"),
+        (["pack all the red blocks on the bedroom sofa to the brown box", "--scene", "bedroom-a", "--max-steps", "0"],
+         "step cap must be at least 1"),
+        (["pack all the red blocks on the bedroom sofa to the brown box", "--scene", "bedroom-a", "--parser", "oracle9"],
+         "oracle9"),
     ],
 )
 def test_bad_input_gives_one_clear_line(argv, fragment, capsys, tmp_path) -> None:
-    rc = agent_mod.main([*argv, "--out", str(tmp_path / "x")])
+    rc = run_mod.main([*argv, "--out", str(tmp_path / "x")])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc != 0
     assert len(err) == 1 and err[0].startswith("lovmm run: error: ") and fragment in err[0], err
@@ -116,10 +140,10 @@ def test_lovmm_run_loads_a_prebuilt_map_and_refuses_another_scenes(tmp_path, cap
         with World() as world:
             build_map(SCENES.build(scene).load(world.cid), scene_name=scene).save(tmp_path / name)
     text = "pack all the red blocks on the bedroom sofa to the brown box"
-    rc = agent_mod.main([text, "--scene", "bedroom-a", "--map", str(tmp_path / "a.npz"), "--out", str(tmp_path / "r"),
+    rc = run_mod.main([text, "--scene", "bedroom-a", "--map", str(tmp_path / "a.npz"), "--out", str(tmp_path / "r"),
                          "--max-steps", "1"])
     out = capsys.readouterr().out
     assert rc == 0 and "map: " in out and "building the map" not in out and "observes 'bedroom sofa'" in out
-    rc = agent_mod.main([text, "--scene", "bedroom-a", "--map", str(tmp_path / "b.npz"), "--out", str(tmp_path / "r")])
+    rc = run_mod.main([text, "--scene", "bedroom-a", "--map", str(tmp_path / "b.npz"), "--out", str(tmp_path / "r")])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "the map is of scene 'office-room'" in err[0]

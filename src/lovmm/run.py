@@ -1,0 +1,324 @@
+"""``lovmm run``: one household instruction end to end, and the pictures of the episode.
+
+``lovmm run "INSTRUCTION" --scene S [--checkpoint CKPT] [--out DIR] [--seed N] [--task NAME]``
+parses the instruction, sets up the objects of the OVMM task it names (``--task`` to choose
+one), lets ``lovmm.agent.OvmmAgent`` localise, navigate, observe and act (the trained
+checkpoint's ``act``, or the simulator's oracle without ``--checkpoint``), prints each subtask
+and the final TSR and writes into ``--out``:
+
+* ``run.json``: what was run and what happened (schema below);
+* ``strip.png``: the observations of every manipulation step, pick in red, place in green;
+* ``map.png``: the map used, with the driven path.
+
+``lovmm run --task NAME --seed N`` without an instruction runs the episode's own Table V
+instruction (whose words match the objects the seed put down).
+
+``run_instruction`` is the one implementation: the CLI and the quickstart call it, so both
+write the same ``run.json``, with the keys ``instruction, scene, task, seed, split,
+checkpoint, nav, parser, max_steps, tsr, n_steps, subtasks`` (the parser's dicts),
+``localized, failures, path, pictures`` and, when it came from a command line, ``argv`` and
+``command`` (paste it to run the same episode again). A model of any ``image_shape`` that
+divides the simulator's 320 x 160 observations acts on them directly (``LOVMMModule.act``
+reduces them itself).
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import shlex
+import sys
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lovmm import geometry
+from lovmm.agent import NAV_MODES, AgentEpisode, OvmmAgent, RunError, StepFrame, task_for_instruction
+
+SPLITS = ("train", "val", "test")
+# the keys of every run.json (``argv`` and ``command`` are added when it came from a command line)
+RUN_JSON_KEYS = ("instruction", "scene", "task", "seed", "split", "checkpoint", "nav", "parser", "max_steps", "tsr",
+                 "n_steps", "subtasks", "localized", "failures", "path", "pictures")
+DEFAULT_OUT = "runs/ovmm-run"
+
+# -- pictures ---------------------------------------------------------------------------
+
+
+def _mark(img: np.ndarray, px: tuple[int, int], color: tuple[int, int, int], r: int = 6) -> None:
+    h, w = img.shape[:2]
+    rr, cc = np.ogrid[:h, :w]
+    ring = np.abs(np.hypot(rr - px[0], cc - px[1]) - r) <= 1.5
+    img[ring] = color
+    img[max(px[0] - 1, 0):px[0] + 2, max(px[1] - 1, 0):px[1] + 2] = color
+
+
+def strip_image(frames: list[StepFrame]) -> np.ndarray:
+    """(H, W, 3) uint8: per step the pick observation (pick in red) and the place one (place in green)."""
+    if not frames:
+        raise RunError("no manipulation step was taken, so there is no episode strip to draw")
+    tiles = []
+    for f in frames:
+        pick = f.pick_obs.color.copy()
+        place = f.place_obs.color.copy()
+        pp = geometry.xyz_to_pixel(f.pick_pose[:3], f.pick_obs.bounds)
+        lp = geometry.xyz_to_pixel(f.place_pose[:3], f.place_obs.bounds)
+        if geometry.in_image(pp, pick.shape[:2]):
+            _mark(pick, pp, (255, 0, 0))
+        if geometry.in_image(lp, place.shape[:2]):
+            _mark(place, lp, (0, 200, 0))
+        sep = np.full((pick.shape[0], 4, 3), 255, dtype=np.uint8)
+        tiles += [pick, sep, place, np.zeros((pick.shape[0], 10, 3), dtype=np.uint8)]
+    return np.concatenate(tiles[:-1], axis=1)
+
+
+def _write_png(path: Path, img: np.ndarray) -> None:
+    import imageio.v2 as imageio
+
+    from lovmm.data.episode import atomic_write_bytes
+
+    buf = io.BytesIO()
+    imageio.imwrite(buf, img, format="png")
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def save_episode_pictures(episode: AgentEpisode, out: Path, env: Any) -> dict[str, Path]:
+    """Write ``strip.png`` (when a step was taken) and ``map.png`` (the map with the driven path).
+
+    With ``nav="gt"`` the map is the simulator's ground-truth grid. A ``strip.png`` left in
+    ``out`` by an earlier run is removed when this episode took no step, so the folder never
+    shows another run's strip.
+    """
+    from lovmm.mapping.render import save_map_png
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = {}
+    strip = out / "strip.png"
+    if episode.frames:
+        _write_png(strip, strip_image(episode.frames))
+        written["strip"] = strip
+    elif strip.exists():
+        strip.unlink()
+    grid = episode.grid if episode.grid is not None else env.grid
+    query = next(iter(episode.queries.values()), None)
+    fd, tmp = tempfile.mkstemp(dir=out, prefix=".map.", suffix=".png")
+    os.close(fd)
+    try:
+        save_map_png(grid, tmp, query=query, path_xy=episode.path, title=f"{env.layout.name}: driven path")
+        os.replace(tmp, out / "map.png")
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    written["map"] = out / "map.png"
+    return written
+
+
+# -- one instruction --------------------------------------------------------------------
+
+
+def _check_resolution(model: Any) -> None:
+    """A model whose ``image_shape`` does not divide the simulator's observations cannot act on them."""
+    shape = getattr(model, "image_shape", None)
+    if shape is None:
+        return
+    rows, cols = (int(v) for v in shape)
+    full = geometry.IMAGE_SHAPE
+    if rows < 1 or cols < 1 or full[0] % rows or full[1] % cols:
+        raise RunError(
+            f"the model's image_shape is {rows}x{cols}, which does not divide the simulator's {full[0]}x{full[1]} "
+            "observations; train it at 320x160 or a size that divides it (such as 64x32)"
+        )
+
+
+def _resolve_task(agent: OvmmAgent, instruction: str | None, scene: str | None,
+                  task: str | None) -> tuple[str, str, list[Any] | None]:
+    """(task, scene, subtasks) of a run: the task named, or the one of ``scene`` the instruction names.
+
+    ``subtasks`` is the instruction's parse (None without an instruction: the episode's own is parsed later).
+    """
+    from lovmm.lang.subtask import ParserError
+    from lovmm.registry import SCENES
+    from lovmm.sim.ovmm_tasks import ovmm_spec
+
+    if scene is not None and scene not in SCENES:
+        raise RunError(f"unknown scene '{scene}'; known scenes: {', '.join(SCENES.names())}")
+    if instruction is None and task is None:
+        raise RunError("give an instruction (or --task NAME to run that task's own instruction)")
+    if task is None and scene is None:
+        raise RunError("give the household scene of the instruction with --scene (`lovmm plugins scene` lists them)")
+    subtasks = None
+    if instruction is not None:
+        try:
+            subtasks = agent.parse(instruction)
+        except ParserError as exc:
+            raise RunError(f"could not parse the instruction: {exc}") from None
+    task = task or task_for_instruction(scene, subtasks)
+    spec = ovmm_spec(task)
+    if scene is not None and spec.scene != scene:
+        raise RunError(f"task '{task}' takes place in scene '{spec.scene}', not '{scene}'")
+    return task, spec.scene, subtasks
+
+
+def run_instruction(
+    instruction: str | None,
+    scene: str | None,
+    model: Any,
+    out: str | os.PathLike,
+    seed: int = 0,
+    task: str | None = None,
+    nav: str = "map",
+    max_steps: int | None = None,
+    split: str = "test",
+    parser: str | dict = "rules",
+    grid: Any = None,
+    checkpoint: str | os.PathLike | None = None,
+    log: Callable[[str], None] | None = print,
+    argv: list[str] | None = None,
+) -> dict[str, Any]:
+    """Run one instruction with ``OvmmAgent``; write run.json, strip.png and map.png into ``out``.
+
+    ``model``: anything with ``act(pick_obs, place_obs, lang)`` (a loaded checkpoint), or None
+    for the simulator's oracle. ``instruction=None`` runs the episode's own instruction of
+    ``task``; otherwise the task is ``task`` or the one of ``scene`` the instruction names.
+    ``grid``: a map of the scene built earlier (default: built now). ``checkpoint`` and
+    ``argv`` are only recorded in run.json. Bad input raises ``RunError`` (one line).
+    A fault inside the model's ``act`` is not caught: it is a bug, not a failed episode.
+    """
+    from lovmm.data.episode import atomic_write_json
+    from lovmm.sim.household_env import OvmmEnv
+
+    log = log or (lambda msg: None)
+    if instruction is not None and not instruction.strip():
+        raise RunError("the instruction is empty; give one such as \"pack all the red blocks on the bedroom sofa to the brown box\"")
+    if int(seed) < 0:
+        raise RunError(f"the seed must be a non-negative integer, got {seed}")
+    if split not in SPLITS:
+        raise RunError(f"unknown split '{split}'; choose one of {', '.join(SPLITS)}")
+    if max_steps is not None and int(max_steps) < 1:
+        raise RunError(f"the step cap must be at least 1, got {max_steps}")
+    if model is not None:
+        _check_resolution(model)
+    agent = OvmmAgent(model=model, parser=parser, nav=nav, log=log)  # refuses an unknown nav mode
+    task, scene, subtasks = _resolve_task(agent, instruction, scene, task)
+    out = Path(out)
+    if checkpoint is not None:
+        log(f"model: {checkpoint}")
+    with OvmmEnv(task, split, int(seed)) as env:
+        env.reset()
+        instruction = instruction if instruction is not None else env.instruction
+        log(f"instruction: {instruction}")
+        log(f"scene: {scene}; task: {task} (seed {int(seed)})")
+        log(f"robot starts at ({env.base[0]:.2f}, {env.base[1]:.2f}, yaw {np.degrees(env.base[2]):.0f} deg)")
+        episode = agent.run(env, instruction, max_steps=max_steps, grid=grid if nav == "map" else None,
+                            subtasks=subtasks)
+        written = save_episode_pictures(episode, out, env)
+    summary: dict[str, Any] = {
+        "instruction": instruction, "scene": scene, "task": task, "seed": int(seed), "split": split,
+        "checkpoint": None if checkpoint is None else str(checkpoint), "nav": nav,
+        "parser": parser if isinstance(parser, str) else dict(parser),
+        "max_steps": None if max_steps is None else int(max_steps),
+        "tsr": float(episode.tsr), "n_steps": int(episode.n_steps),
+        "subtasks": [s.to_dict() for s in episode.subtasks],
+        "localized": {k: bool(v) for k, v in episode.localized.items()},
+        "failures": list(episode.failures),
+        "path": np.round(episode.path, 3).tolist(),
+        "pictures": {k: str(v) for k, v in written.items()},
+    }
+    if argv is not None:
+        summary["argv"] = list(argv)
+        summary["command"] = command_line(argv)
+    atomic_write_json(out / "run.json", summary)
+    for name, path in written.items():
+        log(f"wrote {name}: {path}")
+    log(f"wrote run.json: {out / 'run.json'}")
+    log(f"TSR: {episode.tsr:.3f}")
+    return summary
+
+
+# -- the CLI ------------------------------------------------------------------------------
+
+
+def command_line(argv: list[str]) -> str:
+    """The shell command of a ``lovmm run`` argument list (argv without the verb)."""
+    return "lovmm run " + shlex.join(argv)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``lovmm run``."""
+    ap = argparse.ArgumentParser(prog="lovmm run", description="Run one instruction end to end in a household scene.")
+    ap.add_argument("instruction", nargs="?", default=None,
+                    help='e.g. "toss the food boxes on the office room desk to the grey trash bin in the corner" '
+                    "(default with --task: the episode's own instruction)")
+    ap.add_argument("--scene", default=None, help="a household scene (`lovmm plugins scene`); default: the --task's")
+    ap.add_argument("--checkpoint", default=None, help="a LOVMM checkpoint `lovmm fit` wrote; without it the oracle manipulates")
+    ap.add_argument("--out", default=DEFAULT_OUT, help=f"output folder for run.json, strip.png and map.png ({DEFAULT_OUT})")
+    ap.add_argument("--seed", type=int, default=0, help="episode seed (object layout and robot start)")
+    ap.add_argument("--task", default=None, help="the OVMM task whose objects to set up (default: from the instruction)")
+    ap.add_argument("--split", default="test", choices=SPLITS)
+    ap.add_argument("--parser", default="rules", help="instruction parser plugin (default rules)")
+    ap.add_argument("--nav", default="map", choices=NAV_MODES, help="map: the vision-language map; gt: ground-truth poses")
+    ap.add_argument("--max-steps", type=int, default=None, help="cap on manipulation steps (default: the task's budget)")
+    ap.add_argument("--map", default=None, help="a map file of the scene (`lovmm map build`); default: build it now")
+    return ap
+
+
+def run_argv(argv: list[str], log: Callable[[str], None] | None = print) -> dict[str, Any]:
+    """``lovmm run`` with these arguments (without the verb): its run.json as a dict.
+
+    Bad input raises (``RunError``, ``OvmmError``, ``RegistryError``, ``CheckpointMismatchError``,
+    ``FileNotFoundError``, ``MapFileError``: one line each); ``main`` prints them.
+    """
+    args = build_parser().parse_args(argv)
+    model = None
+    if args.checkpoint:
+        if not Path(args.checkpoint).is_file():
+            raise RunError(f"checkpoint {args.checkpoint} does not exist; train one with `lovmm fit` or omit --checkpoint")
+        from lovmm.models import load_agent
+
+        model = load_agent(args.checkpoint)
+    grid = None
+    if args.map and args.nav == "map":
+        from lovmm.mapping.grid import GridMap
+
+        grid = GridMap.load(args.map)
+        (log or print)(f"map: {args.map}")
+    return run_instruction(args.instruction, args.scene, model, args.out, seed=args.seed, task=args.task, nav=args.nav,
+                           max_steps=args.max_steps, split=args.split, parser=args.parser, grid=grid,
+                           checkpoint=args.checkpoint, log=log, argv=list(argv))
+
+
+def user_errors() -> tuple[type[BaseException], ...]:
+    """The exceptions that are bad input to ``lovmm run`` (printed as one line, exit 2)."""
+    from lovmm.lang.subtask import ParserError
+    from lovmm.mapping.grid import MapFileError
+    from lovmm.registry import RegistryError
+    from lovmm.sim.ovmm_tasks import OvmmError
+
+    errors: list[type[BaseException]] = [RunError, OvmmError, RegistryError, ParserError, FileNotFoundError, MapFileError]
+    # a checkpoint of another architecture or with missing pretrained weights; these modules
+    # are imported only once a checkpoint was given, and nothing else raises their errors
+    for module, name in (("lovmm.models.modules", "CheckpointMismatchError"), ("lovmm.models.weights", "PretrainedWeightsError")):
+        if module in sys.modules:
+            errors.append(getattr(sys.modules[module], name))
+    return tuple(errors)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``lovmm run`` (argv without the verb)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        run_argv(argv)
+    except user_errors() as exc:
+        if os.environ.get("LOVMM_DEBUG"):
+            raise
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        print(f"lovmm run: error: {msg}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
