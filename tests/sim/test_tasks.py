@@ -8,17 +8,13 @@ import pytest
 from lovmm import geometry
 from lovmm.sim.demos import generate_episode, split_seed
 from lovmm.sim.env import TabletopEnv, tabletop_task_names
+from lovmm.task_table import TASK_TABLE
 
 TASK_NAMES = tabletop_task_names()
-SEEN_TASKS = (
-    "sofa-pack-boxes", "sofa-pack-google-group", "sofa-chair-pack-google-seq", "sofa-chair-assemble-kits",
-    "carpet-bed-pack-shapes", "carpet-bed-put-block-in-bowl", "carpet-bed-pack-shapes-6dof",
-    "carpet-bed-put-block-in-bowl-6dof",
-)
 
 
-def test_seen_tasks_registered():
-    assert set(SEEN_TASKS) <= set(TASK_NAMES)
+def test_the_paper_tabletop_tasks_are_registered():
+    assert {t.tabletop for t in TASK_TABLE} <= set(TASK_NAMES)
 
 
 @pytest.mark.parametrize("task", TASK_NAMES)
@@ -49,7 +45,7 @@ def test_oracle_solves(task):
             assert geometry.in_image(geometry.xyz_to_pixel(s.place_pose[:3], s.place_obs.bounds))
 
 
-@pytest.mark.parametrize("task", [t for t in TASK_NAMES if t.endswith("-6dof")])
+@pytest.mark.parametrize("task", [t.tabletop for t in TASK_TABLE if t.six_dof])
 def test_6dof_places_need_roll_pitch_and_height(task):
     tilts, heights = [], []
     for i in range(2):

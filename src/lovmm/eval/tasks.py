@@ -1,67 +1,23 @@
-"""The paper's 16 tasks: letters, OVMM names, tabletop names, and the named task sets of ``--tasks``.
+"""The named task sets of ``--tasks``, and which paper task (letter, kind) a task name is.
 
-The paper names each OVMM task after its scene, its workspaces and its manipulation
-(``bedroom-sofa-pack-boxes``, Task-A) and each tabletop version after the same name without the
-scene words (``sofa-pack-boxes``, its Table IV). Tables are keyed by letter, so a result JSON
-of either version lands in the right column.
+The paper's 16 tasks are the rows of ``lovmm.task_table``. The paper names each OVMM task
+after its scene, its workspaces and its manipulation (``bedroom-sofa-pack-boxes``, Task-A) and
+each tabletop version after the same name without the scene words (``sofa-pack-boxes``, its
+Table IV). Tables are keyed by letter, so a result JSON of either version lands in the right
+column.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from lovmm.task_table import BY_LETTER, SEEN_LETTERS, TASK_TABLE, UNSEEN_LETTERS, OvmmTaskSpec
+
+__all__ = ["BY_LETTER", "NAME_INDEX", "SEEN_LETTERS", "TASK_SETS", "UNSEEN_LETTERS", "UnknownTaskError",
+           "resolve_tasks", "task_kind", "task_letter"]
 
 
 class UnknownTaskError(ValueError):
     """A task name or task-set name that is not one of the paper's tasks or the registry's."""
 
-
-@dataclass(frozen=True)
-class PaperTask:
-    """One of the paper's 16 tasks: its letter, OVMM name(s) and tabletop name."""
-
-    letter: str
-    ovmm: tuple[str, ...]  # the first is the paper's spelling; the others are accepted aliases
-    tabletop: str
-    seen: bool
-
-    @property
-    def ovmm_name(self) -> str:
-        return self.ovmm[0]
-
-
-PAPER_TASKS: tuple[PaperTask, ...] = (
-    PaperTask("A", ("bedroom-sofa-pack-boxes",), "sofa-pack-boxes", True),
-    PaperTask("B", ("bedroom-sofa-pack-google-group",), "sofa-pack-google-group", True),
-    PaperTask("C", ("bedroom-sofa-chair-pack-google-seq",), "sofa-chair-pack-google-seq", True),
-    PaperTask("D", ("bedroom-sofa-chair-assemble-kits",), "sofa-chair-assemble-kits", True),
-    PaperTask("E", ("livingroom-carpet-bed-pack-shapes",), "carpet-bed-pack-shapes", True),
-    PaperTask("F", ("livingroom-carpet-bed-put-block-in-bowl",), "carpet-bed-put-block-in-bowl", True),
-    PaperTask("G", ("livingroom-carpet-bed-pack-shapes-6dof",), "carpet-bed-pack-shapes-6dof", True),
-    PaperTask(
-        "H", ("livingroom-carpet-bed-put-block-in-bowl-6dof",), "carpet-bed-put-block-in-bowl-6dof", True
-    ),
-    PaperTask("I", ("guestroom-bed-table-organize-bottles",), "bed-table-organize-bottles", False),
-    PaperTask("J", ("laundry-bathroom-basket-pack-shoes",), "basket-pack-shoes", False),
-    PaperTask(
-        "K",
-        ("officeroom-table-corner-tidy-food", "officeroom-desk-corner-tidy-food"),
-        "desk-corner-tidy-food",
-        False,
-    ),
-    PaperTask("L", ("livingroom-carpet-corner-stack-cups",), "carpet-corner-stack-cups", False),
-    PaperTask("M", ("bedroom-ground-drawer-sort-toys",), "ground-drawer-sort-toys", False),
-    PaperTask(
-        "N", ("kitchen-livingroom-basket-table-put-towels",), "basket-table-put-towels", False
-    ),
-    PaperTask("O", ("bedroom-ground-drawer-sort-toys-6dof",), "ground-drawer-sort-toys-6dof", False),
-    PaperTask(
-        "P", ("kitchen-livingroom-basket-table-put-towels-6dof",), "basket-table-put-towels-6dof", False
-    ),
-)
-
-BY_LETTER: dict[str, PaperTask] = {t.letter: t for t in PAPER_TASKS}
-SEEN_LETTERS: tuple[str, ...] = tuple(t.letter for t in PAPER_TASKS if t.seen)
-UNSEEN_LETTERS: tuple[str, ...] = tuple(t.letter for t in PAPER_TASKS if not t.seen)
 
 # The named sets of `lovmm eval --tasks`: OVMM seen (Table I), OVMM unseen (Tables II, VI),
 # tabletop versions of the unseen tasks (Table IV) and of the seen (training) tasks.
@@ -73,32 +29,44 @@ TASK_SETS: dict[str, str] = {
     "ovmm": "all 16 OVMM tasks",
     "all-tabletop": "all 16 tabletop tasks",
 }
+_SET_MEMBERS: dict[str, tuple[str, ...]] = {
+    "seen": tuple(BY_LETTER[x].name for x in SEEN_LETTERS),
+    "unseen": tuple(BY_LETTER[x].name for x in UNSEEN_LETTERS),
+    "tabletop": tuple(BY_LETTER[x].tabletop for x in UNSEEN_LETTERS),
+    "tabletop-seen": tuple(BY_LETTER[x].tabletop for x in SEEN_LETTERS),
+    "ovmm": tuple(t.name for t in TASK_TABLE),
+    "all-tabletop": tuple(t.tabletop for t in TASK_TABLE),
+}
+
+# every paper task name (OVMM names, their aliases, tabletop names) -> (its row, "ovmm" | "tabletop")
+NAME_INDEX: dict[str, tuple[OvmmTaskSpec, str]] = {
+    **{t.tabletop: (t, "tabletop") for t in TASK_TABLE},
+    **{name: (t, "ovmm") for t in TASK_TABLE for name in t.ovmm_names},
+}
 
 
-def _name_index() -> dict[str, tuple[PaperTask, str]]:
-    index: dict[str, tuple[PaperTask, str]] = {}
-    for t in PAPER_TASKS:
-        index[t.tabletop] = (t, "tabletop")
-        for name in t.ovmm:
-            index[name] = (t, "ovmm")
-    return index
+def _registered(name: str) -> object:
+    """The registered builder of ``name``; an unknown name is one line listing the choices."""
+    from lovmm.registry import TASKS, RegistryError
 
-
-NAME_INDEX = _name_index()
+    try:
+        return TASKS.get(name)
+    except RegistryError:
+        raise UnknownTaskError(
+            f"unknown task '{name}'; use a task set ({', '.join(TASK_SETS)}), a letter A-P, "
+            f"or a registered task: {', '.join(TASKS.names())}"
+        ) from None
 
 
 def task_kind(name: str) -> str:
-    """'ovmm' for a household task, 'tabletop' for a tabletop one (paper names or the registry's class)."""
+    """'ovmm' for a household task, 'tabletop' for a tabletop one.
+
+    The paper's tasks are decided by the task table; any other registered task by its class
+    (household task classes carry ``ovmm = True``, as ``lovmm.sim.ovmm_tasks.OvmmTask`` does).
+    """
     if name in NAME_INDEX:
         return NAME_INDEX[name][1]
-    try:
-        from lovmm.registry import TASKS
-
-        builder = TASKS.get(name)
-    except Exception as exc:  # noqa: BLE001 - any lookup failure is an unknown task to the user
-        raise UnknownTaskError(str(exc)) from None
-    module = getattr(builder, "__module__", "") or ""
-    return "ovmm" if "household" in module or getattr(builder, "is_ovmm", False) else "tabletop"
+    return "ovmm" if getattr(_registered(name), "ovmm", False) is True else "tabletop"
 
 
 def task_letter(name: str) -> str | None:
@@ -107,58 +75,22 @@ def task_letter(name: str) -> str | None:
     return hit[0].letter if hit else None
 
 
-def _registered_names() -> set[str] | None:
-    try:
-        from lovmm.registry import TASKS
-
-        return set(TASKS.names())
-    except Exception:  # noqa: BLE001 - registry not importable yet: fall back to the paper names
-        return None
-
-
-def _ovmm_registered_name(task: PaperTask, registered: set[str] | None) -> str:
-    if registered:
-        for name in task.ovmm:
-            if name in registered:
-                return name
-    return task.ovmm_name
-
-
 def resolve_tasks(spec: str) -> list[str]:
-    """Turn ``seen|unseen|tabletop|NAME,...`` (names, letters like ``A`` or ``Task-A``) into task names."""
-    registered = _registered_names()
+    """Turn ``seen|unseen|tabletop|NAME,...`` (names, letters like ``A`` or ``Task-A``) into task names.
+
+    Letters give the OVMM task; names must be registered (an alias stays as given, so its
+    results keep the name the user asked for). Duplicates are dropped, order is kept.
+    """
     out: list[str] = []
     for part in [p.strip() for p in spec.split(",") if p.strip()]:
-        if part in TASK_SETS:
-            if part == "seen":
-                out += [_ovmm_registered_name(BY_LETTER[x], registered) for x in SEEN_LETTERS]
-            elif part == "unseen":
-                out += [_ovmm_registered_name(BY_LETTER[x], registered) for x in UNSEEN_LETTERS]
-            elif part == "tabletop":
-                out += [BY_LETTER[x].tabletop for x in UNSEEN_LETTERS]
-            elif part == "tabletop-seen":
-                out += [BY_LETTER[x].tabletop for x in SEEN_LETTERS]
-            elif part == "ovmm":
-                out += [_ovmm_registered_name(t, registered) for t in PAPER_TASKS]
-            elif part == "all-tabletop":
-                out += [t.tabletop for t in PAPER_TASKS]
-            continue
         letter = part.removeprefix("Task-").removeprefix("task-")
-        if len(letter) == 1 and letter.upper() in BY_LETTER:
-            out.append(_ovmm_registered_name(BY_LETTER[letter.upper()], registered))
-            continue
-        if registered is not None and part not in registered:
-            known = ", ".join(sorted(registered)) or "(none registered yet)"
-            raise UnknownTaskError(
-                f"unknown task '{part}'; use a task set ({', '.join(TASK_SETS)}), a letter A-P, "
-                f"or a registered task: {known}"
-            )
-        if registered is None and part not in NAME_INDEX:
-            raise UnknownTaskError(
-                f"unknown task '{part}'; use a task set ({', '.join(TASK_SETS)}), a letter A-P, "
-                f"or one of the paper's task names: {', '.join(sorted(NAME_INDEX))}"
-            )
-        out.append(part)
+        if part in _SET_MEMBERS:
+            out += _SET_MEMBERS[part]
+        elif len(letter) == 1 and letter.upper() in BY_LETTER:
+            out.append(BY_LETTER[letter.upper()].name)
+        else:
+            _registered(part)
+            out.append(part)
     if not out:
         raise UnknownTaskError(f"no task given; use a task set ({', '.join(TASK_SETS)}) or task names")
     seen: set[str] = set()
