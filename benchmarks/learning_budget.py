@@ -175,13 +175,8 @@ def main(argv: list[str] | None = None) -> int:
     ckpts: dict[str, str] = {}
     fit_jobs: list[tuple[str, list[str]]] = []
     for method, configs in METHODS.items():
-        cfgs = [str(REPO / c) for c in configs]
         train_dir = out / "train" / method
-        data_root = demos
-        if not args.dry_run:
-            from lovmm.eval.glue import demos_for_model
-
-            data_root = demos_for_model(cfgs, demos, tasks)  # block-reduced copies at the tiny config's 64 x 32
+        data_root = demos  # at 320 x 160: the data config resizes them to the model's image_shape (64 x 32)
         if (train_dir / "done").is_file() and best_checkpoint(train_dir) is not None:
             continue  # resumable: this model has trained
         cmd = ["fit"]

@@ -159,9 +159,9 @@ def test_fnr_oracle_ovmm_episode(tmp_path):
     ],
 )
 def test_method_read_from_the_training_config(configs, method):
-    from lovmm.eval.glue import merged_config
+    from lovmm.config import merge_configs
 
-    cfg = merged_config([str(ROOT / "configs" / c) for c in configs])
+    cfg = merge_configs([str(ROOT / "configs" / c) for c in configs])
     assert runner.infer_method(cfg) == method
     assert runner.infer_method({}, "+".join(Path(c).stem for c in configs)) == method
 

@@ -8,6 +8,16 @@ Examples::
     lovmm eval --checkpoint untrained:configs/tiny.yaml --tasks sofa-pack-boxes --episodes 20 --out results/untrained
     lovmm eval --select runs/lovmm/ --tasks seen --split val --episodes 10 --out results/select
     lovmm eval --tables results/lovmm results/fnr-cliport results/oracle --out results/tables
+
+Spread over a cluster (a SLURM job array, or any scheduler): shard K of N runs every N-th
+episode into its own folder, and ``--tables`` assembles the shards into the tables of one run::
+
+    lovmm eval --checkpoint best.ckpt --tasks seen --shard ${SLURM_ARRAY_TASK_ID}/8 --out results/lovmm/shard-${SLURM_ARRAY_TASK_ID}
+    lovmm eval --tables results/lovmm/shard-* --out results/lovmm/tables
+
+A fault in the policy or model stops the run with one line naming the episode (``LOVMM_DEBUG=1``
+shows the traceback); a seed whose layout cannot be built is listed in run.json's
+``unbuildable_seeds`` and left out of the means and tables.
 """
 
 from __future__ import annotations
@@ -19,9 +29,9 @@ from pathlib import Path
 from typing import Any
 
 from lovmm.data.episode import atomic_write_bytes, atomic_write_json
-from lovmm.eval.episodes import EvalError
-from lovmm.eval.runner import NAV_MODES, SPLITS, evaluate, mean_tsr
-from lovmm.eval.tables import ResultsError, write_tables
+from lovmm.eval.episodes import EvalError, is_unbuildable
+from lovmm.eval.runner import NAV_MODES, SPLITS, evaluate, mean_tsr, parse_shard
+from lovmm.eval.tables import ResultsError, collect_all, write_tables
 from lovmm.eval.tasks import TASK_SETS, UnknownTaskError, resolve_tasks
 
 
@@ -46,14 +56,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default=None, help="method name in the tables (default: from the run's metadata)")
     p.add_argument("--n", type=int, default=None, help="demonstrations per task the model was trained on")
     p.add_argument("--max-steps", type=int, default=None, help="cap the step budget of each episode")
+    p.add_argument("--shard", default=None, metavar="K/N",
+                   help="run only shard K of N: the episodes i (over tasks, then seeds) with i %% N == K-1; "
+                        "one --out folder per shard, assembled with --tables")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: auto, one per core nothing else is running on)")
     p.add_argument("--out", required=True, help="result folder (episodes/, run.json, tables/)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
-def _write_run_tables(out: Path, folders: list[Path]) -> list[Path]:
-    return write_tables(folders, out / "tables")
+def unbuildable_line(records: list[dict[str, Any]]) -> str | None:
+    """``N unbuildable seeds left out: task seed, ...`` (None when there are none)."""
+    bad = sorted((str(r["task"]), int(r["seed"])) for r in records if is_unbuildable(r))
+    if not bad:
+        return None
+    shown = ", ".join(f"{t} seed {s}" for t, s in bad[:8]) + (", ..." if len(bad) > 8 else "")
+    return f"{len(bad)} unbuildable seed(s) left out of the means and tables (layout cannot be built): {shown}"
 
 
 def select_checkpoint(
@@ -102,10 +120,15 @@ def run(args: argparse.Namespace) -> int:
     """Carry out a parsed ``lovmm eval`` command."""
     out = Path(args.out)
     if args.tables:
-        written = write_tables([Path(f) for f in args.tables], out)
+        folders = [Path(f) for f in args.tables]
+        written = write_tables(folders, out)
         print(f"lovmm eval: wrote {len(written)} table files to {out}")
         print(next(p for p in written if p.name == "tables.md").read_text())
+        line = unbuildable_line(collect_all(folders))
+        if line:
+            print(f"lovmm eval: {line}")
         return 0
+    shard = parse_shard(args.shard)
     tasks = resolve_tasks(args.tasks)
     import torch
 
@@ -123,10 +146,16 @@ def run(args: argparse.Namespace) -> int:
     records = evaluate(
         args.checkpoint, tasks, args.episodes, out, split=args.split, nav=args.nav, workers=args.workers,
         device=args.device, method=args.method, n=args.n, max_steps=args.max_steps, progress=not args.no_progress,
+        shard=shard,
     )
-    written = _write_run_tables(out, [out])
-    print(next(p for p in written if p.name == "tables.md").read_text())
-    print(f"lovmm eval: {len(records)} episodes, mean TSR {mean_tsr(records):.3f}; results in {out}")
+    line = unbuildable_line(records)
+    if len(records) > sum(map(is_unbuildable, records)):
+        written = write_tables([out], out / "tables")
+        print(next(p for p in written if p.name == "tables.md").read_text())
+    part = f" (shard {shard[0]}/{shard[1]})" if shard else ""
+    print(f"lovmm eval: {len(records)} episodes{part}, mean TSR {mean_tsr(records):.3f}; results in {out}")
+    if line:
+        print(f"lovmm eval: {line}")
     return 0
 
 

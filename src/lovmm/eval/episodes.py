@@ -1,8 +1,19 @@
-"""Running evaluation episodes: policies (a checkpoint, the oracle, an untrained model) and one episode.
+"""Running evaluation episodes: policies (a checkpoint, the oracle, an untrained model) and one tabletop episode.
 
 An episode result is one JSON file (``<out>/episodes/<task>/<seed:06d>.json``, written
 atomically) with the task, seed, TSR, steps and, per step, the pick and place poses, whether
 the step succeeded and why not. A finished file is never recomputed, so a rerun resumes.
+
+Two outcomes are not a TSR:
+
+- a seed whose layout the task cannot build (``TaskResetError`` from ``env.reset()``) gives a
+  record with ``"status": "unbuildable"`` and ``"tsr": null``; tables and means leave it out
+  (:func:`scored`), ``run.json`` lists it;
+- a fault of the policy, the model or the simulator during an episode is no failed episode: it
+  stops the run (``EpisodeError``, one line naming the task and seed; see ``runner.run_episode``).
+
+OVMM episodes (the household simulator and agent) are in ``lovmm.eval.ovmm``; this module
+imports nothing of the household stack.
 """
 
 from __future__ import annotations
@@ -18,11 +29,36 @@ from typing import Any, Protocol
 import numpy as np
 
 from lovmm.data.episode import Observation, atomic_write_json
-from lovmm.eval.tasks import task_kind, task_letter
+from lovmm.eval.tasks import task_letter
 
 
 class EvalError(ValueError):
     """Bad evaluation input (missing checkpoint, wrong architecture, unknown mode): one clear line."""
+
+
+class EpisodeError(EvalError):
+    """A fault of the policy, model or simulator in one episode: the run stops, naming the episode."""
+
+    @classmethod
+    def of(cls, task: str, seed: int, exc: BaseException) -> EpisodeError:
+        """``episode <task> seed <n>: <Type>: <first line of the message>``."""
+        text = str(exc).strip()
+        msg = text.splitlines()[0] if text else "(no message)"
+        return cls(f"episode {task} seed {int(seed)}: {type(exc).__name__}: {msg}")
+
+
+STATUS_FINISHED = "finished"
+STATUS_UNBUILDABLE = "unbuildable"
+
+
+def is_unbuildable(record: dict[str, Any]) -> bool:
+    """Whether an episode record is of a seed whose layout could not be built (no TSR)."""
+    return record.get("status") == STATUS_UNBUILDABLE
+
+
+def scored(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The records that have a TSR (unbuildable seeds left out): what means and tables count."""
+    return [r for r in records if not is_unbuildable(r)]
 
 
 # --- policies ------------------------------------------------------------------------------------
@@ -32,6 +68,7 @@ class Policy(Protocol):
     """Chooses a pick and a place pose for the current step."""
 
     name: str
+    model: Any  # what the household agent calls ``act`` on (None: the simulator's oracle)
 
     def act(self, env: Any, pick_obs: Observation, place_obs: Observation | None, lang: str) -> dict[str, Any]:
         """A dict with at least ``pick_pose`` and ``place_pose`` ((7,) arrays, workspace frames)."""
@@ -49,30 +86,31 @@ class OraclePolicy:
     model = None
 
     def act(self, env: Any, pick_obs: Observation, place_obs: Observation | None, lang: str) -> dict[str, Any]:
+        from lovmm.sim.tasks.base import TaskResetError
+
         try:
             pick_pose, place_pose = env.oracle_act()
-        except Exception as exc:
+        except TaskResetError as exc:  # nothing left to move (or the target is hidden): the episode ends
             raise PolicyStop(f"oracle has no move: {exc}") from exc
         return {"pick_pose": np.asarray(pick_pose, dtype=np.float64), "place_pose": np.asarray(place_pose, dtype=np.float64)}
 
 
 class ModelPolicy:
-    """A LOVMMModule (trained or not) choosing poses with ``act``."""
+    """A LOVMMModule (trained or not) choosing poses with ``act``.
+
+    The model takes the simulator's observations at any integer multiple of its ``image_shape``
+    (the tiny CPU config runs at 64 x 32) and answers in the observation's frame and pixels.
+    """
 
     def __init__(self, model: Any, name: str = "model") -> None:
-        from lovmm.eval.glue import ResolutionAdapter
-
         self.model = model
         self.name = name
-        # a model built for smaller images (the tiny CPU config) sees block-reduced observations
-        self._adapter = ResolutionAdapter(model)
 
     def act(self, env: Any, pick_obs: Observation, place_obs: Observation | None, lang: str) -> dict[str, Any]:
         import torch
 
         with torch.no_grad():
-            out = self._adapter.act(pick_obs, place_obs, lang)
-        return dict(out)
+            return dict(self.model.act(pick_obs, place_obs, lang))
 
 
 def _pick_device(device: str) -> str:
@@ -114,9 +152,13 @@ def build_untrained_model(configs: list[str], device: str = "auto", seed: int = 
         if not Path(c).is_file():
             raise EvalError(f"config {c} (of 'untrained:{'+'.join(configs)}') does not exist; give a YAML file")
     torch.manual_seed(seed)
-    from lovmm.eval import glue
+    from lovmm.config import ConfigError
+    from lovmm.models.loading import model_from_configs
 
-    model = glue.model_from_configs(configs)
+    try:
+        model = model_from_configs(configs)
+    except ConfigError as exc:
+        raise EvalError(f"untrained:{'+'.join(configs)}: {exc}") from None
     model.eval()
     return model.to(_pick_device(device))
 
@@ -142,14 +184,15 @@ def episode_path(out: str | Path, task: str, seed: int) -> Path:
 
 
 def read_finished(path: Path) -> dict[str, Any] | None:
-    """The finished result at ``path``, or None when it is absent or unreadable (then it is rerun)."""
+    """The finished result at ``path`` (an unbuildable seed's too), or None when it is absent or
+    unreadable (then it is rerun)."""
     if not path.is_file():
         return None
     try:
         rec = json.loads(path.read_text())
     except (json.JSONDecodeError, OSError):
         return None
-    return rec if isinstance(rec, dict) and "tsr" in rec else None
+    return rec if isinstance(rec, dict) and "tsr" in rec and (rec["tsr"] is not None or is_unbuildable(rec)) else None
 
 
 def _pose_list(pose: Any) -> list[float] | None:
@@ -162,6 +205,29 @@ def _px(v: Any) -> list[int] | None:
     if v is None:
         return None
     return [int(x) for x in np.asarray(v).reshape(-1)[:2]]
+
+
+def reset_or_reason(env: Any) -> str | None:
+    """``env.reset()``; the reason when the seed's layout cannot be built (``TaskResetError``), else None.
+
+    The one place that decides a seed is unbuildable: ``lovmm eval`` and the tests use it.
+    """
+    from lovmm.sim.tasks.base import TaskResetError
+
+    try:
+        env.reset()
+    except TaskResetError as exc:
+        return str(exc).strip().splitlines()[0] if str(exc).strip() else "TaskResetError"
+    return None
+
+
+def unbuildable_record(task: str, kind: str, split: str, seed: int, reason: str, wall_s: float = 0.0) -> dict[str, Any]:
+    """The record of a seed whose layout could not be built: no TSR, left out of tables and means."""
+    return {
+        "task": task, "letter": task_letter(task), "kind": kind, "split": split, "seed": int(seed),
+        "status": STATUS_UNBUILDABLE, "tsr": None, "solved": False, "done": False, "n_steps": 0, "max_steps": 0,
+        "steps": [], "failure_reasons": [f"layout cannot be built: {reason}"], "wall_s": round(float(wall_s), 3),
+    }
 
 
 @dataclass
@@ -193,7 +259,9 @@ def run_tabletop_episode(
     steps: list[dict[str, Any]] = []
     reasons: list[str] = []
     try:
-        env.reset()
+        unbuildable = reset_or_reason(env)
+        if unbuildable is not None:
+            return unbuildable_record(task, "tabletop", split, seed, unbuildable, time.perf_counter() - t0), None
         budget = int(env.max_steps if max_steps is None else min(max_steps, env.max_steps))
         while not env.done and len(steps) < budget:
             lang = env.lang
@@ -239,6 +307,7 @@ def run_tabletop_episode(
         "kind": "tabletop",
         "split": split,
         "seed": int(seed),
+        "status": STATUS_FINISHED,
         "tsr": tsr,
         "solved": tsr >= 1.0 - 1e-6,
         "done": done,
@@ -249,23 +318,6 @@ def run_tabletop_episode(
         "wall_s": round(time.perf_counter() - t0, 3),
     }
     return record, frames
-
-
-def run_episode(
-    task: str,
-    split: str,
-    seed: int,
-    policy: Policy,
-    nav: str = "map",
-    keep_frames: bool = False,
-    max_steps: int | None = None,
-) -> tuple[dict[str, Any], EpisodeFrames | None]:
-    """One episode of a tabletop or an OVMM task (the kind decides which simulator runs it)."""
-    if task_kind(task) == "ovmm":
-        from lovmm.eval import glue
-
-        return glue.run_ovmm_episode(task, split, seed, policy, nav=nav, keep_frames=keep_frames, max_steps=max_steps)
-    return run_tabletop_episode(task, split, seed, policy, max_steps=max_steps, keep_frames=keep_frames)
 
 
 def write_episode(out: str | Path, record: dict[str, Any]) -> Path:

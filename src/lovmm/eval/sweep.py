@@ -217,16 +217,12 @@ def find_last_checkpoint(train_dir: Path) -> Path | None:
 
 def fit_command(sweep: Sweep, run: RunSpec, run_dir: Path, extra: list[str]) -> list[str]:
     """The ``lovmm fit`` command line of a run (LightningCLI; resumes from last.ckpt when present)."""
-    from lovmm.eval.glue import demos_for_model
-
     cmd = [sys.executable, "-m", "lovmm.cli", "fit"]
-    configs = sweep.base_configs + run.configs
-    for c in configs:
+    for c in sweep.base_configs + run.configs:
         cmd += ["--config", c]
-    # a model built for smaller images than the simulator's trains on block-reduced demo copies
-    root = demos_for_model(configs, sweep.demos_root, sweep.train_tasks) if sweep.demos_root.is_dir() else sweep.demos_root
+    # the demos as the simulator wrote them: the data config resizes them to the model's image_shape
     fields = {
-        "root": str(root),
+        "root": str(sweep.demos_root),
         "tasks": "[" + ",".join(sweep.train_tasks) + "]",
         "n": str(run.n),
         "val": str(sweep.n_val),

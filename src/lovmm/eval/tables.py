@@ -6,6 +6,12 @@ are assembled from every episode found under the folders given, grouped by (meth
 and keyed by the paper's task letters, so any mix of runs (a sweep, a baseline, the FNR runs)
 lands in the right rows and columns. Values are mean TSR in percent with one decimal, as in
 the paper; the best value of each column is bold in Markdown.
+
+The shards of one evaluation (``lovmm eval --shard K/N``, one folder each) are rows of the same
+run, so their folders together give the tables of the unsharded run. An episode found twice
+(the same run, split, task and seed in two folders) counts once; twice with different
+checkpoints is an error. Seeds whose layout could not be built (``"status": "unbuildable"``)
+are left out of every table and mean.
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from lovmm.data.episode import atomic_write_bytes
+from lovmm.eval.episodes import scored
 from lovmm.eval.tasks import BY_LETTER, NAME_INDEX, SEEN_LETTERS, UNSEEN_LETTERS
 
 METHOD_LABELS: dict[str, str] = {
@@ -126,9 +133,11 @@ def load_run_meta(folder: Path) -> dict[str, Any]:
         raise ResultsError(f"{path} is not valid JSON ({exc}); delete it and rerun `lovmm eval`") from None
 
 
-def collect_episodes(folders: Iterable[str | Path]) -> list[dict[str, Any]]:
-    """Every episode record under the folders, with method, n and nav filled in from its run.json."""
+def collect_all(folders: Iterable[str | Path]) -> list[dict[str, Any]]:
+    """Every episode record under the folders (unbuildable seeds' too), method, n and nav filled in
+    from its run.json; an episode found in more than one folder once."""
     records: list[dict[str, Any]] = []
+    seen: dict[tuple, dict[str, Any]] = {}
     for folder in map(Path, folders):
         if not folder.exists():
             raise ResultsError(f"result folder {folder} does not exist")
@@ -146,8 +155,26 @@ def collect_episodes(folders: Iterable[str | Path]) -> list[dict[str, Any]]:
             rec.setdefault("n", meta.get("n"))
             rec.setdefault("nav", meta.get("nav", "map"))
             rec["_path"] = str(path)
+            key = (rec["method"], rec["n"], rec["nav"], rec.get("split", meta.get("split")), rec["task"], rec.get("seed"))
+            checkpoint = rec.get("checkpoint", meta.get("checkpoint"))
+            if rec.get("seed") is not None and key in seen:
+                first = seen[key]
+                if first.get("checkpoint") != checkpoint:
+                    raise ResultsError(
+                        f"{first['_path']} and {path} are the same episode ({rec['task']} seed {rec['seed']}) of method "
+                        f"'{rec['method']}' from different checkpoints ({first.get('checkpoint')} vs {checkpoint}); "
+                        "evaluate them with different --method names"
+                    )
+                continue  # the same episode of the same run (a folder given twice, or inside another)
+            rec.setdefault("checkpoint", checkpoint)
+            seen[key] = rec
             records.append(rec)
     return records
+
+
+def collect_episodes(folders: Iterable[str | Path]) -> list[dict[str, Any]]:
+    """The episode records under the folders that have a TSR (``collect_all`` without unbuildable seeds)."""
+    return scored(collect_all(folders))
 
 
 def summarise(records: Iterable[dict[str, Any]]) -> Summary:
@@ -467,16 +494,19 @@ def table_by_task(summary: Summary, kind: str | None = None) -> Table:
 ALL_TABLES = (table_i, table_ii, table_iii, table_iv, table_vi, table_tabletop_seen, table_other, table_by_task)
 
 
-def build_tables(folders: Iterable[str | Path]) -> list[Table]:
-    """Every non-empty paper table assembled from the episode results under ``folders``."""
+def _records_and_tables(folders: list[str | Path]) -> tuple[list[dict[str, Any]], list[Table]]:
     records = collect_episodes(folders)
     if not records:
         raise ResultsError(
             f"no episode results under {', '.join(map(str, folders))}; run `lovmm eval --out DIR` first"
         )
     summary = summarise(records)
-    tables = [t for t in (f(summary) for f in ALL_TABLES) if not t.is_empty()]
-    return tables
+    return records, [t for t in (f(summary) for f in ALL_TABLES) if not t.is_empty()]
+
+
+def build_tables(folders: Iterable[str | Path]) -> list[Table]:
+    """Every non-empty paper table assembled from the episode results under ``folders``."""
+    return _records_and_tables(list(folders))[1]
 
 
 def long_csv(records: Iterable[dict[str, Any]]) -> str:
@@ -500,15 +530,8 @@ def long_csv(records: Iterable[dict[str, Any]]) -> str:
 
 def write_tables(folders: Iterable[str | Path], out: str | Path) -> list[Path]:
     """Write every table as ``<name>.md`` and ``<name>.csv`` plus ``tables.md`` and ``results_long.csv``."""
-    folders = list(folders)
     out = Path(out)
-    records = collect_episodes(folders)
-    if not records:
-        raise ResultsError(
-            f"no episode results under {', '.join(map(str, folders))}; run `lovmm eval --out DIR` first"
-        )
-    summary = summarise(records)
-    tables = [t for t in (f(summary) for f in ALL_TABLES) if not t.is_empty()]
+    records, tables = _records_and_tables(list(folders))
     written: list[Path] = []
     for t in tables:
         for suffix, text in ((".md", t.to_markdown()), (".csv", t.to_csv())):
