@@ -1,12 +1,14 @@
 """The OVMM oracle table (slow): 20 seeds per task, with navigation.
 
-For every OVMM task and seed:
+For every OVMM task and test seed 0-19 whose layout can be built (a seed whose layout cannot be
+built is counted and left out, as ``lovmm eval`` does, through the same functions):
 
 - **oracle (GT nav)**: the oracle with the scene's ground-truth standing poses solves the task;
 - **localization (map)**: the full agent on a ``semantic`` map of the scene (built once per
   scene, then queried from each seed's random start) localises every workspace phrase so that
   the standing pose it drives to observes that workspace;
-- **agent (map nav + oracle)**: that agent, manipulating with the oracle, solves the task.
+- **agent (map nav + oracle)**: that agent, manipulating with the oracle, solves the task
+  (``lovmm eval``'s OVMM episode with the oracle policy and the scene's map).
 
 Run: ``python -m pytest tests/household/test_oracle_table.py -m slow -s`` (prints the table).
 """
@@ -15,7 +17,8 @@ from __future__ import annotations
 
 import pytest
 
-from lovmm.agent import OvmmAgent
+from lovmm.eval.episodes import OraclePolicy, is_unbuildable, reset_or_reason
+from lovmm.eval.ovmm import run_ovmm_episode
 from lovmm.registry import SCENES, TASKS
 from lovmm.sim.household_env import OvmmEnv
 from lovmm.sim.household_oracle import run_oracle
@@ -37,33 +40,24 @@ def _scene_map(scene: str):
 
 
 def _row(spec) -> dict:
-    """Counts over the first N_SEEDS seeds whose layout is valid (a seed the task cannot lay out is
-    skipped and counted, as demonstration generation skips it)."""
-    from lovmm.sim.tasks.base import TaskResetError
-
-    oracle = localized = agent_ok = n = skipped = 0
+    """Rates over the seeds whose layout can be built; ``unbuildable`` counts the others."""
+    oracle = localized = agent_ok = n = unbuildable = 0
     failures = []
-    seed = -1
-    while n < N_SEEDS:
-        seed += 1
+    for seed in range(N_SEEDS):
         with OvmmEnv(spec.name, "test", seed) as env:
-            try:
-                env.reset()
-            except TaskResetError:
-                skipped += 1
+            if reset_or_reason(env) is not None:
+                unbuildable += 1
                 continue
-            ep = run_oracle(env)
-            oracle += ep.tsr >= 1 - 1e-6
+            oracle += run_oracle(env).tsr >= 1 - 1e-6
+        rec, _ = run_ovmm_episode(spec.name, "test", seed, OraclePolicy(), nav="map", grid=_scene_map(spec.scene))
+        assert not is_unbuildable(rec), f"seed {seed} of {spec.name} was buildable once and not the second time"
         n += 1
-        with OvmmEnv(spec.name, "test", seed) as env:
-            env.reset()
-            run = OvmmAgent(nav="map").run(env, grid=_scene_map(spec.scene))
-            ok_loc = len(run.localized) == len(spec.workspaces) and all(run.localized.values())
-            localized += ok_loc
-            agent_ok += run.tsr >= 1 - 1e-6
-            if run.failures:
-                failures.append(f"seed {seed}: {run.failures[0]}")
-    return {"oracle": oracle / n, "localized": localized / n, "agent": agent_ok / n, "skipped": skipped,
+        localized += len(rec["localized"]) == len(spec.workspaces) and all(rec["localized"].values())
+        agent_ok += rec["solved"]
+        if rec["failure_reasons"]:
+            failures.append(f"seed {seed}: {rec['failure_reasons'][0]}")
+    n = max(n, 1)
+    return {"oracle": oracle / n, "localized": localized / n, "agent": agent_ok / n, "unbuildable": unbuildable,
             "failures": failures}
 
 
@@ -78,6 +72,8 @@ def test_ovmm_oracle_and_localization_table(capsys) -> None:
         with capsys.disabled():
             r = rows[spec.name]
             print(f"{spec.letter} {spec.name:<48} oracle {r['oracle']:.2f}  localized {r['localized']:.2f}  "
-                  f"agent {r['agent']:.2f}  skipped {r['skipped']}  {'; '.join(r['failures'][:2])}", flush=True)
-    bad = {n: r for n, r in rows.items() if r["oracle"] < 0.95 or r["localized"] < 0.95}
+                  f"agent {r['agent']:.2f}  unbuildable {r['unbuildable']}  {'; '.join(r['failures'][:2])}", flush=True)
+    # a task whose layouts often cannot be built is a bug of its own, not a smaller table
+    bad = {n: r for n, r in rows.items()
+           if r["oracle"] < 0.95 or r["localized"] < 0.95 or r["unbuildable"] > N_SEEDS // 10}
     assert not bad, bad
