@@ -1,8 +1,11 @@
 """Evaluation: episodes of a policy in the simulator, TSR tables shaped like the paper's, sweeps and plots.
 
 - ``tasks``: the paper's 16 tasks (letters, OVMM and tabletop names) and the ``--tasks`` sets;
-- ``episodes``: policies (checkpoint, oracle, untrained) and one episode -> one result JSON;
-- ``runner``: many episodes, resumable, in a process pool;
+- ``episodes``: policies (checkpoint, oracle, untrained), one tabletop episode -> one result JSON,
+  unbuildable seeds' records;
+- ``ovmm``: one OVMM episode (the household simulator and agent, imported only there and by quickstart);
+- ``runner``: many episodes (or a shard of them), resumable, in a process pool; a fault in an
+  episode stops the run naming it;
 - ``tables``: Tables I, II, III, IV and VI from any set of result folders;
 - ``plots``: the TSR-vs-demonstrations figure (Fig. 5) and affordance figures;
 - ``cli`` / ``sweep`` / ``quickstart``: the ``lovmm eval``, ``lovmm sweep`` and ``lovmm quickstart`` verbs.
