@@ -120,17 +120,19 @@ def save_episode_pictures(episode: AgentEpisode, out: Path, env: Any) -> dict[st
 
 
 def _check_resolution(model: Any) -> None:
-    """A model whose ``image_shape`` does not divide the simulator's observations cannot act on them."""
+    """Refuse, before the scene is set up, a model that cannot act on the simulator's observations.
+
+    ``LOVMMModule.act`` takes observations at any integer multiple of its ``image_shape``; the
+    simulator renders ``geometry.IMAGE_SHAPE``.
+    """
+    from lovmm.data.resolution import block_factor
+
     shape = getattr(model, "image_shape", None)
-    if shape is None:
-        return
-    rows, cols = (int(v) for v in shape)
-    full = geometry.IMAGE_SHAPE
-    if rows < 1 or cols < 1 or full[0] % rows or full[1] % cols:
-        raise RunError(
-            f"the model's image_shape is {rows}x{cols}, which does not divide the simulator's {full[0]}x{full[1]} "
-            "observations; train it at 320x160 or a size that divides it (such as 64x32)"
-        )
+    if shape is not None:
+        try:
+            block_factor(geometry.IMAGE_SHAPE, shape, "the simulator's observation")
+        except ValueError as exc:
+            raise RunError(f"{exc}; train the model at such an image_shape") from None
 
 
 def _resolve_task(agent: OvmmAgent, instruction: str | None, scene: str | None,

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _tiny_checkpoint(path: Path) -> Path:
     """A loadable LOVMMModule checkpoint of the tiny config (random weights), as `lovmm fit` writes them."""
-    from lovmm.eval.glue import model_from_configs
+    from lovmm.models.loading import model_from_configs
 
     torch.manual_seed(0)
     model = model_from_configs([str(ROOT / "configs" / "tiny.yaml")])
@@ -52,6 +52,9 @@ def _check_report(out: Path, with_ovmm: bool = True) -> None:
         run = json.loads((out / "ovmm" / "run.json").read_text())
         assert run["task"] == "livingroom-carpet-bed-put-block-in-bowl" and len(run["subtasks"]) == 2
         assert "Parsed subtasks" in readme
+        # the report names the `lovmm run` command that wrote this run.json, and it is that command's own record
+        assert run["command"].startswith("lovmm run --task livingroom-carpet-bed-put-block-in-bowl --seed 0 --checkpoint ")
+        assert run["command"] in summary["commands"] and f"`{run['command']}`" in readme
 
 
 def test_quickstart_all_stages_with_a_stand_in_checkpoint(tmp_path, monkeypatch, capsys):
@@ -71,6 +74,16 @@ def test_quickstart_all_stages_with_a_stand_in_checkpoint(tmp_path, monkeypatch,
     assert printed.out.strip().splitlines()[-1] == str((out / "README.md").resolve())
     assert "[quickstart] 1/6 demonstrations" in printed.err and "[quickstart] 6/6 writing the report" in printed.err
     _check_report(out)
+    # the command the report names, pasted, writes the same run.json
+    import shlex
+
+    from lovmm.cli import main as lovmm_main
+
+    first = (out / "ovmm" / "run.json").read_bytes()
+    (out / "ovmm" / "run.json").unlink()
+    command = json.loads(first)["command"]
+    assert lovmm_main(shlex.split(command)[1:]) == 0
+    assert (out / "ovmm" / "run.json").read_bytes() == first
 
 
 def test_quickstart_bad_tasks_are_one_line(tmp_path, capsys):

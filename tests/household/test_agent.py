@@ -147,3 +147,15 @@ def test_lovmm_run_loads_a_prebuilt_map_and_refuses_another_scenes(tmp_path, cap
     rc = run_mod.main([text, "--scene", "bedroom-a", "--map", str(tmp_path / "b.npz"), "--out", str(tmp_path / "r")])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2 and len(err) == 1 and "the map is of scene 'office-room'" in err[0]
+
+
+def test_a_model_whose_image_shape_does_not_divide_the_observations_is_refused(tmp_path) -> None:
+    from lovmm.run import run_instruction
+
+    class _Odd(_CentreModel):
+        image_shape = (64, 48)
+
+    with pytest.raises(RunError, match="image_shape is 64x48"):
+        run_instruction("pack all the red blocks on the bedroom sofa to the brown box", "bedroom-a", _Odd(),
+                        tmp_path / "r", log=None)
+    assert not (tmp_path / "r").exists()

@@ -73,7 +73,7 @@ def _run(cmd: list[str], log: Path, report: Report) -> None:
     with open(log, "a") as f:
         f.write(f"$ {shlex.join(cmd)}\n")
         f.flush()
-        from lovmm.eval.glue import thread_env
+        from lovmm.threads import thread_env
 
         proc = subprocess.run(cmd, check=False, stdout=f, stderr=subprocess.STDOUT, env=thread_env(report.threads))
     if proc.returncode != 0:
@@ -148,11 +148,8 @@ def stage_fit(args: argparse.Namespace, demos: Path, report: Report) -> Path:
     ckpt = latest_checkpoint(train_dir)
     t0 = time.time()
     if ckpt is None or not (train_dir / "fit_done.json").is_file():
-        from lovmm.eval.glue import demos_for_model
-
         configs = [config_path(c) for c in args.config]
-        # the tiny config runs at 64 x 32: it trains on block-reduced copies of the demos
-        demos = demos_for_model(configs, demos, list(args.tasks))
+        # the demos as written (320 x 160): the data config resizes them to the model's image_shape
         argv = fit_argv(configs, demos, list(args.tasks), args.demos, args.val_demos,
                         args.steps, train_dir, args.train_minutes, args.fit_arg, args.batch_size)
         if ckpt is not None:
@@ -234,39 +231,49 @@ def stage_figures(args: argparse.Namespace, ckpt: Path, report: Report) -> None:
     report.stage("figures", time.time() - t0, task=task, seed=seed, tsr=record["tsr"])
 
 
+def ovmm_argv(args: argparse.Namespace, ckpt: Path, out: Path) -> list[str]:
+    """The ``lovmm run`` arguments of the household stage (without the verb).
+
+    Without ``--instruction`` it runs the ``--ovmm-task`` episode's own Table V instruction,
+    whose colours match the objects the seed put down.
+    """
+    if args.instruction is None:
+        argv = ["--task", args.ovmm_task]
+    else:
+        from lovmm.sim.ovmm_tasks import ovmm_spec
+
+        argv = [args.instruction, "--scene", args.scene or ovmm_spec(args.ovmm_task).scene]
+    argv += ["--seed", str(args.ovmm_seed), "--checkpoint", str(ckpt), "--out", str(out)]
+    if args.ovmm_max_steps is not None:
+        argv += ["--max-steps", str(args.ovmm_max_steps)]
+    return argv
+
+
 def stage_ovmm(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str, Any]:
-    """One household instruction end to end with ``lovmm run`` and the trained checkpoint."""
-    from lovmm.eval import glue
-    from lovmm.eval.episodes import build_policy
+    """One household instruction end to end: ``lovmm run`` with the trained checkpoint, in this process."""
+    from lovmm import run as lovmm_run
 
     t0 = time.time()
     out = report.out / "ovmm"
-    # OvmmAgent in this process, with the eval policy (it shows the tiny model 64 x 32 observations);
-    # without --instruction, the episode's own Table V instruction, whose colours match its objects
-    result = glue.run_instruction(args.instruction, args.scene, build_policy(str(ckpt)), out, seed=args.ovmm_seed,
-                                  task=args.ovmm_task if args.instruction is None else None,
-                                  max_steps=args.ovmm_max_steps, log=lambda m: say("   " + m))
-    argv = [result["instruction"], "--scene", result["scene"], "--task", result["task"], "--seed", str(args.ovmm_seed),
-            "--checkpoint", str(ckpt), "--out", str(out)]
-    report.commands.append("lovmm run " + shlex.join(argv))
+    argv = ovmm_argv(args, ckpt, out)
+    report.commands.append(lovmm_run.command_line(argv))
+    result = lovmm_run.run_argv(argv, log=lambda m: say("   " + m))
     for name, caption in (("strip", "OVMM episode strip"), ("map", "Vision-language map with the driven path")):
-        src = result.get(name)
+        src = result["pictures"].get(name)
         if src and Path(src).is_file():
             dst = report.out / f"ovmm_{name}{Path(src).suffix}"
             atomic_write_bytes(dst, Path(src).read_bytes())
             report.images.append((dst.name, f"{caption}: \"{result['instruction']}\""))
-    lines = [f"Instruction: *{result['instruction']}*", ""]
-    if result.get("scene"):
-        lines.append(f"Scene: `{result['scene']}`, task `{result.get('task')}`")
-    lines += ["", "Parsed subtasks:", ""]
-    for i, sub in enumerate(result.get("subtasks", []), 1):
-        lines.append(f"{i}. {sub}")
-    if result.get("failures"):
+    lines = [f"Instruction: *{result['instruction']}*", "", f"Scene: `{result['scene']}`, task `{result['task']}`",
+             "", "Parsed subtasks:", ""]
+    for i, sub in enumerate(result["subtasks"], 1):
+        lines.append(f"{i}. go to the '{sub['workspace']}', then '{sub['manipulation']}'")
+    if result["failures"]:
         lines += ["", "Failures: " + "; ".join(result["failures"][:6])]
-    if result.get("tsr") is not None:
-        lines += ["", f"**Task success rate: {float(result['tsr']):.2f}**"]
+    lines += ["", f"**Task success rate: {float(result['tsr']):.2f}**", "",
+              f"Command (writes the same `run.json`): `{result['command']}`"]
     report.sections.append(("One OVMM instruction in a household scene (`lovmm run`)", "\n".join(lines)))
-    report.stage("ovmm", time.time() - t0, tsr=result.get("tsr"), scene=result.get("scene"))
+    report.stage("ovmm", time.time() - t0, tsr=result["tsr"], scene=result["scene"])
     return result
 
 
@@ -371,7 +378,7 @@ def run(args: argparse.Namespace) -> Path:
             raise EvalError(f"--tasks takes tabletop tasks to train on; {t} is an OVMM task (use its tabletop name)")
     import torch
 
-    from lovmm.eval.glue import auto_threads
+    from lovmm.threads import auto_threads
 
     threads = args.threads or auto_threads()
     torch.set_num_threads(threads)
@@ -392,8 +399,7 @@ def run(args: argparse.Namespace) -> Path:
     if not args.skip_ovmm:
         say(f"5/{n_stages} household instruction ({args.instruction or args.ovmm_task + ', its own instruction'})")
         res = stage_ovmm(args, ckpt, report)
-        if res.get("tsr") is not None:
-            say(f"   OVMM TSR {float(res['tsr']):.2f}")
+        say(f"   OVMM TSR {float(res['tsr']):.2f}")
     say(f"{n_stages}/{n_stages} writing the report")
     write_report(report, args)
     return out
@@ -404,8 +410,11 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         out = run(args)
-    except (EvalError, ValueError, FileNotFoundError) as exc:
-        if os.environ.get("LOVMM_DEBUG"):
+    except Exception as exc:  # noqa: BLE001 - re-raised unless it is bad input
+        from lovmm.run import user_errors
+
+        # bad input of any stage (the household stage's are those of `lovmm run`): one line
+        if os.environ.get("LOVMM_DEBUG") or not isinstance(exc, (EvalError, ValueError, *user_errors())):
             raise
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"lovmm quickstart: error: {msg}", file=sys.stderr)
