@@ -54,13 +54,15 @@ def test_unknown_data_argument(tmp_path, capsys):
     assert "n_trian" in line
 
 
-def test_unknown_plugin_name(capsys):
-    line = run_err(["fit", "--config", TINY, "--model.stream.spatial.name=no-such-encoder", "--trainer.fast_dev_run=true"], capsys)
+def test_unknown_plugin_name(capsys, tmp_path):
+    line = run_err(["fit", "--config", TINY, "--model.stream.spatial.name=no-such-encoder", "--trainer.fast_dev_run=true",
+                    f"--trainer.default_root_dir={tmp_path}"], capsys)
     assert "unknown encoder 'no-such-encoder'" in line and "transporter-resnet" in line
 
 
-def test_unknown_augmentation(capsys):
-    line = run_err(["fit", "--config", TINY, "--data.init_args.augmentations=[se2, sparkle]", "--trainer.fast_dev_run=true"], capsys)
+def test_unknown_augmentation(capsys, tmp_path):
+    line = run_err(["fit", "--config", TINY, "--data.init_args.augmentations=[se2, sparkle]", "--trainer.fast_dev_run=true",
+                    f"--trainer.default_root_dir={tmp_path}"], capsys)
     assert "unknown augmentation 'sparkle'" in line
 
 
@@ -75,7 +77,7 @@ def test_missing_demo_folder(tmp_path, capsys):
             "fit", "--config", TINY,
             "--data.class_path=lovmm.data.datasets.DemoDataModule",
             f"--data.init_args.root={tmp_path}", "--data.init_args.tasks=[carpet-bed-put-block-in-bowl]",
-            "--trainer.fast_dev_run=true",
+            "--trainer.fast_dev_run=true", f"--trainer.default_root_dir={tmp_path}",
         ],
         capsys,
     )
@@ -88,7 +90,7 @@ def tiny_checkpoint(tmp_path_factory) -> Path:
     rc = lovmm_main(
         [
             "fit", "--config", TINY, "--trainer.max_steps=1", "--trainer.limit_val_batches=1",
-            "--trainer.val_check_interval=1", f"--trainer.logger.init_args.save_dir={out}",
+            "--trainer.val_check_interval=1", f"--trainer.default_root_dir={out}",
             "--data.init_args.n_train=4", "--data.init_args.n_val=2", "--data.init_args.batch_size=2",
             "--trainer.enable_progress_bar=false", "--trainer.enable_model_summary=false",
         ]
@@ -116,7 +118,7 @@ def test_checkpoint_of_another_architecture_by_weights(tiny_checkpoint, tmp_path
     torch.save(ckpt, bare)
     line = run_err(
         ["validate", "--config", TINY, "--config", str(ROOT / "configs/ablations/3dof.yaml"), "--ckpt_path", str(bare),
-         "--trainer.limit_val_batches=1", f"--trainer.logger.init_args.save_dir={tmp_path}"],
+         "--trainer.limit_val_batches=1", f"--trainer.default_root_dir={tmp_path}"],
         capsys,
     )
     assert "another architecture" in line
@@ -141,7 +143,7 @@ def test_the_installed_command_prints_one_line(tmp_path):
 def test_data_of_another_image_size_than_the_model(tmp_path, capsys):
     line = run_err(
         ["fit", "--config", TINY, "--data.init_args.image_size=[96, 48]", "--trainer.fast_dev_run=true",
-         f"--trainer.logger.init_args.save_dir={tmp_path}"],
+         f"--trainer.default_root_dir={tmp_path}"],
         capsys,
     )
     assert "image_shape" in line and "(96, 48)" in line

@@ -21,7 +21,7 @@ def short_fit(tmp_path: Path, *extra: str) -> Path:
         [
             "fit", "--config", TINY,
             "--trainer.max_steps=2", "--trainer.val_check_interval=2", "--trainer.limit_val_batches=1", "--trainer.log_every_n_steps=1",
-            f"--trainer.logger.init_args.save_dir={tmp_path}",
+            f"--trainer.default_root_dir={tmp_path}",
             "--data.init_args.n_train=16", "--data.init_args.n_val=4", "--data.init_args.batch_size=2",
             *QUICK, *extra,
         ]
@@ -32,8 +32,10 @@ def short_fit(tmp_path: Path, *extra: str) -> Path:
     return runs[-1]
 
 
-def test_fast_dev_run_of_the_tiny_config():
-    assert lovmm_main(["fit", "--config", TINY, "--trainer.fast_dev_run=true", *QUICK]) == 0
+def test_fast_dev_run_of_the_tiny_config(tmp_path):
+    # fast_dev_run replaces the logger; its checkpoint still goes under default_root_dir
+    assert lovmm_main(["fit", "--config", TINY, "--trainer.fast_dev_run=true", f"--trainer.default_root_dir={tmp_path}", *QUICK]) == 0
+    assert (tmp_path / "checkpoints" / "last.ckpt").is_file()
 
 
 def test_fit_saves_config_metrics_best_and_last_checkpoints(tmp_path):
@@ -52,7 +54,7 @@ def test_fit_saves_config_metrics_best_and_last_checkpoints(tmp_path):
         [
             "fit", "--config", TINY, "--ckpt_path", str(last),
             "--trainer.max_steps=3", "--trainer.val_check_interval=1", "--trainer.limit_val_batches=1",
-            f"--trainer.logger.init_args.save_dir={tmp_path}",
+            f"--trainer.default_root_dir={tmp_path}",
             "--data.init_args.n_train=16", "--data.init_args.n_val=4", "--data.init_args.batch_size=2", *QUICK,
         ]
     )
@@ -63,7 +65,7 @@ def test_fit_saves_config_metrics_best_and_last_checkpoints(tmp_path):
     assert torch.load(resumed, weights_only=True)["global_step"] == 3
 
     # validate and test the checkpoint; with no model settings its own hyper-parameters are used
-    data = ["--config", str(ROOT / "configs" / "tiny.yaml"), f"--trainer.logger.init_args.save_dir={tmp_path / 'eval'}"]
+    data = ["--config", str(ROOT / "configs" / "tiny.yaml"), f"--trainer.default_root_dir={tmp_path / 'eval'}"]
     assert lovmm_main(["validate", *data, "--ckpt_path", str(last), "--trainer.limit_val_batches=1", *QUICK]) == 0
     assert lovmm_main(["test", *data, "--ckpt_path", str(last), "--trainer.limit_test_batches=1", *QUICK]) == 0
     assert lovmm_main(["predict", *data, "--ckpt_path", str(last), "--trainer.limit_predict_batches=1", *QUICK]) == 0
@@ -78,16 +80,18 @@ def test_print_config_shows_the_merged_config(capsys):
     assert cfg["checkpoint"]["monitor"] == "val/loss" and cfg["checkpoint"]["save_last"] is True
 
 
-def test_plugin_config_runs_fast_dev_run():
+def test_plugin_config_runs_fast_dev_run(tmp_path):
     rc = lovmm_main(
-        ["fit", "--config", TINY, "--config", str(ROOT / "configs/plugins/timm_spatial.yaml"), "--trainer.fast_dev_run=true", *QUICK]
+        ["fit", "--config", TINY, "--config", str(ROOT / "configs/plugins/timm_spatial.yaml"), "--trainer.fast_dev_run=true",
+         f"--trainer.default_root_dir={tmp_path}", *QUICK]
     )
     assert rc == 0
 
 
 @pytest.mark.parametrize("override", ["baselines/transporter6dof.yaml", "baselines/cliport.yaml"])
-def test_baselines_run_fast_dev_run(override):
-    rc = lovmm_main(["fit", "--config", TINY, "--config", str(ROOT / "configs" / override), "--trainer.fast_dev_run=true", *QUICK])
+def test_baselines_run_fast_dev_run(override, tmp_path):
+    rc = lovmm_main(["fit", "--config", TINY, "--config", str(ROOT / "configs" / override), "--trainer.fast_dev_run=true",
+                     f"--trainer.default_root_dir={tmp_path}", *QUICK])
     assert rc == 0
 
 
@@ -100,7 +104,7 @@ def test_wandb_logger_is_offline_unless_wandb_mode_says_otherwise(tmp_path, monk
         monkeypatch.delenv("WANDB_MODE", raising=False)
     else:
         monkeypatch.setenv("WANDB_MODE", mode)
-    cli = instantiate([TINY, str(ROOT / "configs/trainer/wandb.yaml")], [f"--trainer.logger.init_args.save_dir={tmp_path}"])
+    cli = instantiate([TINY, str(ROOT / "configs/trainer/wandb.yaml")], [f"--trainer.default_root_dir={tmp_path}"])
     logger = cli.trainer.logger
     assert type(logger).__name__ == "WandbLogger"
     assert logger._offline is (mode is None)
@@ -109,16 +113,17 @@ def test_wandb_logger_is_offline_unless_wandb_mode_says_otherwise(tmp_path, monk
 def test_tensorboard_logger_config(tmp_path):
     from lovmm.models.cli import instantiate
 
-    cli = instantiate([TINY, str(ROOT / "configs/trainer/tensorboard.yaml")], [f"--trainer.logger.init_args.save_dir={tmp_path}"])
+    cli = instantiate([TINY, str(ROOT / "configs/trainer/tensorboard.yaml")], [f"--trainer.default_root_dir={tmp_path}"])
     assert type(cli.trainer.logger).__name__ == "TensorBoardLogger"
+    assert Path(cli.trainer.logger.save_dir) == tmp_path
 
 
 def test_checkpoints_are_read_weights_only_unless_asked(tmp_path):
     from lovmm.models.cli import prepare_argv
 
-    argv, _, _ = prepare_argv(["fit", "--ckpt_path", "x.ckpt"], str(tmp_path))
+    argv = prepare_argv(["fit", "--ckpt_path", "x.ckpt"], str(tmp_path)).argv
     assert "--weights_only=true" in argv
-    argv, _, _ = prepare_argv(["fit", "--ckpt_path=x.ckpt", "--weights_only=false"], str(tmp_path))
+    argv = prepare_argv(["fit", "--ckpt_path=x.ckpt", "--weights_only=false"], str(tmp_path)).argv
     assert argv.count("--weights_only=false") == 1 and "--weights_only=true" not in argv
-    argv, _, _ = prepare_argv(["fit"], str(tmp_path))
+    argv = prepare_argv(["fit"], str(tmp_path)).argv
     assert not any(a.startswith("--weights_only") for a in argv)

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from lovmm.models.cli import ConfigError, deep_merge, instantiate, load_yaml_config, prepare_argv
+from lovmm.config import ConfigError, load_yaml_config, merge_configs
+from lovmm.models.cli import instantiate, prepare_argv
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -26,20 +27,8 @@ def tiny():
     return instantiate([TINY])
 
 
-def test_deep_merge_reaches_into_dicts_and_replaces_other_plugins():
-    base = {"model": {"stream": {"spatial": {"name": "a", "widths": [1], "bottleneck": True}}, "se3": {"window": 3}}}
-    merged = deep_merge(base, {"model": {"stream": {"spatial": {"bottleneck": False}}, "se3": None}})
-    assert merged["model"]["stream"]["spatial"] == {"name": "a", "widths": [1], "bottleneck": False}
-    assert merged["model"]["se3"] is None
-    replaced = deep_merge(base, {"model": {"stream": {"spatial": {"name": "b", "depth": 3}}}})
-    assert replaced["model"]["stream"]["spatial"] == {"name": "b", "depth": 3}
-    data = deep_merge({"data": {"class_path": "x.A", "init_args": {"n": 1}}}, {"data": {"class_path": "x.B"}})
-    assert data == {"data": {"class_path": "x.B"}}
-    assert base["model"]["stream"]["spatial"]["bottleneck"] is True  # inputs untouched
-
-
 def test_dotted_overrides_into_dict_arguments_are_typed(tmp_path):
-    argv, names, model_given = prepare_argv(
+    argv, names, model_given, _ = prepare_argv(
         ["fit", "--config", TINY, "--model.stream.spatial.bottleneck=false", "--trainer.max_steps=3"], str(tmp_path)
     )
     merged = load_yaml_config(argv[2])
@@ -53,6 +42,7 @@ def test_dotted_overrides_into_dict_arguments_are_typed(tmp_path):
 def test_every_config_is_a_mapping_of_known_sections(path):
     cfg = load_yaml_config(CONFIGS / path)
     assert set(cfg) <= {"seed_everything", "model", "data", "trainer", "checkpoint", "ckpt_path"}, path
+    merge_configs([CONFIGS / "tiny.yaml", cfg])  # its interpolations resolve beside a model config
 
 
 def test_tiny_is_the_full_lovmm_architecture(tiny):

@@ -2,6 +2,8 @@
 data:
   class_path: lovmm.data.datasets.DemoDataModule
   init_args:
+    # the model's resolution (demos are block-reduced as they are loaded; null: as rendered)
+    image_shape: ${oc.select:model.image_shape,null}
     root: data/demos
     tasks: [carpet-bed-put-block-in-bowl, sofa-pack-boxes]
     n_demos: null

@@ -1,5 +1,6 @@
-# Log to TensorBoard instead of CSV: tensorboard --logdir runs
+# Log to TensorBoard instead of CSV, under trainer.default_root_dir (runs/ unless given):
+#   tensorboard --logdir runs
 trainer:
   logger:
     class_path: lightning.pytorch.loggers.TensorBoardLogger
-    init_args: {save_dir: runs, name: lovmm}
+    init_args: {name: lovmm}

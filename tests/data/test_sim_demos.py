@@ -67,7 +67,7 @@ def test_lovmm_fit_on_demos_of_two_tasks_trains_and_validates(demo_root, tmp_pat
             f"--data.init_args.root={demo_root}", "--data.init_args.tasks=[" + ",".join(TASKS) + "]",
             "--data.init_args.batch_size=2", "--data.init_args.sampling=task-balanced",
             "--trainer.max_steps=2", "--trainer.val_check_interval=2", "--trainer.limit_val_batches=2", "--trainer.log_every_n_steps=1",
-            f"--trainer.logger.init_args.save_dir={tmp_path}",
+            f"--trainer.default_root_dir={tmp_path}",
             "--trainer.enable_progress_bar=false", "--trainer.enable_model_summary=false",
         ]
     )

@@ -123,10 +123,12 @@ def test_act_returns_poses_in_range(se3, cross_workspace: bool) -> None:
     assert model.training  # act() restores the mode
 
 
-def test_act_rejects_wrong_image_size() -> None:
+def test_act_rejects_an_image_size_that_is_no_multiple_of_image_shape() -> None:
     model = tiny_lovmm()
-    with pytest.raises(ValueError, match="expects"):
+    with pytest.raises(ValueError, match=r"^pick observation is 32x32 pixels but the model's image_shape is 64x32"):
         model.act(random_observation(shape=(32, 32)), None, "x")
+    with pytest.raises(ValueError, match=r"^place observation is 128x48 pixels"):
+        model.act(random_observation(), random_observation(shape=(128, 48)), "x")
 
 
 def test_training_rejects_wrong_image_size_with_one_line() -> None:

@@ -12,6 +12,12 @@ One training sample per (episode, step). Multi-task sampling:
 - ``task-balanced``: every task equally likely, then a sample within it (the fix for the
   imbalance the paper names as a limitation).
 
+``image_shape: [h, w]`` shows the model its demos at its own resolution: each episode is
+block-reduced as it is loaded (or generated), labels mapped exactly (``lovmm.data.resolution``),
+so the tiny 64 x 32 config trains on the simulator's 320 x 160 demos directly; ``None`` keeps the
+demos' own size. The demo configs set it from the model they are merged with
+(``image_shape: ${oc.select:model.image_shape,null}``).
+
 ``on_the_fly: true`` generates episodes with ``lovmm.sim.demos.generate_episode`` inside the
 DataLoader workers instead of reading files: each worker (and each distributed rank) owns a
 disjoint range of episode indices, each index maps to a seed of its split through
@@ -32,8 +38,10 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, IterableDataset, WeightedRandomSampler, get_worker_info
 
+from lovmm import geometry
 from lovmm.data.augment import AugmentationSpec, build_augmentation
 from lovmm.data.episode import EpisodeFileError, Step, load_episode, observation_to_image, step_to_sample
+from lovmm.data.resolution import block_factor, reduce_episode, reduce_steps
 
 log = logging.getLogger(__name__)
 
@@ -42,6 +50,19 @@ SAMPLING_MODES = ("uniform", "task-balanced")
 
 class DemoConfigError(ValueError):
     """A DemoDataModule setting that cannot work (unknown sampling mode, no demos, ...)."""
+
+
+def check_image_shape(image_shape: Sequence[int] | None) -> tuple[int, int] | None:
+    """``None`` or (rows, cols) of two positive integers; anything else is a DemoConfigError."""
+    if image_shape is None:
+        return None
+    try:
+        shape = tuple(int(v) for v in image_shape)
+    except (TypeError, ValueError):
+        shape = ()
+    if len(shape) != 2 or min(shape) < 1:
+        raise DemoConfigError(f"image_shape must be null or [rows, cols] of two positive integers, got {image_shape!r}")
+    return shape  # type: ignore[return-value]
 
 
 def read_index(root: str | Path, task: str, split: str) -> dict[str, Any]:
@@ -77,10 +98,12 @@ class DemoDataset(Dataset):
         augmentations: AugmentationSpec = None,
         cache_episodes: int = 8,
         seed: int = 0,
+        image_shape: Sequence[int] | None = None,
     ) -> None:
-        """``n_demos`` per task (the first ones of each index; ``None`` = all)."""
+        """``n_demos`` per task (the first ones of each index; ``None`` = all); ``image_shape``: see the module docs."""
         if not tasks:
             raise DemoConfigError("DemoDataset needs at least one task")
+        self.image_shape = check_image_shape(image_shape)
         self.root = Path(root)
         self.tasks = list(tasks)
         self.split = split
@@ -113,6 +136,8 @@ class DemoDataset(Dataset):
                     self.item_task.append(ti)
         if not self.items:
             raise DemoConfigError(f"no demonstration steps for tasks {self.tasks} in {self.root} ({split})")
+        if self.image_shape is not None:
+            self._episode(self.files[0])  # a size that does not reduce to image_shape fails here, not in a worker
 
     def __len__(self) -> int:
         return len(self.items)
@@ -125,6 +150,11 @@ class DemoDataset(Dataset):
         data = self._cache.get(path)
         if data is None:
             data = load_episode(path)
+            if self.image_shape is not None:
+                try:
+                    data = reduce_episode(data, self.image_shape, f"demo file {path}")
+                except ValueError as exc:
+                    raise DemoConfigError(f"{exc}; give DemoDataModule the image_shape of the model") from None
             self._cache[path] = data
             while len(self._cache) > self.cache_episodes:
                 self._cache.popitem(last=False)
@@ -194,8 +224,12 @@ class OnTheFlyDemoDataset(IterableDataset):
         fixed: bool = False,
         generator: Any = None,
         split_seed: Any = None,
+        image_shape: Sequence[int] | None = None,
     ) -> None:
-        """``fixed``: every epoch replays epoch 0 (validation); ``generator``/``split_seed`` default to lovmm.sim.demos."""
+        """``fixed``: every epoch replays epoch 0 (validation); ``generator``/``split_seed`` default to lovmm.sim.demos.
+
+        ``image_shape``: the generated episodes block-reduced to it (see the module docs).
+        """
         if not tasks:
             raise DemoConfigError("OnTheFlyDemoDataset needs at least one task")
         if episodes_per_epoch < 1:
@@ -208,6 +242,12 @@ class OnTheFlyDemoDataset(IterableDataset):
         self.fixed = bool(fixed)
         self.generator = generator or _default_generator
         self.split_seed = split_seed or _default_split_seed
+        self.image_shape = check_image_shape(image_shape)
+        if self.image_shape is not None and generator is None:
+            try:  # the simulator renders the contract's size: a mismatch fails here, not in a worker
+                block_factor(geometry.IMAGE_SHAPE, self.image_shape, "the simulator's image")
+            except ValueError as exc:
+                raise DemoConfigError(f"{exc}; give DemoDataModule the image_shape of the model") from None
         self.epoch = -1  # advanced by EpochDataLoader.__iter__ before workers are started
         self.rank, self.world_size = 0, 1
         self.failed = 0
@@ -241,6 +281,8 @@ class OnTheFlyDemoDataset(IterableDataset):
                 self.failed += 1
                 continue
             steps, meta = result
+            if self.image_shape is not None:
+                steps = reduce_steps(steps, self.image_shape)
             rng = np.random.default_rng([self.seed, index, max(self.epoch, 0)])
             for sample in steps_to_samples(steps, {**meta, "task": task}):
                 sample["task"] = task
@@ -274,8 +316,12 @@ class DemoDataModule(L.LightningDataModule):
         on_the_fly: bool = False,
         episodes_per_epoch: int = 64,
         seed: int = 0,
+        image_shape: tuple[int, int] | None = None,
     ) -> None:
         """``root``: the demo folder; ``tasks``: task names; ``n_demos``: demos per task (None = all).
+
+        ``image_shape``: (rows, cols) the demos are block-reduced to as they are loaded (the
+        model's ``image_shape``; an integer fraction of the demos' size), ``None``: as rendered.
 
         ``samples_per_epoch`` defaults to the number of training samples. Validation reads the
         ``val`` folders (``n_val_demos`` per task) and is skipped when none exist; on the fly it
@@ -300,6 +346,7 @@ class DemoDataModule(L.LightningDataModule):
         self.on_the_fly = bool(on_the_fly)
         self.episodes_per_epoch = int(episodes_per_epoch)
         self.seed = int(seed)
+        self.image_shape = check_image_shape(image_shape)
         self.train_set: Dataset | None = None
         self.val_set: Dataset | None = None
         self.test_set: Dataset | None = None
@@ -314,6 +361,7 @@ class DemoDataModule(L.LightningDataModule):
             augmentations=self.augmentations if augment else None,
             cache_episodes=self.cache_episodes,
             seed=self.seed,
+            image_shape=self.image_shape,
         )
 
     def _has_split(self, split: str) -> bool:
@@ -328,10 +376,12 @@ class DemoDataModule(L.LightningDataModule):
             n_val = 4 if self.n_val_demos is None else self.n_val_demos
             if stage in (None, "fit"):
                 self.train_set = OnTheFlyDemoDataset(
-                    self.tasks, "train", self.episodes_per_epoch, self.augmentations, seed=self.seed
+                    self.tasks, "train", self.episodes_per_epoch, self.augmentations, seed=self.seed,
+                    image_shape=self.image_shape,
                 )
-            self.val_set = OnTheFlyDemoDataset(self.tasks, "val", n_val * len(self.tasks), None, self.seed, fixed=True)
-            self.test_set = OnTheFlyDemoDataset(self.tasks, "test", n_val * len(self.tasks), None, self.seed, fixed=True)
+            fixed = {"seed": self.seed, "fixed": True, "image_shape": self.image_shape}
+            self.val_set = OnTheFlyDemoDataset(self.tasks, "val", n_val * len(self.tasks), None, **fixed)
+            self.test_set = OnTheFlyDemoDataset(self.tasks, "test", n_val * len(self.tasks), None, **fixed)
             for ds in (self.train_set, self.val_set, self.test_set):
                 if ds is not None:
                     ds.rank, ds.world_size = rank, world
@@ -416,6 +466,7 @@ def expected_task_shares(counts: Sequence[int], sampling: str) -> list[float]:
 
 __all__ = [
     "DemoConfigError",
+    "check_image_shape",
     "DemoDataModule",
     "DemoDataset",
     "EpochDataLoader",

@@ -6,7 +6,9 @@ Where things are:
   ``text_encoders``, ``fusion``, ``crops``, ``heads``: the registered plugins;
 * ``streams``: the two-stream FCN and the pick / place networks assembled from plugins;
 * ``modules``: ``PickModule``, ``PlaceModule``, ``SE3Module``, ``LOVMMModule`` (LightningModules);
-* ``agent``: ``load_agent(ckpt_path)``; ``weights``: pretrained-weight resolution.
+* ``loading``: ``load_agent(ckpt_path)`` (a trained model from a checkpoint) and
+  ``model_from_configs(configs)`` (an untrained one from ``lovmm fit`` configs);
+  ``weights``: pretrained-weight resolution; ``cli``: ``lovmm fit | validate | test | predict``.
 
 Heavy imports (lightning) happen on first use of those names.
 """
@@ -21,11 +23,23 @@ _LAZY = {
     "SE3Module": "lovmm.models.modules",
     "LOVMMModule": "lovmm.models.modules",
     "CheckpointMismatchError": "lovmm.models.modules",
-    "load_agent": "lovmm.models.agent",
+    "load_agent": "lovmm.models.loading",
+    "model_from_configs": "lovmm.models.loading",
+    "read_checkpoint": "lovmm.models.loading",
     "PretrainedWeightsError": "lovmm.models.weights",
 }
 
-__all__ = ["CheckpointMismatchError", "LOVMMModule", "PickModule", "PlaceModule", "PretrainedWeightsError", "SE3Module", "load_agent"]
+__all__ = [
+    "CheckpointMismatchError",
+    "LOVMMModule",
+    "PickModule",
+    "PlaceModule",
+    "PretrainedWeightsError",
+    "SE3Module",
+    "load_agent",
+    "model_from_configs",
+    "read_checkpoint",
+]
 
 
 def __getattr__(name: str) -> Any:

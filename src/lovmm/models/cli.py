@@ -11,16 +11,20 @@ Usage::
 The model is always ``lovmm.models.LOVMMModule`` (its ``model:`` section holds the plugin specs
 as plain dicts); the data is any LightningDataModule given by ``data: {class_path, init_args}``.
 
-Config files are deep-merged in order before LightningCLI sees them, so an override file only
-states what it changes (``model: {stream: {spatial: {bottleneck: false}}}``) even inside the
-dict-valued model arguments, where jsonargparse alone would replace the whole dict; a mapping
-whose ``class_path`` or plugin ``name`` changes is replaced, not merged. ``--model.stream.spatial.bottleneck=false``
-style overrides into those dicts are folded in the same way (values read as YAML).
+Config files are merged in order by :func:`lovmm.config.merge_configs` (OmegaConf) before
+LightningCLI sees them, so an override file only states what it changes
+(``model: {stream: {spatial: {bottleneck: false}}}``) even inside the dict-valued model arguments,
+where jsonargparse alone would replace the whole dict; a mapping whose ``class_path`` or plugin
+``name`` changes is replaced, not merged; ``${...}`` interpolations are resolved over the merged
+config. ``--model.stream.spatial.bottleneck=false`` style overrides into those dicts, and ``--model.image_shape``
+(which the demo configs follow), are folded in the same way (values read as YAML).
 
-Defaults: a CSVLogger under ``runs/<config names>/version_N`` (``configs/trainer/tensorboard.yaml``
-and ``configs/trainer/wandb.yaml`` select the others; wandb stays offline unless ``WANDB_MODE``
-says otherwise), a ``checkpoint`` ModelCheckpoint keeping the best ``val/loss`` and the last
-one, the full config saved beside each run (SaveConfigCallback), ``seed_everything: 0``.
+Where things go: ``--trainer.default_root_dir=D`` (default ``runs``) holds the logs and
+checkpoints: a CSVLogger writes ``D/<config names>/version_N`` (metrics, the full config saved by
+SaveConfigCallback, ``checkpoints/``); a logger a config selects without a ``save_dir``
+(``configs/trainer/tensorboard.yaml``, ``configs/trainer/wandb.yaml``; wandb stays offline unless
+``WANDB_MODE`` says otherwise) gets ``D`` as its ``save_dir``. A ``checkpoint`` ModelCheckpoint
+keeps the best ``val/loss`` and the last one; ``seed_everything: 0``.
 ``--ckpt_path`` resumes (fit) or evaluates (validate/test/predict); the checkpoint's model
 hyper-parameters are used when the command gives no model settings, and a checkpoint whose
 hyper-parameters differ from the ones given is refused with one line naming the differences.
@@ -32,7 +36,6 @@ and exit status 2; ``LOVMM_DEBUG=1`` shows the traceback instead.
 
 from __future__ import annotations
 
-import copy
 import inspect
 import logging
 import os
@@ -41,53 +44,17 @@ import tempfile
 import warnings
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
 import yaml
+
+from lovmm.config import ConfigError, load_yaml_config, merge_configs
 
 VERBS = ("fit", "validate", "test", "predict")
 CONFIG_FLAGS = ("--config", "-c")
 
 log = logging.getLogger(__name__)
-
-
-class ConfigError(ValueError):
-    """A config or command line that cannot be run as given."""
-
-
-# --- config merging --------------------------------------------------------------------------
-
-
-def deep_merge(base: Any, override: Any) -> Any:
-    """``override`` merged into ``base``: mappings recursively, anything else replaced.
-
-    A mapping whose ``class_path`` (a class) or ``name`` (a registered plugin) differs from the
-    base's is a different thing and replaces the base: its old arguments would not fit.
-    """
-    if not isinstance(base, Mapping) or not isinstance(override, Mapping):
-        return copy.deepcopy(override)
-    for tag in ("class_path", "name"):
-        if tag in override and override.get(tag) != base.get(tag):
-            return copy.deepcopy(dict(override))
-    out = dict(base)
-    for key, value in override.items():
-        out[key] = deep_merge(base[key], value) if key in base else copy.deepcopy(value)
-    return out
-
-
-def load_yaml_config(path: str | os.PathLike) -> dict[str, Any]:
-    """A YAML config file as a mapping; unreadable or non-mapping files raise ConfigError."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"config {path} is not valid YAML: {' '.join(str(exc).split())}") from None
-    if data is None:
-        return {}
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"config {path} must hold a mapping (model:, data:, trainer:, ...), not {type(data).__name__}")
-    return dict(data)
 
 
 def _dict_params() -> set[str]:
@@ -102,76 +69,109 @@ def _dict_params() -> set[str]:
     return out
 
 
-def prepare_argv(argv: list[str], workdir: str) -> tuple[list[str], list[str], bool]:
-    """Deep-merge the ``--config`` files (and dotted overrides into dict arguments) into one file.
+class PreparedArgs(NamedTuple):
+    """What :func:`prepare_argv` makes of a command line."""
 
-    Returns the new argv (the merged file given once, where the first ``--config`` was), the
-    names of the config files (for the run name) and whether any model setting was given.
+    argv: list[str]  # the verb, the merged config file (where the first --config was) and the other arguments
+    names: list[str]  # stems of the config files, in order (the run name)
+    model_given: bool  # whether any model setting was given
+    root_dir: str  # trainer.default_root_dir as the command gives it (DEFAULT_ROOT_DIR if it does not)
+
+
+DEFAULT_ROOT_DIR = "runs"
+_ROOT_FLAG = "--trainer.default_root_dir"
+
+
+def _flag_value(rest: list[str], i: int, flag: str, eq: str, value: str) -> tuple[str, int]:
+    """The value of ``--flag=value`` or ``--flag value`` at ``rest[i]`` and the index after it."""
+    if eq:
+        return value, i + 1
+    if i + 1 >= len(rest):
+        raise ConfigError(f"{flag} needs a value")
+    return rest[i + 1], i + 2
+
+
+def _inline_config(value: str) -> bool:
+    return value.strip().startswith(("{", "model:", "data:", "trainer:")) or "\n" in value
+
+
+def prepare_argv(argv: list[str], workdir: str) -> PreparedArgs:
+    """Merge the ``--config`` files (and dotted overrides into dict arguments) into one file.
+
+    The merge is :func:`lovmm.config.merge_configs` (OmegaConf; ``${...}`` resolved), in the
+    order the command gives them; the merged file is given once, where the first ``--config`` was.
     """
     verb, rest = argv[0], argv[1:]
     dict_params = _dict_params()
-    merged: dict[str, Any] = {}
+    items: list[Any] = []
     names: list[str] = []
     out: list[str] = []
     insert_at: int | None = None
     model_given = False
+    root_dir: str | None = None
     i = 0
     while i < len(rest):
         arg = rest[i]
         flag, eq, value = arg.partition("=")
+        parts = flag[2:].split(".") if flag.startswith("--") else []
         if flag in CONFIG_FLAGS:
-            if not eq:
-                if i + 1 >= len(rest):
-                    raise ConfigError(f"{flag} needs a config file")
-                value = rest[i + 1]
-                i += 1
+            value, i = _flag_value(rest, i, flag, eq, value)
             if Path(value).is_file():
                 cfg = load_yaml_config(value)
-                model_given |= "model" in cfg
-                merged = deep_merge(merged, cfg)
                 names.append(Path(value).stem)
-                if insert_at is None:
-                    insert_at = len(out)
-            elif value.strip().startswith(("{", "model:", "data:", "trainer:")) or "\n" in value:
-                out += [flag, value]  # an inline YAML config: jsonargparse reads it
-                model_given |= "model" in value
+            elif _inline_config(value):
+                try:
+                    cfg = yaml.safe_load(value)
+                except yaml.YAMLError as exc:
+                    raise ConfigError(f"inline config {value!r} is not valid YAML: {' '.join(str(exc).split())}") from None
+                if not isinstance(cfg, Mapping):
+                    raise ConfigError(f"inline config {value!r} must be a mapping (model:, data:, trainer:, ...)")
             else:
                 raise ConfigError(f"config file {value} does not exist")
-            i += 1
+            model_given |= "model" in cfg
+            items.append(cfg)
+            insert_at = len(out) if insert_at is None else insert_at
             continue
-        parts = flag[2:].split(".") if flag.startswith("--") else []
-        if len(parts) >= 3 and parts[0] == "model" and parts[1] in dict_params:
-            if not eq:
-                if i + 1 >= len(rest):
-                    raise ConfigError(f"{flag} needs a value")
-                value = rest[i + 1]
-                i += 1
+        if parts[:1] == ["model"] and ((len(parts) >= 3 and parts[1] in dict_params) or parts[1:] == ["image_shape"]):
+            # into a dict argument (jsonargparse would replace the whole dict), or the image_shape
+            # that data configs follow through ${oc.select:model.image_shape,null}
+            value, i = _flag_value(rest, i, flag, eq, value)
             try:
-                parsed = yaml.safe_load(value)
+                node: Any = yaml.safe_load(value)
             except yaml.YAMLError:
-                parsed = value
-            node: Any = parsed
+                node = value
             for key in reversed(parts):
                 node = {key: node}
-            merged = deep_merge(merged, node)
+            items.append(node)
             model_given = True
-            if insert_at is None:
-                insert_at = len(out)
-            i += 1
+            insert_at = len(out) if insert_at is None else insert_at
             continue
-        if flag.startswith("--model."):
-            model_given = True
+        if flag == _ROOT_FLAG:
+            root_dir, _ = _flag_value(rest, i, flag, eq, value)
+        model_given |= flag.startswith("--model.")
         out.append(arg)
         i += 1
     flags = {a.partition("=")[0] for a in out}
     if "--ckpt_path" in flags and "--weights_only" not in flags:
         # Checkpoints are read without unpickling arbitrary objects unless the user opts out.
         out.append("--weights_only=true")
+    merged = merge_configs(items)
+    trainer = merged.get("trainer") if isinstance(merged.get("trainer"), Mapping) else {}
+    if root_dir is None:
+        root_dir = str(trainer.get("default_root_dir") or DEFAULT_ROOT_DIR)
+    loggers = trainer.get("logger")
+    for logger in loggers if isinstance(loggers, list) else [loggers]:
+        if isinstance(logger, dict) and "class_path" in logger:
+            # a logger selected without a save_dir writes under default_root_dir, too
+            init_args = logger.get("init_args")
+            if not isinstance(init_args, dict):
+                init_args = logger["init_args"] = {}
+            init_args.setdefault("save_dir", root_dir)
     if insert_at is not None:
         path = Path(workdir) / "config.yaml"
         path.write_text(yaml.safe_dump(merged, sort_keys=False))
         out[insert_at:insert_at] = ["--config", str(path)]
-    return [verb] + out, names, model_given
+    return PreparedArgs([verb] + out, names, model_given, root_dir)
 
 
 # --- LightningCLI ----------------------------------------------------------------------------
@@ -334,7 +334,7 @@ def run_cli(argv: list[str], run: bool = True) -> Any:
 
     cli_class = _build_cli_class()
     with tempfile.TemporaryDirectory(prefix="lovmm-cli-") as workdir:
-        args, names, model_given = prepare_argv(list(argv), workdir)
+        args, names, model_given, root_dir = prepare_argv(list(argv), workdir)
         cli_class.model_given = model_given
         run_name = "+".join(names) if names else "lovmm"
         with warnings.catch_warnings():
@@ -347,7 +347,10 @@ def run_cli(argv: list[str], run: bool = True) -> Any:
                 run=run,
                 seed_everything_default=0,
                 trainer_defaults={
-                    "logger": lazy_instance(CSVLogger, save_dir="runs", name=run_name),
+                    # logs and checkpoints go under trainer.default_root_dir (runs/ unless given):
+                    # ROOT/<config names>/version_N/{metrics.csv,config.yaml,checkpoints/}
+                    "default_root_dir": DEFAULT_ROOT_DIR,
+                    "logger": lazy_instance(CSVLogger, save_dir=root_dir, name=run_name),
                     "accelerator": "auto",
                 },
                 save_config_kwargs={"overwrite": True},

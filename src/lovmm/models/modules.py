@@ -42,6 +42,7 @@ from torch import nn
 from torchmetrics import MeanMetric
 
 from lovmm import geometry
+from lovmm.data.resolution import block_factor, pixel_to_full, pose_to_full_frame, reduce_observation
 from lovmm.models.preprocess import check_image
 from lovmm.models.streams import (
     PickNet,
@@ -399,10 +400,17 @@ class LOVMMModule(_ManipulationModule):
         """SE(3) pick and place poses for one observation pair (see the agent API in the module docs).
 
         ``pick_obs``/``place_obs`` are :class:`lovmm.data.episode.Observation`; ``place_obs=None``
-        means the pick workspace is also the place workspace. Poses are (7,) position +
-        quaternion (x, y, z, w) in the frame of the workspace they refer to.
+        means the pick workspace is also the place workspace. Observations may have any integer
+        multiple of ``image_shape`` as their size (the simulator's 320 x 160 for a 64 x 32 model):
+        they are block-reduced first (:mod:`lovmm.data.resolution`). Poses are (7,) position +
+        quaternion (x, y, z, w) in the frame of the workspace (observation) they refer to;
+        ``pick_px``/``place_px`` are pixels of the observations as given (a block's centre), the
+        heatmaps are at ``model_image_shape``.
         """
-        place_obs = pick_obs if place_obs is None else place_obs
+        f_pick = block_factor(pick_obs.color.shape[:2], self.image_shape, "pick observation")
+        f_place = f_pick if place_obs is None else block_factor(place_obs.color.shape[:2], self.image_shape, "place observation")
+        pick_obs = reduce_observation(pick_obs, f_pick)
+        place_obs = pick_obs if place_obs is None else reduce_observation(place_obs, f_place)
         was_training = self.training
         self.eval()
         try:
@@ -410,11 +418,6 @@ class LOVMMModule(_ManipulationModule):
             dtype = next((p.dtype for p in self.parameters() if p.is_floating_point()), torch.float32)
             pick_img = torch.from_numpy(pick_obs.to_image()).to(dev, dtype)[None]
             place_img = pick_img if place_obs is pick_obs else torch.from_numpy(place_obs.to_image()).to(dev, dtype)[None]
-            for name, img in (("pick", pick_img), ("place", place_img)):
-                if tuple(img.shape[-2:]) != self.image_shape:
-                    raise ValueError(
-                        f"{name} observation is {tuple(img.shape[-2:])} pixels but the model expects {self.image_shape}"
-                    )
             if self.act_precision not in ("32", "bf16-mixed"):
                 raise ValueError(f"act_precision must be '32' or 'bf16-mixed', not {self.act_precision!r}")
             # "32" leaves any autocast the caller opened in force (no nested enabled=False)
@@ -442,19 +445,21 @@ class LOVMMModule(_ManipulationModule):
         z = float(np.clip(z, 0.0, float(place_obs.bounds[2, 1] - place_obs.bounds[2, 0])))
         pick_xyz = geometry.pixel_to_xyz(pick_px, pick_obs.height, pick_obs.bounds)
         place_xyz = geometry.pixel_to_xyz(place_px, z, place_obs.bounds)
-        pick_pose = np.concatenate([pick_xyz, [0.0, 0.0, 0.0, 1.0]])
-        place_pose = np.concatenate([place_xyz, geometry.quat_from_euler(roll, pitch, yaw)])
+        # reduced observations are in the workspace frame scaled by 1/f: back to the given frames
+        pick_pose = pose_to_full_frame(np.concatenate([pick_xyz, [0.0, 0.0, 0.0, 1.0]]), f_pick)
+        place_pose = pose_to_full_frame(np.concatenate([place_xyz, geometry.quat_from_euler(roll, pitch, yaw)]), f_place)
         pick_heat = torch.softmax(out["pick_logits"][0].flatten().float(), 0).view(self.image_shape)
         place_heat = torch.softmax(out["place_logits"][0].flatten().float(), 0).view(k, *self.image_shape)
         return {
             "pick_pose": pick_pose,
             "place_pose": place_pose,
-            "pick_px": pick_px,
-            "place_px": place_px,
+            "pick_px": pixel_to_full(pick_px, f_pick),
+            "place_px": pixel_to_full(place_px, f_place),
             "place_rot": rot,
             "roll": roll,
             "pitch": pitch,
             "z": z,
             "pick_heatmap": pick_heat.cpu().numpy().astype(np.float32),
             "place_heatmap": place_heat.cpu().numpy().astype(np.float32),
+            "model_image_shape": self.image_shape,
         }

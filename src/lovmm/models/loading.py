@@ -1,4 +1,10 @@
-"""Loading a trained LOVMM agent from a Lightning checkpoint (no pickle: weights_only=True)."""
+"""Getting a model to act with: a trained one from a Lightning checkpoint (no pickle:
+``weights_only=True``) or an untrained one from the configs of a ``lovmm fit`` run.
+
+Either way the model is one :class:`~lovmm.models.modules.LOVMMModule` whose ``act()`` takes the
+simulator's observations at any integer multiple of its ``image_shape`` (see
+:mod:`lovmm.data.resolution`): nothing wraps it.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +15,7 @@ from typing import Any
 
 import torch
 
+from lovmm.config import ConfigError, merge_configs
 from lovmm.models.modules import CheckpointMismatchError, LOVMMModule, compare_state_dicts
 from lovmm.models.weights import weights_from_checkpoint
 
@@ -65,3 +72,25 @@ def load_agent(
     model.load_state_dict(sd, strict=True)
     model.act_precision = precision
     return model.to(map_location).eval()
+
+
+def model_from_configs(configs: list[str | os.PathLike]) -> LOVMMModule:
+    """The untrained model of a ``lovmm fit`` config: the ``model:`` section of the configs merged in order.
+
+    The merge is the one ``lovmm fit`` does (:func:`lovmm.config.merge_configs`), so
+    ``model_from_configs(["configs/tiny.yaml", "configs/plugins/timm_spatial.yaml"])`` is the model
+    ``lovmm fit --config configs/tiny.yaml --config configs/plugins/timm_spatial.yaml`` trains.
+    """
+    names = ", ".join(str(c) for c in configs) or "(none)"
+    model_cfg = merge_configs(list(configs)).get("model")
+    if not isinstance(model_cfg, dict):
+        raise ConfigError(f"config(s) {names} have no 'model' section; give the config(s) of a `lovmm fit` run")
+    accepted = set(inspect.signature(LOVMMModule.__init__).parameters) - {"self"}
+    unknown = sorted(set(model_cfg) - accepted)
+    if unknown:
+        raise ConfigError(
+            f"the model section of {names} has unknown key(s) {', '.join(unknown)}; LOVMMModule takes {', '.join(sorted(accepted))}"
+        )
+    if "stream" not in model_cfg:
+        raise ConfigError(f"the model section of {names} has no 'stream' (the plugin specs); see configs/tiny.yaml")
+    return LOVMMModule(**model_cfg)
