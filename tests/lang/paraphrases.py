@@ -1,8 +1,14 @@
-"""Hand-written paraphrases of the Table V instructions and what they must parse to.
+"""Hand-written paraphrases of the Table V instructions and what they must parse to, in two sets.
 
 Word order, politeness, synonyms, articles, capitalisation and punctuation vary; the expected
 workspaces are the canonical names and the manipulation is the instruction without its
 workspace phrases and politeness.
+
+- :data:`DEV_PARAPHRASES`: the cases the rules grammar was written and debugged against
+  (its pass rate says little about new text).
+- :data:`HELD_OUT_PARAPHRASES`: written after the grammar, with sentence shapes, synonyms and word
+  orders the dev set does not use, and never used to change the grammar. Its pass rate is
+  measured (``benchmarks/parser_paraphrases.py``), not tuned.
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ def _two(a: str, b: str, manipulation: str) -> list[tuple[str, str]]:
     return [(a, manipulation), (b, manipulation)]
 
 
-PARAPHRASES: list[tuple[str, list[tuple[str, str]]]] = [
+DEV_PARAPHRASES: list[tuple[str, list[tuple[str, str]]]] = [
     # Task A / B: one workspace
     (
         "Please pack all the red blocks on the bedroom sofa into the brown box.",
@@ -439,5 +445,173 @@ PARAPHRASES: list[tuple[str, list[tuple[str, str]]]] = [
     ),
 ]
 
-# Paraphrases the rules grammar does not read yet (counted in the rate, expected to fail).
+# Dev paraphrases the rules grammar does not read yet (counted in the rate, expected to fail).
 UNSUPPORTED: frozenset[str] = frozenset({"The red blocks on the bedroom sofa: pack them into the brown box"})
+
+# Written after the grammar (issue 11) and not used to change it: new shapes (fronted targets,
+# relative clauses, "out on the balcony", "both in the guest room"), synonyms the dev set does not
+# use (settee, spare room, utility room, washbasin, washroom, lounge, study), other verbs.
+HELD_OUT_PARAPHRASES: list[tuple[str, list[tuple[str, str]]]] = [
+    (
+        "Put the rubber duck that's on the bedroom couch into the brown box on the bedroom armchair",
+        _two(SOFA, CHAIR, "put the rubber duck into the brown box"),
+    ),
+    (
+        "pack the mug sitting on the sofa in the bedroom into the brown box sitting on the chair in the bedroom",
+        _two(SOFA, CHAIR, "pack the mug into the brown box"),
+    ),
+    (
+        "Pack all of the yellow blocks from the bedroom settee into the brown box",
+        [(SOFA, "pack all of the yellow blocks into the brown box")],
+    ),
+    (
+        "Into the brown box, pack all the red blocks from the bedroom sofa",
+        [(SOFA, "pack all the red blocks into the brown box")],
+    ),
+    (
+        "place the red star on the bedroom sofa into the star hole, which is on the bedroom chair",
+        _two(SOFA, CHAIR, "place the red star into the star hole"),
+    ),
+    (
+        "From the sofa in the bedroom, move the hammer to the brown box on the chair in the bedroom",
+        _two(SOFA, CHAIR, "move the hammer to the brown box"),
+    ),
+    (
+        "Robot, please pack all the blue blocks on the bedroom sofa into the brown box.",
+        [(SOFA, "pack all the blue blocks into the brown box")],
+    ),
+    (
+        "Please could you put the blue blocks on the living room carpet into the red bowl on the balcony bed",
+        _two(CARPET, BALCONY, "put the blue blocks into the red bowl"),
+    ),
+    (
+        "move the pentagon off the rug in the living room and into the brown box on the balcony's bed",
+        _two(CARPET, BALCONY, "move the pentagon into the brown box"),
+    ),
+    (
+        "Drop the heart from the living room carpet into the brown box on the bed out on the balcony",
+        _two(CARPET, BALCONY, "drop the heart into the brown box"),
+    ),
+    (
+        "Place the green blocks lying on the living room carpet in the yellow bowl on top of the balcony bed",
+        _two(CARPET, BALCONY, "place the green blocks in the yellow bowl"),
+    ),
+    (
+        "Can you put the star from the carpet in the living room into the brown box on the bed on the balcony? Thanks!",
+        _two(CARPET, BALCONY, "put the star into the brown box"),
+    ),
+    (
+        "In the spare room, move all the supplement bottles from the bed to the brown wood box on the table",
+        _two(GBED, GTABLE, "move all the supplement bottles to the brown wood box"),
+    ),
+    (
+        "pack all the supplement bottles lying on the guestroom bed into the brown wood box sitting on the guestroom table",
+        _two(GBED, GTABLE, "pack all the supplement bottles into the brown wood box"),
+    ),
+    (
+        "Gather the supplement bottles from the bed and put them in the brown wood box on the table, both in the guest room",
+        _two(GBED, GTABLE, "gather the supplement bottles and put them in the brown wood box"),
+    ),
+    (
+        "put every supplement bottle from the bed in the guest room into the wooden box on the guest room table",
+        _two(GBED, GTABLE, "put every supplement bottle into the wooden box"),
+    ),
+    (
+        "Put the slippers from the floor of the utility room into the black basket in front of the washbasin in the bathroom",
+        _two(LAUNDRY, SINK, "put the slippers into the black basket"),
+    ),
+    (
+        "grab the sneakers in the laundry room and drop them into the black basket by the sink in the washroom",
+        _two(LAUNDRY, SINK, "grab the sneakers and drop them into the black basket"),
+    ),
+    (
+        "Bring the boots from the laundry room over to the black basket in front of the bathroom sink",
+        _two(LAUNDRY, SINK, "bring the boots over to the black basket"),
+    ),
+    (
+        "Pack the boots lying around the laundry room into the black basket that sits in front of the bathroom sink",
+        _two(LAUNDRY, SINK, "pack the boots into the black basket"),
+    ),
+    (
+        "put away the sneakers from the laundry room floor in the black basket in front of the bathroom sink",
+        _two(LAUNDRY, SINK, "put away the sneakers in the black basket"),
+    ),
+    (
+        "throw the food boxes on the desk of the office room into the grey trash bin in the corner",
+        _two(DESK, OCORNER, "throw the food boxes into the grey trash bin"),
+    ),
+    (
+        "Toss all of the food boxes from the study desk into the grey trash bin standing in the corner",
+        _two(DESK, OCORNER, "toss all of the food boxes into the grey trash bin"),
+    ),
+    (
+        "clear the food boxes off the office room desk into the grey trash bin in the office room corner",
+        _two(DESK, OCORNER, "clear the food boxes into the grey trash bin"),
+    ),
+    (
+        "Put the food boxes from the desk in the office into the gray trash bin located in the corner",
+        _two(DESK, OCORNER, "put the food boxes into the gray trash bin"),
+    ),
+    (
+        "stack the red plant cups from the rug in the living room in the corner of the living room",
+        _two(CARPET, LCORNER, "stack the red plant cups"),
+    ),
+    (
+        "Take the green cups off the living room carpet and stack them on the green cups in the living room corner",
+        _two(CARPET, LCORNER, "take the green cups and stack them on the green cups"),
+    ),
+    (
+        "In the living room, stack the blue cups from the carpet onto the blue cups in the corner",
+        _two(CARPET, LCORNER, "stack the blue cups onto the blue cups"),
+    ),
+    (
+        "Move the yellow cups from the lounge carpet to the lounge corner",
+        _two(CARPET, LCORNER, "move the yellow cups"),
+    ),
+    (
+        "Pick up the toy robot from the bedroom floor and place it in the blue basket next to the dresser",
+        _two(BFLOOR, DRESSER, "pick up the toy robot and place it in the blue basket"),
+    ),
+    (
+        "put the toy airplane on the floor in the bedroom into the wooden crate beside the chest of drawers",
+        _two(BFLOOR, DRESSER, "put the toy airplane into the wooden crate"),
+    ),
+    (
+        "Tidy the toy car and the toy train from the bedroom ground into the pink bin beside the drawer dresser",
+        _two(BFLOOR, DRESSER, "tidy the toy car and the toy train into the pink bin"),
+    ),
+    (
+        "take the teddy bear lying on the bedroom ground and drop it in the green box by the drawer dresser",
+        _two(BFLOOR, DRESSER, "take the teddy bear and drop it in the green box"),
+    ),
+    (
+        "Please take the purple towel from the pantry basket in the kitchen and put it on the orange plate on the living room table",
+        _two(PANTRY, LTABLE, "take the purple towel and put it on the orange plate"),
+    ),
+    (
+        "Lay the blue towel from the kitchen pantry basket on the red plate on the table in the lounge",
+        _two(PANTRY, LTABLE, "lay the blue towel on the red plate"),
+    ),
+    (
+        "get the green towel out of the kitchen's pantry basket and place it onto the yellow plate on the living room's table",
+        _two(PANTRY, LTABLE, "get the green towel and place it onto the yellow plate"),
+    ),
+    (
+        "Pick the white towel up from the kitchen pantry basket and put it on the black plate on the living room table",
+        _two(PANTRY, LTABLE, "pick the white towel up and put it on the black plate"),
+    ),
+    (
+        "Move the red towel from the pantry to the blue plate on the living room table, thank you",
+        _two(PANTRY, LTABLE, "move the red towel to the blue plate"),
+    ),
+    (
+        "First pack the red blocks on the bedroom sofa into the brown box, and after that put the pentagon on the living room carpet into the brown box on the balcony bed",
+        [(SOFA, "pack the red blocks into the brown box")]
+        + _two(CARPET, BALCONY, "put the pentagon into the brown box"),
+    ),
+    (
+        "stack the green cups from the living room carpet in the living room corner, and then toss the food boxes on the office room desk into the grey trash bin in the corner",
+        _two(CARPET, LCORNER, "stack the green cups")
+        + _two(DESK, OCORNER, "toss the food boxes into the grey trash bin"),
+    ),
+]
