@@ -7,6 +7,7 @@ from __future__ import annotations
 import ast
 import json
 import pickle
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -76,6 +77,23 @@ def test_a_fault_in_a_worker_names_the_episode_and_survives_the_process_boundary
     back = pickle.loads(pickle.dumps(info.value))
     assert type(back) is EpisodeError and str(back) == str(info.value)
     assert str(back) == f"episode {TASK} seed {seed}: RuntimeError: CUDA out of memory. Tried to allocate 2.00 GiB"
+
+
+@pytest.mark.slow
+def test_a_model_fault_in_worker_processes_stops_the_cli_with_one_error_line(tmp_path, capsys):
+    """Two spawned workers, each with an untrained model of a size the observations are no multiple of
+    (slow: three processes load the text encoder; the default suite runs the worker function in-process)."""
+    odd = tmp_path / "odd.yaml"
+    odd.write_text("model:\n  image_shape: [96, 48]\n")
+    out = tmp_path / "o"
+    rc = cli.main(["--checkpoint", f"untrained:{ROOT / 'configs' / 'tiny.yaml'}+{odd}", "--tasks", TASK,
+                   "--episodes", "2", "--workers", "2", "--max-steps", "1", "--out", str(out), "--no-progress"])
+    assert rc == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("lovmm eval:")]
+    assert len(err) == 1, err
+    seeds = "|".join(str(s) for s in eval_seeds("test", 2))
+    assert re.match(rf"lovmm eval: error: episode {TASK} seed ({seeds}): ValueError: .*96x48", err[0]), err[0]
+    assert not list(out.glob("episodes/*/*.json"))
 
 
 class _FakeEnv:
