@@ -11,34 +11,69 @@ from lovmm.lang import InstructionError, parse_instruction
 from lovmm.lang.rules import MAX_CHARS, RulesParser
 
 sys.path.insert(0, str(Path(__file__).parent))
-from paraphrases import PARAPHRASES, UNSUPPORTED
+from paraphrases import DEV_PARAPHRASES, HELD_OUT_PARAPHRASES, UNSUPPORTED
+
+PARAPHRASES = DEV_PARAPHRASES + HELD_OUT_PARAPHRASES  # the word pool of the random-edit test
 
 
 def _parse(text: str) -> list[tuple[str, str]]:
     return [(s.workspace, s.manipulation) for s in RulesParser().parse(text)]
 
 
-def test_paraphrase_list_is_large_and_distinct() -> None:
-    texts = [t for t, _ in PARAPHRASES]
-    assert len(texts) >= 60
-    assert len(set(texts)) == len(texts)
-
-
-def test_paraphrases_parse_at_least_95_percent() -> None:
+def _exact(cases: list[tuple[str, list[tuple[str, str]]]]) -> int:
     right = 0
-    for text, expected in PARAPHRASES:
+    for text, expected in cases:
         try:
             right += _parse(text) == expected
         except InstructionError:
             pass
-    assert right / len(PARAPHRASES) >= 0.95, f"{right}/{len(PARAPHRASES)} paraphrases parse correctly"
+    return right
 
 
-@pytest.mark.parametrize("text,expected", PARAPHRASES, ids=[f"p{k:03d}" for k in range(len(PARAPHRASES))])
-def test_paraphrase_parses_exactly(text: str, expected: list[tuple[str, str]]) -> None:
+def test_paraphrase_sets_are_large_and_distinct() -> None:
+    dev, held = [t for t, _ in DEV_PARAPHRASES], [t for t, _ in HELD_OUT_PARAPHRASES]
+    assert len(dev) >= 100 and len(held) >= 40
+    assert len(set(dev + held)) == len(dev) + len(held)  # no held-out case repeats a dev case
+    assert UNSUPPORTED <= set(dev)
+
+
+def test_dev_paraphrases_stay_where_the_grammar_was_written() -> None:
+    # every dev case but the known gaps parses exactly: a grammar change may not lose one
+    right = _exact(DEV_PARAPHRASES)
+    assert right == len(DEV_PARAPHRASES) - len(UNSUPPORTED), f"{right}/{len(DEV_PARAPHRASES)} dev paraphrases"
+
+
+def test_held_out_paraphrases_parse_above_a_floor() -> None:
+    # measured, not tuned (34/40 when the set was written; benchmarks/parser_paraphrases.py
+    # records the misses). The floor is below that rate: the set is not a target to fit.
+    right = _exact(HELD_OUT_PARAPHRASES)
+    print(f"held-out paraphrases: {right}/{len(HELD_OUT_PARAPHRASES)} exact")
+    assert right / len(HELD_OUT_PARAPHRASES) >= 0.75, f"{right}/{len(HELD_OUT_PARAPHRASES)} held-out paraphrases"
+
+
+@pytest.mark.parametrize(
+    "text,expected", DEV_PARAPHRASES, ids=[f"p{k:03d}" for k in range(len(DEV_PARAPHRASES))]
+)
+def test_dev_paraphrase_parses_exactly(text: str, expected: list[tuple[str, str]]) -> None:
     if text in UNSUPPORTED:
         pytest.xfail("known gap of the rules grammar")
     assert _parse(text) == expected
+
+
+def test_parser_paraphrases_benchmark_writes_both_rates(
+    load_benchmark: object, tmp_path: Path
+) -> None:
+    import json
+
+    bench = load_benchmark("parser_paraphrases")  # type: ignore[operator]
+    out = tmp_path / "rates.json"
+    assert bench.main(["--out", str(out)]) == 0
+    result = json.loads(out.read_text())
+    dev, held = result["sets"]["dev"], result["sets"]["held_out"]
+    assert (dev["n"], held["n"]) == (len(DEV_PARAPHRASES), len(HELD_OUT_PARAPHRASES))
+    assert dev["exact"] == _exact(DEV_PARAPHRASES) and held["exact"] == _exact(HELD_OUT_PARAPHRASES)
+    assert len(held["misses"]) == held["n"] - held["exact"]
+    assert all(m["text"] in {t for t, _ in HELD_OUT_PARAPHRASES} for m in held["misses"])
 
 
 TRICKY: list[tuple[str, str]] = [

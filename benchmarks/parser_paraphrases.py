@@ -1,0 +1,84 @@
+"""Exact-parse rate of an instruction parser on the two paraphrase sets of ``tests/lang/paraphrases.py``.
+
+``dev`` holds the cases the rules grammar was written against; ``held_out`` was written after the
+grammar and never used to change it, so only its rate says how the grammar does on new text. A
+paraphrase counts when the parser gives exactly the expected (workspace, manipulation) list::
+
+    python benchmarks/parser_paraphrases.py                      # rules, writes benchmarks/results/parser_paraphrases.json
+    LOVMM_LLM_BASE_URL=http://localhost:11434/v1 LOVMM_LLM_MODEL=llama3.1:8b \\
+        python benchmarks/parser_paraphrases.py --parser openai --out /tmp/openai_paraphrases.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+PARAPHRASES_FILE = ROOT / "tests" / "lang" / "paraphrases.py"
+DEFAULT_OUT = ROOT / "benchmarks" / "results" / "parser_paraphrases.json"
+
+
+def load_paraphrases(path: Path = PARAPHRASES_FILE) -> ModuleType:
+    """The paraphrase module (a test data file, not a package)."""
+    spec = importlib.util.spec_from_file_location("lovmm_paraphrases", path)
+    if spec is None or spec.loader is None:
+        raise FileNotFoundError(f"no paraphrase file at {path}")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def score(parser: Any, cases: list[tuple[str, list[tuple[str, str]]]]) -> dict[str, Any]:
+    """Exact parses of ``cases``: count, rate and every miss with what the parser gave."""
+    from lovmm.lang import ParserError
+
+    misses = []
+    for text, expected in cases:
+        try:
+            got: Any = [[s.workspace, s.manipulation] for s in parser.parse(text)]
+        except ParserError as exc:
+            got = f"error: {exc}"
+        if got != [list(pair) for pair in expected]:
+            misses.append({"text": text, "expected": [list(p) for p in expected], "got": got})
+    n = len(cases)
+    exact = n - len(misses)
+    return {"n": n, "exact": exact, "rate": round(exact / n, 4) if n else 0.0, "misses": misses}
+
+
+def measure(parser_name: str = "rules") -> dict[str, Any]:
+    """Both sets' scores for the named parser (from the PARSERS registry)."""
+    from lovmm.registry import PARSERS
+
+    sets = load_paraphrases()
+    parser = PARSERS.build(parser_name)
+    return {
+        "parser": parser_name,
+        "command": f"python benchmarks/parser_paraphrases.py --parser {parser_name}",
+        "sets": {
+            "dev": score(parser, sets.DEV_PARAPHRASES),
+            "held_out": score(parser, sets.HELD_OUT_PARAPHRASES),
+        },
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--parser", default="rules", help="a parser of the PARSERS registry (default rules)")
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON to write (default {DEFAULT_OUT})")
+    args = ap.parse_args(argv)
+    from lovmm.data.episode import atomic_write_json
+
+    result = measure(args.parser)
+    for name, row in result["sets"].items():
+        print(f"{args.parser} {name}: {row['exact']}/{row['n']} exact ({100 * row['rate']:.1f} %)")
+    atomic_write_json(args.out, result)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
