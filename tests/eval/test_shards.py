@@ -73,6 +73,13 @@ def test_bad_shard_is_one_line(tmp_path, capsys, bad):
     assert not (tmp_path / "o").exists()
 
 
+def test_shard_with_select_or_tables_is_one_line(tmp_path, capsys):
+    for what in (["--select", str(tmp_path)], ["--tables", str(tmp_path)]):
+        assert cli.main([*what, "--shard", "1/2", "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("lovmm eval: error: --") and "--shard" in err[0]
+
+
 def test_shard_arithmetic():
     assert parse_shard("3/4") == (3, 4) and parse_shard(" 1/1 ") == (1, 1) and parse_shard(None) is None
     shards = [[i for i in range(10) if in_shard(i, (k, 3))] for k in (1, 2, 3)]

@@ -41,7 +41,9 @@ def build_parser() -> argparse.ArgumentParser:
         prog="lovmm eval",
         description="Evaluate a checkpoint on tasks (one JSON per episode, resumable) and write the paper's TSR tables.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        epilog="task sets: " + "; ".join(f"{k} = {v}" for k, v in TASK_SETS.items()),
+        epilog="task sets: " + "; ".join(f"{k} = {v}" for k, v in TASK_SETS.items()) + "\n\n"
+        "on a cluster (e.g. a SLURM job array): job K of N runs --shard K/N --out DIR/shard-K;\n"
+        "then `lovmm eval --tables DIR/shard-* --out DIR/tables` gives the tables of one run",
     )
     what = p.add_mutually_exclusive_group(required=True)
     what.add_argument("--checkpoint", help="a .ckpt file, 'oracle', or 'untrained:CONFIG[+CONFIG2]'")
@@ -120,6 +122,9 @@ def run(args: argparse.Namespace) -> int:
     """Carry out a parsed ``lovmm eval`` command."""
     out = Path(args.out)
     if args.tables:
+        if args.shard is not None:
+            raise EvalError("--tables assembles the shard folders as they are; --shard belongs to the runs that "
+                            "write them (lovmm eval --checkpoint ... --shard K/N)")
         folders = [Path(f) for f in args.tables]
         written = write_tables(folders, out)
         print(f"lovmm eval: wrote {len(written)} table files to {out}")
@@ -128,6 +133,9 @@ def run(args: argparse.Namespace) -> int:
         if line:
             print(f"lovmm eval: {line}")
         return 0
+    if args.shard is not None and args.select:
+        raise EvalError("--shard splits the episodes of one --checkpoint; --select evaluates every checkpoint "
+                        "of a run, so give one of the two")
     shard = parse_shard(args.shard)
     tasks = resolve_tasks(args.tasks)
     import torch
