@@ -102,7 +102,7 @@ def test_an_unreadable_checkpoint_is_one_error_line(tmp_path, capsys) -> None:
 
 def test_a_checkpoint_whose_weights_do_not_match_is_one_error_line(fitted, tmp_path, capsys) -> None:
     ckpt = torch.load(fitted["64x32"] / "last.ckpt", map_location="cpu", weights_only=True)
-    dropped = sorted(ckpt["state_dict"])[0]
+    dropped = min(ckpt["state_dict"])
     del ckpt["state_dict"][dropped]
     edited = tmp_path / "edited.ckpt"
     torch.save(ckpt, edited)

@@ -292,17 +292,23 @@ def run_argv(argv: list[str], log: Callable[[str], None] | None = print) -> dict
                            checkpoint=args.checkpoint, log=log, argv=list(argv))
 
 
-def user_errors() -> tuple[type[BaseException], ...]:
-    """The exceptions that are bad input to ``lovmm run`` (printed as one line, exit 2)."""
-    from lovmm.lang.subtask import ParserError
-    from lovmm.mapping.grid import MapFileError
-    from lovmm.registry import RegistryError
-    from lovmm.sim.ovmm_tasks import OvmmError
+# (module, exception) pairs that are bad input to ``lovmm run``, besides RunError and FileNotFoundError
+_USER_ERRORS = (
+    ("lovmm.registry", "RegistryError"), ("lovmm.lang.subtask", "ParserError"), ("lovmm.sim.ovmm_tasks", "OvmmError"),
+    ("lovmm.mapping.grid", "MapFileError"), ("lovmm.models.modules", "CheckpointMismatchError"),
+    ("lovmm.models.weights", "PretrainedWeightsError"),
+)
 
-    errors: list[type[BaseException]] = [RunError, OvmmError, RegistryError, ParserError, FileNotFoundError, MapFileError]
-    # a checkpoint of another architecture or with missing pretrained weights; these modules
-    # are imported only once a checkpoint was given, and nothing else raises their errors
-    for module, name in (("lovmm.models.modules", "CheckpointMismatchError"), ("lovmm.models.weights", "PretrainedWeightsError")):
+
+def user_errors() -> tuple[type[BaseException], ...]:
+    """The exceptions that are bad input to ``lovmm run`` (printed as one line, exit 2).
+
+    Only modules already imported are consulted: an exception of a module that was never
+    imported cannot have been raised, and importing one here (the map's camera imports
+    PyBullet, which prints a banner) would add output to the one error line.
+    """
+    errors: list[type[BaseException]] = [RunError, FileNotFoundError]
+    for module, name in _USER_ERRORS:
         if module in sys.modules:
             errors.append(getattr(sys.modules[module], name))
     return tuple(errors)

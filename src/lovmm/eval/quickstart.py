@@ -410,7 +410,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         out = run(args)
-    except Exception as exc:  # noqa: BLE001 - re-raised unless it is bad input
+    except Exception as exc:  # re-raised below unless it is bad input
         from lovmm.run import user_errors
 
         # bad input of any stage (the household stage's are those of `lovmm run`): one line
