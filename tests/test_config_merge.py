@@ -120,3 +120,11 @@ def test_default_root_dir_places_the_loggers(tmp_path):
     assert args.root_dir == "elsewhere"
     logger = load_yaml_config(tmp_path / "config.yaml")["trainer"]["logger"]
     assert logger["init_args"] == {"name": "lovmm", "save_dir": "elsewhere"}
+
+
+def test_a_model_image_shape_override_reaches_the_data_config_that_follows_it(tmp_path):
+    args = prepare_argv(["fit", "--config", TINY, "--config", str(CONFIGS / "data/demos_two_tasks.yaml"),
+                         "--model.image_shape=[320, 160]"], str(tmp_path))
+    merged = load_yaml_config(tmp_path / "config.yaml")
+    assert merged["model"]["image_shape"] == [320, 160] and merged["data"]["init_args"]["image_shape"] == [320, 160]
+    assert not any(a.startswith("--model.image_shape") for a in args.argv)

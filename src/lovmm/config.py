@@ -117,4 +117,4 @@ def merge_configs(items: list[str | os.PathLike | Mapping[str, Any]], resolve: b
         raise ConfigError(f"config value {where} cannot be resolved: {_omegaconf_message(exc)}") from None
 
 
-__all__ = ["ConfigError", "IDENTITY_KEYS", "load_yaml_config", "merge_configs"]
+__all__ = ["IDENTITY_KEYS", "ConfigError", "load_yaml_config", "merge_configs"]

@@ -213,3 +213,44 @@ def test_on_the_fly_datamodule_validates_on_fixed_val_episodes(monkeypatch):
 def test_index_roundtrip_is_json(demo_root):
     index = json.loads((demo_root / "task-a" / "train" / "index.json").read_text())
     assert index["task"] == "task-a" and len(index["episodes"]) == 4
+
+
+def test_image_shape_reduces_demos_as_they_are_loaded_with_exact_labels(demo_root):
+    before = sorted(p.relative_to(demo_root) for p in demo_root.rglob("*"))
+    full = DemoDataset(demo_root, ["task-a", "task-b"])
+    small = DemoDataset(demo_root, ["task-a", "task-b"], image_shape=(16, 8))
+    assert len(small) == len(full)
+    for i in range(len(full)):
+        a, b = full[i], small[i]
+        assert b["pick_img"].shape == (4, 16, 8) and b["place_img"].shape == (4, 16, 8)
+        assert b["pick_px"].tolist() == (a["pick_px"] // 2).tolist() and b["place_px"].tolist() == (a["place_px"] // 2).tolist()
+        assert b["place_z"] == pytest.approx(a["place_z"]) and b["place_yaw"] == pytest.approx(a["place_yaw"])
+        assert np.allclose(b["pick_img"][3], a["pick_img"][3].reshape(16, 2, 8, 2).max(axis=(1, 3)))
+    dm = DemoDataModule(root=str(demo_root), tasks=["task-a", "task-b"], image_shape=[8, 4], batch_size=4)
+    dm.setup("fit")
+    assert next(iter(dm.train_dataloader()))["pick_img"].shape == (4, 4, 8, 4)
+    assert next(iter(dm.val_dataloader()))["place_img"].shape[-2:] == (8, 4)
+    assert sorted(p.relative_to(demo_root) for p in demo_root.rglob("*")) == before  # nothing written beside the demos
+
+
+def test_an_image_shape_the_demos_do_not_reduce_to_is_one_error_at_setup(demo_root):
+    dm = DemoDataModule(root=str(demo_root), tasks=["task-a"], image_shape=[10, 5])
+    with pytest.raises(DemoConfigError, match=r"demo file .*000000.npz \(pick images\) is 32x16 pixels but the model's image_shape is 10x5") as info:
+        dm.setup("fit")
+    assert "\n" not in str(info.value)
+    for bad in ([64], [0, 8], "big"):
+        with pytest.raises(DemoConfigError, match="image_shape must be null or"):
+            DemoDataModule(root=str(demo_root), tasks=["task-a"], image_shape=bad)
+    with pytest.raises(DemoConfigError, match="the simulator's image is 320x160 pixels"):
+        OnTheFlyDemoDataset(["task-a"], image_shape=(60, 32))
+
+
+def test_on_the_fly_episodes_are_reduced_too():
+    def generator(task, split, seed):
+        return random_steps(2, seed, f"{task} {seed}"), {"task": task, "split": split, "seed": seed}
+
+    samples = list(OnTheFlyDemoDataset(["task-a"], episodes_per_epoch=2, generator=generator, image_shape=(16, 8)))
+    full = list(OnTheFlyDemoDataset(["task-a"], episodes_per_epoch=2, generator=generator))
+    assert len(samples) == len(full) == 4
+    assert all(s["pick_img"].shape == (4, 16, 8) for s in samples)
+    assert [s["pick_px"].tolist() for s in samples] == [(s["pick_px"] // 2).tolist() for s in full]

@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
+import yaml
 
 from lovmm import geometry as g
 from lovmm.data.datasets import DemoDataModule, DemoDataset, OnTheFlyDemoDataset, read_index
@@ -56,14 +58,16 @@ def test_on_the_fly_with_the_real_oracle():
     assert len(samples) == len(steps) and samples[0]["lang"] == steps[0].lang
 
 
-def test_lovmm_fit_on_demos_of_two_tasks_trains_and_validates(demo_root, tmp_path):
+@pytest.mark.parametrize("model_shape", [[], ["--model.image_shape=[320, 160]"]], ids=["64x32", "320x160"])
+def test_lovmm_fit_on_demos_of_two_tasks_trains_and_validates(demo_root, tmp_path, model_shape):
+    """The tiny config trains at its 64 x 32 on the 320 x 160 demos directly (the data config follows the model)."""
     from lovmm.cli import main
 
     rc = main(
         [
             "fit", "--config", str(ROOT / "configs/tiny.yaml"),
             "--config", str(ROOT / "configs/data/demos_two_tasks.yaml"),
-            "--model.image_shape=[320, 160]",
+            *model_shape,
             f"--data.init_args.root={demo_root}", "--data.init_args.tasks=[" + ",".join(TASKS) + "]",
             "--data.init_args.batch_size=2", "--data.init_args.sampling=task-balanced",
             "--trainer.max_steps=2", "--trainer.val_check_interval=2", "--trainer.limit_val_batches=2", "--trainer.log_every_n_steps=1",
@@ -75,7 +79,12 @@ def test_lovmm_fit_on_demos_of_two_tasks_trains_and_validates(demo_root, tmp_pat
     metrics = next(tmp_path.rglob("metrics.csv"))
     rows = list(csv.DictReader(metrics.open()))
     assert any(r.get("val/loss") for r in rows) and any(r.get("train/loss_step") for r in rows)
-    assert next(tmp_path.rglob("last.ckpt"), None) is not None
+    last = next(tmp_path.rglob("last.ckpt"), None)
+    assert last is not None
+    shape = [320, 160] if model_shape else [64, 32]
+    assert list(torch.load(last, weights_only=True)["hyper_parameters"]["image_shape"]) == shape
+    saved = yaml.safe_load((last.parents[1] / "config.yaml").read_text())
+    assert saved["data"]["init_args"]["image_shape"] == shape and saved["model"]["image_shape"] == shape
 
 
 def test_datamodule_over_real_demos_balances_tasks(demo_root):

@@ -466,11 +466,11 @@ def expected_task_shares(counts: Sequence[int], sampling: str) -> list[float]:
 
 __all__ = [
     "DemoConfigError",
-    "check_image_shape",
     "DemoDataModule",
     "DemoDataset",
     "EpochDataLoader",
     "OnTheFlyDemoDataset",
+    "check_image_shape",
     "expected_task_shares",
     "observation_to_image",
     "read_index",
