@@ -171,3 +171,17 @@ def test_process_pool_workers(tmp_path):
     assert sorted(r["seed"] for r in records) == eval_seeds("test", 2)
     assert all(r["tsr"] == pytest.approx(1.0) for r in records)
     assert len(list((tmp_path / "pool" / "episodes" / TASK).glob("*.json"))) == 2
+
+
+def test_untrained_model_with_a_bad_argument_is_one_line(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("model:\n  n_rotations: many\n")
+    rc = cli.main(["--checkpoint", f"untrained:{ROOT / 'configs' / 'tiny.yaml'}+{bad}", "--tasks", TASK,
+                   "--episodes", "1", "--out", str(tmp_path / "o")])
+    assert rc == 2
+    # (transformers draws a "Loading weights" progress bar on stderr while the text encoder loads)
+    err = [x for x in capsys.readouterr().err.splitlines() if x.startswith("lovmm eval:")]
+    assert len(err) == 1, err
+    line = err[0]
+    assert line.startswith("lovmm eval: error: the model of untrained:") and "cannot be built: ValueError:" in line
+    assert "'many'" in line

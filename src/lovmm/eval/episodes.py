@@ -159,6 +159,11 @@ def build_untrained_model(configs: list[str], device: str = "auto", seed: int = 
         model = model_from_configs(configs)
     except ConfigError as exc:
         raise EvalError(f"untrained:{'+'.join(configs)}: {exc}") from None
+    except (TypeError, ValueError) as exc:  # a model argument of the wrong type or value
+        if isinstance(exc, EvalError):
+            raise
+        raise EvalError(f"the model of untrained:{'+'.join(configs)} cannot be built: {type(exc).__name__}: "
+                        f"{str(exc).strip().splitlines()[0] if str(exc).strip() else ''}") from None
     model.eval()
     return model.to(_pick_device(device))
 
