@@ -36,7 +36,10 @@ class Reply:
 
 @dataclass
 class FakeLLM:
-    """The server's script (answers in order; the last one repeats) and the requests it saw."""
+    """The server's script (answers in order; the last one repeats) and the requests it saw.
+
+    Each request is ``{"path", "headers" (lower-case names), "json" (the body)}``.
+    """
 
     base_url: str
     replies: list[Reply] = field(default_factory=list)
@@ -58,8 +61,9 @@ def _handler(state: FakeLLM) -> type[BaseHTTPRequestHandler]:
             length = int(self.headers.get("Content-Length", 0))
             raw = self.rfile.read(length)
             with lock:
+                headers = {k.lower(): v for k, v in self.headers.items()}  # HTTP names are case-blind
                 state.requests.append(
-                    {"path": self.path, "headers": dict(self.headers), "json": json.loads(raw or b"null")}
+                    {"path": self.path, "headers": headers, "json": json.loads(raw or b"null")}
                 )
                 reply = state.replies.pop(0) if len(state.replies) > 1 else state.replies[0]
             if reply.delay:

@@ -48,7 +48,7 @@ def test_valid_answer_becomes_canonical_subtasks(fake_llm: FakeLLM) -> None:
     assert [s.role for s in got] == ["pick", "place"]
     (req,) = fake_llm.requests
     assert req["path"] == "/v1/chat/completions"
-    assert req["headers"]["Authorization"] == f"Bearer {SECRET}"
+    assert req["headers"]["authorization"] == f"Bearer {SECRET}"
     body = req["json"]
     assert body["model"] == "test-model" and body["temperature"] == 0.0
     assert body["response_format"]["type"] == "json_schema"
@@ -152,7 +152,7 @@ def test_key_never_in_errors_or_logs_after_retries(
     caplog.set_level(logging.DEBUG)
     with pytest.raises(ParserServiceError) as info:
         _parser(fake_llm).parse(INSTRUCTION)
-    assert "retrying" in caplog.text
+    assert "retrying" in caplog.text.lower()  # the client's own retries log it
     assert SECRET not in str(info.value) and SECRET not in caplog.text
 
 
@@ -207,7 +207,7 @@ def test_configuration_from_environment(fake_llm: FakeLLM, monkeypatch: pytest.M
     fake_llm.script(Reply(chat_reply(json.dumps(GOOD))))
     OpenAIParser(backoff=0.0).parse(INSTRUCTION)
     (req,) = fake_llm.requests
-    assert req["json"]["model"] == "env-model" and req["headers"]["Authorization"] == "Bearer env-key-abc"
+    assert req["json"]["model"] == "env-model" and req["headers"]["authorization"] == "Bearer env-key-abc"
 
 
 def test_missing_configuration_fails_clearly(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -242,3 +242,74 @@ def test_every_registered_parser_builds_and_parses(name: str, fake_llm: FakeLLM)
     parser = PARSERS.build(name, **kwargs)
     got = parser.parse(INSTRUCTION)
     assert [s.workspace for s in got] == ["bedroom sofa", "bedroom chair"]
+
+
+def test_requests_come_from_the_official_client(fake_llm: FakeLLM) -> None:
+    import openai
+
+    fake_llm.script(Reply(chat_reply(json.dumps(GOOD))))
+    _parser(fake_llm).parse(INSTRUCTION)
+    (req,) = fake_llm.requests
+    assert req["headers"]["user-agent"].startswith("OpenAI/Python")
+    assert req["headers"]["x-stainless-package-version"] == openai.__version__
+
+
+def test_a_server_without_a_key_gets_the_placeholder(
+    fake_llm: FakeLLM, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from lovmm.lang.openai_compat import NO_KEY
+
+    for var in ("LOVMM_LLM_API_KEY", "OPENAI_API_KEY"):
+        monkeypatch.delenv(var, raising=False)
+    fake_llm.script(Reply(chat_reply(json.dumps(GOOD))))
+    OpenAIParser(base_url=fake_llm.base_url, model="m").parse(INSTRUCTION)
+    assert fake_llm.requests[0]["headers"]["authorization"] == f"Bearer {NO_KEY}"
+
+
+def test_without_the_openai_package_building_is_one_clear_error(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import sys
+
+    from lovmm.lang.cli import main
+
+    monkeypatch.setitem(sys.modules, "openai", None)  # import openai now raises ImportError
+    with pytest.raises(ParserConfigError, match=re.escape("pip install lovmm[openai]")):
+        OpenAIParser(base_url="http://127.0.0.1:1/v1", model="m")
+    assert (
+        main([INSTRUCTION, "--parser", "openai", "--base-url", "http://127.0.0.1:1/v1", "--model", "m"]) == 2
+    )
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("lovmm parse: error: ") and "lovmm[openai]" in err[0]
+
+
+def test_response_format_degrades_to_none(fake_llm: FakeLLM) -> None:
+    fake_llm.script(
+        Reply({"error": {"message": "unknown response_format type json_schema"}}, status=400),
+        Reply({"error": {"message": "response_format is not supported"}}, status=400),
+        Reply(chat_reply(json.dumps(GOOD))),
+    )
+    assert len(_parser(fake_llm).parse(INSTRUCTION)) == 2
+    formats = [r["json"].get("response_format") for r in fake_llm.requests]
+    assert [f and f["type"] for f in formats] == ["json_schema", "json_object", None]
+
+
+def test_other_client_errors_are_not_retried(fake_llm: FakeLLM) -> None:
+    fake_llm.script(Reply({"error": {"message": "model 'm' not found"}}, status=404))
+    with pytest.raises(
+        ParserServiceError, match=r"answered HTTP 404 for model 'test-model'; check LOVMM_LLM_BASE_URL"
+    ):
+        _parser(fake_llm).parse(INSTRUCTION)
+    fake_llm.script(Reply({"error": {"message": "messages too long"}}, status=400))
+    with pytest.raises(ParserServiceError, match="answered HTTP 400"):
+        _parser(fake_llm).parse(INSTRUCTION)
+    assert len(fake_llm.requests) == 1  # a 400 that is not about the format is not asked again
+
+
+def test_a_reply_that_is_not_a_chat_completion_is_retried_then_reported(fake_llm: FakeLLM) -> None:
+    fake_llm.script(Reply("<html>proxy error</html>"), Reply({"object": "list", "data": []}))
+    with pytest.raises(
+        ParserServiceError, match="failed 2 times: the reply is not a chat-completions response"
+    ):
+        _parser(fake_llm, max_retries=1).parse(INSTRUCTION)
+    assert len(fake_llm.requests) == 2

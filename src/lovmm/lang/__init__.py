@@ -1,13 +1,16 @@
 """Instruction parsing: a free-form instruction -> ordered (workspace, manipulation) subtasks.
 
 ``PARSERS`` (lovmm.registry) holds the parsers: ``rules`` (default, a grammar, no network)
-and ``openai`` (any OpenAI-compatible chat-completions endpoint). :mod:`.vocabulary` holds
-the canonical workspace names the household scenes use.
+and ``openai`` (any OpenAI-compatible chat-completions endpoint, through the official client:
+``pip install lovmm[openai]``). :mod:`.vocabulary` holds the canonical workspace names the
+household scenes use; :mod:`.grounding` checks that an LLM's answer is made of the instruction's
+words.
 """
 
 from __future__ import annotations
 
 from lovmm.lang import openai_compat, rules  # noqa: F401  (register the parsers)
+from lovmm.lang.grounding import UngroundedAnswerError
 from lovmm.lang.subtask import (
     InstructionError,
     InstructionParser,
@@ -37,6 +40,7 @@ __all__ = [
     "ParserError",
     "ParserServiceError",
     "Subtask",
+    "UngroundedAnswerError",
     "canonical_workspace",
     "parse_instruction",
 ]

@@ -174,6 +174,16 @@ def normalize_rooms(text: str) -> str:
     return re.sub(r"\s+", " ", text).strip()
 
 
+def rooms_in(text: str) -> set[str]:
+    """The canonical rooms ``text`` names, by any synonym ("the guestroom" -> {"guest room"})."""
+    return set(_CANONICAL_ROOM_PATTERN.findall(normalize_rooms(text)))
+
+
+def furniture_in(text: str) -> set[str]:
+    """The canonical furniture ``text`` names, by any synonym ("the couch and the rug" -> {"sofa", "carpet"})."""
+    return {FURNITURE_SYNONYMS[m] for m in FURNITURE_PATTERN.findall(normalize_rooms(text))}
+
+
 def canonical_workspace(phrase: str) -> str:
     """The canonical workspace name a phrase refers to ("in front of the bathroom sink" -> "bathroom sink").
 
