@@ -48,7 +48,9 @@ def test_held_out_paraphrases_parse_above_a_floor() -> None:
     # records the misses). The floor is below that rate: the set is not a target to fit.
     right = _exact(HELD_OUT_PARAPHRASES)
     print(f"held-out paraphrases: {right}/{len(HELD_OUT_PARAPHRASES)} exact")
-    assert right / len(HELD_OUT_PARAPHRASES) >= 0.75, f"{right}/{len(HELD_OUT_PARAPHRASES)} held-out paraphrases"
+    assert right / len(HELD_OUT_PARAPHRASES) >= 0.75, (
+        f"{right}/{len(HELD_OUT_PARAPHRASES)} held-out paraphrases"
+    )
 
 
 @pytest.mark.parametrize(
@@ -60,9 +62,7 @@ def test_dev_paraphrase_parses_exactly(text: str, expected: list[tuple[str, str]
     assert _parse(text) == expected
 
 
-def test_parser_paraphrases_benchmark_writes_both_rates(
-    load_benchmark: object, tmp_path: Path
-) -> None:
+def test_parser_paraphrases_benchmark_writes_both_rates(load_benchmark: object, tmp_path: Path) -> None:
     import json
 
     bench = load_benchmark("parser_paraphrases")  # type: ignore[operator]
