@@ -8,6 +8,7 @@ import pytest
 from lovmm.data.episode import load_episode, save_episode, step_to_sample
 from lovmm.lang import parse_instruction
 from lovmm.registry import SCENES, TASKS
+from lovmm.sim import poses
 from lovmm.sim.household_env import OvmmEnv
 from lovmm.sim.household_oracle import generate_ovmm_episode, run_oracle
 from lovmm.sim.ovmm_tasks import OvmmError, household_instruction, is_ovmm_task
@@ -175,15 +176,62 @@ def test_write_ovmm_demos_layout_and_resume(tmp_path) -> None:
     assert main(["--task", "castle", "--out", str(tmp_path)]) == 2
 
 
-def test_malformed_poses_fail_the_step_not_the_episode() -> None:
+def test_malformed_poses_raise_and_change_nothing() -> None:
+    # a pose that is not a pose is the caller's bug (as in TabletopEnv.step), not a lost step
     task = "livingroom-carpet-bed-put-block-in-bowl"
     with OvmmEnv(task, "test", 0) as env:
         env.reset()
         env.navigate(env.standing_pose("living room carpet"))
-        res = env.pick(np.full(7, np.nan))
-        assert not res.ok and "7 finite numbers" in res.reason and env.n_steps == 1
-        pick_pose, _ = env.oracle_act()
+        with pytest.raises(ValueError, match="pick pose must be 7 finite numbers"):
+            env.pick(np.full(7, np.nan))
+        assert env.n_steps == 0 and env.held is None
+        pick_pose, place_pose = env.oracle_act()
         assert env.pick(pick_pose).ok and env.held is not None
         env.navigate(env.standing_pose("balcony bed"))
-        res = env.place(np.array([0.0, 0.0, 0.1]))
-        assert not res.ok and "7 finite numbers" in res.reason and env.held is None and env.n_steps == 2
+        with pytest.raises(ValueError, match="place pose must be 7 finite numbers"):
+            env.place(np.array([0.0, 0.0, 0.1]))
+        assert env.held is not None and env.n_steps == 0
+        res = env.place(place_pose)
+        assert res.ok and env.held is None and env.n_steps == 1 and res.tsr > 0
+
+
+def _held_in_tool(env: OvmmEnv) -> np.ndarray:
+    return poses.multiply(poses.invert(env.robot.tool_pose()), env.world.pose(env.held))
+
+
+def test_object_is_held_at_the_suction_contact_and_rides_along() -> None:
+    # Two picks of the same object along the same axis, one commanded 4 cm below the contact:
+    # the cup stops where it touches, so the object hangs the same way from the tool both times.
+    task = "livingroom-carpet-bed-put-block-in-bowl"
+    held = []
+    for dz in (0.0, -0.04):
+        with OvmmEnv(task, "test", 0) as env:
+            env.reset()
+            env.navigate(env.standing_pose("living room carpet"))
+            pick_pose, _ = env.oracle_act()
+            pick_pose = pick_pose.copy()
+            pick_pose[2] += dz
+            res = env.pick(pick_pose)
+            assert res.ok and res.reason == "holding" and env.n_steps == 0
+            rel = _held_in_tool(env)
+            env.navigate(env.standing_pose("balcony bed"))
+            assert np.allclose(_held_in_tool(env), rel, atol=1e-5)  # carried with the parked tool
+            held.append(rel)
+    assert np.allclose(held[0][:3], held[1][:3], atol=1e-4)
+
+
+def test_a_place_facing_no_workspace_drops_the_object_where_the_robot_stands() -> None:
+    task = "livingroom-carpet-bed-put-block-in-bowl"
+    with OvmmEnv(task, "test", 0) as env:
+        env.reset()
+        env.navigate(env.standing_pose("living room carpet"))
+        pick_pose, place_pose = env.oracle_act()
+        assert env.pick(pick_pose).ok
+        body = env.held
+        env.navigate(env.start)
+        assert env.observed_workspace() is None
+        res = env.place(place_pose)
+        assert not res.ok and "faces no workspace" in res.reason and "dropped" in res.reason
+        assert env.held is None and env.n_steps == 1
+        rest = env.world.pose(body)
+        assert np.hypot(*(rest[:2] - env.base[:2])) < 0.5 and rest[2] < 0.2  # on the floor by the robot

@@ -1,4 +1,4 @@
-"""Heightmap rendering, the pick-and-place primitive and its failures, determinism."""
+"""Heightmap rendering, the pick and place primitives and their failures, determinism."""
 
 from __future__ import annotations
 
@@ -69,6 +69,32 @@ def test_primitive_failures_are_reported():
         assert not res.ok and "reach" in res.reason
         with pytest.raises(ValueError, match="7 finite numbers"):
             env.step(np.full(7, np.nan), place)
+
+
+def _object_poses(env) -> dict[int, np.ndarray]:
+    return {b: env.world.pose(b) for b in env.world.objects}
+
+
+def test_step_is_the_robots_pick_then_place():
+    with _env(seed=1) as a, _env(seed=1) as b:
+        pick, place = a.oracle_act()
+        res = a.step(pick, place)
+        held = b.robot.pick(b.pick_ws, pick, b.world.graspable_bodies())
+        assert held.ok and held.reason == "holding" and b.robot.held == held.body
+        placed = b.robot.place(b.place_ws, place)
+        assert res.ok and placed.ok and b.robot.held is None
+        pa, pb = _object_poses(a), _object_poses(b)
+        assert all(np.allclose(pa[k][:3], pb[k][:3], atol=1e-6) for k in pa)
+
+
+def test_a_place_outside_its_workspace_moves_nothing():
+    with _env(seed=2) as env:
+        before = _object_poses(env)
+        pick, _ = env.oracle_act()
+        res = env.step(pick, poses.make_pose([3.0, 0.0, 0.05]))
+        assert not res.ok and "place position" in res.reason and "outside" in res.reason and env.n_steps == 1
+        after = _object_poses(env)
+        assert all(np.allclose(before[k], after[k]) for k in before) and env.robot.held is None
 
 
 def test_step_budget_ends_the_episode():

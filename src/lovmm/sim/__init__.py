@@ -4,7 +4,7 @@
   heightmap rendering, ``render_scene`` for debugging);
 - ``workspace``: ``Workspace`` frames that tasks build on;
 - ``robot``: ``MobileSuctionRobot`` (generated URDF, kinematic arm, suction, the
-  pick-and-place primitive) and ``suction_contact``;
+  pick and place primitives) and ``suction_contact``;
 - ``objects``: generators (blocks, boxes, bowls, shapes, kit boards, generic cuboid/cylinder/
   open-container/round-container/prism builders) and the named-mesh set, with seen/unseen splits;
 - ``tasks``: the ``Task`` base class (API in ``tasks/base.py``) and one module per task;

@@ -43,7 +43,7 @@ VALID_SPLITS = ("train", "val", "test")
 
 @dataclass
 class StepResult:
-    """Outcome of one ``TabletopEnv.step``."""
+    """Outcome of a step of either env: ``TabletopEnv.step``, ``OvmmEnv.step``/``pick``/``place``."""
 
     ok: bool
     reason: str
@@ -119,6 +119,15 @@ class EpisodeStatus:
     task: Task | None
     n_steps: int
 
+    @staticmethod
+    def _check_episode(split: str, seed: int, error: type[ValueError] = ValueError) -> int:
+        """The seed as an int, after checking split and seed (``error`` with one line if bad)."""
+        if split not in VALID_SPLITS:
+            raise error(f"unknown split '{split}'; choose one of {', '.join(VALID_SPLITS)}")
+        if int(seed) < 0:
+            raise error(f"seed must be a non-negative integer; got {seed}")
+        return int(seed)
+
     def _require(self) -> Task:
         if self.task is None:
             raise RuntimeError(f"call {type(self).__name__}.reset() before using the environment")
@@ -145,13 +154,10 @@ class TabletopEnv(EpisodeStatus):
     """A task on its tabletop workspaces with the mobile suction robot (see the module docstring)."""
 
     def __init__(self, task: str, split: str = "test", seed: int = 0, renderer: str | None = None) -> None:
-        if split not in VALID_SPLITS:
-            raise ValueError(f"unknown split '{split}'; choose one of {', '.join(VALID_SPLITS)}")
-        if int(seed) < 0:
-            raise ValueError(f"seed must be a non-negative integer; got {seed}")
+        seed = self._check_episode(split, seed)
         self.task_name = task
         self.task_cls = task_class(task)
-        self.split, self.seed, self.renderer = split, int(seed), renderer
+        self.split, self.seed, self.renderer = split, seed, renderer
         self.world: World | None = None
         self.task: Task | None = None
         self.n_steps = 0
@@ -235,8 +241,7 @@ class TabletopEnv(EpisodeStatus):
         task = self._require()
         if self.done:
             return StepResult(False, "the episode is over", task.tsr(), True)
-        graspable = {b for b, o in self.world.objects.items() if o.graspable and not o.fixed}
-        res = self.robot.pick_and_place(self.pick_ws, pick_pose, self.place_ws, place_pose, graspable)
+        res = self.robot.pick_and_place(self.pick_ws, pick_pose, self.place_ws, place_pose, self.world.graspable_bodies())
         self.n_steps += 1
         self._obs_cache = {}
         self.last_result = StepResult(res.ok, res.reason, task.tsr(), self.done)

@@ -23,18 +23,18 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pybullet as p
 
 from lovmm.data.episode import Observation
 from lovmm.mapping.grid import GridMap
 from lovmm.registry import SCENES, TASKS
 from lovmm.sim import poses
-from lovmm.sim.env import VALID_SPLITS, EpisodeStatus, episode_rng
+from lovmm.sim.env import EpisodeStatus, StepResult, episode_rng
 from lovmm.sim.occupancy import occupancy_map
 from lovmm.sim.ovmm_tasks import OvmmError, OvmmTask, household_instruction, ovmm_spec
-from lovmm.sim.robot import MobileSuctionRobot
+from lovmm.sim.robot import MobileSuctionRobot, PrimitiveResult
 from lovmm.sim.scenes.base import SceneLayout, SceneWorkspace
 from lovmm.sim.tasks.base import Task, TaskResetError
+from lovmm.sim.workspace import Workspace
 from lovmm.sim.world import World
 
 ROBOT_RADIUS = 0.36  # half-diagonal of the 0.55 m x 0.45 m base
@@ -53,39 +53,19 @@ class NavResult:
     length: float = 0.0
 
 
-@dataclass
-class OvmmStepResult:
-    """Outcome of a pick, a place or a pick-and-place in ``OvmmEnv``."""
-
-    ok: bool
-    reason: str
-    tsr: float
-    done: bool
-
-
-@dataclass
-class _Held:
-    body: int
-    rel: np.ndarray  # object pose in the tool frame
-
-
 class OvmmEnv(EpisodeStatus):
     """One OVMM episode: the scene, the task's objects on its workspaces, the mobile robot."""
 
     def __init__(self, task: str, split: str = "test", seed: int = 0, renderer: str | None = None) -> None:
-        if split not in VALID_SPLITS:
-            raise OvmmError(f"unknown split '{split}'; choose one of {', '.join(VALID_SPLITS)}")
-        if int(seed) < 0:
-            raise OvmmError(f"seed must be a non-negative integer; got {seed}")
+        seed = self._check_episode(split, seed, OvmmError)
         self.spec = ovmm_spec(task)
         task = self.spec.name  # an alias names the same episodes
-        self.task_name, self.split, self.seed, self.renderer = task, split, int(seed), renderer
+        self.task_name, self.split, self.seed, self.renderer = task, split, seed, renderer
         self.world: World | None = None
         self.task: Task | None = None
         self.layout: SceneLayout | None = None
         self.robot: MobileSuctionRobot | None = None
         self.n_steps = 0
-        self.held: _Held | None = None
         self.driven: list[np.ndarray] = []
         self._verb = self.spec.verbs[0]
         self._obs_cache: dict[str, tuple[Observation, np.ndarray]] = {}
@@ -111,7 +91,7 @@ class OvmmEnv(EpisodeStatus):
         self.base = np.asarray(base[:3], dtype=np.float64)
         self.start = self.base.copy()
         self.driven = [self.base[:2].copy()]
-        self.n_steps, self.held, self._obs_cache = 0, None, {}
+        self.n_steps, self._obs_cache = 0, {}
 
     def _random_start(self, rng: np.random.Generator) -> np.ndarray:
         from scipy import ndimage
@@ -201,9 +181,7 @@ class OvmmEnv(EpisodeStatus):
 
     def _set_base(self, base: np.ndarray) -> None:
         self.base = np.asarray(base, dtype=np.float64)
-        self.robot.move_base(_base_pose7(self.base))
-        if self.held is not None:  # the carried object rides along with the parked tool
-            self.world.set_pose(self.held.body, poses.multiply(self.robot.tool_pose(), self.held.rel))
+        self.robot.move_base(_base_pose7(self.base))  # a held object rides along
         self._obs_cache = {}
 
     # -- observation ----------------------------------------------------------------------
@@ -236,11 +214,6 @@ class OvmmEnv(EpisodeStatus):
         return self._render()[1]
 
     # -- manipulation ---------------------------------------------------------------------
-    @property
-    def graspable(self) -> set[int]:
-        """Bodies the suction may pick."""
-        return {b for b, o in self.world.objects.items() if o.graspable and not o.fixed}
-
     def oracle_act(self) -> tuple[np.ndarray, np.ndarray]:
         """The expert's (pick_pose, place_pose) from the pick workspace's observation.
 
@@ -255,120 +228,77 @@ class OvmmEnv(EpisodeStatus):
             raise TaskResetError(f"{self.task_name}: the oracle has no move (nothing left, or the target is hidden)")
         return act
 
-    def _lose_step(self, reason: str) -> OvmmStepResult:
-        """Count a step that failed (bad pose, nothing in view, failed pick) and report why."""
-        self.n_steps += 1
-        return OvmmStepResult(False, reason, self._require().tsr(), self.done)
-
-    def step(self, pick_pose: np.ndarray, place_pose: np.ndarray) -> OvmmStepResult:
-        """Pick and place on the one workspace in front of the robot (single-workspace tasks)."""
-        task = self._require()
-        if self.done:
-            return OvmmStepResult(False, "the episode is over", task.tsr(), True)
-        try:
-            _, _, ws = self._render()
-        except OvmmError as exc:
-            return self._lose_step(str(exc))
-        frame = self._frame(ws)
-        try:
-            res = self.robot.pick_and_place(frame, pick_pose, frame, place_pose, self.graspable)
-        except ValueError as exc:  # a pose that is not a pose (NaN, wrong shape): the step is lost
-            return self._lose_step(str(exc))
-        self.n_steps += 1
+    def _result(self, res: PrimitiveResult, counted: bool = True) -> StepResult:
+        """The step result of a primitive's outcome; ``counted`` steps use up the budget."""
+        self.n_steps += int(counted)
         self._obs_cache = {}
-        return OvmmStepResult(res.ok, res.reason, task.tsr(), self.done)
+        return StepResult(res.ok, res.reason, self._require().tsr(), self.done)
 
-    def pick(self, pick_pose: np.ndarray, approach: float = 0.1) -> OvmmStepResult:
-        """Suction an object at ``pick_pose`` (frame of the workspace in front) and hold it for carrying."""
+    def _facing(self) -> Workspace | PrimitiveResult:
+        """The frame of the workspace in front of the robot, or the failure of facing none."""
+        try:
+            return self._frame(self._render()[2])
+        except OvmmError as exc:
+            return PrimitiveResult(False, str(exc))
+
+    def step(self, pick_pose: np.ndarray, place_pose: np.ndarray) -> StepResult:
+        """Pick and place on the one workspace in front of the robot (single-workspace tasks).
+
+        The robot's ``pick_and_place``, as in ``TabletopEnv.step``; a pose that is not 7 finite
+        numbers raises ``ValueError``.
+        """
         task = self._require()
+        poses.check_pose(pick_pose, "pick pose")
+        poses.check_pose(place_pose, "place pose")
+        if self.done:
+            return StepResult(False, "the episode is over", task.tsr(), True)
+        frame = self._facing()
+        if isinstance(frame, PrimitiveResult):
+            return self._result(frame)
+        graspable = self.world.graspable_bodies()
+        return self._result(self.robot.pick_and_place(frame, pick_pose, frame, place_pose, graspable))
+
+    def pick(self, pick_pose: np.ndarray, approach: float = 0.1) -> StepResult:
+        """Suction an object at ``pick_pose`` (frame of the workspace in front) and hold it for carrying.
+
+        The robot's ``pick``; then the arm parks above the base with the object, which rides
+        along while the robot drives. A failed pick uses up a step.
+        """
+        task = self._require()
+        poses.check_pose(pick_pose, "pick pose")
         if self.held is not None:
-            return OvmmStepResult(False, "already holding an object; place it first", task.tsr(), self.done)
+            return StepResult(False, "already holding an object; place it first", task.tsr(), self.done)
         if self.done:
-            return OvmmStepResult(False, "the episode is over", task.tsr(), True)
-        try:
-            _, _, ws = self._render()
-        except OvmmError as exc:
-            return self._lose_step(str(exc))
-        frame = self._frame(ws)
-        try:
-            pick_pose = poses.check_pose(pick_pose, "pick pose")
-        except ValueError as exc:
-            return self._lose_step(str(exc))
-        fail = self._pick(frame, pick_pose, approach)
-        self._obs_cache = {}
-        if fail:
-            return self._lose_step(fail)  # a failed pick uses up the step
-        return OvmmStepResult(True, "holding", task.tsr(), self.done)
+            return StepResult(False, "the episode is over", task.tsr(), True)
+        frame = self._facing()
+        if isinstance(frame, PrimitiveResult):
+            return self._result(frame)
+        res = self.robot.pick(frame, pick_pose, self.world.graspable_bodies(), approach)
+        if not res.ok:
+            return self._result(res)
+        self.robot.home()  # carry with the tool parked above the base
+        return self._result(res, counted=False)  # the step is counted when it is placed
 
-    def _pick(self, frame, pick_pose: np.ndarray, approach: float) -> str:
-        robot = self.robot
-        if not frame.contains_xy(pick_pose[:3]):
-            return f"pick position {np.round(pick_pose[:3], 3).tolist()} is outside the {frame.name} workspace"
-        pick_w = frame.to_world(pick_pose)
-        down = poses.rotate(pick_w[3:], np.array([0.0, 0.0, -1.0]))
-        top_z = frame.bounds[2, 1]
-        start = pick_w[:3] - down * (top_z - pick_pose[2] + 0.05)
-        end = start + down * (top_z - frame.bounds[2, 0] + 0.15)
-        if robot.joint_values(poses.make_pose(start, pick_w[3:])) is None:
-            return "pick pose is out of the arm's reach"
-        hit = p.rayTest(start.tolist(), end.tolist(), physicsClientId=self.world.cid)[0]
-        body = hit[0]
-        if body < 0 or body not in self.graspable:
-            what = "nothing" if body < 0 else self.world.objects[body].name if body in self.world.objects else "a fixed surface"
-            return f"nothing attached: the suction touched {what}"
-        contact = poses.make_pose(np.array(hit[3]), pick_w[3:])
-        lift = poses.make_pose(contact[:3] + np.array([0, 0, approach + 0.1]), contact[3:])
-        q = robot.joint_values(lift)
-        if robot.joint_values(contact) is None or q is None:
-            return "pick contact is out of the arm's reach"
-        # The object is held relative to the commanded pick pose, the frame in which the oracle
-        # (and so the demonstrations) express the place pose: for hollow objects the collision
-        # ray hits a hull centimetres above the heightmap's pick height, and holding relative to
-        # that contact would place them that much too low.
-        rel = poses.multiply(poses.invert(pick_w), self.world.pose(body))
-        robot.set_joints(q)
-        self.world.set_pose(body, poses.multiply(lift, rel))
-        robot.home()  # carry with the tool parked above the base
-        self.held = _Held(body, rel)
-        self.world.set_pose(body, poses.multiply(robot.tool_pose(), rel))
-        return ""
+    def place(self, place_pose: np.ndarray, approach: float = 0.1) -> StepResult:
+        """Place the held object at ``place_pose`` (frame of the workspace in front) and release it.
 
-    def place(self, place_pose: np.ndarray, approach: float = 0.1) -> OvmmStepResult:
-        """Place the held object at ``place_pose`` (frame of the workspace in front) and release it."""
+        The robot's ``place``; facing no workspace (or a failed place) drops the object where
+        the robot stands. This ends the pick's step.
+        """
         task = self._require()
+        poses.check_pose(place_pose, "place pose")
         if self.held is None:
-            return OvmmStepResult(False, "not holding anything; pick first", task.tsr(), self.done)
-        reason = ""
-        try:
-            place_pose = poses.check_pose(place_pose, "place pose")
-        except ValueError as exc:
-            reason, place_pose = f"{exc}; the object was dropped", None
-        try:
-            if place_pose is None:
-                raise OvmmError("no valid place pose")
-            _, _, ws = self._render()
-            frame = self._frame(ws)
-            if not frame.contains_xy(place_pose[:3]):
-                reason = f"place position {np.round(place_pose[:3], 3).tolist()} is outside the {frame.name} workspace"
-            else:
-                place_w = frame.to_world(place_pose)
-                if self.robot.joint_values(place_w) is None:
-                    reason = "place pose is out of the arm's reach; the object was dropped"
-                else:
-                    self.robot.set_joints(self.robot.joint_values(place_w))
-                    self.world.set_pose(self.held.body, poses.multiply(place_w, self.held.rel))
-        except OvmmError as exc:
-            reason = reason or f"{exc}; the object was dropped"
-        if reason:  # dropped where the robot stands
-            tool = self.robot.tool_pose()
-            drop = poses.make_pose([self.base[0], self.base[1], 0.3], tool[3:])
-            self.world.set_pose(self.held.body, poses.multiply(drop, self.held.rel))
-        self.held = None
-        self.robot.home()
-        self.world.settle()
-        self.n_steps += 1
-        self._obs_cache = {}
-        return OvmmStepResult(not reason, reason or "placed", task.tsr(), self.done)
+            return StepResult(False, "not holding anything; pick first", task.tsr(), self.done)
+        frame = self._facing()
+        if isinstance(frame, PrimitiveResult):
+            self.robot.drop()
+            return self._result(PrimitiveResult(False, f"{frame.reason}; the object was dropped"))
+        return self._result(self.robot.place(frame, place_pose, approach))
+
+    @property
+    def held(self) -> int | None:
+        """The body the suction holds (None: nothing)."""
+        return None if self.robot is None else self.robot.held
 
     # -- lifetime -------------------------------------------------------------------------
     def close(self) -> None:

@@ -1,4 +1,4 @@
-"""A suction-gripper arm on a mobile base, and its pick-and-place primitive.
+"""A suction-gripper arm on a mobile base, and its pick and place primitives.
 
 The robot is a URDF this module writes (to a per-user cache directory): a wheeled base with
 a mast, and on the mast a Cartesian arm (prismatic x, y, z) ending in a yaw-pitch-roll wrist
@@ -8,7 +8,9 @@ with identity rotation means "suction pointing down, tool yaw 0".
 
 Motion is kinematic (joints are set, not simulated), because nothing in these tasks depends
 on arm dynamics; physics runs only where it matters: a short hold test after the lift (does the
-object follow the suction?) and settling after release.
+object follow the suction?) and settling after release. ``pick`` and ``place`` are the two
+primitives (a held object is carried kinematically in between, also while the base moves);
+``pick_and_place`` is one after the other.
 """
 
 from __future__ import annotations
@@ -118,15 +120,15 @@ def suction_contact(world: World, ws: Workspace, pick_pose: np.ndarray) -> tuple
 
 @dataclass
 class PrimitiveResult:
-    """What the pick-and-place primitive did: ``ok`` False with a ``reason`` on failure."""
+    """What a pick, place or pick-and-place did: ``ok`` False with a ``reason`` on failure."""
 
     ok: bool
     reason: str
-    body: int | None = None  # the object that was carried
+    body: int | None = None  # the object that was (or is being) carried
 
 
 class MobileSuctionRobot:
-    """The mobile suction robot: base pose, kinematic arm, suction and the pick-and-place primitive."""
+    """The mobile suction robot: base pose, kinematic arm, suction, and the pick and place primitives."""
 
     def __init__(self, world: World, base_pose: np.ndarray) -> None:
         self.world = world
@@ -150,7 +152,10 @@ class MobileSuctionRobot:
 
     # -- base and arm ---------------------------------------------------------------
     def move_base(self, base_pose: np.ndarray) -> None:
-        """Teleport the mobile base (navigation is someone else's job; this is its result)."""
+        """Teleport the mobile base (navigation is someone else's job; this is its result).
+
+        The arm parks; a held object rides along under the parked tool.
+        """
         self.base_pose = poses.check_pose(base_pose, "robot base pose")
         p.resetBasePositionAndOrientation(self.body, self.base_pose[:3].tolist(), self.base_pose[3:].tolist(),
                                           physicsClientId=self.cid)
@@ -171,8 +176,10 @@ class MobileSuctionRobot:
             p.resetJointState(self.body, j, float(v), 0.0, physicsClientId=self.cid)
 
     def home(self) -> None:
-        """Park the tool above the base, outside every workspace image."""
+        """Park the tool above the base, outside every workspace image (a held object comes along)."""
         self.set_joints(np.zeros(6))
+        if self.held is not None:
+            self.world.set_pose(self.held, poses.multiply(self.tool_pose(), self._held_rel))
 
     def tool_pose(self) -> np.ndarray:
         """World pose of the suction tip."""
@@ -206,28 +213,38 @@ class MobileSuctionRobot:
             p.removeConstraint(self._constraint, physicsClientId=self.cid)
         self._constraint, self.held, self._held_rel = None, None, None
 
-    # -- the primitive --------------------------------------------------------------
-    def pick_and_place(
-        self, pick_ws: Workspace, pick_pose: np.ndarray, place_ws: Workspace, place_pose: np.ndarray,
-        graspable: set[int], approach: float = 0.1,
-    ) -> PrimitiveResult:
-        """Pick at ``pick_pose`` (pick-workspace frame), place at ``place_pose`` (place-workspace frame).
+    # -- the primitives ---------------------------------------------------------------
+    # Both environments step through these: ``TabletopEnv.step`` is ``pick_and_place``; the
+    # household env picks, drives with the object held under the parked tool, and places.
+    #
+    # A picked object is held relative to the suction *contact* (where the descending cup first
+    # touched it), not relative to the commanded pick pose: the cup stops there, so that is where
+    # a real suction holds the object, whatever height the caller's pose said. The oracle picks
+    # at that same contact (``Task.oracle`` casts the ray of ``suction_contact``), so its place
+    # poses, and the demonstrations made of them, say where the contact point goes; a model's
+    # pick read off a heightmap is held the way the cup actually touched the object. (Holding
+    # relative to the commanded pose made a hollow object land centimetres too low whenever that
+    # pose lay below the collision hull the cup stopped on.)
+
+    def pick(self, ws: Workspace, pick_pose: np.ndarray, graspable: set[int], approach: float = 0.1) -> PrimitiveResult:
+        """Suction the object under ``pick_pose`` (frame of ``ws``) and lift it; ``held`` is then that body.
 
         Approach from above along the tool axis, descend until contact, suction the touched body
-        (only bodies in ``graspable``), lift, carry, place at the SE(3) pose and release; then settle.
+        (only bodies in ``graspable``), lift, and run a short hold test with physics (an object
+        that does not follow the cup is dropped). A pose that is not 7 finite numbers raises
+        ``ValueError`` (it is the caller's bug, not a bad move); every other failure is a result.
         """
         pick_pose = poses.check_pose(pick_pose, "pick pose")
-        place_pose = poses.check_pose(place_pose, "place pose")
-        if not pick_ws.contains_xy(pick_pose[:3]):
-            return PrimitiveResult(False, f"pick position {np.round(pick_pose[:3], 3).tolist()} is outside the {pick_ws.name} workspace")
-        if not place_ws.contains_xy(place_pose[:3]):
-            return PrimitiveResult(False, f"place position {np.round(place_pose[:3], 3).tolist()} is outside the {place_ws.name} workspace")
-        pick_w = pick_ws.to_world(pick_pose)
-        start, body, hit_pos = suction_contact(self.world, pick_ws, pick_pose)
+        if self.held is not None:
+            return PrimitiveResult(False, "already holding an object; place it first", self.held)
+        if not ws.contains_xy(pick_pose[:3]):
+            return PrimitiveResult(False, _outside("pick", pick_pose, ws))
+        pick_w = ws.to_world(pick_pose)
+        start, body, hit_pos = suction_contact(self.world, ws, pick_pose)
         if self.joint_values(poses.make_pose(start, pick_w[3:])) is None:
             return PrimitiveResult(False, "pick pose is out of the arm's reach")
         if body < 0 or body not in graspable:
-            what = "nothing" if body < 0 else self.world.objects.get(body).name if body in self.world.objects else "a fixed surface"
+            what = "nothing" if body < 0 else self.world.objects[body].name if body in self.world.objects else "a fixed surface"
             self.home()
             return PrimitiveResult(False, f"nothing attached: the suction touched {what}")
         contact = poses.make_pose(hit_pos, pick_w[3:])
@@ -237,8 +254,7 @@ class MobileSuctionRobot:
         self.attach(body, contact)
         lift = poses.make_pose(contact[:3] + np.array([0, 0, approach + 0.1]), contact[3:])
         if not self._move(lift):
-            self.release()
-            self.home()
+            self.drop()
             return PrimitiveResult(False, "lift is out of the arm's reach", body)
         # Hold test: a few physics steps with the arm still; an object that does not follow is dropped.
         expected = self.world.pose(body)
@@ -246,20 +262,57 @@ class MobileSuctionRobot:
             self.set_joints(self.joint_values(lift))
             self.world.step(1)
         if np.linalg.norm(self.world.pose(body)[:3] - expected[:3]) > 0.02:
-            self.release()
-            self.home()
-            self.world.settle()
+            self.drop()
             return PrimitiveResult(False, "object dropped during the lift", body)
         self.world.set_pose(body, expected)
-        place_w = place_ws.to_world(place_pose)
+        return PrimitiveResult(True, "holding", body)
+
+    def place(self, ws: Workspace, place_pose: np.ndarray, approach: float = 0.1) -> PrimitiveResult:
+        """Put the held object down at ``place_pose`` (frame of ``ws``, an SE(3) tool pose) and release it.
+
+        Approach from above along the place pose's tool axis, release, park the arm and let
+        physics settle. When the pose is outside ``ws`` or out of reach the object is dropped
+        where it hangs. A pose that is not 7 finite numbers raises ``ValueError``.
+        """
+        place_pose = poses.check_pose(place_pose, "place pose")
+        if self.held is None:
+            return PrimitiveResult(False, "not holding anything; pick first")
+        body = self.held
+        if not ws.contains_xy(place_pose[:3]):
+            self.drop()
+            return PrimitiveResult(False, _outside("place", place_pose, ws) + "; the object was dropped", body)
+        place_w = ws.to_world(place_pose)
         up = poses.rotate(place_w[3:], np.array([0.0, 0.0, 1.0]))
         pre_place = poses.make_pose(place_w[:3] + up * approach, place_w[3:])
         if not self._move(pre_place) or not self._move(place_w):
-            self.release()
-            self.home()
-            self.world.settle()
+            self.drop()
             return PrimitiveResult(False, "place pose is out of the arm's reach; the object was dropped", body)
         self.release()
         self.home()
         self.world.settle()
         return PrimitiveResult(True, "placed", body)
+
+    def drop(self) -> None:
+        """Suction off where the object hangs, park the arm and let it fall and settle."""
+        self.release()
+        self.home()
+        self.world.settle()
+
+    def pick_and_place(
+        self, pick_ws: Workspace, pick_pose: np.ndarray, place_ws: Workspace, place_pose: np.ndarray,
+        graspable: set[int], approach: float = 0.1,
+    ) -> PrimitiveResult:
+        """``pick`` at ``pick_pose`` (pick-workspace frame), then ``place`` at ``place_pose`` (place-workspace frame).
+
+        Both poses are checked first, so a place outside its workspace moves nothing.
+        """
+        pick_pose = poses.check_pose(pick_pose, "pick pose")
+        place_pose = poses.check_pose(place_pose, "place pose")
+        if not place_ws.contains_xy(place_pose[:3]) and pick_ws.contains_xy(pick_pose[:3]):
+            return PrimitiveResult(False, _outside("place", place_pose, place_ws))
+        res = self.pick(pick_ws, pick_pose, graspable, approach)
+        return self.place(place_ws, place_pose, approach) if res.ok else res
+
+
+def _outside(what: str, pose: np.ndarray, ws: Workspace) -> str:
+    return f"{what} position {np.round(pose[:3], 3).tolist()} is outside the {ws.name} workspace"

@@ -122,6 +122,10 @@ class World:
         """Bodies that physics moves."""
         return [b for b, o in self.objects.items() if not o.fixed]
 
+    def graspable_bodies(self) -> set[int]:
+        """Bodies the suction may pick (graspable and not fixed)."""
+        return {b for b, o in self.objects.items() if o.graspable and not o.fixed}
+
     # -- physics --------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Advance physics by ``n`` fixed steps."""
