@@ -11,7 +11,11 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
+
+from lovmm.sim._stdio import quiet_stdio
+
+with quiet_stdio():  # PyBullet prints a build banner on import
+    import pybullet as p
 
 from lovmm.geometry import quat_from_euler
 
