@@ -6,8 +6,9 @@ Examples::
     LOVMM_LLM_BASE_URL=http://localhost:11434/v1 LOVMM_LLM_MODEL=llama3.1:8b \\
         lovmm parse "toss the food boxes on the office desk into the bin in the corner" --parser openai --fallback rules
 
-Input that cannot be parsed exits with status 1 and one line on stderr saying what is missing;
-a bad option exits with status 2.
+Input that cannot be parsed, a failing endpoint and an LLM answer that is not grounded in the
+instruction exit with status 1 and one line on stderr saying why; a bad option (or the openai
+parser without the ``openai`` package) exits with status 2.
 """
 
 from __future__ import annotations
@@ -55,13 +56,15 @@ def build_argparser() -> argparse.ArgumentParser:
         "--details", action="store_true", help="with --json, also print role, verb, objects, target"
     )
     llm = ap.add_argument_group(
-        "openai parser (the API key comes only from LOVMM_LLM_API_KEY / OPENAI_API_KEY)"
+        "openai parser (pip install lovmm[openai]; the API key comes only from LOVMM_LLM_API_KEY / OPENAI_API_KEY)"
     )
     llm.add_argument("--base-url", help="chat-completions base URL (default: $LOVMM_LLM_BASE_URL)")
     llm.add_argument("--model", help="model name (default: $LOVMM_LLM_MODEL)")
     llm.add_argument("--timeout", type=float, help="seconds per request (default 30)")
     llm.add_argument("--retries", type=int, help="retries after a failed request (default 2)")
-    llm.add_argument("--fallback", help="parser to use when the endpoint fails, e.g. rules")
+    llm.add_argument(
+        "--fallback", help="parser to use when the endpoint fails or its answer is not grounded, e.g. rules"
+    )
     return ap
 
 

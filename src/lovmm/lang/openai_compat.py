@@ -110,7 +110,7 @@ SYSTEM_PROMPT = (
     "If the objects and their container are on the same workspace, give one subtask.\n"
     "2. workspace: the room and furniture, lower case, without articles or prepositions, e.g. "
     + ", ".join(f"'{n}'" for n in vocab.WORKSPACE_NAMES)
-    + ". A room named once at the end ('... in the guest room') applies to every workspace.\n"
+    + ". A room named once at the end ('... in the kitchen') applies to every workspace.\n"
     "3. manipulation: the instruction with every workspace and room phrase removed, otherwise word for "
     "word, lower case, no final punctuation. Both subtasks of one instruction share it.\n"
     "4. If the text is not a household pick-and-place instruction in English, names no workspace, is cut off, "
