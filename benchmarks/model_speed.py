@@ -40,14 +40,13 @@ CONFIGS: dict[str, list[str]] = {
 
 def model_config(name: str, config_dir: str = ROOT) -> dict[str, Any]:
     """The ``model:`` section of a benchmarked configuration, with random CLIP weights."""
-    from omegaconf import OmegaConf
+    from lovmm.config import merge_configs  # the merge `lovmm fit` does
 
     paths = [os.path.join(config_dir, f) for f in CONFIGS[name]]
     missing = [p for p in paths if not os.path.isfile(p)]
     if missing:
         raise FileNotFoundError(f"config file(s) {', '.join(missing)} not found; run from the lovmm checkout")
-    merged = OmegaConf.merge(*[OmegaConf.load(p) for p in paths])
-    model = OmegaConf.to_container(merged.model, resolve=True)
+    model = merge_configs(paths)["model"]
     for part in ("spatial", "semantic", "text"):
         spec = model["stream"].get(part)
         if isinstance(spec, dict) and "pretrained" in spec:
