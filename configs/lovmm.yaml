@@ -22,6 +22,7 @@ model:
 data:
   class_path: lovmm.data.datasets.DemoDataModule
   init_args:
+    image_shape: ${oc.select:model.image_shape,null}  # demos block-reduced to the model's size as they load
     root: data/demos
     tasks:
       - sofa-pack-boxes
