@@ -89,7 +89,7 @@ def test_a_model_fault_in_worker_processes_stops_the_cli_with_one_error_line(tmp
     rc = cli.main(["--checkpoint", f"untrained:{ROOT / 'configs' / 'tiny.yaml'}+{odd}", "--tasks", TASK,
                    "--episodes", "2", "--workers", "2", "--max-steps", "1", "--out", str(out), "--no-progress"])
     assert rc == 2
-    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith("lovmm eval:")]
+    err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1, err
     seeds = "|".join(str(s) for s in eval_seeds("test", 2))
     assert re.match(rf"lovmm eval: error: episode {TASK} seed ({seeds}): ValueError: .*96x48", err[0]), err[0]

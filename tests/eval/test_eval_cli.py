@@ -179,9 +179,6 @@ def test_untrained_model_with_a_bad_argument_is_one_line(tmp_path, capsys):
     rc = cli.main(["--checkpoint", f"untrained:{ROOT / 'configs' / 'tiny.yaml'}+{bad}", "--tasks", TASK,
                    "--episodes", "1", "--out", str(tmp_path / "o")])
     assert rc == 2
-    # (transformers draws a "Loading weights" progress bar on stderr while the text encoder loads)
-    err = [x for x in capsys.readouterr().err.splitlines() if x.startswith("lovmm eval:")]
-    assert len(err) == 1, err
-    line = err[0]
+    line = _error_line(capsys)
     assert line.startswith("lovmm eval: error: the model of untrained:") and "cannot be built: ValueError:" in line
     assert "'many'" in line
