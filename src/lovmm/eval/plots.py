@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import io
 import math
+import textwrap
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -160,7 +161,14 @@ def plot_affordance(
         ax.set_yticks([])
     fig.tight_layout()
     if lang:
-        fig.suptitle(lang, fontsize=9)
+        # above the highest panel title (the θ labels), measured after a draw; the tight bounding box
+        # of the saved PNG grows to hold it. The instruction is user text: wrapped, and a '$' is not mathtext.
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        top = max(ax.get_tightbbox(renderer).y1 for ax in axes)
+        y = fig.transFigure.inverted().transform((0.0, top + 6.0))[1]
+        fig.suptitle(textwrap.fill(" ".join(lang.split()), width=int(12 * 1.6 * ncols)), fontsize=9, y=y,
+                     va="bottom", parse_math=False)
     return _save(fig, out)
 
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import html
 import os
+import re
 import shlex
 import subprocess
 import sys
@@ -277,41 +278,181 @@ def stage_ovmm(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str
     return result
 
 
+# The report page's stylesheet: a readable column, bordered tables, images no wider than the page.
+REPORT_CSS = """
+body { font: 16px/1.5 system-ui, -apple-system, "Segoe UI", Roboto, "DejaVu Sans", sans-serif;
+       max-width: 64rem; margin: 2rem auto; padding: 0 1.2rem; color: #1f2328; }
+h1, h2, h3 { line-height: 1.25; }
+h2 { margin-top: 2.2rem; padding-bottom: .25rem; border-bottom: 1px solid #d0d7de; }
+h3 { margin-top: 1.4rem; font-size: 1.05rem; }
+table { border-collapse: collapse; margin: .8rem 0 1.2rem; }
+th, td { border: 1px solid #d0d7de; padding: .3rem .65rem; vertical-align: top; text-align: left; }
+td:last-child { overflow-wrap: anywhere; }
+th { background: #f6f8fa; }
+td { font-variant-numeric: tabular-nums; }
+img { max-width: 100%; height: auto; }
+figure { margin: 1.6rem 0; }
+figcaption { margin-top: .35rem; font-size: .92rem; font-style: italic; color: #57606a; }
+code { font-family: ui-monospace, SFMono-Regular, Menlo, Consolas, "DejaVu Sans Mono", monospace; font-size: .88em;
+       background: #f6f8fa; padding: .1em .3em; border-radius: 4px; }
+pre { background: #f6f8fa; padding: .8rem 1rem; border-radius: 6px; overflow-x: auto; line-height: 1.45; }
+pre code { background: none; padding: 0; font-size: .85rem; }
+"""
+
+# Characters that start inline Markdown (emphasis, code, links, raw HTML, table cells, entities).
+# (an underscore inside a word and an ampersand outside an entity are literal already, so they stay as written)
+_MD_INLINE = re.compile(r"([\\`*\[\]<>|]|(?<![0-9A-Za-z])_|_(?![0-9A-Za-z])|&(?=#?\w+;))")
+_NUMBER = re.compile(r"^[-+−]?\d+(?:\.\d+)?\s*%?$")
+_NO_VALUE = {"", "–", "—", "-"}
+
+
+def markdown_literal(text: str) -> str:
+    """Text from outside (an instruction, a task or file name) that Markdown shows as it is written."""
+    return _MD_INLINE.sub(r"\\\1", " ".join(str(text).split()))
+
+
+def markdown_code(text: str) -> str:
+    """A Markdown code span of any text (its delimiter longer than any backtick run inside)."""
+    text = " ".join(str(text).split())
+    ticks = "`" * (max((len(m) for m in re.findall(r"`+", text)), default=0) + 1)
+    pad = " " if text.startswith("`") or text.endswith("`") else ""
+    return f"{ticks}{pad}{text}{pad}{ticks}"
+
+
+def _fence(lines: list[str], info: str = "") -> list[str]:
+    """A fenced code block longer than any backtick run inside it (a command cannot close it)."""
+    runs = [len(m) for ln in lines for m in re.findall(r"`+", ln)]
+    fence = "`" * max(3, max(runs, default=0) + 1)
+    return [fence + info, *lines, fence]
+
+
+def wrap_command(command: str, width: int = 88) -> str:
+    """A shell command broken before its options into lines of about ``width``, with ``\\`` continuations."""
+    try:
+        words = shlex.split(command)
+    except ValueError:  # not shell syntax: shown as it is
+        return command
+    groups: list[str] = []  # an option with its value stays on one line
+    for w in words:
+        if groups and not w.startswith("-") and groups[-1].startswith("-") and " " not in groups[-1]:
+            groups[-1] += " " + shlex.quote(w)
+        else:
+            groups.append(shlex.quote(w))
+    lines = [groups[0]]
+    for g in groups[1:]:
+        if len(lines[-1]) + 1 + len(g) > width:
+            lines.append("    " + g)
+        else:
+            lines[-1] += " " + g
+    return " \\\n".join(lines)
+
+
+def _detail(value: Any) -> str:
+    if isinstance(value, (list, tuple)):
+        return ", ".join(_detail(v) for v in value)
+    if isinstance(value, dict):
+        return ", ".join(f"{k} {_detail(v)}" for k, v in value.items())
+    return f"{value:.2f}" if isinstance(value, float) else str(value)
+
+
+def _align_numbers(tokens: list[Any]) -> None:
+    """Right-align the table columns whose body cells are all numbers (or empty)."""
+    i = 0
+    while i < len(tokens):
+        if tokens[i].type != "table_open":
+            i += 1
+            continue
+        end = next(j for j in range(i, len(tokens)) if tokens[j].type == "table_close")
+        cols: dict[int, list[tuple[Any, str | None]]] = {}  # column -> (cell-open token, body text or None for th)
+        col = 0
+        for j in range(i, end):
+            t = tokens[j]
+            if t.type == "tr_open":
+                col = 0
+            elif t.type in ("th_open", "td_open"):
+                text = tokens[j + 1].content.replace("**", "").strip() if t.type == "td_open" else None
+                cols.setdefault(col, []).append((t, text))
+                col += 1
+        for cells in cols.values():
+            body = [text for _, text in cells if text is not None]
+            if any(_NUMBER.match(x) for x in body) and all(_NUMBER.match(x) or x in _NO_VALUE for x in body):
+                for t, _ in cells:
+                    t.attrSet("style", "text-align:right")
+        i = end + 1
+
+
+def _figures(tokens: list[Any]) -> list[Any]:
+    """An image paragraph followed by an emphasised paragraph becomes <figure> with its <figcaption>."""
+    from markdown_it.token import Token
+
+    def kinds(k: int) -> list[str]:
+        return [c.type for c in tokens[k].children or []]
+
+    out, i = [], 0
+    while i < len(tokens):
+        window = [t.type for t in tokens[i:i + 6]]
+        if (window == ["paragraph_open", "inline", "paragraph_close"] * 2 and kinds(i + 1) == ["image"]
+                and kinds(i + 4)[:1] == ["em_open"] and kinds(i + 4)[-1:] == ["em_close"]):
+            caption = tokens[i + 4]
+            caption.children = caption.children[1:-1]
+            out += [Token("figure_open", "figure", 1, block=True), tokens[i + 1],
+                    Token("figcaption_open", "figcaption", 1, block=True), caption,
+                    Token("figcaption_close", "figcaption", -1, block=True), Token("figure_close", "figure", -1, block=True)]
+            i += 6
+        else:
+            out.append(tokens[i])
+            i += 1
+    return out
+
+
+def markdown_to_html(text: str, title: str) -> str:
+    """A standalone HTML page of Markdown text: tables, emphasis, code, lists, images with captions.
+
+    Raw HTML in the text is shown as text, never interpreted (``html`` off), and unsafe link
+    targets (``javascript:`` ...) are not linked.
+    """
+    from markdown_it import MarkdownIt
+
+    md = MarkdownIt("commonmark", {"html": False}).enable("table")
+    tokens = md.parse(text)
+    _align_numbers(tokens)
+    body = md.renderer.render(_figures(tokens), md.options, {})
+    return ("<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">"
+            f"<title>{html.escape(title)}</title><style>{REPORT_CSS}</style></head>\n<body>\n{body}</body></html>\n")
+
+
 def write_report(report: Report, args: argparse.Namespace) -> Path:
-    """README.md, index.html and summary.json of the report folder."""
+    """README.md, index.html (that Markdown as a page) and summary.json of the report folder."""
     total = time.time() - report.started
     fit = next((s for s in report.stages if s["stage"] == "fit"), {})
     steps = fit.get("steps_trained")
     trained = f"{steps} steps" if steps is not None else f"up to {args.steps} steps"
+    tasks = ", ".join(markdown_code(t) for t in args.tasks)
+    configs = ", ".join(markdown_code(c) for c in args.config)
     md = [
         "# lovmm quickstart report",
         "",
-        (f"Two seen tabletop tasks ({', '.join(args.tasks)}), {args.demos} demos each, {', '.join(args.config)} trained "
-        f"{trained} (cap {args.steps} steps or {args.train_minutes:.1f} min), {args.episodes} test episodes per task, "
-        f"one household instruction; {report.threads} torch thread(s) per process. Total {total / 60:.1f} min."),
+        (f"Two seen tabletop tasks ({tasks}), {args.demos} demos each, {configs} trained "
+         f"{trained} (cap {args.steps} steps or {args.train_minutes:.1f} min), {args.episodes} test episodes per task, "
+         f"one household instruction; {report.threads} torch thread(s) per process. Total {total / 60:.1f} min."),
         "",
     ]
     for title, body in report.sections:
         md += [f"## {title}", "", body, ""]
     md += ["## Figures", ""]
     for file, caption in report.images:
-        md += [f"![{caption}]({file})", "", f"*{caption}*", ""]
+        text = markdown_literal(caption)
+        md += [f"![{text}]({file})", "", f"*{text}*", ""]
     md += ["## Stages", "", "| stage | seconds | details |", "|:---|---:|:---|"]
     for s in report.stages:
-        details = ", ".join(f"{k}={v}" for k, v in s.items() if k not in ("stage", "seconds"))
-        md.append(f"| {s['stage']} | {s['seconds']} | {details} |")
-    md += ["", "## Commands", "", "```bash", *report.commands, "```", ""]
+        details = "; ".join(f"{k.replace('_', ' ')}: {_detail(v)}" for k, v in s.items() if k not in ("stage", "seconds"))
+        md.append(f"| {markdown_literal(s['stage'])} | {s['seconds']} | {markdown_literal(details)} |")
+    commands = [ln for c in report.commands for ln in wrap_command(c).splitlines()]
+    md += ["", "## Commands", "", *_fence(commands, "bash"), ""]
     text = "\n".join(md)
     atomic_write_bytes(report.out / "README.md", text.encode())
-    body = [f"<h1>lovmm quickstart report</h1><p>{html.escape(md[2])}</p>"]
-    for title, section in report.sections:
-        body.append(f"<h2>{html.escape(title)}</h2><pre>{html.escape(section)}</pre>")
-    body.append("<h2>Figures</h2>")
-    for file, caption in report.images:
-        body.append(f'<figure><img src="{html.escape(file)}" style="max-width:100%"><figcaption>{html.escape(caption)}</figcaption></figure>')
-    body.append("<h2>Commands</h2><pre>" + html.escape("\n".join(report.commands)) + "</pre>")
-    page = "<!doctype html><html><head><meta charset='utf-8'><title>lovmm quickstart</title></head><body>" + "".join(body) + "</body></html>"
-    atomic_write_bytes(report.out / "index.html", page.encode())
+    atomic_write_bytes(report.out / "index.html", markdown_to_html(text, "lovmm quickstart report").encode())
     atomic_write_json(report.out / "summary.json", {"stages": report.stages, "commands": report.commands,
                                                      "images": [f for f, _ in report.images], "seconds": round(total, 1)})
     return report.out / "README.md"
