@@ -128,3 +128,17 @@ def test_a_model_image_shape_override_reaches_the_data_config_that_follows_it(tm
     merged = load_yaml_config(tmp_path / "config.yaml")
     assert merged["model"]["image_shape"] == [320, 160] and merged["data"]["init_args"]["image_shape"] == [320, 160]
     assert not any(a.startswith("--model.image_shape") for a in args.argv)
+
+
+def test_model_from_configs_builds_what_lovmm_fit_trains(tmp_path):
+    from lovmm.models import LOVMMModule, model_from_configs
+
+    model = model_from_configs([TINY, str(CONFIGS / "plugins/timm_spatial.yaml")])
+    assert isinstance(model, LOVMMModule) and tuple(model.image_shape) == (64, 32)
+    assert all(type(s.spatial).__name__ == "TimmSpatialEncoder" for s in (model.pick.stream, model.place.query, model.place.key))
+    (tmp_path / "data.yaml").write_text("data:\n  init_args: {batch_size: 2}\n")
+    with pytest.raises(ConfigError, match=r"data.yaml have no 'model' section"):
+        model_from_configs([str(tmp_path / "data.yaml")])
+    (tmp_path / "typo.yaml").write_text("model:\n  n_rotatoins: 8\n")
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) n_rotatoins; LOVMMModule takes"):
+        model_from_configs([TINY, str(tmp_path / "typo.yaml")])

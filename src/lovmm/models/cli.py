@@ -360,7 +360,7 @@ def run_cli(argv: list[str], run: bool = True) -> Any:
 
 
 def instantiate(configs: list[str], args: list[str] = ()) -> Any:
-    """Build the model, DataModule and Trainer of some config files (deep-merged) without running.
+    """Build the model, DataModule and Trainer of some config files (merged as `lovmm fit` does) without running.
 
     For notebooks and tests: ``cli = instantiate(["configs/tiny.yaml", "configs/ablations/3dof.yaml"])``
     then ``cli.model``, ``cli.datamodule``, ``cli.trainer``.
