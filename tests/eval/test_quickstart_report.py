@@ -109,6 +109,8 @@ def test_report_page_renders_the_markdown_and_escapes_user_text(tmp_path):
     imgs = page.tags("img")
     assert [i["attrs"]["src"] for i in imgs] == ["affordance.png", "ovmm_strip.png"]
     assert imgs[1]["attrs"]["alt"] == f'OVMM episode strip: "{INSTRUCTION}"'
+    # each figure links to its file (full resolution); the instruction's javascript: link is no link
+    assert [a["attrs"]["href"] for a in page.tags("a")] == ["affordance.png", "ovmm_strip.png"]
 
     # the best values bold, numbers right-aligned, labels not
     assert [el["text"] for el in page.tags("strong")][:2] == ["57.6", "48.8"]

@@ -382,7 +382,8 @@ def _align_numbers(tokens: list[Any]) -> None:
 
 
 def _figures(tokens: list[Any]) -> list[Any]:
-    """An image paragraph followed by an emphasised paragraph becomes <figure> with its <figcaption>."""
+    """An image paragraph followed by an emphasised paragraph becomes <figure> with its <figcaption>;
+    the image links to its file (the full resolution of a figure scaled to the page)."""
     from markdown_it.token import Token
 
     def kinds(k: int) -> list[str]:
@@ -393,7 +394,9 @@ def _figures(tokens: list[Any]) -> list[Any]:
         window = [t.type for t in tokens[i:i + 6]]
         if (window == ["paragraph_open", "inline", "paragraph_close"] * 2 and kinds(i + 1) == ["image"]
                 and kinds(i + 4)[:1] == ["em_open"] and kinds(i + 4)[-1:] == ["em_close"]):
-            caption = tokens[i + 4]
+            image, caption = tokens[i + 1], tokens[i + 4]
+            link = Token("link_open", "a", 1, attrs={"href": image.children[0].attrGet("src")})
+            image.children = [link, image.children[0], Token("link_close", "a", -1)]
             caption.children = caption.children[1:-1]
             out += [Token("figure_open", "figure", 1, block=True), tokens[i + 1],
                     Token("figcaption_open", "figcaption", 1, block=True), caption,
