@@ -265,7 +265,7 @@ def stage_ovmm(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str
             dst = report.out / f"ovmm_{name}{Path(src).suffix}"
             atomic_write_bytes(dst, Path(src).read_bytes())
             report.images.append((dst.name, f"{caption}: \"{result['instruction']}\""))
-    lines = [f"Instruction: *{result['instruction']}*", "", f"Scene: `{result['scene']}`, task `{result['task']}`",
+    lines = [f"Instruction: *{markdown_literal(result['instruction'])}*", "", f"Scene: `{result['scene']}`, task `{result['task']}`",
              "", "Parsed subtasks:", ""]
     for i, sub in enumerate(result["subtasks"], 1):
         lines.append(f"{i}. go to the '{sub['workspace']}', then '{sub['manipulation']}'")
