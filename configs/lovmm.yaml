@@ -34,7 +34,7 @@ data:
       - carpet-bed-pack-shapes-6dof
       - carpet-bed-put-block-in-bowl-6dof
     n_demos: 100
-    sampling: uniform
+    sampling: cliport  # CLIPort's multi-task sampling (a task, then an episode, then a step), as the paper trains
     augmentations: [se2, photometric]
     batch_size: 8
     num_workers: 4

@@ -1,5 +1,6 @@
-# Demos of the eight seen tasks (A-H), written by `lovmm demos --task T --split train|val ...`
-# into data/demos, task-balanced (the paper's uniform sampling lets long tasks dominate).
+# Tabletop demos of the eight seen tasks (A-H), written by `lovmm demos --task T --split train|val ...`
+# into data/demos, sampled CLIPort's way as the paper trains (a task, then one of its episodes,
+# then one of its steps; `uniform` = every step alike, `task-balanced` = a task, then any of its steps).
 data:
   class_path: lovmm.data.datasets.DemoDataModule
   init_args:
@@ -16,7 +17,7 @@ data:
       - carpet-bed-pack-shapes-6dof
       - carpet-bed-put-block-in-bowl-6dof
     n_demos: 100
-    sampling: task-balanced
+    sampling: cliport
     augmentations: [se2, photometric]
     batch_size: 8
     num_workers: 2

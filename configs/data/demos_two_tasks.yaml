@@ -1,4 +1,5 @@
-# Demos of two seen tasks (the quickstart's data): a few demos each from data/demos.
+# Tabletop demos of two seen tasks: a few demos each from data/demos, sampled CLIPort's way
+# (a task, then one of its episodes, then one of its steps).
 data:
   class_path: lovmm.data.datasets.DemoDataModule
   init_args:
@@ -7,7 +8,7 @@ data:
     root: data/demos
     tasks: [carpet-bed-put-block-in-bowl, sofa-pack-boxes]
     n_demos: null
-    sampling: task-balanced
+    sampling: cliport
     augmentations: [se2, photometric]
     batch_size: 4
     num_workers: 0

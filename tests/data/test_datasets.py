@@ -1,4 +1,5 @@
-"""DemoDataModule: demo folders of several tasks, n per task, uniform vs task-balanced, clear errors, on the fly."""
+"""DemoDataModule: demo folders of several tasks and sources, n per task, the sampling modes (CLIPort's, uniform,
+task-balanced) and their sampled task/episode/step shares, clear errors, on the fly."""
 
 from __future__ import annotations
 
@@ -88,7 +89,7 @@ def test_labels_match_the_stored_poses(demo_root):
         assert float(s["place_roll"]) == pytest.approx(0.1, abs=1e-5)
 
 
-@pytest.mark.parametrize("sampling", ["uniform", "task-balanced"])
+@pytest.mark.parametrize("sampling", ["cliport", "uniform", "task-balanced"])
 def test_sampling_modes_give_the_intended_task_shares(demo_root, sampling):
     dm = DemoDataModule(
         root=str(demo_root), tasks=["task-a", "task-b"], sampling=sampling, samples_per_epoch=2000, batch_size=50
@@ -101,11 +102,11 @@ def test_sampling_modes_give_the_intended_task_shares(demo_root, sampling):
     expected = expected_task_shares([12, 2], sampling)[1]
     assert sum(counts.values()) == 2000
     assert share_b == pytest.approx(expected, abs=0.04)
-    assert expected == pytest.approx(0.5 if sampling == "task-balanced" else 2 / 14)
+    assert expected == pytest.approx(2 / 14 if sampling == "uniform" else 0.5)
 
 
 def test_uniform_without_samples_per_epoch_is_one_shuffled_pass(demo_root):
-    dm = DemoDataModule(root=str(demo_root), tasks=["task-a", "task-b"], batch_size=4)
+    dm = DemoDataModule(root=str(demo_root), tasks=["task-a", "task-b"], batch_size=4, sampling="uniform")
     dm.setup("fit")
     seen = [lang for batch in dm.train_dataloader() for lang in batch["lang"]]
     assert len(seen) == 14
@@ -139,8 +140,104 @@ def test_missing_and_corrupt_files_are_named(demo_root):
 
 
 def test_unknown_sampling_mode():
-    with pytest.raises(DemoConfigError, match="known: uniform, task-balanced"):
+    with pytest.raises(DemoConfigError, match="known: cliport, uniform, task-balanced"):
         DemoDataModule(root="x", tasks=["a"], sampling="balanced")
+
+
+def write_lengths(root: Path, task: str, lengths: list[int], first_seed: int = 0, split: str = "train") -> None:
+    """Demos of ``task`` whose episodes have these numbers of steps."""
+    folder = root / task / split
+    episodes = []
+    for i, n_steps in enumerate(lengths):
+        seed = first_seed + i
+        lang = f"{task} episode {seed}"
+        name = f"{seed:06d}.npz"
+        save_episode(folder / name, random_steps(n_steps, seed, lang), {"task": task, "seed": seed, "lang": lang})
+        episodes.append({"seed": seed, "file": name, "lang": lang, "tsr": 1.0, "n_steps": n_steps})
+    atomic_write_json(folder / "index.json", {"task": task, "split": split, "episodes": episodes})
+
+
+@pytest.fixture()
+def uneven_root(tmp_path: Path) -> Path:
+    # task-a: episodes of 1 and 5 steps; task-b: three episodes of 2 steps each
+    write_lengths(tmp_path, "task-a", [1, 5])
+    write_lengths(tmp_path, "task-b", [2, 2, 2], first_seed=10)
+    return tmp_path
+
+
+def test_cliport_sampling_is_a_task_then_an_episode_then_a_step(uneven_root):
+    ds = DemoDataset(uneven_root, ["task-a", "task-b"])
+    p = {mode: ds.sample_probabilities(mode) for mode in ("cliport", "uniform", "task-balanced")}
+    for probs in p.values():
+        assert probs.sum() == pytest.approx(1.0)
+    # items: a0 (1 step), a1 (5 steps), b0, b1, b2 (2 steps each)
+    assert p["cliport"].tolist() == pytest.approx([1 / 4] + [1 / 20] * 5 + [1 / 12] * 6)
+    assert p["task-balanced"].tolist() == pytest.approx([1 / 12] * 6 + [1 / 12] * 6)
+    assert p["uniform"].tolist() == pytest.approx([1 / 12] * 12)
+
+
+def test_cliport_sampling_gives_the_sampled_task_episode_and_step_shares(uneven_root):
+    dm = DemoDataModule(root=str(uneven_root), tasks=["task-a", "task-b"], sampling="cliport",
+                        samples_per_epoch=6000, batch_size=200)
+    dm.setup("fit")
+    tasks, episodes, steps = Counter(), Counter(), Counter()
+    for batch in dm.train_dataloader():
+        tasks.update(batch["task"])
+        episodes.update(batch["lang"])
+    total = sum(tasks.values())
+    assert total == 6000
+    assert tasks["task-a"] / total == pytest.approx(0.5, abs=0.03)
+    # within task-a both episodes are equally likely although one has 5 times the steps of the other
+    assert episodes["task-a episode 0"] / total == pytest.approx(0.25, abs=0.03)
+    assert episodes["task-a episode 1"] / total == pytest.approx(0.25, abs=0.03)
+    for seed in (10, 11, 12):
+        assert episodes[f"task-b episode {seed}"] / total == pytest.approx(1 / 6, abs=0.03)
+    # within an episode every step is equally likely: the 5 steps of task-a's long episode
+    ds = dm.train_set
+    sampler = dm.train_dataloader().sampler
+    for i in sampler:
+        fi, t = ds.items[i]
+        if ds.files[fi].name == "000001.npz" and ds.tasks[ds.item_task[i]] == "task-a":
+            steps[t] += 1
+    n = sum(steps.values())
+    assert n > 1000 and set(steps) == set(range(5))
+    assert all(c / n == pytest.approx(0.2, abs=0.04) for c in steps.values())
+    # task-balanced weighs the long episode more: 5/6 of task-a's samples
+    tb = DemoDataset(uneven_root, ["task-a", "task-b"]).sample_probabilities("task-balanced")
+    assert tb[1:6].sum() / tb[:6].sum() == pytest.approx(5 / 6)
+
+
+def test_sources_mix_demo_folders_and_count_a_task_once_by_name(tmp_path):
+    household, tabletop = tmp_path / "household", tmp_path / "tabletop"
+    write_lengths(household, "livingroom-task", [2, 2, 2])
+    write_lengths(tabletop, "tabletop-task", [1, 1])
+    write_lengths(tabletop, "livingroom-task", [3], first_seed=50)  # more episodes of the same task elsewhere
+    write_lengths(household, "livingroom-task", [1], first_seed=90, split="val")
+    write_lengths(tabletop, "tabletop-task", [1], first_seed=91, split="val")
+    write_lengths(tabletop, "livingroom-task", [1], first_seed=92, split="val")
+    dm = DemoDataModule(root=None, tasks=None, sources=[
+        {"root": str(household), "tasks": ["livingroom-task"], "n_demos": 2},
+        {"root": str(tabletop), "tasks": ["tabletop-task", "livingroom-task"]},
+    ], sampling="cliport", n_val_demos=1)
+    dm.setup("fit")
+    ds = dm.train_set
+    assert ds.tasks == ["livingroom-task", "tabletop-task"]
+    assert len(ds.files) == 2 + 2 + 1 and len(ds) == 2 * 2 + 2 + 3
+    probs = ds.sample_probabilities("cliport")
+    by_task = [probs[np.asarray(ds.item_task) == i].sum() for i in range(2)]
+    assert by_task == pytest.approx([0.5, 0.5])
+    # livingroom-task has 3 episodes (2 household + 1 tabletop): each 1/6 of all samples
+    per_file = [probs[np.asarray(ds.item_episode) == fi].sum() for fi in range(len(ds.files))]
+    assert per_file == pytest.approx([1 / 6, 1 / 6, 1 / 4, 1 / 4, 1 / 6])
+    assert len(dm.val_set) == 3
+    with pytest.raises(DemoConfigError, match="either root and tasks .* or sources"):
+        DemoDataModule(root=str(household), tasks=["x"], sources=[{"root": str(household), "tasks": ["x"]}])
+    for bad in ([], [{"root": "x"}], [{"root": "x", "tasks": ["a"], "n_demo": 3}], [{"root": "x", "tasks": []}],
+                [{"root": "x", "tasks": ["a"], "n_demos": 0}], "x"):
+        with pytest.raises(DemoConfigError, match="sources"):
+            DemoDataModule(sources=bad)
+    with pytest.raises(DemoConfigError, match="needs tasks"):
+        DemoDataModule()
 
 
 # --- on the fly ------------------------------------------------------------------------------
@@ -254,3 +351,22 @@ def test_on_the_fly_episodes_are_reduced_too():
     assert len(samples) == len(full) == 4
     assert all(s["pick_img"].shape == (4, 16, 8) for s in samples)
     assert [s["pick_px"].tolist() for s in samples] == [(s["pick_px"] // 2).tolist() for s in full]
+
+
+def test_the_household_and_mixed_data_configs_build_a_cliport_sampled_datamodule(tmp_path):
+    from lovmm.config import merge_configs
+
+    configs = Path(__file__).resolve().parents[2] / "configs"
+    tiny = configs / "tiny.yaml"
+    household = merge_configs([tiny, configs / "data" / "demos_household.yaml"])["data"]["init_args"]
+    assert household["sampling"] == "cliport" and len(household["tasks"]) == 8 and household["image_shape"] == [64, 32]
+    mixed = merge_configs([tiny, configs / "data" / "demos_mixed.yaml"])["data"]["init_args"]
+    for i, src in enumerate(mixed["sources"]):
+        src["root"] = str(tmp_path / f"src{i}")
+        for j, task in enumerate(src["tasks"]):
+            write_lengths(Path(src["root"]), task, [1] * 10, first_seed=100 * j)
+    mixed["image_shape"] = [16, 8]  # the test's demos are 32 x 16
+    dm = DemoDataModule(**mixed)
+    dm.setup("fit")
+    assert dm.sampling == "cliport" and dm.val_set is None
+    assert dm.train_set.tasks == [t for src in mixed["sources"] for t in src["tasks"]] and len(dm.train_set) == 40

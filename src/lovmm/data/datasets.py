@@ -1,16 +1,27 @@
 """Demonstration datasets and the ``DemoDataModule`` that feeds ``lovmm fit`` from demo folders.
 
-Layout on disk (written by ``lovmm demos``)::
+Layout on disk (written by ``lovmm demos``; household demos of an OVMM task and tabletop demos
+have the same format)::
 
     ROOT/<task>/<split>/<seed:06d>.npz       one episode (lovmm.data.episode)
     ROOT/<task>/<split>/index.json           {"task", "split", "episodes": [{"seed", "file", "lang", "tsr", "n_steps"}]}
 
-One training sample per (episode, step). Multi-task sampling:
+One training sample per (episode, step). The demos come from one or more *sources*, each a
+folder with its tasks and number of demos per task: ``root`` + ``tasks`` + ``n_demos`` is one
+source, ``sources: [{root, tasks, n_demos}, ...]`` mixes several (household demos from one
+folder, tabletop demos from another). A task is its name: the same name in two sources is one
+task whose episodes are those of both (a household task and its tabletop version have different
+names, so they are two tasks).
 
-- ``uniform``: every sample equally likely (CLIPort's; tasks with longer episodes or more
-  demos dominate);
-- ``task-balanced``: every task equally likely, then a sample within it (the fix for the
-  imbalance the paper names as a limitation).
+Multi-task sampling (``sampling``), with T tasks, E_t episodes of task t and S_e steps of episode e:
+
+- ``cliport``: CLIPort's multi-task sampling (its ``RavensMultiTaskDataset``): a task uniformly,
+  then one of its episodes uniformly, then one of that episode's steps uniformly;
+  P(step s of episode e of task t) = 1/T * 1/E_t * 1/S_e. The paper trains this way;
+- ``uniform``: every (episode, step) sample equally likely, 1/N (*not* CLIPort's: tasks with
+  longer episodes or more demos get more samples);
+- ``task-balanced``: a task uniformly, then any of its samples uniformly, 1/T * 1/N_t (long
+  episodes of a task weigh more than its short ones).
 
 ``image_shape: [h, w]`` shows the model its demos at its own resolution: each episode is
 block-reduced as it is loaded (or generated), labels mapped exactly (``lovmm.data.resolution``),
@@ -28,6 +39,7 @@ from __future__ import annotations
 
 import json
 import logging
+from dataclasses import dataclass
 from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -45,7 +57,7 @@ from lovmm.data.resolution import block_factor, reduce_episode, reduce_steps
 
 log = logging.getLogger(__name__)
 
-SAMPLING_MODES = ("uniform", "task-balanced")
+SAMPLING_MODES = ("cliport", "uniform", "task-balanced")
 
 
 class DemoConfigError(ValueError):
@@ -86,58 +98,144 @@ def read_index(root: str | Path, task: str, split: str) -> dict[str, Any]:
     return index
 
 
+@dataclass(frozen=True)
+class DemoSource:
+    """One demo folder: its tasks and how many demos of each to read (``None``: all of them)."""
+
+    root: Path
+    tasks: tuple[str, ...]
+    n_demos: int | None = None
+    n_val_demos: int | None = None
+
+
+_SOURCE_KEYS = ("root", "tasks", "n_demos", "n_val_demos")
+
+
+def check_sources(sources: Sequence[Any]) -> list[DemoSource]:
+    """``[{root, tasks, n_demos[, n_val_demos]}, ...]`` (or DemoSource objects) -> sources; one error line if malformed."""
+    if isinstance(sources, (str, bytes)) or not isinstance(sources, Sequence) or not sources:
+        raise DemoConfigError(f"sources must be a non-empty list of {{root, tasks, n_demos}}, got {sources!r}")
+    out = []
+    for i, src in enumerate(sources):
+        if isinstance(src, DemoSource):
+            out.append(src)
+            continue
+        if not isinstance(src, dict) or "root" not in src or "tasks" not in src or set(src) - set(_SOURCE_KEYS):
+            raise DemoConfigError(
+                f"sources[{i}] must be a mapping with root and tasks (and optionally n_demos, n_val_demos), got {src!r}"
+            )
+        tasks = [src["tasks"]] if isinstance(src["tasks"], str) else list(src["tasks"])
+        if not tasks:
+            raise DemoConfigError(f"sources[{i}] ({src['root']}) lists no tasks")
+        n = src.get("n_demos")
+        n_val = src.get("n_val_demos")
+        for key, v in (("n_demos", n), ("n_val_demos", n_val)):
+            if v is not None and (isinstance(v, bool) or not isinstance(v, int) or v < 1):
+                raise DemoConfigError(f"sources[{i}].{key} must be null or a positive integer, got {v!r}")
+        out.append(DemoSource(Path(src["root"]), tuple(str(t) for t in tasks), n, n_val))
+    return out
+
+
 class DemoDataset(Dataset):
-    """One sample per (episode, step) of the demos of several tasks, read lazily with an episode cache."""
+    """One sample per (episode, step) of the demos of several tasks and sources, read lazily with an episode cache.
+
+    ``DemoDataset(root, tasks, n_demos=...)`` reads one folder; ``DemoDataset(sources=[...])``
+    several (see the module docs). ``tasks`` is the list of distinct task names in the order
+    first seen; ``item_task`` / ``item_episode`` give each sample's task and episode index.
+    """
 
     def __init__(
         self,
-        root: str | Path,
-        tasks: Sequence[str],
+        root: str | Path | None = None,
+        tasks: Sequence[str] | None = None,
         split: str = "train",
         n_demos: int | None = None,
         augmentations: AugmentationSpec = None,
         cache_episodes: int = 8,
         seed: int = 0,
         image_shape: Sequence[int] | None = None,
+        sources: Sequence[Any] | None = None,
+        use_val_counts: bool = False,
     ) -> None:
-        """``n_demos`` per task (the first ones of each index; ``None`` = all); ``image_shape``: see the module docs."""
-        if not tasks:
-            raise DemoConfigError("DemoDataset needs at least one task")
+        """``n_demos`` per task (the first ones of each index; ``None`` = all); ``image_shape``: see the module docs.
+
+        ``use_val_counts``: each source's ``n_val_demos`` instead of its ``n_demos`` (the val split).
+        """
+        if sources is None:
+            if not tasks:
+                raise DemoConfigError("DemoDataset needs at least one task")
+            sources = [DemoSource(Path(root if root is not None else "data/demos"), tuple(tasks), n_demos, n_demos)]
+        elif root is not None or tasks:
+            raise DemoConfigError("give DemoDataset either root and tasks or sources, not both")
+        self.sources = check_sources(sources)
         self.image_shape = check_image_shape(image_shape)
-        self.root = Path(root)
-        self.tasks = list(tasks)
+        self.root = self.sources[0].root
         self.split = split
         self.seed = int(seed)
         self.augment = build_augmentation(augmentations)
         self.cache_episodes = max(1, int(cache_episodes))
         self._cache: OrderedDict[Path, dict[str, np.ndarray]] = OrderedDict()
+        self.tasks: list[str] = []
         self.files: list[Path] = []
+        self.file_task: list[int] = []  # task index of each episode file
         self.items: list[tuple[int, int]] = []  # (file index, step)
         self.item_task: list[int] = []  # task index of each item
-        for ti, task in enumerate(self.tasks):
-            episodes = read_index(self.root, task, split)["episodes"]
-            if n_demos is not None:
-                if len(episodes) < n_demos:
-                    raise DemoConfigError(
-                        f"{self.root / task / split} has {len(episodes)} demos, {n_demos} asked for; "
-                        f"generate more with `lovmm demos --task {task} --split {split} --n {n_demos}`"
-                    )
-                episodes = episodes[:n_demos]
-            for ep in episodes:
-                path = self.root / task / split / ep["file"]
-                if not path.is_file():
-                    raise EpisodeFileError(
-                        f"demo file {path} is listed in its index.json but does not exist; rerun `lovmm demos`"
-                    )
-                fi = len(self.files)
-                self.files.append(path)
-                for t in range(int(ep["n_steps"])):
-                    self.items.append((fi, t))
-                    self.item_task.append(ti)
+        for src in self.sources:
+            n = src.n_val_demos if use_val_counts else src.n_demos
+            for task in src.tasks:
+                if task not in self.tasks:
+                    self.tasks.append(task)
+                ti = self.tasks.index(task)
+                episodes = read_index(src.root, task, split)["episodes"]
+                if n is not None:
+                    if len(episodes) < n:
+                        raise DemoConfigError(
+                            f"{src.root / task / split} has {len(episodes)} demos, {n} asked for; "
+                            f"generate more with `lovmm demos --task {task} --split {split} --n {n}`"
+                        )
+                    episodes = episodes[:n]
+                for ep in episodes:
+                    path = src.root / task / split / ep["file"]
+                    if not path.is_file():
+                        raise EpisodeFileError(
+                            f"demo file {path} is listed in its index.json but does not exist; rerun `lovmm demos`"
+                        )
+                    if path in self.files:
+                        continue  # the same folder given twice: its episodes count once
+                    fi = len(self.files)
+                    self.files.append(path)
+                    self.file_task.append(ti)
+                    for t in range(int(ep["n_steps"])):
+                        self.items.append((fi, t))
+                        self.item_task.append(ti)
         if not self.items:
-            raise DemoConfigError(f"no demonstration steps for tasks {self.tasks} in {self.root} ({split})")
+            where = ", ".join(str(s.root) for s in self.sources)
+            raise DemoConfigError(f"no demonstration steps for tasks {self.tasks} in {where} ({split})")
         if self.image_shape is not None:
             self._episode(self.files[0])  # a size that does not reduce to image_shape fails here, not in a worker
+
+    @property
+    def item_episode(self) -> list[int]:
+        """The episode (file index) of each item."""
+        return [fi for fi, _ in self.items]
+
+    def sample_probabilities(self, sampling: str) -> np.ndarray:
+        """P(item) under a sampling mode (see the module docs); sums to 1."""
+        if sampling not in SAMPLING_MODES:
+            raise DemoConfigError(f"unknown sampling '{sampling}'; known: {', '.join(SAMPLING_MODES)}")
+        n = len(self.items)
+        task = np.asarray(self.item_task)
+        if sampling == "uniform":
+            return np.full(n, 1.0 / n)
+        n_tasks = len(set(self.item_task))
+        if sampling == "task-balanced":
+            per_task = np.bincount(task, minlength=len(self.tasks)).astype(np.float64)
+            return 1.0 / (n_tasks * per_task[task])
+        episode = np.asarray(self.item_episode)
+        steps = np.bincount(episode, minlength=len(self.files)).astype(np.float64)
+        # episodes with at least one step, per task
+        eps = np.bincount(np.asarray(self.file_task)[steps > 0], minlength=len(self.tasks)).astype(np.float64)
+        return 1.0 / (n_tasks * eps[task] * steps[episode])
 
     def __len__(self) -> int:
         return len(self.items)
@@ -299,15 +397,16 @@ class EpochDataLoader(DataLoader):
 
 
 class DemoDataModule(L.LightningDataModule):
-    """Demos of one or many tasks from ``root`` (or generated on the fly), n per task, uniform or task-balanced."""
+    """Demos of one or many tasks from one or more folders (or generated on the fly), n per task, sampled
+    CLIPort's way, uniformly or task-balanced (see the module docs)."""
 
     def __init__(
         self,
-        root: str = "data/demos",
-        tasks: list[str] | str = "carpet-bed-put-block-in-bowl",
+        root: str | None = None,
+        tasks: list[str] | str | None = None,
         n_demos: int | None = None,
         n_val_demos: int | None = None,
-        sampling: str = "uniform",
+        sampling: str = "cliport",
         samples_per_epoch: int | None = None,
         augmentations: list[str | dict[str, Any]] | None = None,
         batch_size: int = 8,
@@ -317,8 +416,14 @@ class DemoDataModule(L.LightningDataModule):
         episodes_per_epoch: int = 64,
         seed: int = 0,
         image_shape: tuple[int, int] | None = None,
+        sources: list[dict[str, Any]] | None = None,
     ) -> None:
-        """``root``: the demo folder; ``tasks``: task names; ``n_demos``: demos per task (None = all).
+        """``root``: the demo folder (default ``data/demos``); ``tasks``: task names; ``n_demos``: demos
+        per task (None = all).
+
+        ``sources``: several demo folders instead, ``[{root, tasks, n_demos, n_val_demos}, ...]``
+        (``root`` and ``tasks`` must then be null; a source without ``n_demos`` /
+        ``n_val_demos`` takes the module's).
 
         ``image_shape``: (rows, cols) the demos are block-reduced to as they are loaded (the
         model's ``image_shape``; an integer fraction of the demos' size), ``None``: as rendered.
@@ -331,10 +436,29 @@ class DemoDataModule(L.LightningDataModule):
         if sampling not in SAMPLING_MODES:
             raise DemoConfigError(f"unknown sampling '{sampling}'; known: {', '.join(SAMPLING_MODES)}")
         self.save_hyperparameters()
-        self.root = Path(root)
-        self.tasks = [tasks] if isinstance(tasks, str) else list(tasks)
-        if not self.tasks:
-            raise DemoConfigError("DemoDataModule needs at least one task")
+        if sources is not None:
+            if root is not None or tasks is not None:
+                raise DemoConfigError(
+                    "give DemoDataModule either root and tasks (one demo folder) or sources (several), not both; "
+                    "set root and tasks to null when sources is given"
+                )
+            if on_the_fly:
+                raise DemoConfigError("on_the_fly generates demos of tasks; it takes tasks, not sources")
+            self.sources = [
+                DemoSource(src.root, src.tasks, n_demos if src.n_demos is None else src.n_demos,
+                           n_val_demos if src.n_val_demos is None else src.n_val_demos)
+                for src in check_sources(sources)
+            ]
+        else:
+            if tasks is None:
+                raise DemoConfigError("DemoDataModule needs tasks (or sources: [{root, tasks, n_demos}, ...])")
+            task_list = [tasks] if isinstance(tasks, str) else list(tasks)
+            if not task_list:
+                raise DemoConfigError("DemoDataModule needs at least one task")
+            self.sources = [DemoSource(Path(root if root is not None else "data/demos"), tuple(task_list),
+                                       n_demos, n_val_demos)]
+        self.root = self.sources[0].root
+        self.tasks = list(dict.fromkeys(t for src in self.sources for t in src.tasks))
         self.n_demos = n_demos
         self.n_val_demos = n_val_demos
         self.sampling = sampling
@@ -352,20 +476,19 @@ class DemoDataModule(L.LightningDataModule):
         self.test_set: Dataset | None = None
 
     # -- datasets -------------------------------------------------------------------------
-    def _files_dataset(self, split: str, n: int | None, augment: bool) -> DemoDataset:
+    def _files_dataset(self, split: str, augment: bool) -> DemoDataset:
         return DemoDataset(
-            self.root,
-            self.tasks,
             split=split,
-            n_demos=n,
             augmentations=self.augmentations if augment else None,
             cache_episodes=self.cache_episodes,
             seed=self.seed,
             image_shape=self.image_shape,
+            sources=self.sources,
+            use_val_counts=split != "train",
         )
 
     def _has_split(self, split: str) -> bool:
-        return all((self.root / t / split / "index.json").is_file() for t in self.tasks)
+        return all((src.root / t / split / "index.json").is_file() for src in self.sources for t in src.tasks)
 
     def setup(self, stage: str | None = None) -> None:
         """Build the datasets the stage needs (Lightning calls it on every rank)."""
@@ -387,32 +510,28 @@ class DemoDataModule(L.LightningDataModule):
                     ds.rank, ds.world_size = rank, world
             return
         if stage in (None, "fit"):
-            self.train_set = self._files_dataset("train", self.n_demos, augment=True)
+            self.train_set = self._files_dataset("train", augment=True)
             log.info(
-                "demos: %d training samples from %d episodes; per task %s; sampling %s",
+                "demos: %d training samples from %d episodes of %d source(s); per task %s; sampling %s",
                 len(self.train_set),
                 len(self.train_set.files),
-                dict(zip(self.tasks, self.train_set.samples_per_task())),
+                len(self.sources),
+                dict(zip(self.train_set.tasks, self.train_set.samples_per_task())),
                 self.sampling,
             )
         if stage in (None, "fit", "validate"):
-            self.val_set = self._files_dataset("val", self.n_val_demos, augment=False) if self._has_split("val") else None
+            self.val_set = self._files_dataset("val", augment=False) if self._has_split("val") else None
             if self.val_set is None:
-                log.warning("demos: no val folders under %s for %s; validation is skipped", self.root, self.tasks)
+                where = ", ".join(str(src.root) for src in self.sources)
+                log.warning("demos: no val folders under %s for %s; validation is skipped", where, self.tasks)
         if stage in ("test", "predict"):
             split = "test" if self._has_split("test") else "val"
-            self.test_set = self._files_dataset(split, self.n_val_demos, augment=False)
+            self.test_set = self._files_dataset(split, augment=False)
 
     def sample_weights(self) -> torch.Tensor:
-        """Per-sample probabilities of the training sampler (uniform or task-balanced)."""
+        """Per-sample probabilities of the training sampler (``DemoDataset.sample_probabilities``)."""
         assert isinstance(self.train_set, DemoDataset)
-        n = len(self.train_set)
-        if self.sampling == "uniform":
-            return torch.full((n,), 1.0 / n, dtype=torch.float64)
-        counts = np.asarray(self.train_set.samples_per_task(), dtype=np.float64)
-        n_present = int((counts > 0).sum())
-        w = 1.0 / (n_present * counts[np.asarray(self.train_set.item_task)])
-        return torch.as_tensor(w, dtype=torch.float64)
+        return torch.as_tensor(self.train_set.sample_probabilities(self.sampling), dtype=torch.float64)
 
     # -- loaders --------------------------------------------------------------------------
     def _loader(self, dataset: Dataset, **kwargs: Any) -> DataLoader:
@@ -454,23 +573,30 @@ class DemoDataModule(L.LightningDataModule):
 
 
 def expected_task_shares(counts: Sequence[int], sampling: str) -> list[float]:
-    """The share of training samples each task gets under a sampling mode."""
+    """The share of training samples each task gets under a sampling mode, from its sample counts.
+
+    ``cliport`` and ``task-balanced`` give every task with samples the same share; ``uniform``
+    gives each its share of the samples.
+    """
     counts = np.asarray(counts, dtype=np.float64)
     if sampling == "uniform":
         return (counts / counts.sum()).tolist()
-    if sampling == "task-balanced":
+    if sampling in ("task-balanced", "cliport"):
         present = counts > 0
         return (present / present.sum()).tolist()
     raise DemoConfigError(f"unknown sampling '{sampling}'; known: {', '.join(SAMPLING_MODES)}")
 
 
 __all__ = [
+    "SAMPLING_MODES",
     "DemoConfigError",
     "DemoDataModule",
     "DemoDataset",
+    "DemoSource",
     "EpochDataLoader",
     "OnTheFlyDemoDataset",
     "check_image_shape",
+    "check_sources",
     "expected_task_shares",
     "observation_to_image",
     "read_index",
