@@ -6,6 +6,12 @@ pixels (rows, cols) at ``PIXEL_SIZE`` = 3.125 mm: 1.0 m along the workspace's x 
 in the *workspace frame*; heights are ``z - z0`` clipped to ``[0, z1 - z0]`` (0.28 m).
 
 Poses are ``(position (3,), quaternion (4,) as x, y, z, w)``, the PyBullet convention.
+
+The robot's own view (paper §3.1, "camera-to-robot calibration"): the observed 1.0 m x 0.5 m
+area sits at the fixed offset ``VIEW_OFFSET`` in the mobile base's frame, so where the robot
+stands decides what it sees. ``view_frame(base)`` is that area's frame for a base pose
+(x, y, yaw); ``base_for_view(centre, yaw)`` is the base pose whose view frame lies there (how a
+workspace's canonical standing pose and a map query's standing pose aim the view at a region).
 """
 
 from __future__ import annotations
@@ -19,12 +25,42 @@ PIXEL_SIZE: float = 0.003125
 WORKSPACE_SIZE: tuple[float, float] = (IMAGE_SHAPE[0] * PIXEL_SIZE, IMAGE_SHAPE[1] * PIXEL_SIZE)  # (1.0, 0.5) m
 HEIGHT_RANGE: float = 0.28
 
+# Camera-to-robot calibration: the view frame's (x, y, yaw) in the base frame (x ahead, y left).
+# Its centre is 0.80 m ahead of the base centre and its x axis (image rows) points to the
+# robot's right, so image columns run away from the robot: the near long edge of the area is
+# ``VIEW_NEAR`` = 0.55 m ahead of the base centre, the far one 1.05 m.
+VIEW_OFFSET: tuple[float, float, float] = (0.80, 0.0, -math.pi / 2)
+VIEW_NEAR: float = VIEW_OFFSET[0] - WORKSPACE_SIZE[1] / 2
+# The orthographic camera of the robot's view looks down from this height above the floor.
+VIEW_CAMERA_HEIGHT: float = 1.25
+
 
 def default_bounds(center_xy: tuple[float, float] = (0.5, 0.0), z0: float = 0.0) -> np.ndarray:
     """Bounds of a 1.0 m x 0.5 m workspace centred at ``center_xy`` whose surface is at ``z0``."""
     cx, cy = center_xy
     hx, hy = WORKSPACE_SIZE[0] / 2, WORKSPACE_SIZE[1] / 2
     return np.array([[cx - hx, cx + hx], [cy - hy, cy + hy], [z0, z0 + HEIGHT_RANGE]], dtype=np.float64)
+
+
+def view_frame(base: np.ndarray | tuple[float, float, float]) -> tuple[float, float, float]:
+    """(x, y, yaw) in the world of the robot's view frame for a base pose (x, y, yaw)."""
+    x, y, yaw = (float(v) for v in base[:3])
+    ox, oy, oyaw = VIEW_OFFSET
+    c, s = math.cos(yaw), math.sin(yaw)
+    return x + c * ox - s * oy, y + s * ox + c * oy, float(wrap_angle(yaw + oyaw))
+
+
+def base_for_view(center_xy: np.ndarray | tuple[float, float], view_yaw: float) -> np.ndarray:
+    """The base pose (x, y, yaw) whose view frame is centred at ``center_xy`` with x axis at ``view_yaw``."""
+    ox, oy, oyaw = VIEW_OFFSET
+    yaw = float(wrap_angle(float(view_yaw) - oyaw))
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([float(center_xy[0]) - (c * ox - s * oy), float(center_xy[1]) - (s * ox + c * oy), yaw])
+
+
+def planar_pose(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
+    """(7,) pose at (x, y, z) with heading ``yaw`` about +z (a base pose (x, y, yaw) as a 3-D pose)."""
+    return np.concatenate([[float(x), float(y), float(z)], quat_from_euler(0.0, 0.0, float(yaw))])
 
 
 def xyz_to_pixel(xyz: np.ndarray, bounds: np.ndarray, pixel_size: float = PIXEL_SIZE) -> tuple[int, int]:

@@ -10,7 +10,8 @@ from lovmm.lang import parse_instruction
 from lovmm.registry import SCENES, TASKS
 from lovmm.sim import poses
 from lovmm.sim.household_env import OvmmEnv
-from lovmm.sim.household_oracle import generate_ovmm_episode, run_oracle
+from lovmm.sim.household_demos import generate_ovmm_episode
+from lovmm.sim.household_oracle import run_oracle
 from lovmm.sim.ovmm_tasks import OvmmError, household_instruction, is_ovmm_task
 from lovmm.task_table import TASK_TABLE
 from tests.household.conftest import spec_params
@@ -124,18 +125,32 @@ def test_env_rejects_bad_input_and_unobserved_actions() -> None:
         OvmmEnv("castle")
     with pytest.raises(OvmmError, match="unknown split"):
         OvmmEnv("bedroom-sofa-pack-boxes", "dev")
+    with pytest.raises(OvmmError, match="unknown view 'bird'; choose robot .* or workspace-gt"):
+        OvmmEnv("bedroom-sofa-pack-boxes", view="bird")
     spec = next(s for s in TASK_TABLE if s.tabletop in TASKS)
-    with OvmmEnv(spec.name, "test", 0) as env:
+    # the ground-truth-frame view (an oracle) has no frame to offer when the robot faces no workspace
+    with OvmmEnv(spec.name, "test", 0, view="workspace-gt") as env:
         env.reset()
         stand = env.standing_pose(spec.pick_workspace)
-        env.reset(start_pose=np.array([stand[0], stand[1], stand[2] + np.pi]))  # back to the workspace
-        assert env.observed_workspace() is None
+        away = np.array([stand[0], stand[1], stand[2] + np.pi])
+        env.reset(start_pose=away)  # back to the workspace
+        assert env.observed_workspace() is None and env.view == "workspace-gt"
         with pytest.raises(OvmmError, match="faces no workspace"):
             env.observe()
         res = env.pick(np.array([0.0, 0.0, 0.05, 0, 0, 0, 1]))
         assert not res.ok and "faces no workspace" in res.reason
         res = env.place(np.array([0.0, 0.0, 0.05, 0, 0, 0, 1]))
         assert not res.ok and "not holding" in res.reason
+    # the robot's own view always shows what is in front of it: here, the floor behind it
+    with OvmmEnv(spec.name, "test", 0) as env:
+        env.reset(start_pose=away)
+        obs = env.observe()
+        assert env.view == "robot" and obs.color.shape == (320, 160, 3)
+        assert not np.isin(env.segmentation(), list(env.world.objects)).any()  # none of the task's objects
+        res = env.pick(np.array([0.0, 0.0, 0.05, 0, 0, 0, 1]))
+        assert not res.ok and "nothing attached" in res.reason and env.n_steps == 1
+        with pytest.raises(OvmmError, match="the oracle picks on the bedroom sofa; the robot faces no workspace"):
+            env.oracle_act()
 
 
 def test_navigation_avoids_obstacles_and_reports_unreachable_goals() -> None:
@@ -144,7 +159,7 @@ def test_navigation_avoids_obstacles_and_reports_unreachable_goals() -> None:
         env.reset()
         goal = env.standing_pose(spec.pick_workspace)
         nav = env.navigate(goal)
-        assert nav.ok and np.allclose(env.base, goal)
+        assert nav.ok and np.allclose(env.base, goal)  # the controller stands exactly on the pose
         blocked = env.grid.blocked(0.2)
         for xy in nav.path:
             assert not blocked[env.grid.world_to_cell(xy)]
@@ -154,26 +169,64 @@ def test_navigation_avoids_obstacles_and_reports_unreachable_goals() -> None:
         assert np.allclose(env.base, goal)  # it did not move
 
 
-def test_write_ovmm_demos_layout_and_resume(tmp_path) -> None:
+def test_household_demos_layout_labels_and_resume(tmp_path) -> None:
     import json
 
-    from lovmm.sim.demos import split_seed
-    from lovmm.sim.household_demos import main, write_ovmm_demos
+    from lovmm.sim.demos import main, make_demos, split_seed
 
     task = "livingroom-carpet-bed-put-block-in-bowl"
-    index_path = write_ovmm_demos(task, "val", 2, tmp_path)
-    index = json.loads(index_path.read_text())
-    assert index["task"] == task and index["split"] == "val" and len(index["episodes"]) == 2
+    doc = make_demos("F", "val", 2, tmp_path, progress=False, nav="gt")  # a letter names the OVMM task
+    folder = tmp_path / task / "val"
+    index = json.loads((folder / "index.json").read_text())
+    assert index == doc and index["task"] == task and len(index["episodes"]) == 2
+    assert (index["kind"], index["view"], index["nav"], index["embedder"]) == ("household", "robot", "gt", None)
     for e in index["episodes"]:
         assert e["seed"] in {split_seed("val", i) for i in range(10)}
-        data = load_episode(tmp_path / task / "val" / e["file"])
+        data = load_episode(folder / e["file"])
+        meta = json.loads(str(data["meta_json"]))
         assert len(data["lang"]) == e["n_steps"] and e["tsr"] == pytest.approx(1.0)
-        record = json.loads((tmp_path / task / "val" / e["record"]).read_text())
-        assert record["ovmm"][0]["workspace"] == "living room carpet"
-    before = (tmp_path / task / "val" / index["episodes"][0]["file"]).stat().st_mtime_ns
-    write_ovmm_demos(task, "val", 2, tmp_path)  # resumes: files kept
-    assert (tmp_path / task / "val" / index["episodes"][0]["file"]).stat().st_mtime_ns == before
-    assert main(["--task", "castle", "--out", str(tmp_path)]) == 2
+        assert (meta["view"], meta["nav"], meta["kind"]) == ("robot", "gt", "household")
+        record = json.loads((folder / e["record"]).read_text())
+        assert record["ovmm"][0]["workspace"] == "living room carpet" and record["instruction"] == e["instruction"]
+    before = (folder / index["episodes"][0]["file"]).stat().st_mtime_ns
+    make_demos(task, "val", 2, tmp_path, progress=False, nav="gt")  # resumes: files kept
+    assert (folder / index["episodes"][0]["file"]).stat().st_mtime_ns == before
+    with pytest.raises(Exception, match="holds demos made with .*'nav': 'gt'.* not .*'workspace-gt'"):
+        make_demos(task, "val", 3, tmp_path, progress=False, nav="gt", view="workspace-gt")
+    (folder / index["episodes"][1]["record"]).unlink()  # an episode without its D_i record is redone
+    make_demos(task, "val", 2, tmp_path, progress=False, nav="gt")
+    assert (folder / index["episodes"][1]["record"]).is_file()
+    assert main(["--task", "castle", "--split", "val", "--n", "1", "--out", str(tmp_path)]) == 2
+    assert main(["--task", "sofa-pack-boxes", "--split", "val", "--n", "1", "--out", str(tmp_path), "--nav", "map"]) == 2
+
+
+def test_household_demos_navigate_with_the_map(tmp_path) -> None:
+    """The robot drives from a random start with the map's standing poses, and records what it saw there."""
+    import json
+
+    from lovmm.sim.demos import make_demos
+
+    task = "guestroom-bed-table-organize-bottles"  # a small scene: its map builds in a second or two
+    doc = make_demos("I", "train", 1, tmp_path, progress=False, embedder="semantic")
+    assert (doc["nav"], doc["embedder"], doc["view"]) == ("map", "semantic", "robot")
+    folder = tmp_path / task / "train"
+    record = json.loads((folder / doc["episodes"][0]["record"]).read_text())
+    stands = {w.name: w.standing_pose for w in _layout_workspaces("guest-room")}
+    for entry in record["ovmm"]:
+        target = np.array(entry["target"])
+        assert entry["localized"] and entry["workspace"] in stands
+        # the map's standing pose, not the scene's: near it, but not the same numbers
+        assert np.hypot(*(target[:2] - stands[entry["workspace"]][:2])) < 0.3
+    assert record["path_length_m"] > 1.0 and record["tsr"] == pytest.approx(1.0)
+    data = load_episode(folder / doc["episodes"][0]["file"])
+    assert data["pick_color"].shape[1:] == (320, 160, 3) and len(data["lang"]) == doc["episodes"][0]["n_steps"]
+
+
+def _layout_workspaces(scene: str):
+    from lovmm.sim.world import World
+
+    with World() as world:
+        return list(SCENES.build(scene).load(world.cid).workspaces.values())
 
 
 def test_malformed_poses_raise_and_change_nothing() -> None:
@@ -222,16 +275,20 @@ def test_object_is_held_at_the_suction_contact_and_rides_along() -> None:
 
 def test_a_place_facing_no_workspace_drops_the_object_where_the_robot_stands() -> None:
     task = "livingroom-carpet-bed-put-block-in-bowl"
-    with OvmmEnv(task, "test", 0) as env:
-        env.reset()
-        env.navigate(env.standing_pose("living room carpet"))
-        pick_pose, place_pose = env.oracle_act()
-        assert env.pick(pick_pose).ok
-        body = env.held
-        env.navigate(env.start)
-        assert env.observed_workspace() is None
-        res = env.place(place_pose)
-        assert not res.ok and "faces no workspace" in res.reason and "dropped" in res.reason
-        assert env.held is None and env.n_steps == 1
-        rest = env.world.pose(body)
-        assert np.hypot(*(rest[:2] - env.base[:2])) < 0.5 and rest[2] < 0.2  # on the floor by the robot
+    for view in ("workspace-gt", "robot"):
+        with OvmmEnv(task, "test", 0, view=view) as env:
+            env.reset()
+            env.navigate(env.standing_pose("living room carpet"))
+            pick_pose, place_pose = env.oracle_act()
+            assert env.pick(pick_pose).ok
+            body = env.held
+            env.navigate(env.start)
+            assert env.observed_workspace() is None
+            if view == "robot":  # the robot's view is wherever it looks: a place off that area drops it
+                place_pose = poses.make_pose([0.0, 0.6, 0.05])
+            res = env.place(place_pose)
+            assert not res.ok and "dropped" in res.reason
+            assert ("faces no workspace" if view == "workspace-gt" else "outside the view") in res.reason
+            assert env.held is None and env.n_steps == 1
+            rest = env.world.pose(body)
+            assert np.hypot(*(rest[:2] - env.base[:2])) < 0.5 and rest[2] < 0.2  # on the floor by the robot

@@ -85,6 +85,22 @@ def test_standing_pose_is_free_and_observes(layout: SceneLayout) -> None:
         assert not ws.observed_from(np.array([x, y, ws.standing_pose[2] + np.pi]))
 
 
+def test_the_canonical_view_is_the_workspace(layout: SceneLayout) -> None:
+    """From the canonical standing pose the robot's calibrated view is the region in its own frame."""
+    for ws in layout.workspaces.values():
+        assert ws.view_coverage(ws.standing_pose) == 1.0
+        obs, seg, frame = layout.world.render_view(ws.standing_pose)
+        gt, gt_seg = layout.world.render_workspace(ws.as_workspace())
+        assert np.allclose(frame.pose[:2], ws.pose[:2]) and np.allclose(np.abs(frame.pose[3:] @ ws.pose[3:]), 1.0)
+        # the same pixels (tile seams on a pixel row may rasterise either way: the two cameras differ in depth range)
+        assert (seg == gt_seg).mean() > 0.99 and (obs.color == gt.color).all(axis=2).mean() > 0.99, ws.name
+        assert abs(frame.pose[2] - ws.pose[2]) < 0.01  # the surface height found in the depth
+        # 20 cm back from the mark the view sees 60 % of the region; turned 15 degrees, less than all of it
+        back = ws.standing_pose - np.array([0.2 * np.cos(ws.standing_pose[2]), 0.2 * np.sin(ws.standing_pose[2]), 0])
+        assert ws.view_coverage(back) == pytest.approx(0.6, abs=0.03)
+        assert 0.5 < ws.view_coverage(ws.standing_pose + np.array([0, 0, np.radians(15)])) < 0.95
+
+
 def test_seen_scenes_are_flat_and_unseen_are_messy(layout: SceneLayout) -> None:
     world = layout.world
     for ws in layout.workspaces.values():
@@ -92,8 +108,9 @@ def test_seen_scenes_are_flat_and_unseen_are_messy(layout: SceneLayout) -> None:
         assert obs.color.shape == (320, 160, 3)
         inner = obs.height[20:-20, 20:-20]
         colours = len(np.unique(obs.color[20:-20, 20:-20].reshape(-1, 3), axis=0))
-        if layout.seen:
-            assert float(inner.max()) < 0.01 and colours <= 4, ws.name
+        if layout.seen:  # clean and flat; a patterned carpet (tasks E-H) is flat but many-coloured
+            assert float(inner.max()) < 0.01 and ws.surface == "flat", ws.name
+            assert (colours > 4) == (ws.texture is not None), (ws.name, colours)
         else:
             assert ws.surface in ("textured", "uneven") and colours > 4, ws.name
 

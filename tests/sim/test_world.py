@@ -79,9 +79,10 @@ def test_step_is_the_robots_pick_then_place():
     with _env(seed=1) as a, _env(seed=1) as b:
         pick, place = a.oracle_act()
         res = a.step(pick, place)
-        held = b.robot.pick(b.pick_ws, pick, b.world.graspable_bodies())
+        held = b.robot.pick(b.view_frame("pick"), pick, b.world.graspable_bodies())
         assert held.ok and held.reason == "holding" and b.robot.held == held.body
-        placed = b.robot.place(b.place_ws, place)
+        b.robot.move_base(geometry.planar_pose(*b.stands["place"]))  # the tabletop robot is placed at each workspace
+        placed = b.robot.place(b.view_frame("place"), place)
         assert res.ok and placed.ok and b.robot.held is None
         pa, pb = _object_poses(a), _object_poses(b)
         assert all(np.allclose(pa[k][:3], pb[k][:3], atol=1e-6) for k in pa)
@@ -95,6 +96,26 @@ def test_a_place_outside_its_workspace_moves_nothing():
         assert not res.ok and "place position" in res.reason and "outside" in res.reason and env.n_steps == 1
         after = _object_poses(env)
         assert all(np.allclose(before[k], after[k]) for k in before) and env.robot.held is None
+
+
+def test_the_tabletop_version_is_the_household_workspace():
+    """Same scene, same objects for the same seed, the robot at the canonical standing pose: the same images."""
+    from lovmm.sim.household_env import OvmmEnv
+    from lovmm.task_table import BY_TABLETOP
+
+    task = "carpet-bed-put-block-in-bowl"
+    spec = BY_TABLETOP[task]
+    with _env(task, 4) as table, OvmmEnv(spec.name, "train", 4) as house:
+        house.reset()
+        assert house.layout.name == table.layout.name == spec.scene and table.view == house.view == "robot"
+        for role, ws in (("pick", spec.pick_workspace), ("place", spec.place_workspace)):
+            house.navigate(house.standing_pose(ws))
+            a, b = table.observe(role), house.observe()
+            assert (a.color == b.color).all() and np.allclose(a.height, b.height) and (a.bounds == b.bounds).all()
+        # the tabletop oracle's poses are the household oracle's from the same standing poses
+        house.navigate(house.standing_pose(spec.pick_workspace))
+        (tp, tq), (hp, hq) = table.oracle_act(), house.oracle_act()
+        assert np.allclose(tp, hp) and np.allclose(tq, hq, atol=1e-5)  # (the place view's surface height is measured)
 
 
 def test_step_budget_ends_the_episode():

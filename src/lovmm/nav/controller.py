@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pybullet as p
 
-from lovmm.geometry import quat_from_euler
+from lovmm.geometry import planar_pose, quat_from_euler
 from lovmm.mapping.query import DEFAULT_ROBOT_RADIUS
 from lovmm.nav.planners import GridPlanner, NoPathError, plan_path
 
@@ -32,11 +32,6 @@ DEFAULT_FOOTPRINT = (0.28, 0.23)
 def wrap_angle(a: float) -> float:
     """Angle wrapped to [-pi, pi)."""
     return (a + math.pi) % (2 * math.pi) - math.pi
-
-
-def planar_pose(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
-    """(7,) pose at (x, y, z) with heading ``yaw`` about +z."""
-    return np.concatenate([[x, y, z], quat_from_euler(0.0, 0.0, yaw)])
 
 
 @dataclass
@@ -141,7 +136,11 @@ class BaseController:
 
     # -- driving -------------------------------------------------------------------------
     def follow(self, waypoints: np.ndarray, final_yaw: float | None = None, position_tol: float = 0.01) -> DriveResult:
-        """Drive through ``waypoints`` (n, 2) world xy, then turn to ``final_yaw``."""
+        """Drive through ``waypoints`` (n, 2) world xy, then turn to ``final_yaw``.
+
+        Each waypoint is reached exactly (the last ``position_tol`` metres are one settling step
+        without turning) and the final heading too, so a base sent to a standing pose stands on it.
+        """
         pts = np.asarray(waypoints, dtype=np.float64).reshape(-1, 2)
         traj = [(self.x, self.y, self.yaw)]
         dist = 0.0
@@ -158,10 +157,12 @@ class BaseController:
                     if kind == "goto":
                         dx, dy = target[0] - self.x, target[1] - self.y
                         remaining = math.hypot(dx, dy)
-                        if remaining <= position_tol:
+                        if remaining <= 1e-9:
                             break
                         err = wrap_angle(math.atan2(dy, dx) - self.yaw)
-                        if abs(err) > 1e-3:  # turn on the spot first
+                        if remaining <= position_tol:  # the last millimetres: settle onto the point, no turn
+                            yaw, nx, ny = self.yaw, target[0], target[1]
+                        elif abs(err) > 1e-3:  # turn on the spot first
                             yaw = self.yaw + math.copysign(min(abs(err), self.turn_rate * self.dt), err)
                             nx, ny = self.x, self.y
                         else:
@@ -170,7 +171,7 @@ class BaseController:
                             nx, ny = self.x + step * math.cos(yaw), self.y + step * math.sin(yaw)
                     else:
                         err = wrap_angle(target - self.yaw)
-                        if abs(err) <= 1e-3:
+                        if abs(err) <= 1e-12:
                             break
                         yaw = self.yaw + math.copysign(min(abs(err), self.turn_rate * self.dt), err)
                         nx, ny = self.x, self.y

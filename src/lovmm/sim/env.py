@@ -1,10 +1,13 @@
-"""``TabletopEnv``: one task on its tabletop surfaces, observed top-down, driven by pick-and-place.
+"""``TabletopEnv``: the tabletop version of a task, observed top-down, driven by pick-and-place.
 
-Each workspace is its own raised platform (sofa, chair, carpet, bed...), 1.0 m x 0.5 m of
-observed surface; the mobile suction robot stands beside them and reaches both, so no
-navigation is involved. ``observe`` renders one orthographic heightmap per workspace (the
-pick one doubles as the place one for single-workspace tasks) and caches it until the scene
-changes, so the oracle's segmentation comes free with the observation.
+The tabletop version of a task *is* its household workspace(s) (paper Table IV, SPEC §4): the
+task's scene from ``lovmm.task_table`` (same furniture, textures and light), the task's objects
+laid out exactly as in the household episode of the same seed, and the robot placed at the
+canonical standing pose of each workspace (for a two-workspace task, at each in turn,
+teleported): no navigation. ``observe(role)`` is the robot's own view from that workspace's
+standing pose (``World.render_view``; ``view="workspace-gt"`` renders the workspace's
+ground-truth frame instead), cached until the scene changes, so the oracle's segmentation
+comes free with the observation. Poses given to ``step`` are in the frames of those views.
 """
 
 from __future__ import annotations
@@ -13,32 +16,18 @@ import zlib
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
 from lovmm import geometry
 from lovmm.data.episode import Observation
 from lovmm.registry import TASKS
-from lovmm.sim import objects, poses
+from lovmm.sim import poses
 from lovmm.sim.robot import MobileSuctionRobot
 from lovmm.sim.tasks.base import Task, TaskResetError
 from lovmm.sim.workspace import Workspace
 from lovmm.sim.world import World
 
-# surface name -> (colour, height of its top above the floor in m); SURFACE_TEXTURES patterns some
-SURFACES: dict[str, tuple[tuple[float, float, float, float], float]] = {
-    "sofa": ((0.33, 0.37, 0.52, 1.0), 0.45),
-    "chair": ((0.30, 0.42, 0.36, 1.0), 0.50),
-    "carpet": ((0.56, 0.27, 0.24, 1.0), 0.03),
-    "bed": ((0.86, 0.83, 0.76, 1.0), 0.55),
-    "table": ((0.72, 0.62, 0.50, 1.0), 0.74),
-    "desk": ((0.55, 0.45, 0.36, 1.0), 0.75),
-    "ground": ((0.62, 0.60, 0.57, 1.0), 0.01),
-    "corner": ((0.70, 0.70, 0.68, 1.0), 0.01),
-    "basket": ((0.60, 0.50, 0.35, 1.0), 0.60),
-    "floor": ((0.62, 0.60, 0.57, 1.0), 0.01),
-}
-_SURFACE_MARGIN = 0.06  # platform extends past the observed area so images show only the surface
 VALID_SPLITS = ("train", "val", "test")
+VIEWS = ("robot", "workspace-gt")
 
 
 @dataclass
@@ -49,42 +38,6 @@ class StepResult:
     reason: str
     tsr: float
     done: bool
-
-
-def carpet_texture() -> np.ndarray:
-    """A woven-carpet pattern (uint8 RGB): diamonds, a checked core and fibre noise, fixed seed."""
-    h, w = 256, 512
-    y, x = np.mgrid[0:h, 0:w]
-    d = np.abs((x % 64) - 32) + np.abs((y % 64) - 32)
-    img = np.zeros((h, w, 3)) + (143, 69, 61)
-    img[(d > 26) & (d < 30)] = (190, 150, 90)
-    img[((x // 8 + y // 8) % 2 == 0) & (d < 10)] = (105, 45, 40)
-    img += np.random.Generator(np.random.PCG64(7)).integers(-8, 9, (h, w, 1))
-    return np.clip(img, 0, 255).astype(np.uint8)
-
-
-SURFACE_TEXTURES = {"carpet": carpet_texture}
-
-
-def _texture_path(name: str) -> str:
-    """The surface texture PNG in the cache directory (written once, atomically)."""
-    import io
-    import os
-    import tempfile
-    from pathlib import Path
-
-    import imageio.v3 as iio
-
-    from lovmm.data.episode import atomic_write_bytes
-
-    root = Path(os.environ.get("LOVMM_CACHE", Path(tempfile.gettempdir()) / f"lovmm-cache-{os.getuid()}"))
-    img = SURFACE_TEXTURES[name]()
-    path = root / "textures" / f"{name}_{zlib.crc32(img.tobytes()):08x}.png"
-    if not path.is_file():
-        buf = io.BytesIO()
-        iio.imwrite(buf, img, extension=".png")
-        atomic_write_bytes(path, buf.getvalue())
-    return str(path)
 
 
 def tabletop_task_names() -> list[str]:
@@ -151,71 +104,71 @@ class EpisodeStatus:
 
 
 class TabletopEnv(EpisodeStatus):
-    """A task on its tabletop workspaces with the mobile suction robot (see the module docstring)."""
+    """The tabletop version of a task on its household workspace(s) (see the module docstring)."""
 
-    def __init__(self, task: str, split: str = "test", seed: int = 0, renderer: str | None = None) -> None:
+    def __init__(self, task: str, split: str = "test", seed: int = 0, renderer: str | None = None,
+                 view: str = "robot") -> None:
         seed = self._check_episode(split, seed)
+        if view not in VIEWS:
+            raise ValueError(f"unknown view '{view}'; choose robot (the robot's own view) or workspace-gt (oracle)")
         self.task_name = task
         self.task_cls = task_class(task)
-        self.split, self.seed, self.renderer = split, seed, renderer
+        self.spec = household_spec(task)
+        self.split, self.seed, self.renderer, self.view = split, seed, renderer, view
         self.world: World | None = None
         self.task: Task | None = None
         self.n_steps = 0
-        self._obs_cache: dict[str, tuple[Observation, np.ndarray]] = {}
+        self._obs_cache: dict[str, tuple[Observation, np.ndarray, Workspace]] = {}
         self.last_result: StepResult | None = None
 
     # -- setup ------------------------------------------------------------------------
-    def _surface(self, name: str, center_xy: tuple[float, float]) -> Workspace:
-        if name not in SURFACES:
-            raise ValueError(f"unknown surface '{name}'; known surfaces: {', '.join(SURFACES)}")
-        color, h = SURFACES[name]
-        sx, sy = geometry.WORKSPACE_SIZE[0] + 2 * _SURFACE_MARGIN, geometry.WORKSPACE_SIZE[1] + 2 * _SURFACE_MARGIN
-        body = objects.make_box_body(self.world, poses.make_pose([center_xy[0], center_xy[1], h / 2]),
-                                     np.array([sx, sy, h]), (1.0, 1.0, 1.0, 1.0) if name in SURFACE_TEXTURES else color,
-                                     mass=0.0)
-        if name in SURFACE_TEXTURES:  # the carpet's pattern: the "complex background" of Tasks E-H
-            tex = p.loadTexture(_texture_path(name), physicsClientId=self.world.cid)
-            p.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.world.cid)
-        return Workspace(name, poses.make_pose([center_xy[0], center_xy[1], h]))
-
     def reset(self) -> None:
-        """Build a fresh world for (task, split, seed): surfaces, robot, the task's objects."""
+        """Build a fresh world for (task, split, seed): the task's scene, its objects, the robot."""
+        from lovmm.registry import SCENES
+
         self.close()
         self.world = World(self.renderer)
-        objects.make_box_body(self.world, poses.make_pose([0, 0, -0.05]), np.array([4.0, 4.0, 0.1]), (0.5, 0.5, 0.5, 1.0), mass=0.0)
-        cls = self.task_cls
-        if cls.place_surface is None:
-            self.pick_ws = self._surface(cls.pick_surface, (0.0, 0.0))
-            self.place_ws = self.pick_ws
-        else:
-            half_gap = geometry.WORKSPACE_SIZE[1] / 2 + _SURFACE_MARGIN + 0.04
-            self.pick_ws = self._surface(cls.pick_surface, (0.0, half_gap))
-            self.place_ws = self._surface(cls.place_surface, (0.0, -half_gap))
-        self.robot = MobileSuctionRobot(self.world, poses.make_pose([-0.95, 0.0, 0.0]))
-        self.task = cls()
-        self.task.reset(self.world, self.pick_ws, self.place_ws, episode_rng(self.task_name, self.split, self.seed), self.split)
+        self.layout = SCENES.build(self.spec.scene, seed=self.seed).load(self.world.cid)
+        self.pick_ws = self.layout.workspace(self.spec.pick_workspace).as_workspace()
+        self.place_ws = (self.pick_ws if self.spec.place_workspace is None
+                         else self.layout.workspace(self.spec.place_workspace).as_workspace())
+        self.stands = {role: self.layout.workspace(ws.name).standing_pose.copy()
+                       for role, ws in (("pick", self.pick_ws), ("place", self.place_ws))}
+        self.task = self.task_cls()
+        # the household episode's random stream: the same seed lays out the same objects in both versions
+        self.task.reset(self.world, self.pick_ws, self.place_ws, episode_rng(self.spec.name, self.split, self.seed),
+                        self.split)
+        self.robot = MobileSuctionRobot(self.world, geometry.planar_pose(*self.stands["pick"]))
         self.n_steps = 0
         self._obs_cache = {}
         self.last_result = None
 
     # -- the interface ------------------------------------------------------------------
-    def _render(self, role: str) -> tuple[Observation, np.ndarray]:
+    def _render(self, role: str) -> tuple[Observation, np.ndarray, Workspace]:
         if role not in ("pick", "place"):
             raise ValueError(f"observation role must be 'pick' or 'place'; got '{role}'")
         self._require()
-        ws = self.pick_ws if role == "pick" else self.place_ws
-        key = ws.name
-        if key not in self._obs_cache:
-            self._obs_cache[key] = self.world.render_workspace(ws)
-        return self._obs_cache[key]
+        if self.same_workspace:
+            role = "pick"
+        if role not in self._obs_cache:
+            if self.view == "robot":
+                self._obs_cache[role] = self.world.render_view(self.stands[role])
+            else:
+                ws = self.pick_ws if role == "pick" else self.place_ws
+                self._obs_cache[role] = (*self.world.render_workspace(ws), ws)
+        return self._obs_cache[role]
 
     def observe(self, role: str = "pick") -> Observation:
-        """Top-down RGB-D heightmap of the pick or place workspace."""
+        """Top-down RGB-D heightmap of the pick or place workspace, from its standing pose."""
         return self._render(role)[0]
 
     def segmentation(self, role: str = "pick") -> np.ndarray:
         """Body-id segmentation (-1 = background) aligned with ``observe(role)``."""
         return self._render(role)[1]
+
+    def view_frame(self, role: str = "pick") -> Workspace:
+        """The frame of ``observe(role)``: the poses given to ``step`` are in these frames."""
+        return self._render(role)[2]
 
     @property
     def same_workspace(self) -> bool:
@@ -228,29 +181,50 @@ class TabletopEnv(EpisodeStatus):
         return self._require().lang
 
     def oracle_act(self) -> tuple[np.ndarray, np.ndarray]:
-        """The expert's (pick_pose, place_pose) for the current state, in workspace frames."""
+        """The expert's (pick_pose, place_pose) for the current state, in the frames of the two views."""
         task = self._require()
-        obs, seg = self._render("pick")
+        obs, seg, frame = self._render("pick")
+        if not same_plane_frame(frame, self.pick_ws):  # the canonical view is the workspace's frame
+            obs, seg = self.world.render_workspace(self.pick_ws)
         act = task.oracle(obs, seg)
         if act is None:
             raise TaskResetError(f"{self.task_name}: the oracle has no move (nothing left, or the target is hidden)")
-        return act
+        pick_gt, place_gt = act
+        pick = frame.to_local(self.pick_ws.to_world(pick_gt))
+        return pick, self.view_frame("place").to_local(self.place_ws.to_world(place_gt))
 
     def step(self, pick_pose: np.ndarray, place_pose: np.ndarray) -> StepResult:
-        """Execute one pick-and-place; failures come back in the result (``ok`` False, ``reason``)."""
+        """Execute one pick-and-place; failures come back in the result (``ok`` False, ``reason``).
+
+        The robot picks from the pick workspace's standing pose and places from the place
+        workspace's (teleported between them with the object held), each pose in its view's frame.
+        """
         task = self._require()
+        pick_pose = poses.check_pose(pick_pose, "pick pose")
+        place_pose = poses.check_pose(place_pose, "place pose")
         if self.done:
             return StepResult(False, "the episode is over", task.tsr(), True)
-        res = self.robot.pick_and_place(self.pick_ws, pick_pose, self.place_ws, place_pose, self.world.graspable_bodies())
+        pick_frame, place_frame = self.view_frame("pick"), self.view_frame("place")
+        graspable = self.world.graspable_bodies()
+        if self.same_workspace:
+            res = self.robot.pick_and_place(pick_frame, pick_pose, place_frame, place_pose, graspable)
+        elif not place_frame.contains_xy(place_pose[:3]) and pick_frame.contains_xy(pick_pose[:3]):
+            res = self.robot.pick_and_place(pick_frame, pick_pose, place_frame, place_pose, graspable)  # refused whole
+        else:
+            res = self.robot.pick(pick_frame, pick_pose, graspable)
+            if res.ok:
+                self.robot.move_base(geometry.planar_pose(*self.stands["place"]))  # the held object rides along
+                res = self.robot.place(place_frame, place_pose)
+                self.robot.move_base(geometry.planar_pose(*self.stands["pick"]))
         self.n_steps += 1
         self._obs_cache = {}
         self.last_result = StepResult(res.ok, res.reason, task.tsr(), self.done)
         return self.last_result
 
     def render_scene(self, width: int = 640, height: int = 480) -> np.ndarray:
-        """A perspective colour image of the whole scene, for debugging."""
+        """A perspective colour image of the pick workspace and its surroundings, for debugging."""
         self._require()
-        return self.world.render_scene(width, height, focus=np.array([0.0, 0.0, 0.3]))
+        return self.world.render_scene(width, height, focus=self.pick_ws.pose[:3] + np.array([0.0, 0.0, 0.3]))
 
     def close(self) -> None:
         """Release the simulator."""
@@ -263,3 +237,19 @@ class TabletopEnv(EpisodeStatus):
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def household_spec(task: str):
+    """The task-table row (``lovmm.task_table.OvmmTaskSpec``) whose tabletop version is ``task``."""
+    from lovmm.task_table import BY_TABLETOP
+
+    if task not in BY_TABLETOP:
+        raise TaskNameError(f"tabletop task '{task}' has no household workspace in lovmm.task_table; "
+                            f"tasks with one: {', '.join(BY_TABLETOP)}")
+    return BY_TABLETOP[task]
+
+
+def same_plane_frame(a: Workspace, b: Workspace, tol: float = 1e-6) -> bool:
+    """Whether two frames agree in x, y and yaw (their surface heights may differ)."""
+    rel = poses.multiply(poses.invert(a.pose), b.pose)
+    return bool(np.hypot(rel[0], rel[1]) < tol and abs(rel[5]) < tol)

@@ -1,94 +1,91 @@
-"""Writing OVMM oracle demonstrations to disk, and its command line.
+"""Household demonstrations (the paper's D_i): one OVMM episode solved by the oracle, with its record.
 
-``python -m lovmm.sim.household_demos --task T --split S --n N --out DIR`` writes
-``DIR/<task>/<split>/<seed:06d>.npz`` (tabletop format), ``<seed:06d>.json`` (the D_i record) and
-``index.json``.
+``household_episode(task, split, seed, grid)`` resets the OVMM episode (the robot at a random
+start), navigates with the map ``grid`` (``scene_map``) to each workspace and records the oracle's
+pick/place steps with the observations the robot took where it stopped (its own view, unless
+``view="workspace-gt"``). ``nav="gt"`` drives to the canonical standing poses instead (an oracle
+navigation, labelled so). The steps are in the tabletop npz format (``DemoDataModule`` reads
+both); ``meta`` carries the D_i record (``meta["ovmm"]``: per subtask the instruction, workspace
+phrase, navigation target and step) and the labels ``view``, ``nav`` and ``embedder``.
+``lovmm demos --task <OVMM name | letter A-P>`` (``lovmm.sim.demos``) writes them to disk.
 """
 
 from __future__ import annotations
 
-import json
-import os
-from pathlib import Path
+from typing import Any
 
-from lovmm.registry import RegistryError
-from lovmm.sim.env import VALID_SPLITS
-from lovmm.sim.household_oracle import generate_ovmm_episode
-from lovmm.sim.ovmm_tasks import OvmmError, ovmm_spec
-from lovmm.task_table import TASK_TABLE
+from lovmm.data.episode import Step
+from lovmm.sim.household_env import OvmmEnv
+from lovmm.sim.household_oracle import path_length, run_oracle, run_oracle_with_map
+from lovmm.sim.tasks.base import TaskResetError
+
+NAV_MODES = ("map", "gt")
+SUCCESS_TSR = 1.0 - 1e-6
 
 
-def write_ovmm_demos(task: str, split: str, n: int, out: str | os.PathLike, progress: bool = False) -> Path:
-    """Oracle demos of an OVMM task: ``out/<task>/<split>/<seed:06d>.npz`` (tabletop format) and
-    ``<seed:06d>.json`` (the D_i record), plus ``index.json``; returns the index path.
+def default_embedder() -> Any:
+    """The map embedder the OVMM agent uses by default (what demos and evaluation share)."""
+    import inspect
 
-    Seeds are ``lovmm.sim.demos.split_seed(split, i)`` for i = 0, 1, ...; failed oracle episodes
-    are skipped until ``n`` demos exist. Episodes already on disk (both files readable) are kept.
+    from lovmm.agent import OvmmAgent
+
+    return inspect.signature(OvmmAgent.__init__).parameters["embedder"].default
+
+
+def embedder_label(embedder: Any) -> str:
+    """A short printable name of a map-embedder spec (a name, ``name:checkpoint`` or a config dict)."""
+    if isinstance(embedder, dict):
+        name = str(embedder.get("name", "custom"))
+        extra = {k: v for k, v in embedder.items() if k != "name"}
+        return name + (f" {extra}" if extra else "")
+    return str(embedder)
+
+
+def scene_map(scene: str, embedder: Any = None, cell_size: float = 0.05) -> Any:
+    """The vision-language map of a household scene as it is furnished (no task objects, seed 0 looks)."""
+    from lovmm.mapping.builder import build_map
+    from lovmm.registry import SCENES
+    from lovmm.sim.world import World
+
+    with World() as world:
+        layout = SCENES.build(scene).load(world.cid)
+        return build_map(layout, cell_size=cell_size, embedder=default_embedder() if embedder is None else embedder,
+                         scene_name=scene)
+
+
+def household_episode(task: str, split: str, seed: int, grid: Any = None, embedder: Any = None, nav: str = "map",
+                      view: str = "robot", renderer: str | None = None) -> tuple[list[Step], dict[str, Any]]:
+    """The oracle's OVMM episode of (task, split, seed); returns the steps and meta whatever the outcome.
+
+    ``nav="map"`` needs ``grid``, the map of the task's scene (built with ``embedder``, the
+    agent's default when None); a failed episode has ``meta["failure"]``.
     """
-    from tqdm import tqdm
-
-    from lovmm.data.episode import EpisodeFileError, atomic_write_json, load_episode, save_episode
-    from lovmm.sim.demos import split_seed
-
-    ovmm_spec(task)
-    if split not in VALID_SPLITS:
-        raise OvmmError(f"unknown split '{split}'; choose one of {', '.join(VALID_SPLITS)}")
-    if int(n) < 1:
-        raise OvmmError(f"the number of demos must be >= 1; got {n}")
-    folder = Path(out) / task / split
-    folder.mkdir(parents=True, exist_ok=True)
-    entries, failed, i = [], [], 0
-    bar = tqdm(total=int(n), desc=f"{task} {split}", disable=not progress)
-    while len(entries) < int(n):
-        if i > 20 * int(n) + 20:
-            raise OvmmError(f"the oracle failed {len(failed)} of {i} episodes of {task}; giving up")
-        seed = split_seed(split, i)
-        i += 1
-        npz, side = folder / f"{seed:06d}.npz", folder / f"{seed:06d}.json"
-        record = None
-        if npz.is_file() and side.is_file():
-            try:
-                load_episode(npz)
-                record = json.loads(side.read_text())
-            except (EpisodeFileError, ValueError):
-                record = None
-        if record is None:
-            result = generate_ovmm_episode(task, split, seed)
-            if result is None:
-                failed.append(seed)
-                continue
-            steps, meta = result
-            save_episode(npz, steps, meta)
-            record = {**meta, "n_steps": len(steps)}
-            atomic_write_json(side, record)
-        entries.append({"seed": seed, "file": npz.name, "lang": record["lang"], "tsr": record["tsr"],
-                        "n_steps": record["n_steps"], "record": side.name, "instruction": record["instruction"]})
-        atomic_write_json(folder / "index.json", {"task": task, "split": split, "episodes": entries,
-                                                  "failed_seeds": failed})
-        bar.update(1)
-    bar.close()
-    return folder / "index.json"
+    if nav not in NAV_MODES:
+        raise ValueError(f"unknown navigation '{nav}'; choose map or gt (ground-truth standing poses)")
+    if nav == "map" and grid is None:
+        raise ValueError("nav='map' needs the scene's map (lovmm.sim.household_demos.scene_map)")
+    embedder = default_embedder() if embedder is None else embedder
+    with OvmmEnv(task, split, seed, renderer=renderer, view=view) as env:
+        meta: dict[str, Any] = {"task": env.spec.name, "split": split, "seed": int(seed), "tsr": 0.0, "lang": "",
+                                "kind": "household", "scene": env.spec.scene, "view": view, "nav": nav,
+                                "embedder": embedder_label(embedder) if nav == "map" else None}
+        try:
+            env.reset()
+        except TaskResetError as exc:
+            return [], {**meta, "failure": str(exc)}
+        meta["instruction"], meta["start"] = env.instruction, [float(v) for v in env.start]
+        episode = run_oracle(env) if nav == "gt" else run_oracle_with_map(env, grid, embedder)
+        meta.update(tsr=float(episode.tsr), ovmm=episode.record, localized=bool(episode.localized),
+                    path_length_m=round(path_length(episode.path), 3))
+    if episode.steps:
+        meta["lang"] = episode.steps[0].lang
+    if episode.tsr < SUCCESS_TSR:
+        meta["failure"] = "; ".join(episode.failures[:2]) or f"tsr {episode.tsr:.3f}"
+    return episode.steps, meta
 
 
-def main(argv: list[str] | None = None) -> int:
-    """``python -m lovmm.sim.household_demos --task T --split S --n N --out DIR``: write OVMM oracle demos."""
-    import argparse
-    import sys
-
-    ap = argparse.ArgumentParser(prog="python -m lovmm.sim.household_demos", description=write_ovmm_demos.__doc__)
-    ap.add_argument("--task", required=True, help="an OVMM task: " + ", ".join(t.name for t in TASK_TABLE))
-    ap.add_argument("--split", default="train", choices=VALID_SPLITS)
-    ap.add_argument("--n", type=int, default=10)
-    ap.add_argument("--out", default="demos")
-    args = ap.parse_args(argv)
-    try:
-        index = write_ovmm_demos(args.task, args.split, args.n, args.out, progress=True)
-    except (OvmmError, RegistryError) as exc:
-        print(f"lovmm household demos: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"wrote {args.n} demos; index {index}")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+def generate_ovmm_episode(task: str, split: str, seed: int, grid: Any = None, embedder: Any = None,
+                          nav: str = "gt") -> tuple[list[Step], dict[str, Any]] | None:
+    """A successful oracle demonstration of an OVMM task, or None when the oracle failed."""
+    steps, meta = household_episode(task, split, seed, grid=grid, embedder=embedder, nav=nav)
+    return (steps, meta) if steps and meta["tsr"] >= SUCCESS_TSR else None

@@ -7,23 +7,36 @@
     env.instruction          # "toss the food boxes on the office room desk to the grey trash bin in the corner"
     env.lang                 # the manipulation phrase the model hears: "toss the food boxes to the grey trash bin"
     env.navigate(env.standing_pose("office room desk"))  # plan on the ground-truth grid and drive
-    obs = env.observe()      # top-down heightmap of the workspace in front of the robot
-    env.pick(pick_pose)      # in that workspace's frame; the object is carried while driving
-    env.navigate(...); env.place(place_pose)
+    obs = env.observe()      # the robot's own view: top-down heightmap of the area in front of it
+    env.pick(pick_pose)      # in that view's frame; the object is carried while driving
+    env.navigate(...); env.place(place_pose)             # in the frame of the view the robot has then
     env.tsr, env.done
+
+**Views.** ``view="robot"`` (the default) is the robot's own view (paper §3.1): the 1.0 m x 0.5 m
+area at the calibrated offset ``lovmm.geometry.VIEW_OFFSET`` in front of wherever the base
+stands, so a robot that stopped 20 cm or 15 deg off its mark sees a shifted, rotated, partly
+cut-off workspace, and the poses it chooses on that image are mapped to the world through its
+own pose. ``view="workspace-gt"`` is the oracle option: the observation is rendered in the
+ground-truth frame of the workspace the robot faces, wherever it stopped. ``env.view`` says which.
+
+**Navigation.** The base follows the planned path with ``lovmm.nav.BaseController``: every step
+of the drive, the first included, is checked against the simulator's bodies (objects that were
+moved included); the ground-truth occupancy grid the planner uses by default is rebuilt from
+the objects where they are after every pick and place.
 
 The robot starts at a random free pose from which it can drive to the task's workspaces.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy import ndimage
 
+from lovmm import geometry
 from lovmm.data.episode import Observation
 from lovmm.mapping.grid import GridMap
 from lovmm.registry import SCENES, TASKS
@@ -31,16 +44,19 @@ from lovmm.sim import poses
 from lovmm.sim.env import EpisodeStatus, StepResult, episode_rng
 from lovmm.sim.occupancy import occupancy_map
 from lovmm.sim.ovmm_tasks import OvmmError, OvmmTask, household_instruction, ovmm_spec
-from lovmm.sim.robot import MobileSuctionRobot, PrimitiveResult
+from lovmm.sim.env import same_plane_frame as _same_plane_frame
+from lovmm.sim.robot import MobileSuctionRobot, PrimitiveResult, suction_contact
 from lovmm.sim.scenes.base import SceneLayout, SceneWorkspace
 from lovmm.sim.tasks.base import Task, TaskResetError
 from lovmm.sim.workspace import Workspace
 from lovmm.sim.world import World
 
 ROBOT_RADIUS = 0.36  # half-diagonal of the 0.55 m x 0.45 m base
-NAV_STEP = 0.05  # metres between the poses the base is moved through while following a path
+# The base box's underside is this high: objects lower than it pass between the wheels.
+BASE_CLEARANCE = 0.06
 # The robot starts at least this far from every obstacle, so any start can turn in place.
 START_CLEARANCE = ROBOT_RADIUS + 0.1
+VIEWS = ("robot", "workspace-gt")
 
 
 @dataclass
@@ -51,16 +67,21 @@ class NavResult:
     reason: str
     path: np.ndarray  # (n, 2) world xy of the poses the base went through
     length: float = 0.0
+    planned: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (k, 2) the planner's waypoints
+    collided_with: str | None = None
 
 
 class OvmmEnv(EpisodeStatus):
     """One OVMM episode: the scene, the task's objects on its workspaces, the mobile robot."""
 
-    def __init__(self, task: str, split: str = "test", seed: int = 0, renderer: str | None = None) -> None:
+    def __init__(self, task: str, split: str = "test", seed: int = 0, renderer: str | None = None,
+                 view: str = "robot") -> None:
         seed = self._check_episode(split, seed, OvmmError)
+        if view not in VIEWS:
+            raise OvmmError(f"unknown view '{view}'; choose robot (the robot's own view) or workspace-gt (oracle)")
         self.spec = ovmm_spec(task)
         task = self.spec.name  # an alias names the same episodes
-        self.task_name, self.split, self.seed, self.renderer = task, split, seed, renderer
+        self.task_name, self.split, self.seed, self.renderer, self.view = task, split, seed, renderer, view
         self.world: World | None = None
         self.task: Task | None = None
         self.layout: SceneLayout | None = None
@@ -68,7 +89,12 @@ class OvmmEnv(EpisodeStatus):
         self.n_steps = 0
         self.driven: list[np.ndarray] = []
         self._verb = self.spec.verbs[0]
-        self._obs_cache: dict[str, tuple[Observation, np.ndarray]] = {}
+        self._grid: GridMap | None = None
+        self._clear_caches()
+
+    def _clear_caches(self) -> None:
+        self._obs_cache: dict[str, tuple[Observation, np.ndarray, Workspace]] = {}
+        self._oracle_place_world: np.ndarray | None = None
 
     # -- setup ------------------------------------------------------------------------
     def reset(self, start_pose: np.ndarray | None = None) -> None:
@@ -80,18 +106,29 @@ class OvmmEnv(EpisodeStatus):
         place_name = self.spec.place_workspace
         place_ws = pick_ws if place_name is None else self.layout.workspace(place_name).as_workspace()
         self.workspace_frames = {pick_ws.name: pick_ws, place_ws.name: place_ws}
+        self.pick_ws, self.place_ws = pick_ws, place_ws
         rng = episode_rng(self.task_name, self.split, self.seed)
         task_cls: type[OvmmTask] = TASKS.get(self.task_name)
         self.task = task_cls().tabletop
         self.task.reset(self.world, pick_ws, place_ws, rng, self.split)
         self._verb = self.spec.verbs[int(rng.integers(len(self.spec.verbs)))]
-        self.grid = occupancy_map(self.layout, self.world)
+        self._grid = None
         base = self._random_start(rng) if start_pose is None else np.asarray(start_pose, dtype=np.float64)
-        self.robot = MobileSuctionRobot(self.world, _base_pose7(base))
+        self.robot = MobileSuctionRobot(self.world, geometry.planar_pose(*base))
         self.base = np.asarray(base[:3], dtype=np.float64)
         self.start = self.base.copy()
         self.driven = [self.base[:2].copy()]
-        self.n_steps, self._obs_cache = 0, {}
+        self.n_steps = 0
+        self._clear_caches()
+
+    @property
+    def grid(self) -> GridMap:
+        """The ground-truth occupancy grid of the scene and the objects where they are now (not the held one)."""
+        self._require()
+        if self._grid is None:
+            held = self.robot.held if self.robot is not None else None
+            self._grid = occupancy_map(self.layout, self.world, exclude=None if held is None else {held})
+        return self._grid
 
     def _random_start(self, rng: np.random.Generator) -> np.ndarray:
         from scipy import ndimage
@@ -138,17 +175,19 @@ class OvmmEnv(EpisodeStatus):
                 for n, r in zip(names, roles)]
 
     def standing_pose(self, workspace: str) -> np.ndarray:
-        """The ground-truth (x, y, yaw) standing pose of a workspace of this scene."""
+        """The canonical (x, y, yaw) standing pose of a workspace of this scene (its view is the region)."""
         return self.layout.workspace(workspace).standing_pose.copy()
 
     # -- navigation -------------------------------------------------------------------
     def navigate(self, goal: np.ndarray, grid: GridMap | None = None, planner: str = "astar") -> NavResult:
         """Plan a path to ``goal`` (x, y, yaw) on ``grid`` (default: the ground truth) and drive it.
 
-        The base moves through poses ``NAV_STEP`` apart; each is checked against the
-        ground-truth obstacles, so a path from an imperfect map that would hit something stops
-        there (``ok`` False, the robot where it stopped).
+        ``lovmm.nav.BaseController`` follows the path: it turns on the spot and drives straight
+        segments, checking the base's footprint against the simulator's bodies at every step
+        (the first included), so a path from an imperfect map that would hit something stops
+        before it (``ok`` False, the robot where it stopped, the body named in the reason).
         """
+        from lovmm.nav.controller import BaseController
         from lovmm.nav.planners import NoPathError, plan_path
 
         self._require()
@@ -158,94 +197,152 @@ class OvmmEnv(EpisodeStatus):
             waypoints = plan_path(grid, self.base[:2], goal[:2], planner=planner, robot_radius=ROBOT_RADIUS)
         except NoPathError as exc:
             return NavResult(False, f"no path: {exc}", np.array([self.base[:2]]))
-        truth = self.grid.blocked(ROBOT_RADIUS - 0.08, unknown_is_blocked=True)
-        driven = [self.base[:2].copy()]
-        heading = float(self.base[2])
-        for a, b in itertools.pairwise(waypoints):
-            seg = np.asarray(b) - np.asarray(a)
-            n = max(1, math.ceil(np.linalg.norm(seg) / NAV_STEP))
-            if np.linalg.norm(seg) > 1e-6:
-                heading = math.atan2(seg[1], seg[0])
-            for k in range(1, n + 1):
-                xy = np.asarray(a) + seg * k / n
-                cell = self.grid.world_to_cell(xy)
-                if not self.grid.in_grid(cell) or (truth[cell] and len(driven) > 1 and not truth[self.grid.world_to_cell(driven[0])]):
-                    self._set_base(np.array([*driven[-1], heading]))
-                    self.driven += driven[1:]
-                    return NavResult(False, f"collision ahead at ({xy[0]:.2f}, {xy[1]:.2f})", np.array(driven),
-                                     _polyline_length(driven))
-                driven.append(xy)
-        self._set_base(np.array([goal[0], goal[1], goal[2]]))
+        ignore = set(self.layout.floor_ids) | {self.robot.body}
+        if self.held is not None:
+            ignore.add(self.held)
+        ctl = BaseController(self.world.cid, self.base, ignore=ignore, categories=self._body_names(),
+                             ground_z=BASE_CLEARANCE)
+        drive = ctl.follow(waypoints[1:], final_yaw=float(goal[2]))
+        self._set_base(drive.final)
+        driven = [np.asarray(q[:2], dtype=np.float64) for q in drive.trajectory]
         self.driven += driven[1:]
-        return NavResult(True, "arrived", np.array(driven), _polyline_length(driven))
+        reason = "arrived" if drive.ok else drive.reason
+        return NavResult(drive.ok, reason, np.array(driven), float(drive.distance), np.asarray(waypoints),
+                         drive.collided_with)
+
+    def _body_names(self) -> dict[int, str]:
+        names = dict(self.layout.categories)
+        names.update({b: o.name for b, o in self.world.objects.items()})
+        return names
 
     def _set_base(self, base: np.ndarray) -> None:
         self.base = np.asarray(base, dtype=np.float64)
-        self.robot.move_base(_base_pose7(self.base))  # a held object rides along
+        self.robot.move_base(geometry.planar_pose(*self.base))  # a held object rides along
         self._obs_cache = {}
 
     # -- observation ----------------------------------------------------------------------
     def observed_workspace(self) -> SceneWorkspace | None:
-        """The scene workspace in front of the robot (None when it faces none)."""
+        """The scene workspace the robot's calibrated view covers (most of; None when it covers none)."""
         self._require()
         return self.layout.observed_workspace(self.base)
 
-    def _render(self) -> tuple[Observation, np.ndarray, SceneWorkspace]:
+    def _gt_render(self, ws: Workspace) -> tuple[Observation, np.ndarray, Workspace]:
+        key = f"gt:{ws.name}"
+        if key not in self._obs_cache:
+            obs, seg = self.world.render_workspace(ws)
+            self._obs_cache[key] = (obs, seg, ws)
+        return self._obs_cache[key]
+
+    def _render(self) -> tuple[Observation, np.ndarray, Workspace]:
+        """The current observation, its segmentation and the frame it is in (the view's or the workspace's)."""
+        self._require()
+        if self.view == "robot":
+            if "robot" not in self._obs_cache:
+                self._obs_cache["robot"] = self.world.render_view(self.base)
+            return self._obs_cache["robot"]
         ws = self.observed_workspace()
         if ws is None:
             raise OvmmError(
                 f"the robot at ({self.base[0]:.2f}, {self.base[1]:.2f}) faces no workspace; navigate to one of "
                 f"{', '.join(self.layout.workspaces)} first"
             )
-        if ws.name not in self._obs_cache:
-            self._obs_cache[ws.name] = self.world.render_workspace(self._frame(ws))
-        obs, seg = self._obs_cache[ws.name]
-        return obs, seg, ws
+        return self._gt_render(self._frame(ws))
 
-    def _frame(self, ws: SceneWorkspace):
+    def _frame(self, ws: SceneWorkspace) -> Workspace:
         return self.workspace_frames.get(ws.name) or ws.as_workspace()
 
     def observe(self) -> Observation:
-        """Top-down RGB-D heightmap of the workspace in front of the robot."""
+        """The top-down RGB-D heightmap the robot takes now (see the module docstring's views)."""
         return self._render()[0]
 
     def segmentation(self) -> np.ndarray:
         """Body-id segmentation aligned with ``observe()``."""
         return self._render()[1]
 
+    @property
+    def view_frame(self) -> Workspace:
+        """The frame of the current observation: poses given to ``pick``/``place``/``step`` are in it."""
+        return self._render()[2]
+
     # -- manipulation ---------------------------------------------------------------------
     def oracle_act(self) -> tuple[np.ndarray, np.ndarray]:
-        """The expert's (pick_pose, place_pose) from the pick workspace's observation.
+        """The expert's (pick_pose, place_pose) for the current state; the robot must face the pick workspace.
 
-        The robot must face the pick workspace; the place pose is in the place workspace frame.
+        The pick pose is in the frame of the current observation. For a single-workspace task
+        so is the place pose; for a cross-workspace one the place pose is in the place
+        workspace's ground-truth frame (its view from the canonical standing pose): after
+        driving there, ``oracle_place()`` gives it in the frame of the view the robot has then.
         """
         task = self._require()
-        obs, seg, ws = self._render()
-        if ws.name != self.spec.pick_workspace:
-            raise OvmmError(f"the oracle picks on the {self.spec.pick_workspace}; the robot faces the {ws.name}")
-        act = task.oracle(obs, seg)
+        ws = self.observed_workspace()
+        if ws is None or ws.name != self.spec.pick_workspace:
+            raise OvmmError(f"the oracle picks on the {self.spec.pick_workspace}; the robot faces "
+                            f"{'no workspace' if ws is None else 'the ' + ws.name}")
+        # The expert chooses on the ground-truth frame of the pick workspace; its poses are then
+        # mapped into the frame of what the robot sees (the same frame at the canonical pose).
+        gt_obs, gt_seg, _ = self._gt_render(self.pick_ws)
+        act = task.oracle(gt_obs, gt_seg)
         if act is None:
             raise TaskResetError(f"{self.task_name}: the oracle has no move (nothing left, or the target is hidden)")
-        return act
+        pick_gt, place_gt = act
+        frame = self.view_frame
+        pick_world, place_world = self.pick_ws.to_world(pick_gt), self.place_ws.to_world(place_gt)
+        if not _same_plane_frame(frame, self.pick_ws):
+            pick_world, place_world = self._visible_pick(pick_gt, pick_world, place_world, frame)
+        self._oracle_place_world = place_world
+        pick = frame.to_local(pick_world)
+        if self.spec.place_workspace is None:
+            return pick, frame.to_local(place_world)
+        return pick, self.place_ws.to_local(place_world)
+
+    def _visible_pick(self, pick_gt: np.ndarray, pick_world: np.ndarray, place_world: np.ndarray,
+                      frame: Workspace) -> tuple[np.ndarray, np.ndarray]:
+        """The expert's pick moved onto the part of its object the robot's view shows, and the place
+        that still puts the object where the expert wanted it (world poses of the tool)."""
+        _, body, _ = suction_contact(self.world, self.pick_ws, pick_gt)
+        obs, seg, _ = self._render()
+        mask = seg == body
+        if body < 0 or not mask.any():
+            return pick_world, place_world  # out of sight: the expert's pick (it will fail as a robot's would)
+        dist = ndimage.distance_transform_edt(np.pad(mask, 1))[1:-1, 1:-1]
+        px = np.unravel_index(int(np.argmax(dist)), dist.shape)
+        local = poses.make_pose(geometry.pixel_to_xyz(px, obs.height, obs.bounds))
+        _, hit_body, hit = suction_contact(self.world, frame, local)
+        if hit_body != body:
+            return pick_world, place_world
+        obj = self.world.pose(body)
+        target_obj = poses.multiply(place_world, poses.multiply(poses.invert(pick_world), obj))
+        new_pick = frame.to_world(poses.make_pose(frame.point_to_local(hit)))
+        return new_pick, poses.multiply(target_obj, poses.invert(poses.multiply(poses.invert(new_pick), obj)))
+
+    def oracle_place(self) -> np.ndarray:
+        """The expert's place pose for the held object, in the frame of the current observation."""
+        self._require()
+        if self.held is None or self._oracle_place_world is None:
+            raise OvmmError("oracle_place needs an object picked with the oracle's pick (oracle_act, then pick)")
+        return self.view_frame.to_local(self._oracle_place_world)
 
     def _result(self, res: PrimitiveResult, counted: bool = True) -> StepResult:
         """The step result of a primitive's outcome; ``counted`` steps use up the budget."""
         self.n_steps += int(counted)
         self._obs_cache = {}
+        self._grid = None  # objects moved: the occupancy follows them
         return StepResult(res.ok, res.reason, self._require().tsr(), self.done)
 
     def _facing(self) -> Workspace | PrimitiveResult:
-        """The frame of the workspace in front of the robot, or the failure of facing none."""
+        """The frame poses are given in now, or (workspace-gt view) the failure of facing no workspace."""
         try:
-            return self._frame(self._render()[2])
+            return self._render()[2]
         except OvmmError as exc:
             return PrimitiveResult(False, str(exc))
 
-    def step(self, pick_pose: np.ndarray, place_pose: np.ndarray) -> StepResult:
+    def step(self, pick_pose: np.ndarray, place_pose: np.ndarray, counted: bool = True) -> StepResult:
         """Pick and place on the one workspace in front of the robot (single-workspace tasks).
 
-        The robot's ``pick_and_place``, as in ``TabletopEnv.step``; a pose that is not 7 finite
-        numbers raises ``ValueError``.
+        The robot's ``pick_and_place`` with both poses in the frame of the current observation,
+        as in ``TabletopEnv.step``; a pose that is not 7 finite numbers raises ``ValueError``.
+        ``counted=False``: the step does not use up the budget (the agent's additional
+        pick-and-place after a cross-workspace place belongs to the step before it).
         """
         task = self._require()
         poses.check_pose(pick_pose, "pick pose")
@@ -256,10 +353,10 @@ class OvmmEnv(EpisodeStatus):
         if isinstance(frame, PrimitiveResult):
             return self._result(frame)
         graspable = self.world.graspable_bodies()
-        return self._result(self.robot.pick_and_place(frame, pick_pose, frame, place_pose, graspable))
+        return self._result(self.robot.pick_and_place(frame, pick_pose, frame, place_pose, graspable), counted)
 
     def pick(self, pick_pose: np.ndarray, approach: float = 0.1) -> StepResult:
-        """Suction an object at ``pick_pose`` (frame of the workspace in front) and hold it for carrying.
+        """Suction an object at ``pick_pose`` (frame of the current observation) and hold it for carrying.
 
         The robot's ``pick``; then the arm parks above the base with the object, which rides
         along while the robot drives. A failed pick uses up a step.
@@ -280,10 +377,10 @@ class OvmmEnv(EpisodeStatus):
         return self._result(res, counted=False)  # the step is counted when it is placed
 
     def place(self, place_pose: np.ndarray, approach: float = 0.1) -> StepResult:
-        """Place the held object at ``place_pose`` (frame of the workspace in front) and release it.
+        """Place the held object at ``place_pose`` (frame of the current observation) and release it.
 
-        The robot's ``place``; facing no workspace (or a failed place) drops the object where
-        the robot stands. This ends the pick's step.
+        The robot's ``place``; a place outside the observed area (or, in the workspace-gt view,
+        facing no workspace) drops the object where the robot stands. This ends the pick's step.
         """
         task = self._require()
         poses.check_pose(place_pose, "place pose")
@@ -312,12 +409,3 @@ class OvmmEnv(EpisodeStatus):
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-def _base_pose7(base: np.ndarray) -> np.ndarray:
-    return poses.make_pose([float(base[0]), float(base[1]), 0.0], poses.yaw_quat(float(base[2])))
-
-
-def _polyline_length(pts: list[np.ndarray]) -> float:
-    a = np.asarray(pts, dtype=np.float64)
-    return float(np.sum(np.linalg.norm(np.diff(a, axis=0), axis=1))) if len(a) > 1 else 0.0

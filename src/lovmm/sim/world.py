@@ -153,16 +153,18 @@ class World:
         return taken
 
     # -- rendering ------------------------------------------------------------------
-    def render_workspace(self, ws: Workspace) -> tuple[Observation, np.ndarray]:
-        """Top-down orthographic RGB-D heightmap of ``ws`` and its segmentation (body id, -1 none)."""
+    def _render_ortho(self, ws: Workspace, z_lo: float, z_hi: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One top-down orthographic render of ``ws``'s x-y bounds between heights ``z_lo`` and ``z_hi``
+        of its frame: RGB, the height above ``z_lo`` of what each pixel sees (unclipped) and the
+        segmentation (body id, -1 none)."""
         b = ws.bounds
         rows = int(round((b[0, 1] - b[0, 0]) / geometry.PIXEL_SIZE))
         cols = int(round((b[1, 1] - b[1, 0]) / geometry.PIXEL_SIZE))
         cx, cy = (b[0, 0] + b[0, 1]) / 2, (b[1, 0] + b[1, 1]) / 2
-        z_top = b[2, 1] + _CAMERA_CLEARANCE
-        near, far = 0.01, z_top - b[2, 0] + 0.05
+        z_top = z_hi + _CAMERA_CLEARANCE
+        near, far = 0.01, z_top - z_lo + 0.05
         eye = ws.point_to_world(np.array([cx, cy, z_top]))
-        target = ws.point_to_world(np.array([cx, cy, b[2, 0] - 1.0]))
+        target = ws.point_to_world(np.array([cx, cy, z_lo - 1.0]))
         # Image "up" is -x so that rows run along +x and columns along +y of the workspace.
         up = poses.rotate(ws.pose[3:], np.array([-1.0, 0.0, 0.0]))
         view = p.computeViewMatrix(eye.tolist(), target.tolist(), up.tolist(), physicsClientId=self.cid)
@@ -182,9 +184,32 @@ class World:
             dist = 1.0 / (1.0 / near - depth * (1.0 / near - 1.0 / far))
         else:  # OpenGL orthographic depth buffers are linear
             dist = near + depth * (far - near)
-        height = np.clip(z_top - dist - b[2, 0], 0.0, b[2, 1] - b[2, 0]).astype(np.float32)
-        obs = Observation(color=np.ascontiguousarray(rgba[..., :3]), height=height, bounds=b.copy())
-        return obs, seg
+        return np.ascontiguousarray(rgba[..., :3]), z_top - dist - z_lo, seg
+
+    def render_workspace(self, ws: Workspace) -> tuple[Observation, np.ndarray]:
+        """Top-down orthographic RGB-D heightmap of ``ws`` and its segmentation (body id, -1 none)."""
+        b = ws.bounds
+        color, height, seg = self._render_ortho(ws, b[2, 0], b[2, 1])
+        height = np.clip(height, 0.0, b[2, 1] - b[2, 0]).astype(np.float32)
+        return Observation(color=color, height=height, bounds=b.copy()), seg
+
+    def render_view(self, base: np.ndarray) -> tuple[Observation, np.ndarray, Workspace]:
+        """The robot's own view from a base pose (x, y, yaw): its observation, segmentation and frame.
+
+        The calibrated area (``geometry.view_frame``) is rendered top-down from
+        ``geometry.VIEW_CAMERA_HEIGHT`` down to the floor; the surface the view rests on is found in
+        the depth (``support_height``), and the heightmap is measured from it, as on the tabletop.
+        The returned ``Workspace`` ("view": that area, its surface at z 0) is the frame the
+        observation's pixels and the poses chosen on it are in.
+        """
+        vx, vy, vyaw = geometry.view_frame(base)
+        floor_frame = Workspace("view", poses.make_pose([vx, vy, 0.0], poses.yaw_quat(vyaw)))
+        color, height, seg = self._render_ortho(floor_frame, -0.02, geometry.VIEW_CAMERA_HEIGHT)
+        height = height - 0.02  # above the floor
+        z0 = support_height(height)
+        frame = Workspace("view", poses.make_pose([vx, vy, z0], poses.yaw_quat(vyaw)))
+        rel = np.clip(height - z0, 0.0, geometry.HEIGHT_RANGE).astype(np.float32)
+        return Observation(color=color, height=rel, bounds=frame.bounds.copy()), seg, frame
 
     def render_scene(self, width: int = 640, height: int = 480, focus: np.ndarray | None = None) -> np.ndarray:
         """A perspective colour image of the whole scene (for debugging and previews)."""
@@ -215,6 +240,17 @@ class World:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def support_height(height: np.ndarray, bin_size: float = 0.01) -> float:
+    """The height of the surface a view rests on: the fullest ``bin_size`` height bin of the
+    pixels, refined to the median of the heights within a bin of its centre (objects cover
+    less of a workspace than its surface does, so they do not move it)."""
+    h = np.asarray(height, dtype=np.float64).ravel()
+    idx = np.floor((h - h.min()) / bin_size).astype(np.int64)
+    mode = int(np.argmax(np.bincount(idx)))
+    centre = h.min() + (mode + 0.5) * bin_size
+    return float(np.median(h[np.abs(h - centre) <= bin_size]))
 
 
 def _orthographic(

@@ -10,7 +10,10 @@ with their world frames and a free standing pose in front of each).
 Workspace frames sit at the centre of the observed region, on its surface, like the simulator's
 ``Workspace`` default: bounds x in [-0.5, 0.5] m (image rows), y in [-0.25, 0.25] m (image
 cols), z from the surface up 0.28 m. The robot stands beside the long side of the region
-(frame -y side), facing it (frame +y).
+(frame -y side), facing it (frame +y): a workspace's canonical standing pose is the base pose
+whose calibrated view (``lovmm.geometry.VIEW_OFFSET``) is exactly the region, so the tabletop
+version of a task (the robot placed there) observes the region in the workspace's own frame.
+A workspace is defined once, here: furniture, textures, size and canonical standing pose.
 
 To add a home: subclass ``HouseholdScene``, implement ``furnish``, register it in ``SCENES``
 (in your own package, found through the ``lovmm.plugins`` entry point).
@@ -31,12 +34,11 @@ from lovmm.sim.workspace import Workspace
 WALL_HEIGHT = 2.4
 WALL_THICKNESS = 0.1
 DOOR_WIDTH = 1.3
-# Distance from the workspace's long edge to the robot base centre when it stands to observe it.
-STAND_OFFSET = 0.55
-# A standing pose observes a workspace when every corner of the region lies within this
-# horizontal distance of the base and the region centre lies within VIEW_HALF_ANGLE of its heading.
-OBSERVE_REACH = 1.5
-VIEW_HALF_ANGLE = math.radians(50.0)
+# Distance from the workspace's near long edge to the robot base centre at its canonical
+# standing pose (the calibrated view's near edge: ``geometry.VIEW_NEAR``).
+STAND_OFFSET = geometry.VIEW_NEAR
+# A base pose observes a workspace when its calibrated view covers at least this share of the region.
+OBSERVE_COVERAGE = 0.5
 
 # Categories the map treats as traversable ground rather than obstacles.
 GROUND_CATEGORIES = ("floor", "doorway")
@@ -58,6 +60,7 @@ class SceneWorkspace:
     standing_pose: np.ndarray  # (3,) x, y, yaw of a free base pose that observes the region
     surface: str = "flat"  # flat | textured | uneven
     body_ids: tuple[int, ...] = ()
+    texture: str | None = None  # the pattern of a flat surface (``textures.TEXTURES``), e.g. "woven carpet"
 
     def to_world(self, local: np.ndarray) -> np.ndarray:
         """A point in the workspace frame to world coordinates."""
@@ -86,15 +89,28 @@ class SceneWorkspace:
         b = self.bounds
         return bool(b[0, 0] - margin <= q[0] <= b[0, 1] + margin and b[1, 0] - margin <= q[1] <= b[1, 1] + margin)
 
+    def view_coverage(self, base_pose: np.ndarray) -> float:
+        """Share of the region inside the robot's calibrated view from a base pose (x, y, yaw).
+
+        1.0 at the canonical standing pose; a robot that stopped 20 cm short sees 60 % of it.
+        """
+        b = self.bounds
+        n_x, n_y = 40, 20
+        lx = b[0, 0] + (np.arange(n_x) + 0.5) * (b[0, 1] - b[0, 0]) / n_x
+        ly = b[1, 0] + (np.arange(n_y) + 0.5) * (b[1, 1] - b[1, 0]) / n_y
+        gx, gy = np.meshgrid(lx, ly, indexing="ij")
+        rot = geometry.quat_to_matrix(self.pose[3:])[:2, :2]
+        pts = self.pose[:2] + np.stack([gx.ravel(), gy.ravel()], axis=1) @ rot.T
+        vx, vy, vyaw = geometry.view_frame(base_pose)
+        rel = pts - (vx, vy)
+        c, s = math.cos(vyaw), math.sin(vyaw)
+        u, v = rel @ (c, s), rel @ (-s, c)
+        hx, hy = geometry.WORKSPACE_SIZE[0] / 2, geometry.WORKSPACE_SIZE[1] / 2
+        return float(np.mean((np.abs(u) <= hx) & (np.abs(v) <= hy)))
+
     def observed_from(self, base_pose: np.ndarray) -> bool:
-        """Whether a base pose (x, y, yaw) can observe and reach the whole region."""
-        x, y, yaw = (float(v) for v in base_pose[:3])
-        corners = self.corners_world()
-        if np.max(np.hypot(corners[:, 0] - x, corners[:, 1] - y)) > OBSERVE_REACH:
-            return False
-        c = self.center_world()
-        bearing = math.atan2(c[1] - y, c[0] - x)
-        return abs(float(geometry.wrap_angle(bearing - yaw))) <= VIEW_HALF_ANGLE
+        """Whether the robot's calibrated view from a base pose (x, y, yaw) covers most of the region."""
+        return self.view_coverage(base_pose) >= OBSERVE_COVERAGE
 
     def as_workspace(self) -> Workspace:
         """This workspace as the simulator's ``Workspace`` (name, world pose, bounds)."""
@@ -164,11 +180,10 @@ class SceneLayout:
         return None
 
     def observed_workspace(self, base_pose: np.ndarray) -> SceneWorkspace | None:
-        """The workspace a base pose observes (the nearest one when several qualify)."""
-        seen = [ws for ws in self.workspaces.values() if ws.observed_from(base_pose)]
-        if not seen:
-            return None
-        return min(seen, key=lambda ws: float(np.hypot(*(ws.center_world()[:2] - base_pose[:2]))))
+        """The workspace the robot's view from a base pose covers most (None when it covers none enough)."""
+        cover = {name: ws.view_coverage(base_pose) for name, ws in self.workspaces.items()}
+        best = max(cover, key=cover.get, default=None)
+        return None if best is None or cover[best] < OBSERVE_COVERAGE else self.workspaces[best]
 
 
 def _quat_yaw(yaw: float) -> tuple[float, float, float, float]:
@@ -329,6 +344,7 @@ class SceneBuilder:
         yaw: float,
         surface: str = "flat",
         body_ids: tuple[int, ...] = (),
+        texture: str | None = None,
     ) -> SceneWorkspace:
         """Register a workspace whose 1.0 m x 0.5 m region is centred at ``center`` on ``surface_z``.
 
@@ -338,14 +354,9 @@ class SceneBuilder:
         if name in self.workspaces:
             raise SceneError(f"workspace '{name}' is defined twice")
         bounds = geometry.default_bounds((0.0, 0.0), 0.0)
-        c, s = math.cos(yaw), math.sin(yaw)
-        my = 0.0
-        origin = (center[0], center[1], surface_z)
-        pose = np.array([*origin, *_quat_yaw(yaw)], dtype=np.float64)
-        # Frame -y direction in world: (sin yaw, -cos yaw).
-        d = bounds[1, 1] - my + STAND_OFFSET
-        stand = np.array([center[0] + s * d, center[1] - c * d, float(geometry.wrap_angle(yaw + math.pi / 2))])
-        ws = SceneWorkspace(name, category, room, pose, bounds, stand, surface, tuple(body_ids))
+        pose = np.array([center[0], center[1], surface_z, *_quat_yaw(yaw)], dtype=np.float64)
+        stand = geometry.base_for_view(center, yaw)  # the calibrated view is exactly the region
+        ws = SceneWorkspace(name, category, room, pose, bounds, stand, surface, tuple(body_ids), texture)
         self.workspaces[name] = ws
         return ws
 
@@ -360,13 +371,22 @@ class SceneBuilder:
         base_rgba: tuple[float, float, float, float],
         thickness: float = 0.02,
         obstacle: bool = False,
+        texture: str | None = None,
     ) -> list[int]:
         """A walkable-looking surface: flat (one slab), textured (a patchwork) or uneven (tiles
-        of slightly different heights, up to 8 mm lower) — the unseen scenes' messy backgrounds."""
+        of slightly different heights, up to 8 mm lower) — the unseen scenes' messy backgrounds.
+
+        ``texture`` (a name of ``lovmm.sim.scenes.textures.TEXTURES``) patterns a flat slab.
+        """
         if style == "flat":
+            rgba = (1.0, 1.0, 1.0, 1.0) if texture else base_rgba  # the texture carries the colour
             body = self.box(category, (center[0], center[1], top_z - thickness / 2),
-                            (size[0] / 2, size[1] / 2, thickness / 2), base_rgba, yaw, obstacle)
+                            (size[0] / 2, size[1] / 2, thickness / 2), rgba, yaw, obstacle)
+            if texture:
+                self.apply_texture(body, texture)
             return [body]
+        if texture:
+            raise SceneError(f"a texture patterns flat surfaces only; '{category}' is {style}")
         n_x, n_y = max(2, round(size[0] / 0.2)), max(2, round(size[1] / 0.2))
         tx, ty = size[0] / n_x, size[1] / n_y
         c, s = math.cos(yaw), math.sin(yaw)
@@ -384,6 +404,13 @@ class SceneBuilder:
                 ids.append(self.box(category, (center[0] + c * lx - s * ly, center[1] + s * lx + c * ly,
                                                top_z + dz - h / 2), (tx / 2, ty / 2, h / 2), rgba, yaw, obstacle))
         return ids
+
+    def apply_texture(self, body: int, name: str) -> None:
+        """Pattern a body's visual shape with a generated texture (``textures.TEXTURES``)."""
+        from lovmm.sim.scenes.textures import texture_path
+
+        tex = p.loadTexture(texture_path(name), physicsClientId=self.client)
+        p.changeVisualShape(body, -1, textureUniqueId=tex, physicsClientId=self.client)
 
     def layout(self, name: str, seen: bool) -> SceneLayout:
         """The finished layout."""

@@ -142,12 +142,12 @@ def cabinet(
 
 def floor_area(
     b: SceneBuilder, workspace: str, category: str, room: str, center: tuple[float, float], yaw: float,
-    rgba: Rgba, style: str = "flat", size: tuple[float, float] = (1.2, 0.7),
+    rgba: Rgba, style: str = "flat", size: tuple[float, float] = (1.2, 0.7), texture: str | None = None,
 ) -> SceneWorkspace:
-    """A floor workspace marked by a mat or a tiled patch (walkable, not an obstacle)."""
+    """A floor workspace marked by a mat, a patterned carpet (``texture``) or a tiled patch (walkable)."""
     top = 0.012
-    ids = b.surface_patch(category, center, size, top, yaw, style, rgba, thickness=top)
-    return b.workspace(workspace, category, room, center, top, yaw, style, tuple(ids))
+    ids = b.surface_patch(category, center, size, top, yaw, style, rgba, thickness=top, texture=texture)
+    return b.workspace(workspace, category, room, center, top, yaw, style, tuple(ids), texture)
 
 
 def basket_shelf(

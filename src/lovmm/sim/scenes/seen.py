@@ -1,6 +1,7 @@
 """The two seen scenes: bedroom A (sofa, chair) and living room A (carpet, balcony bed).
 
-Seen scenes have clean, flat, single-colour workspaces and no clutter (paper appendix).
+Seen scenes have clean, flat workspaces and no clutter (paper appendix); the living room
+carpet is patterned (the "complex carpet background" of tasks E-H).
 """
 
 from __future__ import annotations
@@ -42,7 +43,8 @@ class LivingRoomA(HouseholdScene):
         b.room("balcony", ((5.1, 7.1), (0.0, 4.0)), (0.62, 0.62, 0.6, 1.0), walls=("south", "north", "east"))
         f.sofa(b, "sofa", (2.0, 3.54), 0.0, (0.45, 0.3, 0.3, 1.0))
         f.floor_area(b, workspace_phrase("living room carpet"), workspace_phrase("living room carpet"),
-                     "living room", (2.0, 2.0), 0.0, (0.58, 0.52, 0.42, 1.0), size=(2.0, 1.3))
+                     "living room", (2.0, 2.0), 0.0, (0.58, 0.52, 0.42, 1.0), size=(2.0, 1.3),
+                     texture="woven carpet")  # the carpet background of tasks E-H
         f.cabinet(b, "tv stand", (2.0, 0.23), math.pi, (1.4, 0.45, 0.5), f.DARK, drawers=0)
         b.box("tv", (2.0, 0.12, 0.8), (0.55, 0.03, 0.3), (0.05, 0.05, 0.05, 1.0))
         f.bed(b, workspace_phrase("balcony bed"), (6.56, 2.0), -HALF_PI, (0.55, 0.7, 0.55, 1.0),
