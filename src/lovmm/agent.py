@@ -13,7 +13,22 @@
 4. at the workspace the robot observes top-down and acts: ``model.act(pick_obs, place_obs,
    manipulation)`` with a checkpoint, the simulator's oracle without one; for a cross-workspace
    task it picks, carries the object to the place workspace, observes there and places;
-5. it repeats until the task is done or the step budget is spent.
+5. for a cross-workspace task, after each place the robot takes the paper's *additional
+   pick-and-place step* (appendix: "we add an additional pick-and-place action step after the
+   robot places the object from the previous workspace for more robust manipulation"): still at
+   the place workspace it observes again and runs one pick-and-place on that one image
+   (``model.act(obs, None, manipulation)``, as for a single-workspace task), so an object that
+   landed off its target can be put right. It belongs to the step it follows (it does not use up
+   the task's step budget), is skipped once the task is done, and is recorded as a frame of
+   kind ``extra`` (``extra_step=False`` leaves it out). The oracle takes it only where the env's
+   ``oracle_act`` has a move on the place workspace (otherwise it is recorded as skipped);
+6. it repeats until the task is done or the step budget is spent.
+
+What happened is recorded for the phase breakdown (``lovmm.eval.phases``): whether the parse
+gave one subtask per workspace of the task, per navigation the goal, whether the goal's view
+holds the subtask's true workspace (localisation, checked on the scene's ground truth), whether
+the drive arrived and what the robot then observed; per step its kind (``pick-place``, ``cross``
+or ``extra``) and whether its pick and its place succeeded.
 
 ``task_for_instruction`` picks the OVMM task of a scene that a parsed instruction names.
 ``lovmm run`` (``lovmm.run``) drives the agent from the command line and draws its pictures.
@@ -49,6 +64,9 @@ class StepFrame:
     ok: bool
     reason: str
     lang: str
+    kind: str = "pick-place"  # "pick-place" (one workspace), "cross" (pick, drive, place) or "extra" (the extra step)
+    pick_ok: bool | None = None  # the pick succeeded (None: unknown)
+    place_ok: bool | None = None  # the place succeeded (None: not tried)
 
 
 @dataclass
@@ -65,7 +83,10 @@ class AgentEpisode:
     grid: Any = None  # the GridMap used (nav="map")
     keep_out: Any = None  # (rows, cols) bool: workspace regions the base does not cross
     failures: list[str] = field(default_factory=list)
-    n_steps: int = 0
+    n_steps: int = 0  # steps of the task's budget (extra steps belong to the step they follow)
+    parse_ok: bool = True  # one subtask per workspace of the task
+    navigation: list[dict[str, Any]] = field(default_factory=list)  # one entry per drive (see ``OvmmAgent._go``)
+    extra: list[dict[str, Any]] = field(default_factory=list)  # one entry per extra step, taken or skipped
 
 
 def _keep_out_map_class() -> type:
@@ -105,7 +126,10 @@ class OvmmAgent:
         embedder: str | dict = "semantic",
         cell_size: float = 0.05,
         log: Callable[[str], None] | None = None,
+        extra_step: bool = True,
     ) -> None:
+        """``extra_step``: the paper's additional pick-and-place step after every cross-workspace place
+        (on: the paper's protocol; see the module docstring)."""
         if nav not in NAV_MODES:
             raise RunError(f"unknown navigation mode '{nav}'; choose one of {', '.join(NAV_MODES)}")
         self.model = model
@@ -114,6 +138,7 @@ class OvmmAgent:
         self.embedder = embedder
         self.cell_size = float(cell_size)
         self.log = log or (lambda msg: None)
+        self.extra_step = bool(extra_step)
         self._parser = None
 
     # -- pieces ---------------------------------------------------------------------------
@@ -164,6 +189,9 @@ class OvmmAgent:
         from lovmm.sim.tasks.base import TaskResetError
 
         episode = AgentEpisode(instruction, subtasks, env.tsr)
+        truths = _true_workspaces(env, subtasks)
+        episode.parse_ok = truths is not None
+        truths = truths or [None] * len(subtasks)
         for i, sub in enumerate(subtasks, 1):
             self.log(f"subtask {i}/{len(subtasks)}: go to the '{sub.workspace}', then '{sub.manipulation}' ({sub.role})")
         if self.nav == "map" and grid is not None:
@@ -177,10 +205,11 @@ class OvmmAgent:
             episode.grid = self.build_map(env)
         budget = env.max_steps if max_steps is None else min(max_steps, env.max_steps)
         pick_sub, place_sub = subtasks[0], (subtasks[-1] if len(subtasks) > 1 else None)
+        pick_truth, place_truth = truths[0], truths[-1]
         if self.model is None:
             self.log("no --checkpoint given: using the simulator's oracle for manipulation, so the pipeline can be seen working")
         while not env.done and episode.n_steps < budget:
-            if not self._go(env, pick_sub.workspace, episode):
+            if not self._go(env, pick_sub.workspace, episode, truth=pick_truth):
                 break
             pick_obs = env.observe()
             lang = pick_sub.manipulation
@@ -189,29 +218,75 @@ class OvmmAgent:
             except TaskResetError as exc:  # the oracle sees nothing left to move
                 episode.failures.append(str(exc))
                 break
+            arrived = True
             if place_sub is None:
                 res = env.step(pick_pose, place_pose)
-                episode.frames.append(StepFrame(pick_obs, pick_obs, pick_pose, place_pose, res.ok, res.reason, lang))
+                pick_ok, place_ok = _step_outcome(res)
+                episode.frames.append(StepFrame(pick_obs, pick_obs, pick_pose, place_pose, res.ok, res.reason, lang,
+                                                "pick-place", pick_ok, place_ok))
             else:
                 res = env.pick(pick_pose)
+                place_obs, place_ok = pick_obs, None
                 if res.ok:
-                    if not self._go(env, place_sub.workspace, episode):
-                        env.place(place_pose)  # drop it where the robot stopped
-                        break
-                    place_obs = env.observe()
-                    if self.model is not None:  # the place is found on the place workspace's image
-                        place_pose = self._choose(env, pick_obs, place_obs, place_sub.manipulation)[1]
-                    res = env.place(place_pose)
-                else:
-                    place_obs = pick_obs
-                episode.frames.append(StepFrame(pick_obs, place_obs, pick_pose, place_pose, res.ok, res.reason, lang))
+                    arrived = self._go(env, place_sub.workspace, episode, truth=place_truth)
+                    if not arrived:
+                        dropped = env.place(place_pose)  # drop it where the robot stopped
+                        res = type(dropped)(False, f"navigation to the place workspace failed; {dropped.reason}",
+                                            dropped.tsr, dropped.done)
+                    else:
+                        place_obs = env.observe()
+                        if self.model is not None:  # the place is found on the place workspace's image
+                            place_pose = self._choose(env, pick_obs, place_obs, place_sub.manipulation)[1]
+                        res = env.place(place_pose)
+                    place_ok = bool(res.ok) if arrived else False
+                episode.frames.append(StepFrame(pick_obs, place_obs, pick_pose, place_pose, res.ok, res.reason, lang,
+                                                "cross", place_ok is not None, place_ok))
             episode.n_steps += 1
             if not res.ok:
                 episode.failures.append(res.reason)
             self.log(f"step {episode.n_steps}: {'ok' if res.ok else 'failed'} ({res.reason}); TSR {env.tsr:.3f}")
+            if not arrived:
+                break
+            if place_sub is not None and place_ok is not None and self.extra_step:
+                self._extra_step(env, place_sub.manipulation, episode)
         episode.tsr = env.tsr
         episode.path = np.array(env.driven)
         return episode
+
+    def _extra_step(self, env: Any, lang: str, episode: AgentEpisode) -> None:
+        """The paper's additional pick-and-place step at the place workspace (see the module docstring).
+
+        The robot stands where it placed; it observes again and picks and places on that one
+        image. The step is not counted against the task's budget: ``env.n_steps`` is the same
+        after it as before (an env whose ``step`` takes ``counted=False`` is asked so).
+        """
+        from lovmm.sim.tasks.base import TaskResetError
+
+        entry: dict[str, Any] = {"after_step": episode.n_steps, "taken": False, "reason": "", "ok": None,
+                                 "tsr_before": float(env.tsr), "tsr_after": float(env.tsr)}
+        episode.extra.append(entry)
+        if env.tsr >= 1.0 - 1e-6:
+            entry["reason"] = "the task is done"
+            return
+        obs = env.observe()
+        if self.model is None:
+            try:
+                pick_pose, place_pose = env.oracle_act()
+            except (TaskResetError, ValueError) as exc:  # ValueError: OvmmError (the oracle acts on the pick workspace)
+                entry["reason"] = f"the oracle has no move on the place workspace ({_first_line(exc)})"
+                self.log(f"  extra step skipped: {entry['reason']}")
+                return
+        else:
+            out = self._act(obs, None, lang)
+            pick_pose = np.asarray(out["pick_pose"], dtype=np.float64)
+            place_pose = np.asarray(out["place_pose"], dtype=np.float64)
+        res = _uncounted_step(env, pick_pose, place_pose)
+        pick_ok, place_ok = _step_outcome(res)
+        entry.update(taken=True, ok=bool(res.ok), reason=str(res.reason or ""), tsr_after=float(env.tsr))
+        episode.frames.append(StepFrame(obs, obs, pick_pose, place_pose, res.ok, res.reason, lang, "extra",
+                                        pick_ok, place_ok))
+        self.log(f"  extra pick-and-place at the place workspace: {'ok' if res.ok else 'failed'} ({res.reason}); "
+                 f"TSR {env.tsr:.3f}")
 
     def _choose(self, env: Any, pick_obs: Observation, place_obs: Observation | None, lang: str) -> tuple[np.ndarray, np.ndarray]:
         if self.model is None:
@@ -253,10 +328,21 @@ class OvmmAgent:
             episode.keep_out = keep
         return _KeepOutMap(**{f.name: getattr(grid, f.name) for f in fields(grid)}, keep_out=episode.keep_out)
 
-    def _go(self, env: Any, phrase: str, episode: AgentEpisode) -> bool:
-        """Localise ``phrase`` and drive there; whether the robot now observes that workspace."""
+    def _go(self, env: Any, phrase: str, episode: AgentEpisode, truth: str | None = None) -> bool:
+        """Localise ``phrase`` and drive there; whether the robot now observes that workspace.
+
+        ``truth`` is the scene's name of the workspace the subtask means (the task's); with
+        ``nav="gt"`` its ground-truth standing pose is the goal. Each call appends to
+        ``episode.navigation`` ``{"workspace": phrase, "truth", "goal": [x, y, yaw] or None,
+        "localised": the goal's view holds ``truth`` (ground truth of the scene; None without a
+        truth), "arrived": the drive reached the goal, "observes": the workspace the robot then
+        observes, "reason"}``.
+        """
+        entry: dict[str, Any] = {"workspace": phrase, "truth": truth, "goal": None, "localised": False,
+                                 "arrived": False, "observes": None, "reason": ""}
+        episode.navigation.append(entry)
         if self.nav == "gt":
-            goal, grid = env.standing_pose(phrase), None
+            goal, grid = env.standing_pose(truth or phrase), None
         else:
             from lovmm.mapping.query import QueryError, localize
 
@@ -266,11 +352,15 @@ class OvmmAgent:
                 except QueryError as exc:
                     episode.failures.append(f"localisation of '{phrase}' failed: {exc}")
                     episode.localized[phrase] = False
+                    entry["reason"] = f"localisation failed: {_first_line(exc)}"
                     self.log(f"  could not localise '{phrase}': {exc}")
                     return False
             goal, grid = episode.queries[phrase].standing_xy_yaw, self._planning_grid(episode, env)
+        entry["goal"] = [round(float(v), 4) for v in np.asarray(goal)[:3]]
+        entry["localised"] = None if truth is None else _view_holds(env, goal, truth)
         nav = env.navigate(goal, grid=grid)
         ws = env.observed_workspace()
+        entry.update(arrived=bool(nav.ok), observes=ws.name if ws is not None else None, reason=str(nav.reason))
         seen = ws is not None and ws.name == phrase
         episode.localized[phrase] = episode.localized.get(phrase, True) and seen
         self.log(
@@ -280,6 +370,53 @@ class OvmmAgent:
         if not nav.ok or not seen:
             episode.failures.append(f"navigation to '{phrase}': {nav.reason}; observes {ws.name if ws else 'nothing'}")
         return seen
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _true_workspaces(env: Any, subtasks: list[Any]) -> list[str] | None:
+    """The scene's workspace each subtask means (the task's, in order), or None when the parse does
+    not give one subtask per workspace of the task (a failed parse)."""
+    spec = getattr(env, "spec", None)
+    names = list(getattr(spec, "workspaces", ()) or ())
+    if not names or len(subtasks) != len(names):
+        return None
+    return names
+
+
+def _view_holds(env: Any, goal: Any, truth: str) -> bool:
+    """Whether a robot standing at ``goal`` would observe the workspace ``truth`` (the scene's ground truth)."""
+    try:
+        ws = env.layout.observed_workspace(np.asarray(goal, dtype=np.float64))
+    except Exception:  # noqa: BLE001 - a pose off the scene observes nothing
+        return False
+    return ws is not None and ws.name == truth
+
+
+def _step_outcome(res: Any) -> tuple[bool, bool | None]:
+    """(pick succeeded, place succeeded or None when not tried) of a one-call pick-and-place step
+    (from its failure reason: ``lovmm.eval.phases.step_outcome``)."""
+    from lovmm.eval.phases import step_outcome
+
+    pick_ok, place_ok = step_outcome({"ok": bool(res.ok), "reason": str(res.reason or "")})
+    return bool(pick_ok), place_ok
+
+
+def _uncounted_step(env: Any, pick_pose: np.ndarray, place_pose: np.ndarray) -> Any:
+    """``env.step`` without using up a step of the budget (the extra step belongs to the step before)."""
+    import inspect
+
+    if "counted" in inspect.signature(env.step).parameters:
+        return env.step(pick_pose, place_pose, counted=False)
+    n = env.n_steps
+    env.n_steps = max(0, n - 1)  # the step before stands aside while this one runs ...
+    try:
+        return env.step(pick_pose, place_pose)
+    finally:
+        env.n_steps = n  # ... and the count is what it was
 
 
 # -- choosing the task from an instruction ------------------------------------------------

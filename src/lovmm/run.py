@@ -16,8 +16,16 @@ instruction (whose words match the objects the seed put down).
 ``run_instruction`` is the one implementation: the CLI and the quickstart call it, so both
 write the same ``run.json``, with the keys ``instruction, scene, task, seed, split,
 checkpoint, nav, parser, max_steps, tsr, n_steps, subtasks`` (the parser's dicts),
-``localized, failures, path, pictures`` and, when it came from a command line, ``argv`` and
-``command`` (paste it to run the same episode again). A model of any ``image_shape`` that
+``localized, failures, path, pictures``, ``labels`` (what was oracle or ground truth:
+observation frame, map embedder, navigation, manipulation; ``lovmm.eval.labels``),
+``embedder, extra_step, view``, ``steps, navigation, extra_steps`` (as in an episode record of
+``lovmm eval``), ``phases`` (``lovmm.eval.phases``) and, when it came from a command line,
+``argv`` and ``command`` (paste it to run the same episode again).
+
+``--extra-step`` (the default: the paper's protocol) takes the additional pick-and-place step
+after each cross-workspace place; ``--no-extra-step`` leaves it out. ``--embedder NAME[:CKPT]``
+builds the map with that pixel embedder (``semantic`` is the ground-truth segmentation);
+``--view workspace-gt`` renders the observation in the workspace's ground-truth frame (oracle). A model of any ``image_shape`` that
 divides the simulator's 320 x 160 observations acts on them directly (``LOVMMModule.act``
 reduces them itself).
 """
@@ -38,11 +46,13 @@ import numpy as np
 
 from lovmm import geometry
 from lovmm.agent import NAV_MODES, AgentEpisode, OvmmAgent, RunError, StepFrame, task_for_instruction
+from lovmm.eval.labels import VIEWS, add_protocol_arguments
 
 SPLITS = ("train", "val", "test")
 # the keys of every run.json (``argv`` and ``command`` are added when it came from a command line)
 RUN_JSON_KEYS = ("instruction", "scene", "task", "seed", "split", "checkpoint", "nav", "parser", "max_steps", "tsr",
-                 "n_steps", "subtasks", "localized", "failures", "path", "pictures")
+                 "n_steps", "subtasks", "localized", "failures", "path", "pictures", "labels", "embedder",
+                 "extra_step", "view", "steps", "navigation", "extra_steps", "phases")
 DEFAULT_OUT = "runs/ovmm-run"
 
 # -- pictures ---------------------------------------------------------------------------
@@ -179,6 +189,10 @@ def run_instruction(
     checkpoint: str | os.PathLike | None = None,
     log: Callable[[str], None] | None = print,
     argv: list[str] | None = None,
+    embedder: str | None = None,
+    extra_step: bool = True,
+    view: str | None = None,
+    manipulation: str | None = None,
 ) -> dict[str, Any]:
     """Run one instruction with ``OvmmAgent``; write run.json, strip.png and map.png into ``out``.
 
@@ -188,9 +202,14 @@ def run_instruction(
     ``grid``: a map of the scene built earlier (default: built now). ``checkpoint`` and
     ``argv`` are only recorded in run.json. Bad input raises ``RunError`` (one line).
     A fault inside the model's ``act`` is not caught: it is a bug, not a failed episode.
+    ``embedder`` (default the agent's), ``extra_step`` and ``view`` (default the env's): see the
+    module docstring; ``manipulation`` labels the model (default ``checkpoint``; ``oracle``
+    without a model).
     """
     from lovmm.data.episode import atomic_write_json
-    from lovmm.sim.household_env import OvmmEnv
+    from lovmm.eval.labels import make_labels
+    from lovmm.eval.ovmm import agent_fields, make_env
+    from lovmm.eval.phases import episode_phases
 
     log = log or (lambda msg: None)
     if instruction is not None and not instruction.strip():
@@ -203,12 +222,15 @@ def run_instruction(
         raise RunError(f"the step cap must be at least 1, got {max_steps}")
     if model is not None:
         _check_resolution(model)
-    agent = OvmmAgent(model=model, parser=parser, nav=nav, log=log)  # refuses an unknown nav mode
+    if view is not None and view not in VIEWS:
+        raise RunError(f"unknown view '{view}'; choose one of {', '.join(VIEWS)}")
+    kwargs = {} if embedder is None else {"embedder": embedder}
+    agent = OvmmAgent(model=model, parser=parser, nav=nav, log=log, extra_step=extra_step, **kwargs)  # refuses an unknown nav mode
     task, scene, subtasks = _resolve_task(agent, instruction, scene, task)
     out = Path(out)
     if checkpoint is not None:
         log(f"model: {checkpoint}")
-    with OvmmEnv(task, split, int(seed)) as env:
+    with make_env(task, split, int(seed), view) as env:
         env.reset()
         instruction = instruction if instruction is not None else env.instruction
         log(f"instruction: {instruction}")
@@ -217,6 +239,10 @@ def run_instruction(
         episode = agent.run(env, instruction, max_steps=max_steps, grid=grid if nav == "map" else None,
                             subtasks=subtasks)
         written = save_episode_pictures(episode, out, env)
+        observation = str(getattr(env, "view", "workspace-gt"))
+    used_embedder = agent.embedder if grid is None else grid.meta.get("embedder", agent.embedder)
+    labels = make_labels(observation, used_embedder, nav, "oracle" if model is None else (manipulation or "checkpoint"))
+    fields = agent_fields(episode)
     summary: dict[str, Any] = {
         "instruction": instruction, "scene": scene, "task": task, "seed": int(seed), "split": split,
         "checkpoint": None if checkpoint is None else str(checkpoint), "nav": nav,
@@ -228,7 +254,11 @@ def run_instruction(
         "failures": list(episode.failures),
         "path": np.round(episode.path, 3).tolist(),
         "pictures": {k: str(v) for k, v in written.items()},
+        "labels": labels, "embedder": labels["embedder"], "extra_step": bool(extra_step), "view": observation,
+        **fields,
     }
+    summary["phases"] = episode_phases({"kind": "ovmm", "parse": {"ok": bool(episode.parse_ok)}, **fields,
+                                        "tsr": summary["tsr"]})
     if argv is not None:
         summary["argv"] = list(argv)
         summary["command"] = command_line(argv)
@@ -236,6 +266,7 @@ def run_instruction(
     for name, path in written.items():
         log(f"wrote {name}: {path}")
     log(f"wrote run.json: {out / 'run.json'}")
+    log("labels: " + "; ".join(f"{k} {v}" for k, v in labels.items()))
     log(f"TSR: {episode.tsr:.3f}")
     return summary
 
@@ -264,6 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--nav", default="map", choices=NAV_MODES, help="map: the vision-language map; gt: ground-truth poses")
     ap.add_argument("--max-steps", type=int, default=None, help="cap on manipulation steps (default: the task's budget)")
     ap.add_argument("--map", default=None, help="a map file of the scene (`lovmm map build`); default: build it now")
+    add_protocol_arguments(ap)
     return ap
 
 
@@ -289,7 +321,8 @@ def run_argv(argv: list[str], log: Callable[[str], None] | None = print) -> dict
         (log or print)(f"map: {args.map}")
     return run_instruction(args.instruction, args.scene, model, args.out, seed=args.seed, task=args.task, nav=args.nav,
                            max_steps=args.max_steps, split=args.split, parser=args.parser, grid=grid,
-                           checkpoint=args.checkpoint, log=log, argv=list(argv))
+                           checkpoint=args.checkpoint, log=log, argv=list(argv), embedder=args.embedder,
+                           extra_step=args.extra_step, view=args.view)
 
 
 # (module, exception) pairs that are bad input to ``lovmm run``, besides RunError and FileNotFoundError

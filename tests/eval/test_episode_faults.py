@@ -70,7 +70,7 @@ def test_model_fault_in_an_ovmm_episode_is_not_a_failed_episode(tmp_path):
 def test_a_fault_in_a_worker_names_the_episode_and_survives_the_process_boundary(tmp_path, monkeypatch):
     monkeypatch.setattr(runner, "_WORKER_POLICY", RaisingPolicy())
     seed = eval_seeds("test", 1)[0]
-    job = (TASK, "test", seed, "none", str(tmp_path), {"method": "x", "n": None, "checkpoint": "x"}, None)
+    job = (TASK, "test", seed, "none", str(tmp_path), {"method": "x", "n": None, "checkpoint": "x"}, None, {})
     with pytest.raises(EpisodeError) as info:
         runner._worker_run(job)
     # the pool sends the worker's exception back pickled: same type, same one line

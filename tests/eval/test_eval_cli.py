@@ -35,10 +35,20 @@ def test_oracle_eval_writes_episode_json_tsr_one_and_resumes(tmp_path, monkeypat
         assert rec["method"] == "oracle" and rec["n_steps"] == len(rec["steps"]) >= 1
         step = rec["steps"][0]
         assert len(step["pick_pose"]) == 7 and len(step["place_pose"]) == 7 and step["ok"] is True
+        assert step["pick_ok"] is True and step["place_ok"] is True and step["failed_phase"] is None
+        assert rec["labels"]["manipulation"] == "oracle" and rec["labels"]["navigation"] == "none"
+        assert rec["labels"]["embedder"] == "none" and rec["labels"]["observation"] in ("robot", "workspace-gt")
+        assert rec["phases"]["success"] is True and rec["phases"]["parse"] is None
     meta = json.loads((out / "run.json").read_text())
     assert meta["method"] == "oracle" and meta["tasks"] == [TASK]
+    assert meta["labels"]["tabletop"]["manipulation"] == "oracle" and meta["extra_step"] is True
     table = (out / "tables" / "tabletop_seen.md").read_text()
     assert "| Oracle |" in table and "100.0" in table
+    assert "Labels (what was oracle or ground truth):" in table and "the simulator's oracle (ground truth)" in table
+    phases = json.loads((out / "tables" / "phases.json").read_text())
+    assert phases["tabletop_seen"]["rows"]["Oracle"]["share"]["success"] == 1.0
+    assert (out / "tables" / "phases.png").read_bytes()[:4] == b"\x89PNG"
+    assert "Where episodes fail" in (out / "tables" / "tables.md").read_text()
     # a rerun finds every episode finished and runs none
     monkeypatch.setattr(runner, "run_episode", lambda *a, **k: pytest.fail("a finished episode was rerun"))
     records = evaluate("oracle", [TASK], 2, out, progress=False)
@@ -46,7 +56,8 @@ def test_oracle_eval_writes_episode_json_tsr_one_and_resumes(tmp_path, monkeypat
     # a third episode is all that runs when asking for three
     ran = []
 
-    def fake(task, split, seed, policy, nav="map", keep_frames=False, max_steps=None):
+    def fake(task, split, seed, policy, nav="map", keep_frames=False, max_steps=None, **options):
+        assert options == {"embedder": None, "extra_step": True, "view": None}
         ran.append(seed)
         return {"task": task, "seed": seed, "tsr": 0.5, "split": split}, None
 
@@ -63,7 +74,8 @@ def test_half_written_episode_file_is_rerun(tmp_path, monkeypatch):
     path.write_text('{"task": "x", "ts')  # a file cut short by a crash (not written by us: we write atomically)
     ran = []
 
-    def fake(task, split, seed, policy, nav="map", keep_frames=False, max_steps=None):
+    def fake(task, split, seed, policy, nav="map", keep_frames=False, max_steps=None, **options):
+        assert options == {"embedder": None, "extra_step": True, "view": None}
         ran.append(seed)
         return {"task": task, "seed": seed, "tsr": 1.0, "split": split}, None
 

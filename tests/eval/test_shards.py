@@ -21,7 +21,7 @@ def _eval(out, *extra):
 
 
 def _files(folder):
-    return {p.name: p.read_text() for p in sorted(folder.iterdir())}
+    return {p.name: p.read_bytes() if p.suffix == ".png" else p.read_text() for p in sorted(folder.iterdir())}
 
 
 def _episodes(folder):

@@ -159,3 +159,71 @@ def test_a_model_whose_image_shape_does_not_divide_the_observations_is_refused(t
         run_instruction("pack all the red blocks on the bedroom sofa to the brown box", "bedroom-a", _Odd(),
                         tmp_path / "r", log=None)
     assert not (tmp_path / "r").exists()
+
+
+class _OracleBackedModel:
+    """A stand-in model: the oracle's pick and place for the task's own step, the workspace centre for any
+    other call (the extra step at the place workspace); it records what it was asked."""
+
+    def __init__(self, env) -> None:
+        self.env, self.calls = env, []
+
+    def act(self, pick_obs, place_obs, lang):
+        ws = self.env.observed_workspace()
+        self.calls.append((ws.name if ws else None, place_obs is None, lang))
+        if place_obs is None and ws is not None and ws.name == self.env.spec.pick_workspace:
+            pick, self.place = self.env.oracle_act()
+            return {"pick_pose": pick, "place_pose": self.place}
+        if place_obs is not None:  # in the frame of the view the robot has now (an env without it: the oracle's own)
+            place = self.env.oracle_place() if hasattr(self.env, "oracle_place") else self.place
+            return {"pick_pose": np.zeros(7), "place_pose": place}
+        centre = np.array([0.0, 0.0, 0.02, 0.0, 0.0, 0.0, 1.0])
+        return {"pick_pose": centre, "place_pose": centre}
+
+
+@pytest.mark.skipif("carpet-bed-put-block-in-bowl" not in TASKS, reason="tabletop task not registered")
+@pytest.mark.parametrize("extra_step", [True, False])
+def test_the_extra_pick_and_place_follows_a_cross_workspace_place_without_using_the_budget(extra_step) -> None:
+    task = "livingroom-carpet-bed-put-block-in-bowl"
+    with OvmmEnv(task, "test", 1) as env:
+        env.reset()
+        model = _OracleBackedModel(env)
+        episode = OvmmAgent(model=model, nav="gt", extra_step=extra_step).run(env, max_steps=1)
+        assert episode.n_steps == 1 and env.n_steps == 1  # the extra step is not counted against the budget
+        first = episode.frames[0]
+        assert first.kind == "cross" and first.pick_ok is True and first.place_ok is True
+        if not extra_step:
+            assert [f.kind for f in episode.frames] == ["cross"] and episode.extra == []
+            return
+        (entry,) = episode.extra
+        assert entry["after_step"] == 1
+        if env.tsr >= 1.0 - 1e-6 and not entry["taken"]:
+            assert entry["reason"] == "the task is done"
+            return
+        assert entry["taken"] is True and [f.kind for f in episode.frames] == ["cross", "extra"]
+        # the extra step is chosen on one image of the place workspace, with the place subtask's phrase
+        place_ws = env.spec.place_workspace
+        assert model.calls[-1][:2] == (place_ws, True)
+        assert model.calls[-1][2] == episode.subtasks[-1].manipulation
+        extra = episode.frames[-1]
+        assert extra.pick_obs is extra.place_obs and extra.pick_ok in (True, False)
+
+
+@pytest.mark.skipif("carpet-bed-put-block-in-bowl" not in TASKS, reason="tabletop task not registered")
+def test_an_ovmm_eval_record_says_what_was_oracle_and_where_it_failed(tmp_path) -> None:
+    from lovmm.eval.episodes import OraclePolicy
+    from lovmm.eval.ovmm import run_ovmm_episode
+
+    rec, _ = run_ovmm_episode("livingroom-carpet-bed-put-block-in-bowl", "test", 2, OraclePolicy(), nav="fnr",
+                              max_steps=1)
+    assert rec["labels"] == {"observation": rec["labels"]["observation"], "embedder": "none", "navigation": "fnr",
+                             "manipulation": "oracle"}
+    assert rec["labels"]["observation"] in ("robot", "workspace-gt")
+    assert rec["parse"]["ok"] is True and rec["parse"]["expected"] == 2 and len(rec["parse"]["subtasks"]) == 2
+    assert [n["truth"] for n in rec["navigation"]][:2] == ["living room carpet", "balcony bed"]
+    assert all(n["localised"] and n["arrived"] for n in rec["navigation"])
+    assert rec["steps"][0]["kind"] == "cross" and rec["steps"][0]["pick_ok"] is True
+    assert rec["extra_step"] is True and len(rec["extra_steps"]) == 1
+    ph = rec["phases"]
+    assert ph["parse"] and ph["localise"] and ph["navigate"] and ph["pick"] and ph["place"]
+    assert ph["failed_phase"] in (None, "success")

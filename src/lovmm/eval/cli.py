@@ -30,6 +30,7 @@ from typing import Any
 
 from lovmm.data.episode import atomic_write_bytes, atomic_write_json
 from lovmm.eval.episodes import EvalError, is_unbuildable
+from lovmm.eval.labels import add_protocol_arguments
 from lovmm.eval.runner import NAV_MODES, SPLITS, evaluate, mean_tsr, parse_shard
 from lovmm.eval.tables import ResultsError, collect_all, write_tables
 from lovmm.eval.tasks import TASK_SETS, UnknownTaskError, resolve_tasks
@@ -53,6 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=100, help="episodes per task (default 100, as the paper)")
     p.add_argument("--split", default="test", choices=SPLITS, help="seeds of this split (val for selection)")
     p.add_argument("--nav", default="map", choices=NAV_MODES, help="OVMM navigation: the map, or fixed routes (FNR)")
+    add_protocol_arguments(p)
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1: in this process)")
     p.add_argument("--device", default="auto", help="auto | cpu | cuda[:i]")
     p.add_argument("--method", default=None, help="method name in the tables (default: from the run's metadata)")
@@ -67,6 +69,18 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def write_tables_and_chart(folders: list[Path], out: Path) -> list[Path]:
+    """``tables.write_tables`` and the bar chart of its phase breakdown (``phases.png``): what
+    ``lovmm eval`` writes into a tables folder."""
+    import json
+
+    from lovmm.eval.plots import plot_phases
+
+    written = write_tables(folders, out)
+    written.append(plot_phases(json.loads((out / "phases.json").read_text()), out / "phases.png"))
+    return written
+
+
 def unbuildable_line(records: list[dict[str, Any]]) -> str | None:
     """``N unbuildable seeds left out: task seed, ...`` (None when there are none)."""
     bad = sorted((str(r["task"]), int(r["seed"])) for r in records if is_unbuildable(r))
@@ -79,9 +93,13 @@ def unbuildable_line(records: list[dict[str, Any]]) -> str | None:
 def select_checkpoint(
     ckpt_dir: str | Path, tasks: list[str], episodes: int, out: str | Path, split: str = "val",
     workers: int = 1, device: str = "auto", progress: bool = True, method: str | None = None,
-    n: int | None = None,
+    n: int | None = None, nav: str = "map", embedder: str | None = None, extra_step: bool = True,
+    view: str | None = None, max_steps: int | None = None,
 ) -> dict[str, Any]:
-    """Evaluate every ``*.ckpt`` under ``ckpt_dir``; write selection.json/.md and link ``out/best.ckpt``."""
+    """Evaluate every ``*.ckpt`` under ``ckpt_dir``; write selection.json/.md and link ``out/best.ckpt``.
+
+    OVMM episodes run with ``nav``, ``embedder``, ``extra_step`` and ``view`` as in ``evaluate``.
+    """
     ckpt_dir, out = Path(ckpt_dir), Path(out)
     if not ckpt_dir.is_dir():
         raise EvalError(f"--select {ckpt_dir} is not a folder; give the run folder that holds the .ckpt files")
@@ -93,7 +111,8 @@ def select_checkpoint(
         rel = ckpt.relative_to(ckpt_dir).with_suffix("")
         sub = out / "select" / "__".join(rel.parts)
         records = evaluate(str(ckpt), tasks, episodes, sub, split=split, workers=workers, device=device,
-                           progress=progress, method=method, n=n)
+                           progress=progress, method=method, n=n, nav=nav, embedder=embedder,
+                           extra_step=extra_step, view=view, max_steps=max_steps)
         scores.append({"checkpoint": str(ckpt.resolve()), "mean_tsr": mean_tsr(records), "results": str(sub)})
         print(f"lovmm eval: {ckpt}: mean TSR {scores[-1]['mean_tsr']:.3f} on {split}", file=sys.stderr)
     # ties go to the later checkpoint (more training at the same validation score)
@@ -108,7 +127,8 @@ def select_checkpoint(
         import shutil
 
         shutil.copyfile(best["checkpoint"], link)
-    summary = {"best": best, "scores": scores, "split": split, "tasks": tasks, "episodes": episodes}
+    summary = {"best": best, "scores": scores, "split": split, "tasks": tasks, "episodes": episodes,
+               "nav": nav, "embedder": embedder, "extra_step": bool(extra_step), "view": view}
     atomic_write_json(out / "selection.json", summary)
     lines = [f"### Checkpoint selection on {split} ({episodes} episodes per task)", "", "| checkpoint | mean TSR % |", "|:---|:---:|"]
     for s in scores:
@@ -126,7 +146,7 @@ def run(args: argparse.Namespace) -> int:
             raise EvalError("--tables assembles the shard folders as they are; --shard belongs to the runs that "
                             "write them (lovmm eval --checkpoint ... --shard K/N)")
         folders = [Path(f) for f in args.tables]
-        written = write_tables(folders, out)
+        written = write_tables_and_chart(folders, out)
         print(f"lovmm eval: wrote {len(written)} table files to {out}")
         print(next(p for p in written if p.name == "tables.md").read_text())
         line = unbuildable_line(collect_all(folders))
@@ -146,7 +166,8 @@ def run(args: argparse.Namespace) -> int:
     if args.select:
         summary = select_checkpoint(
             args.select, tasks, args.episodes, out, split=args.split, workers=args.workers, device=args.device,
-            progress=not args.no_progress, method=args.method, n=args.n,
+            progress=not args.no_progress, method=args.method, n=args.n, nav=args.nav, embedder=args.embedder,
+            extra_step=args.extra_step, view=args.view, max_steps=args.max_steps,
         )
         print((out / "selection.md").read_text())
         print(f"lovmm eval: best checkpoint {summary['best']['checkpoint']} -> {out / 'best.ckpt'}")
@@ -154,11 +175,11 @@ def run(args: argparse.Namespace) -> int:
     records = evaluate(
         args.checkpoint, tasks, args.episodes, out, split=args.split, nav=args.nav, workers=args.workers,
         device=args.device, method=args.method, n=args.n, max_steps=args.max_steps, progress=not args.no_progress,
-        shard=shard,
+        shard=shard, embedder=args.embedder, extra_step=args.extra_step, view=args.view,
     )
     line = unbuildable_line(records)
     if len(records) > sum(map(is_unbuildable, records)):
-        written = write_tables([out], out / "tables")
+        written = write_tables_and_chart([out], out / "tables")
         print(next(p for p in written if p.name == "tables.md").read_text())
     part = f" (shard {shard[0]}/{shard[1]})" if shard else ""
     print(f"lovmm eval: {len(records)} episodes{part}, mean TSR {mean_tsr(records):.3f}; results in {out}")

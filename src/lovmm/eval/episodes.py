@@ -2,7 +2,9 @@
 
 An episode result is one JSON file (``<out>/episodes/<task>/<seed:06d>.json``, written
 atomically) with the task, seed, TSR, steps and, per step, the pick and place poses, whether
-the step succeeded and why not. A finished file is never recomputed, so a rerun resumes.
+the step succeeded and why not (``pick_ok``, ``place_ok``, ``failed_phase``), the ``labels``
+saying what was oracle or ground truth (``lovmm.eval.labels``) and the ``phases`` the episode
+got past (``lovmm.eval.phases``). A finished file is never recomputed, so a rerun resumes.
 
 Two outcomes are not a TSR:
 
@@ -29,6 +31,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from lovmm.data.episode import Observation, atomic_write_json
+from lovmm.eval.labels import make_labels, manipulation_label
+from lovmm.eval.phases import episode_phases, step_failed_phase, step_outcome
 from lovmm.eval.tasks import task_letter
 
 
@@ -281,6 +285,7 @@ def run_tabletop_episode(
             result = env.step(action["pick_pose"], action["place_pose"])
             step = {
                 "lang": lang,
+                "kind": "pick-place",
                 "pick_pose": _pose_list(action["pick_pose"]),
                 "place_pose": _pose_list(action["place_pose"]),
                 "pick_px": _px(action.get("pick_px")),
@@ -289,6 +294,8 @@ def run_tabletop_episode(
                 "reason": str(result.reason or ""),
                 "tsr": float(result.tsr),
             }
+            step["pick_ok"], step["place_ok"] = step_outcome(step)
+            step["failed_phase"] = step_failed_phase(step)
             steps.append(step)
             if not result.ok:
                 reasons.append(f"step {len(steps)}: {result.reason or 'failed'}")
@@ -302,6 +309,7 @@ def run_tabletop_episode(
                 break
         tsr = float(env.tsr)
         done = bool(env.done)
+        observation = str(getattr(env, "view", "workspace-gt"))
         if not done:
             reasons.append(f"step budget of {budget} spent with TSR {tsr:.2f}")
     finally:
@@ -313,6 +321,8 @@ def run_tabletop_episode(
         "split": split,
         "seed": int(seed),
         "status": STATUS_FINISHED,
+        "labels": make_labels(observation, None, "none", manipulation_label(getattr(policy, "name", None),
+                                                                             getattr(policy, "model", None))),
         "tsr": tsr,
         "solved": tsr >= 1.0 - 1e-6,
         "done": done,
@@ -322,6 +332,7 @@ def run_tabletop_episode(
         "failure_reasons": reasons,
         "wall_s": round(time.perf_counter() - t0, 3),
     }
+    record["phases"] = episode_phases(record)
     return record, frames
 
 

@@ -209,3 +209,37 @@ def plot_episode_strip(
     if title:
         fig.suptitle(title, fontsize=9)
     return _save(fig, out)
+
+
+def plot_phases(phases: dict[str, Any], out: str | Path, max_tables: int = 8) -> Path:
+    """Where episodes fail: per table a panel of grouped bars, the share (%) of its episodes that
+    got past each phase, one bar per row (method). ``phases`` is ``phases.json``'s content:
+    ``{table name: {"title", "rows": {row: lovmm.eval.phases.breakdown + tasks}}}``."""
+    from lovmm.eval.phases import PHASES
+
+    plt = _plt()
+    tables = list(phases.items())[:max_tables]
+    if not tables:
+        raise ValueError("a phase breakdown needs at least one table")
+    fig, axes = plt.subplots(len(tables), 1, figsize=(7.2, 2.6 * len(tables)), squeeze=False)
+    for ax, (_, table) in zip(axes[:, 0], tables):
+        rows = list(table["rows"].items())
+        width = 0.8 / max(1, len(rows))
+        x = np.arange(len(PHASES))
+        for i, (row, b) in enumerate(rows):
+            vals = [np.nan if b["share"][p] is None else 100.0 * b["share"][p] for p in PHASES]
+            bars = ax.bar(x - 0.4 + width * (i + 0.5), np.nan_to_num(vals, nan=0.0), width,
+                          label=f"{row} ({b['episodes']} ep)")
+            for bar, v in zip(bars, vals):
+                text = "n/a" if np.isnan(v) else f"{v:.0f}"
+                ax.annotate(text, (bar.get_x() + bar.get_width() / 2, 0 if np.isnan(v) else v),
+                            textcoords="offset points", xytext=(0, 2), ha="center", fontsize=6)
+        ax.set_xticks(x)
+        ax.set_xticklabels(PHASES, fontsize=8)
+        ax.set_ylim(0, 112)
+        ax.set_ylabel("episodes past it (%)", fontsize=8)
+        ax.set_title(f"Where episodes fail: {table['title']}", fontsize=9)
+        ax.grid(axis="y", alpha=0.3)
+        ax.legend(fontsize=7, loc="lower left", framealpha=0.85)
+    fig.tight_layout()
+    return _save(fig, out)

@@ -178,8 +178,8 @@ def trained_steps(ckpt: Path) -> int | None:
 
 def stage_eval(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str, Any]:
     """Evaluate the trained (and the untrained) model; write the TSR tables into the report."""
+    from lovmm.eval.cli import write_tables_and_chart
     from lovmm.eval.runner import evaluate, mean_tsr
-    from lovmm.eval.tables import write_tables
 
     t0 = time.time()
     folders = []
@@ -202,7 +202,7 @@ def stage_eval(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str
                           workers=args.workers, max_steps=args.max_steps, progress=not args.no_progress)
         folders.append(untrained)
         results["untrained-tiny"] = mean_tsr(recs_u)
-    write_tables(folders, report.out / "tables")
+    write_tables_and_chart(folders, report.out / "tables")
     md = (report.out / "tables" / "results_by_task.md").read_text()
     report.sections.append(("Task success rate (tabletop, test episodes)", md))
     report.stage("eval", time.time() - t0, mean_tsr=results, episodes_per_task=args.episodes)

@@ -74,8 +74,13 @@ def run_episode(
     nav: str = "map",
     keep_frames: bool = False,
     max_steps: int | None = None,
+    embedder: Any = None,
+    extra_step: bool = True,
+    view: str | None = None,
 ) -> tuple[dict[str, Any], EpisodeFrames | None]:
     """One episode of a tabletop or an OVMM task (the kind decides which simulator runs it).
+
+    ``embedder``, ``extra_step`` and ``view`` are the OVMM episode's (``lovmm.eval.ovmm``).
 
     A seed whose layout cannot be built comes back as its unbuildable record. Anything raised
     while the episode runs (a model bug, out of memory, a simulator fault) is no failed episode:
@@ -85,7 +90,8 @@ def run_episode(
         if task_kind(task) == "ovmm":
             from lovmm.eval.ovmm import run_ovmm_episode
 
-            return run_ovmm_episode(task, split, seed, policy, nav=nav, keep_frames=keep_frames, max_steps=max_steps)
+            return run_ovmm_episode(task, split, seed, policy, nav=nav, keep_frames=keep_frames, max_steps=max_steps,
+                                    embedder=embedder, extra_step=extra_step, view=view)
         return run_tabletop_episode(task, split, seed, policy, max_steps=max_steps, keep_frames=keep_frames)
     except Exception as exc:  # noqa: BLE001 - re-raised, naming the episode; never a quiet failed episode
         raise EpisodeError.of(task, seed, exc) from exc
@@ -201,19 +207,35 @@ def _init_worker(spec: str, device: str, threads: int) -> None:
     _WORKER_POLICY = build_policy(spec, device)
 
 
-def _run_job(policy: Policy, job: tuple[str, str, int, str, str, dict[str, Any], int | None]) -> dict[str, Any]:
+Job = tuple[str, str, int, str, str, dict[str, Any], int | None, dict[str, Any]]
+
+
+def _run_job(policy: Policy, job: Job) -> dict[str, Any]:
     """Run one job of ``evaluate`` and write its record (in this process or a worker)."""
-    task, split, seed, nav, out, extra, max_steps = job
-    record, _ = run_episode(task, split, seed, policy, nav=nav, max_steps=max_steps)
+    task, split, seed, nav, out, extra, max_steps, options = job
+    record, _ = run_episode(task, split, seed, policy, nav=nav, max_steps=max_steps, **options)
     record.update(extra)
     write_episode(out, record)
     return record
 
 
-def _worker_run(job: tuple[str, str, int, str, str, dict[str, Any], int | None]) -> dict[str, Any]:
+def _worker_run(job: Job) -> dict[str, Any]:
     if _WORKER_POLICY is None:
         raise EvalError("evaluation worker started without a policy (its initializer did not run)")
     return _run_job(_WORKER_POLICY, job)
+
+
+def labels_of(records: list[dict[str, Any]], old: dict[str, Any] | None = None) -> dict[str, Any] | None:
+    """run.json's ``labels``: per episode kind (``ovmm``, ``tabletop``) the labels its records share
+    (``lovmm.eval.labels.run_labels``), merged into the ``old`` ones."""
+    from lovmm.eval.labels import run_labels
+
+    out = dict(old or {})
+    for kind in ("ovmm", "tabletop"):
+        found = run_labels(r for r in records if r.get("kind") == kind)
+        if found is not None:
+            out[kind] = found
+    return out or None
 
 
 def unbuildable_seeds(records: list[dict[str, Any]], old: list[dict[str, Any]] | None = None) -> list[dict[str, Any]]:
@@ -244,8 +266,16 @@ def evaluate(
     policy: Policy | None = None,
     progress: bool = True,
     shard: tuple[int, int] | None = None,
+    embedder: str | None = None,
+    extra_step: bool = True,
+    view: str | None = None,
 ) -> list[dict[str, Any]]:
     """Evaluate ``checkpoint`` on ``episodes`` seeds of each task (or the ``shard`` K/N of them).
+
+    OVMM episodes build their map with ``embedder`` (a map-embedder spec ``NAME[:CKPT]``;
+    default the agent's), take the paper's extra pick-and-place step when ``extra_step`` and
+    render ``view`` (default the env's: the robot's own view); all three are in run.json, and
+    every record's ``labels`` say what was oracle or ground truth.
 
     Every record of the run (finished before or now), unbuildable seeds' included (``scored``
     leaves those out). A fault in an episode raises ``EpisodeError``; the episodes finished
@@ -268,7 +298,11 @@ def evaluate(
         "nav": nav,
         "split": split,
         "shard": None if shard is None else f"{shard[0]}/{shard[1]}",
+        "embedder": embedder,
+        "extra_step": bool(extra_step),
+        "view": view,
     }
+    options = {"embedder": embedder, "extra_step": bool(extra_step), "view": view}
     extra = {"method": meta["method"], "n": meta["n"], "checkpoint": meta["checkpoint"]}
     seeds = eval_seeds(split, episodes)
     jobs, done = [], []
@@ -282,12 +316,14 @@ def evaluate(
                 done.append(rec)
             else:
                 job_nav = nav if kind == "ovmm" else "none"
-                jobs.append((task, split, seed, job_nav, str(out), {**extra, "nav": job_nav}, max_steps))
+                jobs.append((task, split, seed, job_nav, str(out), {**extra, "nav": job_nav}, max_steps, options))
     # build (and so check) the policy before anything is written: a bad checkpoint is one error line
     pol = policy if policy is not None or not jobs else build_policy(checkpoint, device if workers <= 1 else "cpu")
     old = json.loads((out / "run.json").read_text()) if (out / "run.json").is_file() else None
     if old is not None:
         clash = [k for k in ("checkpoint", "method", "n", "nav", "split", "shard") if old.get(k) != meta[k]]
+        # what an earlier evaluation recorded of the OVMM protocol must match too
+        clash += [k for k in ("embedder", "extra_step", "view") if k in old and old[k] != meta[k]]
         if clash:
             shards = " (one folder per shard; `lovmm eval --tables` assembles them)" if "shard" in clash else ""
             raise EvalError(
@@ -299,6 +335,7 @@ def evaluate(
         tasks_all = list(tasks)
     run_meta = {**(old or {}), **meta, "tasks": tasks_all, "episodes": max(episodes, (old or {}).get("episodes", 0))}
     run_meta["unbuildable_seeds"] = unbuildable_seeds(done, run_meta.get("unbuildable_seeds"))
+    run_meta["labels"] = labels_of(done, run_meta.get("labels"))
     atomic_write_json(out / "run.json", run_meta)
 
     bar = tqdm(total=len(jobs) + len(done), initial=len(done), desc=f"eval {meta['method']}", unit="ep",
@@ -334,6 +371,7 @@ def evaluate(
         bar.close()
         # the unbuildable seeds found so far, also when an episode fault stopped the run
         run_meta["unbuildable_seeds"] = unbuildable_seeds(records, run_meta["unbuildable_seeds"])
+        run_meta["labels"] = labels_of(records, run_meta.get("labels"))
         atomic_write_json(out / "run.json", run_meta)
     return records
 

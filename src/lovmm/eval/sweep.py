@@ -306,13 +306,13 @@ def run_one(sweep: Sweep, run: RunSpec, extra: list[str], progress: bool = True,
 
 def assemble(sweep: Sweep, log: Any = print) -> list[Path]:
     """Tables (Table III for the ablations, IV/I for the grid) and the Fig. 5 plot from the finished runs."""
+    from lovmm.eval.cli import write_tables_and_chart
     from lovmm.eval.plots import plot_tsr_vs_demos
-    from lovmm.eval.tables import write_tables
 
     folders = [sweep.out / r.name / "eval" for r in sweep.runs if (sweep.out / r.name / "done.json").is_file()]
     if not folders:
         return []
-    written = write_tables(folders, sweep.out / "tables")
+    written = write_tables_and_chart(folders, sweep.out / "tables")
     if sweep.plot:
         try:
             written.append(plot_tsr_vs_demos(folders, sweep.out / "fig5_tsr_vs_demos.png"))

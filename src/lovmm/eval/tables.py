@@ -12,6 +12,13 @@ run, so their folders together give the tables of the unsharded run. An episode 
 (the same run, split, task and seed in two folders) counts once; twice with different
 checkpoints is an error. Seeds whose layout could not be built (``"status": "unbuildable"``)
 are left out of every table and mean.
+
+Every table's caption ends with the labels of its rows (observation frame, map embedder,
+navigation, manipulation: what was oracle or ground truth, ``lovmm.eval.labels``), and every
+table comes with its phase breakdown (``lovmm.eval.phases``: the share of its episodes that got
+past parse, localise, navigate, pick, place and success), written by ``write_tables`` beside
+the tables (``phases.md``, ``phases.json``) and after each table in ``tables.md``; ``lovmm eval``
+draws ``phases.png`` from ``phases.json`` (``lovmm.eval.cli.write_tables_and_chart``).
 """
 
 from __future__ import annotations
@@ -26,8 +33,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lovmm.data.episode import atomic_write_bytes
+from lovmm.data.episode import atomic_write_bytes, atomic_write_json
 from lovmm.eval.episodes import scored
+from lovmm.eval.labels import caption_line, run_labels
+from lovmm.eval.phases import breakdown, phases_markdown
 from lovmm.eval.tasks import BY_LETTER, NAME_INDEX, SEEN_LETTERS, UNSEEN_LETTERS
 
 METHOD_LABELS: dict[str, str] = {
@@ -392,8 +401,8 @@ def table_iv(summary: Summary) -> Table:
     return _task_by_n_table(
         summary, "table4_tabletop", "Table IV: tabletop manipulation tasks (TSR %)", "tabletop", UNSEEN_LETTERS,
         [BY_LETTER[x].tabletop for x in UNSEEN_LETTERS], 3,
-        "Mean task success rate (%) on the tabletop versions of the unseen tasks (the target workspace's "
-        "observation is given; no navigation).", ("none",),
+        "Mean task success rate (%) on the tabletop versions of the unseen tasks (the robot is placed at each "
+        "workspace's standing pose; no navigation).", ("none",),
     )
 
 
@@ -494,6 +503,74 @@ def table_by_task(summary: Summary, kind: str | None = None) -> Table:
 ALL_TABLES = (table_i, table_ii, table_iii, table_iv, table_vi, table_tabletop_seen, table_other, table_by_task)
 
 
+# which episodes each table holds: (kind or None for any, letters or None for any / "other" for
+# tasks outside the paper's, navigation modes or None for any, methods or None for any)
+TABLE_SCOPES: dict[str, tuple[str | None, Any, tuple[str, ...] | None, tuple[str, ...] | None]] = {
+    "table1_seen_ovmm": ("ovmm", SEEN_LETTERS, ("fnr", "map"), None),
+    "table2_unseen_ovmm": ("ovmm", UNSEEN_LETTERS, ("map",), None),
+    "table6_fnr": ("ovmm", UNSEEN_LETTERS, ("fnr", "map"), None),
+    "table4_tabletop": ("tabletop", UNSEEN_LETTERS, ("none",), None),
+    "tabletop_seen": ("tabletop", SEEN_LETTERS, ("none",), None),
+    "table3_ablations": (None, None, None, tuple(ABLATION_LABELS)),
+    "other_tasks": (None, "other", None, None),
+    "results_by_task": (None, None, None, None),
+}
+
+
+def _kind_letter_nav(rec: dict[str, Any]) -> tuple[str, str, str]:
+    hit = NAME_INDEX.get(str(rec["task"]))
+    kind, letter = (hit[1], hit[0].letter) if hit else (str(rec.get("kind", "tabletop")), str(rec["task"]))
+    nav = str(rec.get("nav") or "map") if kind == "ovmm" else "none"
+    return kind, letter, nav
+
+
+def table_records(name: str, records: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The episode records a table is made of (``TABLE_SCOPES``)."""
+    kind, letters, navs, methods = TABLE_SCOPES.get(name, (None, None, None, None))
+    out = []
+    for rec in records:
+        kd, letter, nav = _kind_letter_nav(rec)
+        if kind is not None and kd != kind:
+            continue
+        if letters == "other" and letter in BY_LETTER or letters not in (None, "other") and letter not in letters:
+            continue
+        if navs is not None and nav not in navs or methods is not None and rec.get("method") not in methods:
+            continue
+        out.append(rec)
+    return out
+
+
+def row_label(rec: dict[str, Any]) -> str:
+    """The row a record is in: the method's display name, its n and navigation (``LOVMM (n=10)``)."""
+    n = rec.get("n")
+    return method_label(str(rec.get("method") or "unknown"), _kind_letter_nav(rec)[2]) + ("" if n is None else f" (n={n})")
+
+
+def _rows(records: list[dict[str, Any]]) -> dict[str, list[dict[str, Any]]]:
+    rows: dict[str, list[dict[str, Any]]] = {}
+    for rec in sorted(records, key=lambda r: _run_order(RunKey(str(r.get("method") or "unknown"),
+                                                               None if r.get("n") is None else int(r["n"]),
+                                                               _kind_letter_nav(r)[2]))):
+        rows.setdefault(row_label(rec), []).append(rec)
+    return rows
+
+
+def labels_caption(records: list[dict[str, Any]]) -> str:
+    """The labels sentence of a table's caption (``lovmm.eval.labels.caption_line``) for its records."""
+    return caption_line((row, run_labels(recs)) for row, recs in _rows(records).items())
+
+
+def table_phases(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Per row of a table: the phase breakdown of its episodes, with one per task under ``tasks``."""
+    out: dict[str, Any] = {}
+    for row, recs in _rows(records).items():
+        by_task: dict[str, list[dict[str, Any]]] = {}
+        for r in recs:
+            by_task.setdefault(str(r["task"]), []).append(r)
+        out[row] = {**breakdown(recs), "tasks": {t: breakdown(v) for t, v in sorted(by_task.items())}}
+    return out
+
+
 def _records_and_tables(folders: list[str | Path]) -> tuple[list[dict[str, Any]], list[Table]]:
     records = collect_episodes(folders)
     if not records:
@@ -501,7 +578,12 @@ def _records_and_tables(folders: list[str | Path]) -> tuple[list[dict[str, Any]]
             f"no episode results under {', '.join(map(str, folders))}; run `lovmm eval --out DIR` first"
         )
     summary = summarise(records)
-    return records, [t for t in (f(summary) for f in ALL_TABLES) if not t.is_empty()]
+    tables = [t for t in (f(summary) for f in ALL_TABLES) if not t.is_empty()]
+    for t in tables:
+        line = labels_caption(table_records(t.name, records))
+        if line:
+            t.caption = f"{t.caption}\n\n{line}" if t.caption else line
+    return records, tables
 
 
 def build_tables(folders: Iterable[str | Path]) -> list[Table]:
@@ -538,10 +620,14 @@ def write_tables(folders: Iterable[str | Path], out: str | Path) -> list[Path]:
             path = out / f"{t.name}{suffix}"
             atomic_write_bytes(path, text.encode())
             written.append(path)
-    combined = "\n".join(t.to_markdown() for t in tables)
+    phases = {t.name: {"title": t.title, "rows": table_phases(table_records(t.name, records))} for t in tables}
+    blocks = {t.name: phases_markdown({t.title: phases[t.name]["rows"]}) for t in tables}
+    combined = "\n".join(t.to_markdown() + "\n" + blocks[t.name] for t in tables)
     atomic_write_bytes(out / "tables.md", combined.encode())
     atomic_write_bytes(out / "results_long.csv", long_csv(records).encode())
-    written += [out / "tables.md", out / "results_long.csv"]
+    atomic_write_bytes(out / "phases.md", "\n".join(blocks.values()).encode())
+    atomic_write_json(out / "phases.json", phases)
+    written += [out / "tables.md", out / "results_long.csv", out / "phases.md", out / "phases.json"]
     return written
 
 
