@@ -237,6 +237,8 @@ class OvmmAgent:
                         place_obs = env.observe()
                         if self.model is not None:  # the place is found on the place workspace's image
                             place_pose = self._choose(env, pick_obs, place_obs, place_sub.manipulation)[1]
+                        else:  # the oracle's place, in the frame of the view the robot has now
+                            place_pose = env.oracle_place()
                         res = env.place(place_pose)
                     place_ok = bool(res.ok) if arrived else False
                 episode.frames.append(StepFrame(pick_obs, place_obs, pick_pose, place_pose, res.ok, res.reason, lang,

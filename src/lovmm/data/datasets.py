@@ -39,9 +39,9 @@ from __future__ import annotations
 
 import json
 import logging
-from dataclasses import dataclass
 from collections import OrderedDict
 from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
