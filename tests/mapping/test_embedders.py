@@ -35,10 +35,37 @@ def test_embedder_builds_and_embeds(name):
         assert out.codebook.shape[1] == out.dim
     else:
         assert out.dense.shape[:2] == (12, 16) and np.isfinite(out.dense).all()
-    text = emb.embed_text(["sofa", "table"])
+    text = emb.embed_text(["sofa", "table"])  # vocabulary names: unit norm in every embedder's space
     assert text.shape == (2, out.dim)
     np.testing.assert_allclose(np.linalg.norm(text, axis=1), 1.0, atol=1e-4)
     assert emb.spec()["name"] == name
+
+
+def test_embedder_spec_reads_name_and_weights():
+    from lovmm.mapping.embedders import EmbedderError, embedder_spec
+
+    assert embedder_spec("semantic") == "semantic"
+    assert embedder_spec("lseg-tiny:runs/x.ckpt") == {"name": "lseg-tiny", "weights": "runs/x.ckpt"}
+    assert embedder_spec("clip-dense:/w/rn50.pt") == {"name": "clip-dense", "pretrained": "/w/rn50.pt"}
+    with pytest.raises(EmbedderError, match="takes no weights path"):
+        embedder_spec("semantic:x")
+    with pytest.raises(EmbedderError, match="empty"):
+        embedder_spec("lseg-tiny:")
+
+
+def test_semantic_labels_pixels_with_generic_names_never_workspace_phrases():
+    emb = MAP_EMBEDDERS.build("semantic")
+    emb.prepare({0: "bedroom sofa", 3: "office room desk"})
+    assert emb.names == ["other", "sofa", "table"] and emb.info()["oracle"] is True
+
+
+def test_lseg_tiny_reads_no_segmentation():
+    emb = MAP_EMBEDDERS.build("lseg-tiny")
+    frame = tiny_frame()
+    a = emb.embed(frame).dense
+    frame.segmentation[:] = 7
+    np.testing.assert_array_equal(emb.embed(frame).dense, a)
+    assert emb.info()["oracle"] is False
 
 
 def test_semantic_codes_follow_segmentation():

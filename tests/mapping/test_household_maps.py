@@ -1,7 +1,10 @@
-"""Maps of the household scenes: every workspace is localised and its standing pose observes it.
+"""Oracle maps of the household scenes: every workspace name is localised and its standing pose observes it.
 
-One scene runs by default; all of them with ``-m slow``. The check is the scene's own
-``observed_from`` (all region corners within reach, the centre in the field of view).
+The ``semantic`` (ground-truth segmentation) embedder, so this checks the free-text query
+(generic labels, the vocabulary, rooms, places and fixtures), not perception; the learned
+embedder's rates are ``benchmarks/localisation.py``'s. One scene runs by default; all of them
+with ``-m slow``. The check is the scene's own ``observed_from`` (all region corners within
+reach, the centre in the field of view).
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ def test_every_workspace_is_localised(scene_name):
     client = p.connect(p.DIRECT)
     try:
         layout = SCENES.build(scene_name, seed=0).load(client)
-        grid = build_map(layout, scene_name=scene_name)
+        grid = build_map(layout, embedder="semantic", scene_name=scene_name)
         for ws in layout.workspaces.values():
             q = localize(grid, ws.name)
             assert ws.observed_from(q.standing_xy_yaw), (ws.name, q.standing_xy_yaw, ws.standing_pose)

@@ -1,4 +1,4 @@
-"""Queries find the named object's region and a free standing pose facing it."""
+"""Free-text queries: the phrase's thing, room, place or relation picks the region and a standing pose."""
 
 from __future__ import annotations
 
@@ -8,7 +8,10 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from lovmm.mapping.query import QueryError, localize, referent_category
+from lovmm.mapping.grid import GridMap
+from lovmm.mapping.query import QueryError, localize, parse_phrase, referent_category
+from lovmm.mapping.text import encode_texts
+from lovmm.mapping.vocabulary import load_vocabulary
 
 
 @pytest.mark.parametrize("phrase,name", [("sofa", "sofa"), ("table", "table"), ("the couch", "sofa")])
@@ -34,7 +37,8 @@ def test_query_finds_the_object_and_a_standing_pose(room, room_map, phrase, name
     bearing = math.atan2(q.center[1] - y, q.center[0] - x)
     assert abs(math.remainder(bearing - yaw, 2 * math.pi)) < 1e-6
     np.testing.assert_allclose(q.standing_pose[:3], [x, y, 0.0])
-    assert q.score > 0.5 and q.labels[0] == phrase
+    assert q.score > 0.5 and q.labels[0] in (name, phrase.split()[-1])
+    assert "other" in q.labels and len(q.labels) > 20  # the whole vocabulary competes, not the room's labels
 
 
 def test_standing_pose_is_reachable_from_the_start(room_map):
@@ -43,14 +47,98 @@ def test_standing_pose_is_reachable_from_the_start(room_map):
 
 
 def test_phrase_not_in_the_scene_is_an_error(room_map):
-    with pytest.raises(QueryError, match="refrigerator"):
-        localize(room_map, "refrigerator")
+    with pytest.raises(QueryError, match="toilet"):
+        localize(room_map, "toilet")
     with pytest.raises(QueryError, match="empty"):
         localize(room_map, "   ")
 
 
+def test_parse_phrase():
+    assert parse_phrase("the rug in the living room") == parse_phrase("the rug in the lounge")
+    parts = parse_phrase("the rug in the living room")
+    assert (parts.room, parts.thing, parts.place, parts.relation) == ("living room", "rug", None, None)
+    parts = parse_phrase("in front of the bathroom sink")
+    assert (parts.room, parts.thing, parts.relation, parts.anchor) == ("bathroom", "", "in front of", "sink")
+    assert parse_phrase("on the bedroom ground").place == "floor"
+    assert parse_phrase("in the laundry room").place == "floor"
+    parts = parse_phrase("the corner of the study")
+    assert (parts.room, parts.thing, parts.place) == ("office room", "", "corner")
+    assert parse_phrase("from the kitchen pantry basket").thing == "pantry basket"
+
+
 def test_referent_rules():
-    cats = ["sofa", "bedroom chair", "floor", "wall"]
-    assert referent_category("bedroom sofa", cats) == "sofa"
-    assert referent_category("Bedroom  Chair", cats) == "bedroom chair"
-    assert referent_category("kitchen", cats) is None
+    v = load_vocabulary()
+    assert referent_category("sofa", v) == "sofa"
+    assert referent_category("the writing desk", v) == "table"  # an alias, by its head noun
+    assert referent_category("pantry basket", v) == "basket"
+    assert referent_category("couch", v) is None  # no name or alias: text similarity decides
+    assert referent_category("couch", v, encode_texts) == "sofa"
+    assert referent_category("qwerty", v, encode_texts) is None
+
+
+# -- a synthetic two-room map, its cells labelled by hand --------------------------------------------
+
+CELL = 0.05
+BEDROOM, BATHROOM = ((0.0, 4.0), (0.0, 4.0)), ((4.1, 7.0), (0.0, 4.0))
+THINGS = [  # label, x range, y range, obstacle, height
+    ("sofa", (0.5, 2.0), (3.2, 3.9), True, 0.45),
+    ("rug", (1.0, 2.4), (1.5, 2.3), False, 0.01),  # the bedroom floor patch
+    ("dresser", (3.5, 3.95), (2.0, 3.2), True, 0.9),
+    ("rug", (3.3, 3.95), (0.5, 1.5), False, 0.01),  # beside the dresser, near a corner
+    ("sink", (6.5, 6.95), (1.8, 2.6), True, 0.85),
+    ("rug", (5.8, 6.4), (1.6, 2.8), False, 0.01),  # in front of the sink
+]
+
+
+@pytest.fixture(scope="module")
+def two_rooms() -> GridMap:
+    shape = (round(7.0 / CELL), round(4.0 / CELL))
+    xs = (np.arange(shape[0]) + 0.5) * CELL
+    ys = (np.arange(shape[1]) + 0.5) * CELL
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    names = ["floor", "wall"] + sorted({t[0] for t in THINGS})
+    label = np.zeros(shape, dtype=np.int64)  # floor
+    obstacle = np.zeros(shape, dtype=bool)
+    height = np.zeros(shape, dtype=np.float32)
+    wall = (X < 0.1) | (X > 6.9) | (Y < 0.1) | (Y > 3.9) | ((X > 4.0) & (X < 4.1) & ((Y < 1.5) | (Y > 2.8)))
+    for name, (x0, x1), (y0, y1), obst, h in THINGS:
+        m = (X >= x0) & (X < x1) & (Y >= y0) & (Y < y1)
+        label[m], obstacle[m], height[m] = names.index(name), obst, h
+    label[wall], obstacle[wall], height[wall] = 1, True, 2.0
+    text = encode_texts(names).astype(np.float16)
+    return GridMap(origin=np.zeros(2), cell_size=CELL, shape=shape, observed=np.arange(label.size),
+                   embeddings=text[label.reshape(-1)], obstacle=obstacle, floor=~obstacle,
+                   color=np.zeros((*shape, 3), dtype=np.uint8), height=height,
+                   meta={"embedder": {"name": "semantic"}, "rooms": [
+                       {"name": "bedroom", "extent": [list(BEDROOM[0]), list(BEDROOM[1])]},
+                       {"name": "bathroom", "extent": [list(BATHROOM[0]), list(BATHROOM[1])]}]})
+
+
+def _center_of(thing: int) -> np.ndarray:
+    _, (x0, x1), (y0, y1), _, _ = THINGS[thing]
+    return np.array([(x0 + x1) / 2, (y0 + y1) / 2])
+
+
+@pytest.mark.parametrize("phrase,thing", [
+    ("the couch in the bedroom", 0),
+    ("the rug in the bathroom", 5),  # the room keeps the bathroom's rug, though the bedroom's is larger
+    ("in front of the bathroom sink", 5),
+    ("bathroom sink", 5),  # a fixture: the floor patch in front of it
+    ("beside the drawer dresser", 3),
+    ("drawer dresser", 3),
+    ("on the bedroom ground", 1),  # a place: the most likely floor patch of the room
+    ("the corner of the bedroom", 3),  # the floor patch nearest a corner of the room
+])
+def test_phrases_pick_the_region_they_name(two_rooms, phrase, thing):
+    q = localize(two_rooms, phrase)
+    np.testing.assert_allclose(q.center[:2], _center_of(thing), atol=0.08)
+    assert not two_rooms.blocked(0.3)[two_rooms.world_to_cell(q.standing_xy_yaw[:2])]
+
+
+def test_a_room_the_map_lacks_and_an_anchor_it_lacks_are_one_line_errors(two_rooms):
+    with pytest.raises(QueryError, match="kitchen, which this map does not have; its rooms: bedroom, bathroom"):
+        localize(two_rooms, "the sofa in the kitchen")
+    with pytest.raises(QueryError, match="no map region in the bathroom matches 'sofa'"):
+        localize(two_rooms, "the sofa in the bathroom")
+    with pytest.raises(QueryError, match="fridge"):
+        localize(two_rooms, "beside the fridge")

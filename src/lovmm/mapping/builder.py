@@ -152,6 +152,7 @@ class MapBuilder:
         height = np.where(np.isfinite(self.top_z), self.top_z, np.nan).astype(np.float32)
         info = {
             "embedder": self.embedder.spec(),
+            "embedder_info": self.embedder.info(),
             "n_frames": self.n_frames,
             "obstacle_min_z": self.obstacle_min_z,
             "robot_height": self.robot_height,
@@ -213,6 +214,7 @@ def build_map(
             "scene": scene_name,
             "categories": cats,
             "workspace_names": list(ms.workspace_names),
+            "rooms": [{"name": n, "extent": e.round(4).tolist()} for n, e in ms.rooms],
             "camera": {"width": camera.width, "height": camera.height, "fov_y_deg": camera.fov_y_deg,
                        "height_m": camera_height, "pitch_down_deg": pitch_down_deg},
             "camera_positions": [[round(float(v), 4) for v in q[:2]] for q in poses[::max(1, n_yaws if camera_poses is None else 1)]],

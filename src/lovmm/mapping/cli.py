@@ -1,4 +1,5 @@
-"""``lovmm map build|show``: build a scene's vision-language map, or draw one (with a query)."""
+"""``lovmm map build|show|export-embedder``: build a scene's map, draw one (with a query), or export
+a trained pixel embedder's checkpoint as the safetensors file ``--embedder lseg-tiny:FILE`` reads."""
 
 from __future__ import annotations
 
@@ -7,19 +8,29 @@ import json
 import sys
 import time
 
+from lovmm.mapping.embedders import DEFAULT_EMBEDDER
 from lovmm.registry import RegistryError
 
 USAGE_ERRORS: tuple[type[BaseException], ...] = (ValueError, RegistryError, FileNotFoundError, RuntimeError)
 
 
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="lovmm map", description="Build or show a vision-language grid map.")
+    ap = argparse.ArgumentParser(prog="lovmm map", description="Build or show a vision-language grid map.",
+                                 epilog="examples:\n  lovmm map build --scene guest-room --out guest.npz\n"
+                                 "  lovmm map build --scene guest-room --embedder semantic --out oracle.npz   "
+                                 "# ground-truth segmentation\n"
+                                 "  lovmm map show guest.npz --query \"the table in the guest room\" --out guest.png\n"
+                                 "  lovmm map export-embedder runs/lseg_tiny/version_0/checkpoints/last.ckpt --out mine.safetensors",
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="action", required=True)
     b = sub.add_parser("build", help="move a camera through a scene and write its map (.npz)")
     b.add_argument("--scene", required=True, help="a SCENES plugin name (`lovmm plugins`) or 'test-room'")
     b.add_argument("--out", required=True, help="output map file (.npz)")
     b.add_argument("--cell", type=float, default=0.05, help="cell size in metres (default 0.05)")
-    b.add_argument("--embedder", default="semantic", help="a MAP_EMBEDDERS plugin (default semantic)")
+    b.add_argument("--embedder", default=DEFAULT_EMBEDDER,
+                   help=f"a MAP_EMBEDDERS plugin, or NAME:WEIGHTS (default {DEFAULT_EMBEDDER}, the learned embedder with "
+                   "its shipped weights; lseg-tiny:FILE reads a .safetensors or a `lovmm fit` .ckpt; semantic = the "
+                   "ground-truth oracle)")
     b.add_argument("--embedder-args", default="{}", help='JSON keyword arguments of the embedder, e.g. \'{"pretrained": null}\'')
     b.add_argument("--seed", type=int, default=0, help="scene seed (varies only the look of textured scenes)")
     b.add_argument("--spacing", type=float, default=1.0, help="metres between camera stops of the coverage pattern")
@@ -27,6 +38,10 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("file", help="map file written by `lovmm map build`")
     s.add_argument("--query", default=None, help="a workspace phrase to localise, e.g. 'bedroom sofa'")
     s.add_argument("--out", required=True, help="output PNG")
+    e = sub.add_parser("export-embedder", help="write a pixel-embedder checkpoint (`lovmm fit`) as a .safetensors file")
+    e.add_argument("checkpoint", help="a .ckpt `lovmm fit --config configs/perception/lseg_tiny.yaml` wrote")
+    e.add_argument("--out", required=True, help="output file (.safetensors)")
+    e.add_argument("--command", default=None, help="the command that trained it, recorded in the file")
     return ap
 
 
@@ -44,10 +59,16 @@ def _build(args: argparse.Namespace) -> int:
         raise ValueError(f"--embedder-args is not JSON ({exc.msg}); give e.g. '{{\"pretrained\": null}}'") from None
     if not isinstance(kwargs, dict):
         raise ValueError(f"--embedder-args must be a JSON object like '{{\"pretrained\": null}}', got {args.embedder_args!r}")
+    from lovmm.mapping.embedders import embedder_spec
+    from lovmm.registry import MAP_EMBEDDERS
+
+    spec = embedder_spec(args.embedder)
+    spec = {**({"name": spec} if isinstance(spec, str) else spec), **kwargs}
+    embedder = MAP_EMBEDDERS.build(spec)  # a bad name or weights file fails before the scene loads
     scene = open_scene(args.scene, seed=args.seed)
     try:
         t0 = time.perf_counter()
-        grid = build_map(scene, cell_size=args.cell, embedder={"name": args.embedder, **kwargs},
+        grid = build_map(scene, cell_size=args.cell, embedder=embedder,
                          spacing=args.spacing, scene_name=args.scene, progress=True)
         dt = time.perf_counter() - t0
     finally:
@@ -58,7 +79,24 @@ def _build(args: argparse.Namespace) -> int:
         "map": str(path), "scene": args.scene, "frames": grid.meta["n_frames"], "seconds": round(dt, 2),
         "shape": list(grid.shape), "cell": grid.cell_size, "observed_cells": len(grid.observed),
         "dim": grid.dim, "mb": round(size / 1e6, 4), "dense_float32_mb": round(grid.dense_float32_bytes() / 1e6, 3),
+        "embedder": grid.meta["embedder"], "oracle": bool(grid.meta["embedder_info"].get("oracle")),
     }))
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from lovmm.perception.weights import file_digest, load_weights, save_weights
+
+    if not args.out.endswith(".safetensors"):
+        raise ValueError(f"--out must end in .safetensors, got '{args.out}'")
+    if not args.checkpoint.endswith(".ckpt"):
+        raise ValueError(f"give a .ckpt `lovmm fit` wrote, got '{args.checkpoint}'")
+    net, info = load_weights(args.checkpoint)
+    info = {k: v for k, v in info.items() if k not in ("format", "dim", "widths", "text_dim", "path", "source")}
+    info["command"] = args.command or "lovmm fit --config configs/perception/lseg_tiny.yaml"
+    path = save_weights(net, args.out, info)
+    print(json.dumps({"weights": str(path), "sha256": file_digest(path), "bytes": path.stat().st_size,
+                      "steps": info.get("steps"), "trained_on": info.get("trained_on")}))
     return 0
 
 
@@ -92,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # argparse already printed its one-line error / help
         return int(exc.code or 0)
     try:
-        return _build(args) if args.action == "build" else _show(args)
+        return {"build": _build, "show": _show, "export-embedder": _export}[args.action](args)
     except USAGE_ERRORS as exc:
         print(f"lovmm map: error: {exc}", file=sys.stderr)
         return 2

@@ -3,10 +3,17 @@
 An embedder turns one ``Frame`` into a ``PixelEmbedding`` and embeds text into the same space,
 so the map can be queried with a phrase:
 
-- ``semantic`` (the default): ground-truth perception. The simulator's segmentation gives each
-  pixel its body, the scene's ``categories`` give its category name, and a text encoder
-  (TEXT_ENCODERS, default ``minilm``) embeds the names; a pixel's feature is its category's
-  text embedding. It measures the map/query/navigation pipeline without a perception model.
+- ``lseg-tiny`` (the default, ``DEFAULT_EMBEDDER``): a learned open-vocabulary pixel embedder
+  trained the LSeg way on frames of the seen scenes (``lovmm.perception``): a small RGB-D
+  encoder-decoder gives a feature per pixel in the frozen MiniLM text space, so any phrase can
+  be scored against it. It reads colour, depth and the camera pose -- never the segmentation.
+  ``weights``: a .safetensors file or a ``lovmm fit`` .ckpt (default: the weights shipped in
+  the package, ``lovmm/perception/weights/lseg_tiny.safetensors``).
+- ``semantic``: the ground-truth oracle. The simulator's segmentation gives each pixel its body,
+  the scene's ``categories`` its simulator category, the vocabulary's label table
+  (``lovmm.mapping.vocabulary``) its generic name ("bedroom sofa" -> "sofa"), and a text
+  encoder (TEXT_ENCODERS, default ``minilm``) embeds the names; a pixel's feature is its
+  name's text embedding. It measures the map/query/navigation pipeline with perfect perception.
 - ``clip-dense``: dense per-pixel image features of an open_clip ResNet (MaskCLIP-style: the
   trunk's last feature map goes through the attention pool's value and output projections
   without the pooling, which puts every location in CLIP's joint image-text space), upsampled
@@ -14,7 +21,8 @@ so the map can be queried with a phrase:
   mean anything (``pretrained``: an open_clip tag from the local cache or a checkpoint path;
   ``null`` = random weights, explicitly, with a warning in the log).
 
-A new embedder subclasses ``PixelEmbedder`` and registers with ``@MAP_EMBEDDERS.register``.
+``embedder_spec("lseg-tiny:PATH")`` turns a command-line value into a plugin spec. A new
+embedder subclasses ``PixelEmbedder`` and registers with ``@MAP_EMBEDDERS.register``.
 """
 
 from __future__ import annotations
@@ -35,6 +43,29 @@ log = logging.getLogger(__name__)
 
 OTHER = "other"
 SEG_UID_MASK = (1 << 24) - 1
+DEFAULT_EMBEDDER = "lseg-tiny"
+WEIGHTS_ARG = {"lseg-tiny": "weights", "clip-dense": "pretrained"}  # what NAME:PATH sets
+
+
+def embedder_spec(value: str | Mapping[str, Any]) -> str | dict[str, Any]:
+    """A MAP_EMBEDDERS spec from a command-line value: ``NAME`` or ``NAME:PATH`` (``lseg-tiny:runs/x.ckpt``).
+
+    ``PATH`` is the plugin's weights argument (``weights`` for lseg-tiny, ``pretrained`` for
+    clip-dense); a mapping passes through.
+    """
+    if not isinstance(value, str):
+        return dict(value)
+    name, sep, path = value.partition(":")
+    name = name.strip()
+    if not name:
+        raise EmbedderError(f"embedder {value!r}: give a name such as {DEFAULT_EMBEDDER} or {DEFAULT_EMBEDDER}:PATH")
+    if not sep:
+        return name
+    if name not in WEIGHTS_ARG:
+        raise EmbedderError(f"embedder '{name}' takes no weights path; NAME:PATH works for {', '.join(WEIGHTS_ARG)}")
+    if not path.strip():
+        raise EmbedderError(f"embedder {value!r}: the path after ':' is empty")
+    return {"name": name, WEIGHTS_ARG[name]: path.strip()}
 
 
 class EmbedderError(ValueError):
@@ -80,6 +111,10 @@ class PixelEmbedder:
         """The config that rebuilds this embedder (stored in the map, used to embed queries)."""
         return {"name": getattr(type(self), "registry_name", type(self).__name__)}
 
+    def info(self) -> dict[str, Any]:
+        """What the map records about the embedder besides its spec: whether it is an oracle, its weights."""
+        return {"oracle": False}
+
     @property
     def needs_link_segmentation(self) -> bool:
         """Whether frames must carry link indices in their segmentation."""
@@ -88,10 +123,14 @@ class PixelEmbedder:
 
 @MAP_EMBEDDERS.register("semantic")
 class SemanticEmbedder(PixelEmbedder):
-    """Ground-truth perception: segmentation -> category name -> text embedding."""
+    """Ground-truth perception (an oracle): segmentation -> generic category name -> text embedding."""
 
-    def __init__(self, text_encoder: str = DEFAULT_TEXT_ENCODER) -> None:
+    def __init__(self, text_encoder: str = DEFAULT_TEXT_ENCODER, vocabulary: str | None = None) -> None:
+        from lovmm.mapping.vocabulary import load_vocabulary
+
         self.text_encoder = text_encoder
+        self.vocabulary_path = vocabulary
+        self.vocabulary = load_vocabulary(vocabulary)
         self.names: list[str] = []
         self.codebook: np.ndarray | None = None
         self._body_keys = np.zeros(0, dtype=np.int64)
@@ -101,7 +140,8 @@ class SemanticEmbedder(PixelEmbedder):
         self.dim = 0
 
     def prepare(self, categories: Mapping[Any, str]) -> None:
-        """Embed the scene's category names (plus "other" for unlisted bodies) once."""
+        """Embed the generic names of the scene's categories (plus "other" for unlisted bodies) once."""
+        categories = {k: self.vocabulary.generic_label(v) for k, v in categories.items()}
         names = sorted(set(categories.values()) | {OTHER})
         self.names = names
         index = {n: i for i, n in enumerate(names)}
@@ -149,7 +189,74 @@ class SemanticEmbedder(PixelEmbedder):
         return encode_texts(list(texts), self.text_encoder)
 
     def spec(self) -> dict[str, Any]:
-        return {"name": "semantic", "text_encoder": self.text_encoder}
+        out: dict[str, Any] = {"name": "semantic", "text_encoder": self.text_encoder}
+        if self.vocabulary_path is not None:
+            out["vocabulary"] = self.vocabulary_path
+        return out
+
+    def info(self) -> dict[str, Any]:
+        return {"oracle": True, "reads": "the simulator's segmentation (ground truth)"}
+
+
+def _fuse_batchnorm(net: Any) -> Any:
+    """A copy of ``net`` (eval mode) whose conv + BatchNorm pairs are one convolution (same outputs)."""
+    import copy
+
+    from torch import nn
+    from torch.nn.utils.fusion import fuse_conv_bn_eval
+
+    fast = copy.deepcopy(net).eval()
+    for module in fast.modules():
+        if isinstance(module, nn.Sequential):
+            for i in range(len(module) - 1):
+                if isinstance(module[i], nn.Conv2d) and isinstance(module[i + 1], nn.BatchNorm2d):
+                    module[i] = fuse_conv_bn_eval(module[i], module[i + 1])
+                    module[i + 1] = nn.Identity()
+    return fast
+
+
+@MAP_EMBEDDERS.register("lseg-tiny")
+class LSegTinyEmbedder(PixelEmbedder):
+    """The learned open-vocabulary pixel embedder (``lovmm.perception``), from its weights file."""
+
+    def __init__(self, weights: str | None = None) -> None:
+        from lovmm.perception.weights import file_digest, load_weights
+
+        self.weights = weights
+        self.net, self.weights_info = load_weights(weights)
+        self._fast = _fuse_batchnorm(self.net)  # inference copy: each BatchNorm folded into its convolution
+        self.digest = file_digest(self.weights_info["path"])
+        self.text_encoder = str(self.weights_info.get("text_encoder", DEFAULT_TEXT_ENCODER))
+        self.dim = int(self.weights_info["dim"])
+        self._basis = self.net.text_basis.detach().cpu().numpy()
+
+    def embed(self, frame: Frame) -> PixelEmbedding:
+        """(H, W, dim) unit features of the frame (colour, depth and camera pose; no segmentation)."""
+        import torch
+        import torch.nn.functional as F
+
+        from lovmm.perception.model import frame_inputs
+
+        x = frame_inputs(frame.rgb, frame.depth, frame.pose, frame.camera.intrinsics)
+        with torch.no_grad():
+            feat = self._fast(torch.from_numpy(x)[None])
+            feat = F.interpolate(feat, size=frame.depth.shape, mode="bilinear", align_corners=False)
+            feat = F.normalize(feat, dim=1)[0].permute(1, 2, 0)
+        return PixelEmbedding(dense=feat.numpy())
+
+    def embed_text(self, texts: Sequence[str]) -> np.ndarray:
+        """Text embeddings projected into the feature space (norm <= 1: the part in the vocabulary's span)."""
+        if not len(texts):
+            return np.zeros((0, self.dim), dtype=np.float32)
+        return (encode_texts(list(texts), self.text_encoder) @ self._basis).astype(np.float32)
+
+    def spec(self) -> dict[str, Any]:
+        return {"name": "lseg-tiny", "weights": self.weights}
+
+    def info(self) -> dict[str, Any]:
+        w = self.weights_info
+        return {"oracle": False, "weights": w["path"], "sha256": self.digest, "trained_on": w.get("trained_on"),
+                "command": w.get("command"), "steps": w.get("steps"), "trained_labels": w.get("trained_labels")}
 
 
 @MAP_EMBEDDERS.register("clip-dense")

@@ -1,21 +1,35 @@
-"""Open-vocabulary localisation on the grid map (paper §3.2, after VLMaps).
+"""Free-text localisation on the grid map (paper §3.2, after VLMaps).
 
-``localize(map, phrase)`` embeds the workspace phrase together with the scene's other category
-names and "other", takes the per-cell argmax of the map embeddings against them (the paper's
-``M_c = argmax Q E^T``), keeps the connected regions labelled with the phrase, picks the most
-likely one (largest probability mass) and a reachable standing pose facing it.
+``localize(map, phrase)`` takes whatever workspace phrase a parser gives ("the couch", "the rug in
+the living room", "in front of the bathroom sink", "bedroom floor") and finds its region and a
+reachable standing pose facing it:
 
-"Other category names" excludes the category the phrase refers to: the one whose name equals
-the phrase, else the longest one whose words all appear in it ("sofa" in "bedroom sofa"),
-else the nearest name by text similarity when it is close (``synonym_similarity``). Without
-that, the phrase would compete with its own category and lose every cell.
+1. ``parse_phrase`` splits the phrase into a room ("living room", by any spelling
+   ``lovmm.lang.vocabulary`` knows), a relation ("in front of", "beside", "next to", "near",
+   "by") with its anchor, and the thing named ("rug", "couch"); "floor"/"ground" (or a room
+   alone) and "corner" name a place rather than a thing.
+2. The thing's text competes, per map cell, against the fixed generic vocabulary
+   (``household_vocabulary.json``) plus "other" -- never against the scene's own labels -- and the
+   cells it wins form its regions (the paper's ``M_c = argmax Q E^T``). The vocabulary category
+   the phrase names (exactly, by an alias, or as its nearest name by text similarity when that is
+   at least ``synonym_similarity``: "couch" -> "sofa") leaves the competition, and so does any
+   category at least ``close_similarity`` to it ("armchair" for "chair"), or the phrase would
+   lose every cell to its own category.
+3. A room in the phrase keeps the regions in that room (room extents from the map's ``rooms``,
+   which the scene's floor plan gives the builder). A place is a walkable region (a rug, mat or
+   marked floor patch) in the room: "corner" the one nearest a corner of the room, "floor" the
+   most likely one. A relation picks the walkable region next to its anchor ("beside the drawer
+   dresser"); so does a phrase naming a fixture (a sink, a dresser: ``kind`` "fixture" in the
+   vocabulary) when the map shows such a region next to it.
+4. The most likely region (largest probability mass) wins; ``standing_pose`` picks a free base
+   pose facing it.
 """
 
 from __future__ import annotations
 
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,13 +37,20 @@ import numpy as np
 from scipy import ndimage
 
 from lovmm.geometry import quat_from_euler
-from lovmm.mapping.embedders import OTHER, PixelEmbedder
+from lovmm.mapping.embedders import PixelEmbedder
 from lovmm.mapping.grid import GridMap
+from lovmm.mapping.vocabulary import Vocabulary, load_vocabulary
 from lovmm.registry import MAP_EMBEDDERS
 
 DEFAULT_ROBOT_RADIUS = 0.36  # the simulated base (0.55 m x 0.45 m) turning on the spot: its half-diagonal
 DEFAULT_STANDOFF = (0.45, 0.35, 0.9)  # preferred, min, max distance (m) from the base centre to the region
 WALKABLE_REACH = (0.8, 0.5, 1.1)  # preferred, min, max distance (m) from the base centre to a floor region's centre
+ADJACENT = 0.6  # metres: a walkable region this close to an anchor's region is "beside" / "in front of" it
+
+RELATIONS = ("in front of", "next to", "beside", "near", "by")
+PLACE_WORDS = {"floor": "floor", "ground": "floor", "corner": "corner"}
+_STOP = {"the", "a", "an", "on", "in", "at", "to", "from", "into", "onto", "of", "inside", "top", "over", "its", "this",
+         "that", "area", "spot", "place"}
 
 
 class QueryError(ValueError):
@@ -41,40 +62,94 @@ class QueryResult:
     """Where a phrase is on the map, and where the robot should stand to work on it."""
 
     phrase: str
-    labels: list[str]  # the label set, phrase first
-    referent: str | None  # the scene category the phrase was taken to name (removed from labels)
+    labels: list[str]  # the label set, the phrase's thing (or place category) first
+    referent: str | None  # the vocabulary category the phrase was taken to name (left out of labels)
     label_map: np.ndarray  # (rows, cols) int: argmax label index per cell, -1 unobserved (M_c)
     mask: np.ndarray  # (rows, cols) bool: the chosen region
     center: np.ndarray  # (3,) world x, y and the region's mean top height
-    score: float  # mean softmax probability of the phrase over the region
+    score: float  # mean softmax probability of the label over the region
     n_cells: int
     standing_pose: np.ndarray  # (7,) base pose (x, y, 0) + yaw quaternion facing the centre
     standing_xy_yaw: np.ndarray  # (3,) x, y, yaw of the same pose
     candidates: list[dict[str, Any]] = field(default_factory=list)  # every region: cells, score, centre
+    room: str | None = None  # the room the phrase names (None: any)
+    anchor: str | None = None  # the anchor of a relation or fixture the region lies next to
+    walkable: bool = False  # the region is walkable (a rug or floor patch), not furniture
 
 
-def _words(text: str) -> set[str]:
-    return set(re.findall(r"[a-z0-9]+", text.lower()))
+@dataclass(frozen=True)
+class PhraseParts:
+    """A workspace phrase taken apart (see ``parse_phrase``)."""
+
+    room: str | None  # canonical room name, or None
+    thing: str  # the words naming the thing ("pantry basket"), "" for a place
+    place: str | None  # "floor" or "corner" when the phrase names a place
+    relation: str | None  # "in front of", "beside", ...
+    anchor: str  # the words after the relation ("drawer dresser"), "" without one
 
 
-def referent_category(phrase: str, categories: Sequence[str], embed: Any = None, synonym_similarity: float = 0.6) -> str | None:
-    """The scene category ``phrase`` names (see the module docstring), or None."""
-    norm = " ".join(sorted(_words(phrase)))
-    cats = [c for c in categories if c != OTHER]
-    for c in cats:
-        if " ".join(sorted(_words(c))) == norm:
-            return c
-    words = _words(phrase)
-    subset = [c for c in cats if _words(c) and _words(c) <= words]
-    if subset:
-        return max(subset, key=lambda c: (len(_words(c)), len(c)))
-    if embed is not None and cats:
-        e = embed([phrase] + cats)
-        sims = e[1:] @ e[0]
-        best = int(np.argmax(sims))
-        if sims[best] >= synonym_similarity:
-            return cats[best]
-    return None
+def _words(text: str) -> list[str]:
+    return re.findall(r"[a-z0-9]+", text.lower())
+
+
+def _content(text: str) -> str:
+    return " ".join(w for w in _words(text) if w not in _STOP)
+
+
+def parse_phrase(phrase: str, rooms: Sequence[str] = ()) -> PhraseParts:
+    """Room, thing, place, relation and anchor of a workspace phrase.
+
+    ``rooms``: room names the map knows (matched besides those of ``lovmm.lang.vocabulary``).
+    """
+    from lovmm.lang.vocabulary import ROOMS, normalize_rooms
+
+    text = normalize_rooms(phrase)
+    room = None
+    for name in sorted(set(ROOMS) | {r.lower() for r in rooms}, key=len, reverse=True):
+        m = re.search(rf"\b{re.escape(name)}\b", text)
+        if m:
+            room = name
+            text = (text[: m.start()] + " " + text[m.end():]).strip()
+            break
+    relation, anchor = None, ""
+    for rel in RELATIONS:
+        m = re.search(rf"\b{rel}\b", text)
+        if m:
+            relation, anchor = rel, _content(text[m.end():])
+            text = text[: m.start()]
+            break
+    thing = _content(text)
+    place = None
+    words = thing.split()
+    if words and words[-1] in PLACE_WORDS:
+        place = PLACE_WORDS[words[-1]]
+        thing = ""
+    elif not words and relation is None:
+        place = "floor"  # a room alone ("in the laundry room"): its floor
+    return PhraseParts(room, thing, place, relation, anchor)
+
+
+def referent_category(text: str, vocabulary: Vocabulary, embed: Callable[[list[str]], np.ndarray] | None = None,
+                      synonym_similarity: float = 0.6) -> str | None:
+    """The vocabulary category ``text`` names: itself, an alias, or its nearest name by text similarity."""
+    norm = " ".join(_words(text))
+    if not norm:
+        return None
+    direct = vocabulary.canonical(norm)
+    if direct is not None:
+        return direct
+    words = norm.split()
+    for n in range(len(words) - 1, 0, -1):  # the head noun: "pantry basket" -> "basket"
+        tail = vocabulary.canonical(" ".join(words[-n:]))
+        if tail is not None:
+            return tail
+    if embed is None:
+        return None
+    cats = list(vocabulary.categories)
+    e = embed([norm] + cats)
+    sims = e[1:] @ e[0]
+    best = int(np.argmax(sims))
+    return cats[best] if sims[best] >= synonym_similarity else None
 
 
 def embedder_from_map(grid: GridMap) -> PixelEmbedder:
@@ -83,82 +158,178 @@ def embedder_from_map(grid: GridMap) -> PixelEmbedder:
     return MAP_EMBEDDERS.build(spec)
 
 
-def localize(
-    grid: GridMap,
-    phrase: str,
-    embedder: PixelEmbedder | None = None,
-    categories: Sequence[str] | None = None,
-    robot_radius: float = DEFAULT_ROBOT_RADIUS,
-    standoff: tuple[float, float, float] = DEFAULT_STANDOFF,
-    start_xy: Sequence[float] | None = None,
-    min_cells: int = 4,
-    temperature: float = 0.05,
-    merge_distance: float = 0.8,
-) -> QueryResult:
-    """Find ``phrase``'s region on the map and a free standing pose facing it.
+def map_rooms(grid: GridMap) -> dict[str, np.ndarray]:
+    """Room name -> (2, 2) extent [[x0, x1], [y0, y1]] from the map's metadata (empty when it has none)."""
+    out = {}
+    for r in grid.meta.get("rooms") or []:
+        out[str(r["name"]).lower()] = np.asarray(r["extent"], dtype=np.float64)
+    return out
 
-    Regions of the phrase closer than ``merge_distance`` count as one instance (a desk whose
-    top is split by the clutter standing on it); ``standoff`` is (preferred, min, max) metres
-    between the base centre and the region (for furniture) -- for walkable regions (carpets,
-    floor patches) the base stands ``walkable_reach`` from the region centre instead.
-    """
-    phrase = " ".join(str(phrase).split())
-    if not phrase:
-        raise QueryError("the query phrase is empty; give a workspace phrase such as 'bedroom sofa'")
-    if not len(grid.observed):
-        raise QueryError("the map has no observed cells; rebuild it with `lovmm map build`")
-    embedder = embedder or embedder_from_map(grid)
-    cats = list(categories if categories is not None else grid.meta.get("categories", []))
-    referent = referent_category(phrase, cats, embedder.embed_text)
-    others = [c for c in cats if c not in (referent, OTHER) and c != phrase]
-    labels = [phrase] + others + [OTHER]
-    text = embedder.embed_text(labels)  # (L, C), normalised
-    # score the distinct embeddings once, then index per cell (cells of one category share a row)
-    rows, codes = grid.unique_embeddings()
-    emb = rows.astype(np.float32)
-    emb /= np.maximum(np.linalg.norm(emb, axis=1, keepdims=True), 1e-12)
-    sims = emb @ text.T  # (U, L)
-    logits = sims / temperature
-    logits -= logits.max(axis=1, keepdims=True)
-    prob = np.exp(logits)
-    arg = np.argmax(sims, axis=1)[codes]
-    prob = (prob[:, 0] / prob.sum(axis=1))[codes]
-    n = grid.shape[0] * grid.shape[1]
-    label_map = np.full(n, -1, dtype=np.int32)
-    label_map[grid.observed] = arg
-    prob_map = np.zeros(n, dtype=np.float64)
-    prob_map[grid.observed] = prob
-    label_map, prob_map = label_map.reshape(grid.shape), prob_map.reshape(grid.shape)
-    phrase_cells = label_map == 0
+
+class _Scorer:
+    """Per-cell label maps of one map for a label set (the distinct embeddings scored once)."""
+
+    def __init__(self, grid: GridMap, embedder: PixelEmbedder, temperature: float) -> None:
+        self.grid, self.embedder, self.temperature = grid, embedder, temperature
+        rows, self.codes = grid.unique_embeddings()
+        emb = rows.astype(np.float32)
+        self.emb = emb / np.maximum(np.linalg.norm(emb, axis=1, keepdims=True), 1e-12)
+
+    def label_map(self, labels: list[str], target: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """(rows, cols) argmax label index (-1 unobserved) and probability of ``labels[target]``."""
+        text = self.embedder.embed_text(labels)
+        sims = self.emb @ text.T  # (U, L)
+        logits = sims / self.temperature
+        logits -= logits.max(axis=1, keepdims=True)
+        prob = np.exp(logits)
+        prob = prob[:, target] / prob.sum(axis=1)
+        n = self.grid.shape[0] * self.grid.shape[1]
+        label_map = np.full(n, -1, dtype=np.int32)
+        label_map[self.grid.observed] = np.argmax(sims, axis=1)[self.codes]
+        prob_map = np.zeros(n, dtype=np.float64)
+        prob_map[self.grid.observed] = prob[self.codes]
+        return label_map.reshape(self.grid.shape), prob_map.reshape(self.grid.shape)
+
+
+def _regions(grid: GridMap, cells: np.ndarray, prob: np.ndarray, merge_distance: float, min_cells: int,
+             room: np.ndarray | None) -> tuple[np.ndarray, list[dict[str, Any]]]:
+    """Instances of a cell mask (parts closer than ``merge_distance`` merged), largest mass first."""
     if merge_distance > 0:
-        # parts of one piece of furniture split by clutter on it are one instance
         r = round(merge_distance / 2 / grid.cell_size)
-        grown = ndimage.binary_dilation(phrase_cells, structure=np.ones((2 * r + 1, 2 * r + 1), dtype=bool))
-        instances, n_regions = ndimage.label(grown, structure=np.ones((3, 3), dtype=bool))
-        regions = np.where(phrase_cells, instances, 0)
+        grown = ndimage.binary_dilation(cells, structure=np.ones((2 * r + 1, 2 * r + 1), dtype=bool))
+        instances, n = ndimage.label(grown, structure=np.ones((3, 3), dtype=bool))
+        regions = np.where(cells, instances, 0)
     else:
-        regions, n_regions = ndimage.label(phrase_cells, structure=np.ones((3, 3), dtype=bool))
-    if n_regions == 0:
-        raise QueryError(
-            f"no map cell matches '{phrase}' better than the scene's other categories "
-            f"({', '.join(others[:8]) or 'none'}{'...' if len(others) > 8 else ''})"
-        )
-    idx = np.arange(1, n_regions + 1)
+        regions, n = ndimage.label(cells, structure=np.ones((3, 3), dtype=bool))
+    out = []
+    if n == 0:
+        return regions, out
+    idx = np.arange(1, n + 1)
     sizes = ndimage.sum_labels(np.ones(grid.shape), regions, idx)
-    mass = ndimage.sum_labels(prob_map, regions, idx)
-    candidates = []
+    mass = ndimage.sum_labels(prob, regions, idx)
     for i, (size, m) in enumerate(zip(sizes, mass), start=1):
         if size < min_cells:
             continue
         rr, cc = np.nonzero(regions == i)
         # the bounding-box centre: clutter on a surface hides cells unevenly, the box does not move
         xy = grid.cell_to_world(np.stack([(rr.min() + rr.max()) / 2, (cc.min() + cc.max()) / 2]))
-        candidates.append({"region": i, "cells": int(size), "mass": float(m), "score": float(m / size),
-                           "center": [float(xy[0]), float(xy[1])]})
-    if not candidates:
-        raise QueryError(f"'{phrase}' matches only specks of the map (fewer than {min_cells} connected cells)")
-    candidates.sort(key=lambda c: -c["mass"])
-    best = candidates[0]
+        if room is not None and not (room[0, 0] - 0.1 <= xy[0] <= room[0, 1] + 0.1 and room[1, 0] - 0.1 <= xy[1] <= room[1, 1] + 0.1):
+            continue
+        out.append({"region": i, "cells": int(size), "mass": float(m), "score": float(m / size),
+                    "center": [float(xy[0]), float(xy[1])]})
+    out.sort(key=lambda c: -c["mass"])
+    return regions, out
+
+
+def localize(
+    grid: GridMap,
+    phrase: str,
+    embedder: PixelEmbedder | None = None,
+    vocabulary: Vocabulary | None = None,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    standoff: tuple[float, float, float] = DEFAULT_STANDOFF,
+    start_xy: Sequence[float] | None = None,
+    min_cells: int = 4,
+    temperature: float = 0.05,
+    merge_distance: float = 0.8,
+    synonym_similarity: float = 0.6,
+    close_similarity: float = 0.7,
+) -> QueryResult:
+    """Find ``phrase``'s region on the map and a free standing pose facing it (see the module docstring).
+
+    Regions closer than ``merge_distance`` count as one instance (a desk whose top is split by
+    the clutter standing on it); ``standoff`` is (preferred, min, max) metres between the base
+    centre and the region (for furniture) -- for walkable regions (carpets, floor patches) the
+    base stands ``WALKABLE_REACH`` from the region centre instead.
+    """
+    phrase = " ".join(str(phrase).split())
+    if not phrase:
+        raise QueryError("the query phrase is empty; give a workspace phrase such as 'bedroom sofa'")
+    if not len(grid.observed):
+        raise QueryError("the map has no observed cells; rebuild it with `lovmm map build`")
+    vocab = vocabulary or load_vocabulary()
+    embedder = embedder or embedder_from_map(grid)
+    rooms = map_rooms(grid)
+    parts = parse_phrase(phrase, list(rooms))
+    if not (parts.thing or parts.place or parts.anchor):
+        raise QueryError(f"'{phrase}' names no furniture, place or room; give e.g. 'the sofa' or 'the bedroom floor'")
+    room_extent = None
+    if parts.room is not None and rooms:
+        if parts.room not in rooms:
+            raise QueryError(f"'{phrase}' names the {parts.room}, which this map does not have; its rooms: {', '.join(rooms)}")
+        room_extent = rooms[parts.room]
+    scorer = _Scorer(grid, embedder, temperature)
+    walkable_cats = vocab.of_kind("walkable")
+
+    def find(thing: str) -> tuple[str | None, list[str], np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """Referent, labels, label map, regions and candidates of a thing's words."""
+        named = referent_category(thing, vocab)  # the category itself, an alias or a head noun
+        if named is not None:
+            # the phrase names a vocabulary category: that category's cells, against all the others
+            referent, labels = named, list(vocab.names)
+            target = labels.index(named)
+        else:
+            referent = referent_category(thing, vocab, embedder.embed_text, synonym_similarity)
+            drop = {referent, vocab.other, thing}
+            if referent is not None:
+                cats = list(vocab.categories)
+                e = embedder.embed_text([thing] + cats)
+                e = e / np.maximum(np.linalg.norm(e, axis=1, keepdims=True), 1e-12)
+                drop |= {c for c, s in zip(cats, e[1:] @ e[0]) if s >= close_similarity}
+            labels, target = [thing] + [c for c in vocab.categories if c not in drop] + [vocab.other], 0
+        label_map, prob = scorer.label_map(labels, target)
+        regions, cands = _regions(grid, label_map == target, prob, merge_distance, min_cells, room_extent)
+        if target:  # the thing's label first, as QueryResult.labels documents
+            labels = [labels[target]] + labels[:target] + labels[target + 1:]
+            label_map = np.where(label_map == target, 0, np.where((label_map >= 0) & (label_map < target), label_map + 1,
+                                                                  label_map))
+        return referent, labels, label_map, regions, cands
+
+    def find_walkable() -> tuple[list[str], np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        labels = list(vocab.names)
+        label_map, _ = scorer.label_map(labels)
+        cells = np.isin(label_map, [labels.index(c) for c in walkable_cats])
+        prob = np.zeros(grid.shape)
+        for c in walkable_cats:
+            prob += scorer.label_map(labels, labels.index(c))[1]
+        regions, cands = _regions(grid, cells, prob, merge_distance, min_cells, room_extent)
+        return labels, label_map, regions, cands
+
+    anchor_name = None
+    if parts.place is not None or (parts.relation is not None and not parts.thing):
+        referent = walkable_cats[0] if walkable_cats else None
+        labels, label_map, regions, cands = find_walkable()
+        what = f"a {' or '.join(walkable_cats) or 'walkable'} region" + (f" in the {parts.room}" if parts.room else "")
+        if not cands:
+            raise QueryError(f"no map region is {what} (for '{phrase}')")
+        if parts.relation is not None:
+            anchor_name = parts.anchor
+            cands = _next_to(grid, cands, regions, anchor_name, find, what, phrase)
+        elif parts.place == "corner":
+            corners = _room_corners(grid, rooms, room_extent)
+            for c in cands:
+                c["corner_distance"] = float(np.min(np.hypot(corners[:, 0] - c["center"][0], corners[:, 1] - c["center"][1])))
+            cands.sort(key=lambda c: c["corner_distance"])
+    else:
+        referent, labels, label_map, regions, cands = find(parts.thing)
+        if not cands:
+            where = f" in the {parts.room}" if parts.room else ""
+            raise QueryError(
+                f"no map region{where} matches '{parts.thing}' better than the vocabulary's other categories "
+                f"(the phrase was '{phrase}')"
+            )
+        if parts.relation is not None:
+            anchor_name = parts.anchor
+            cands = _next_to(grid, cands, regions, anchor_name, find, f"'{parts.thing}'", phrase)
+        elif referent is not None and vocab.kind(referent) == "fixture":
+            # a sink or a dresser: the workspace is the floor patch in front of / beside it, when there is one
+            w_labels, w_map, w_regions, w_cands = find_walkable()
+            fixture = regions == cands[0]["region"]
+            near = _near(grid, w_cands, w_regions, fixture)
+            if near:
+                anchor_name = parts.thing
+                labels, label_map, regions, cands = w_labels, w_map, w_regions, near
+    best = cands[0]
     mask = regions == best["region"]
     heights = grid.height[mask]
     top = float(np.nanmean(heights)) if np.isfinite(heights).any() else 0.0
@@ -176,8 +347,48 @@ def localize(
         n_cells=int(best["cells"]),
         standing_pose=np.concatenate([[x, y, 0.0], quat_from_euler(0.0, 0.0, yaw)]),
         standing_xy_yaw=np.array([x, y, yaw]),
-        candidates=candidates,
+        candidates=cands,
+        room=parts.room,
+        anchor=anchor_name,
+        walkable=walkable,
     )
+
+
+def _near(grid: GridMap, cands: list[dict[str, Any]], regions: np.ndarray, anchor: np.ndarray) -> list[dict[str, Any]]:
+    """The candidates within ``ADJACENT`` of the anchor mask, nearest first."""
+    dist = ndimage.distance_transform_edt(~anchor) * grid.cell_size
+    out = []
+    for c in cands:
+        d = float(dist[regions == c["region"]].min())
+        if d <= ADJACENT:
+            out.append({**c, "anchor_distance": round(d, 3)})
+    out.sort(key=lambda c: (c["anchor_distance"], -c["mass"]))
+    return out
+
+
+def _next_to(grid: GridMap, cands: list[dict[str, Any]], regions: np.ndarray, anchor: str,
+             find: Callable[[str], Any], what: str, phrase: str) -> list[dict[str, Any]]:
+    """The candidates next to the most likely region of ``anchor``."""
+    if not anchor:
+        raise QueryError(f"'{phrase}' has a relation without an anchor; give e.g. 'beside the dresser'")
+    _, _, _, a_regions, a_cands = find(anchor)
+    if not a_cands:
+        raise QueryError(f"no map region matches '{anchor}' (the anchor of '{phrase}')")
+    near = _near(grid, cands, regions, a_regions == a_cands[0]["region"])
+    if not near:
+        raise QueryError(f"no {what} lies within {ADJACENT} m of the '{anchor}' (for '{phrase}')")
+    return near
+
+
+def _room_corners(grid: GridMap, rooms: dict[str, np.ndarray], room: np.ndarray | None) -> np.ndarray:
+    """(n, 2) corners of the room (every room's, or the map's observed extent, when none is named)."""
+    extents = [room] if room is not None else list(rooms.values())
+    if not extents:
+        rr, cc = np.nonzero(grid.floor | grid.obstacle)
+        lo = grid.cell_to_world(np.array([rr.min(), cc.min()]))
+        hi = grid.cell_to_world(np.array([rr.max(), cc.max()]))
+        extents = [np.array([[lo[0], hi[0]], [lo[1], hi[1]]])]
+    return np.array([(e[0, i], e[1, j]) for e in extents for i in (0, 1) for j in (0, 1)])
 
 
 def standing_pose(

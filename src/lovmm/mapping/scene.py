@@ -10,7 +10,10 @@ The builder talks to a scene through ``MapScene``, a narrow interface any scene 
   name ("wall", "floor", "lamp"). Bodies not listed are "other";
 - ``floor_bounds``: ``[[x0, x1], [y0, y1]]`` world extent of the walkable floor (the map's extent);
 - ``floor_ids``: the bodies the robot drives on (excluded from obstacles and collision checks);
-- ``workspace_names``: the workspace phrases of the scene (optional, for listings).
+- ``workspace_names``: the workspace phrases of the scene (optional, for listings);
+- ``rooms``: the floor plan (optional): objects with ``name`` and ``extent`` ``[[x0, x1], [y0, y1]]``
+  (or ``(name, extent)`` pairs). The map stores them, and a query naming a room ("the rug in the
+  living room") keeps the regions inside it. They are the scene's annotation, not perceived.
 
 ``as_map_scene`` adapts any object with those attributes (an object with a ``map_scene()``
 method may return the interface instead).
@@ -39,6 +42,7 @@ class MapScene:
     floor_bounds: np.ndarray
     floor_ids: tuple[int, ...] = ()
     workspace_names: tuple[str, ...] = ()
+    rooms: tuple[tuple[str, np.ndarray], ...] = ()  # the floor plan: (name, [[x0, x1], [y0, y1]])
     extra: dict[str, Any] = field(default_factory=dict)
 
     def category_names(self) -> list[str]:
@@ -73,7 +77,20 @@ def as_map_scene(scene: Any) -> MapScene:
         floor_bounds=bounds,
         floor_ids=tuple(int(f) for f in floor_ids if not isinstance(f, tuple)),
         workspace_names=tuple(getattr(scene, "workspace_names", ()) or ()),
+        rooms=_rooms(getattr(scene, "rooms", ()) or ()),
     )
+
+
+def _rooms(rooms: Any) -> tuple[tuple[str, np.ndarray], ...]:
+    out = []
+    for r in rooms:
+        name, extent = (r.name, r.extent) if hasattr(r, "name") else r
+        extent = np.asarray(extent, dtype=np.float64)
+        if extent.shape != (2, 2) or not np.all(extent[:, 1] > extent[:, 0]):
+            raise SceneError(f"room '{name}': its extent must be [[x0, x1], [y0, y1]] with x1 > x0 and y1 > y0, "
+                             f"got {extent.tolist()}")
+        out.append((str(name), extent))
+    return tuple(out)
 
 
 # --- a small room for tests, benchmarks and `lovmm map build --scene test-room` ------------

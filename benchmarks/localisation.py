@@ -1,0 +1,252 @@
+"""Free-text localisation per task, and the pixel embedder's own quality, as JSON.
+
+    python benchmarks/localisation.py [--embedders lseg-tiny semantic] [--tasks A B ...] [--seeds 2]
+        [--weights FILE] [--out benchmarks/results/localisation_NAME.json]
+        [--quality-out benchmarks/results/embedder_NAME.json] [--quality-seeds 2]
+
+Localisation: for every task and seed, the OVMM episode is reset (the task's objects on its
+workspaces), the robot is moved out of view, and the map is built with each embedder the way the
+agent builds it. Every workspace of the task is then queried with three phrasings:
+
+- ``table_v``: the paper's Table V wording around the workspace ("in front of the bathroom sink");
+- ``parser``: what the ``rules`` parser makes of the episode's instruction (the agent's input);
+- ``held_out``: synonyms and other room names (``HELD_OUT`` below, written before any of these
+  numbers were measured and not changed after): "the couch in the bedroom", "the rug in the lounge".
+
+A query succeeds when the standing pose it gives observes the task's workspace (the scene's
+ground truth ``observed_from``: every corner within reach, the centre in view) -- the check the
+agent records as ``localised``. A task succeeds in a phrasing when all its workspaces do.
+``semantic`` reads the simulator's segmentation: it is the ground-truth oracle.
+
+Embedder quality (``--quality-out``): frames rendered in the unseen scenes (tasks I-P, test
+episodes; no training frame came from them) and, for comparison, in the seen scenes (test
+episodes); each pixel's label is the argmax over the vocabulary of the learned features, scored
+against the generic label of the body the segmentation shows: pixel accuracy and mIoU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+# Synonym and room-name phrasings per workspace, fixed before measuring (see the module docstring).
+HELD_OUT: dict[str, str] = {
+    "bedroom sofa": "the couch in the bedroom",
+    "bedroom chair": "the armchair in the bedroom",
+    "living room carpet": "the rug in the lounge",
+    "balcony bed": "the daybed on the balcony",
+    "guest room bed": "the bed in the spare room",
+    "guest room table": "the side table in the guest bedroom",
+    "laundry room floor": "the floor of the utility room",
+    "bathroom sink": "in front of the washbasin in the washroom",
+    "office room desk": "the writing desk in the study",
+    "office room corner": "the corner of the study",
+    "living room corner": "the corner of the sitting room",
+    "bedroom floor": "the floor in the bedroom",
+    "drawer dresser": "next to the chest of drawers",
+    "kitchen pantry basket": "the wicker basket in the kitchen",
+    "living room table": "the coffee table in the lounge",
+}
+PHRASINGS = ("table_v", "parser", "held_out")
+
+
+def _phrases(spec: Any, instruction: str) -> dict[str, list[str | None]]:
+    """Per phrasing, one phrase per workspace of the task (None where the parser gave none)."""
+    from lovmm.registry import PARSERS
+
+    table_v = [spec.pick_phrase] + ([spec.place_phrase] if spec.place_workspace else [])
+    try:
+        subs = PARSERS.build("rules").parse(instruction)
+        parsed = [s.workspace for s in subs]
+    except ValueError:
+        parsed = []
+    parsed = parsed if len(parsed) == len(spec.workspaces) else [None] * len(spec.workspaces)
+    return {"table_v": table_v, "parser": parsed, "held_out": [HELD_OUT[w] for w in spec.workspaces]}
+
+
+def _episode_maps(spec: Any, seed: int, embedders: dict[str, Any]) -> tuple[Any, dict[str, Any], dict[str, float], str, Any]:
+    """Reset the task's test episode ``seed``; its map with every embedder (and the build seconds)."""
+    from lovmm.mapping import build_map
+    from lovmm.sim import poses
+    from lovmm.sim.household_env import OvmmEnv
+
+    env = OvmmEnv(spec.name, "test", seed)
+    env.reset()
+    base = env.base.copy()
+    env.robot.move_base(poses.make_pose([base[0], base[1], -20.0]))
+    maps, secs = {}, {}
+    for name, emb in embedders.items():
+        t0 = time.perf_counter()
+        maps[name] = build_map(env.layout, embedder=emb, scene_name=env.layout.name)
+        secs[name] = time.perf_counter() - t0
+    return env, maps, secs, env.instruction, base
+
+
+def bench_localisation(letters: list[str], seeds: int, embedders: dict[str, Any]) -> dict[str, Any]:
+    """Localisation success per task, embedder and phrasing (see the module docstring)."""
+    from lovmm.mapping.query import QueryError, localize
+    from lovmm.task_table import BY_LETTER
+
+    rows = []
+    for letter in letters:
+        spec = BY_LETTER[letter]
+        for seed in range(seeds):
+            env, maps, secs, instruction, base = _episode_maps(spec, seed, embedders)
+            try:
+                phrases = _phrases(spec, instruction)
+                for name, grid in maps.items():
+                    for phrasing in PHRASINGS:
+                        queries = []
+                        for truth, phrase in zip(spec.workspaces, phrases[phrasing]):
+                            q: dict[str, Any] = {"workspace": truth, "phrase": phrase, "ok": False}
+                            if phrase is None:
+                                q["error"] = "the rules parser gave no subtask for this workspace"
+                            else:
+                                try:
+                                    r = localize(grid, phrase, start_xy=base[:2])
+                                    q["ok"] = bool(env.layout.workspace(truth).observed_from(r.standing_xy_yaw))
+                                    q["standing"] = [round(float(v), 3) for v in r.standing_xy_yaw]
+                                    q["referent"], q["anchor"] = r.referent, r.anchor
+                                    if not q["ok"]:
+                                        seen = env.layout.observed_workspace(r.standing_xy_yaw)
+                                        q["observes"] = seen.name if seen is not None else None
+                                except QueryError as exc:
+                                    q["error"] = str(exc)
+                            queries.append(q)
+                        rows.append({"task": letter, "seen": spec.seen, "seed": seed, "embedder": name,
+                                     "phrasing": phrasing, "ok": all(q["ok"] for q in queries), "queries": queries,
+                                     "map_build_s": round(secs[name], 2), "frames": grid.meta["n_frames"]})
+            finally:
+                env.close()
+            print(f"  task {letter} seed {seed}: " + ", ".join(
+                f"{r['embedder']}/{r['phrasing']} {'ok' if r['ok'] else 'FAIL'}"
+                for r in rows if r["task"] == letter and r["seed"] == seed), file=sys.stderr)
+    return {"rows": rows, "summary": _summary(rows)}
+
+
+def _rate(rows: list[dict[str, Any]], key: str = "ok") -> float | None:
+    return round(sum(bool(r[key]) for r in rows) / len(rows), 4) if rows else None
+
+
+def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for emb in sorted({r["embedder"] for r in rows}):
+        out[emb] = {}
+        for phrasing in PHRASINGS:
+            sel = [r for r in rows if r["embedder"] == emb and r["phrasing"] == phrasing]
+            qs = [(r, q) for r in sel for q in r["queries"]]
+            out[emb][phrasing] = {
+                "seen_tasks": _rate([r for r in sel if r["seen"]]),
+                "unseen_tasks": _rate([r for r in sel if not r["seen"]]),
+                "seen_workspace_queries": _rate([q for r, q in qs if r["seen"]]),
+                "unseen_workspace_queries": _rate([q for r, q in qs if not r["seen"]]),
+                "per_task": {t: _rate([r for r in sel if r["task"] == t]) for t in sorted({r["task"] for r in sel})},
+            }
+    return out
+
+
+def bench_quality(embedder: Any, seeds: int, frames: int) -> dict[str, Any]:
+    """Pixel accuracy and mIoU of a learned embedder over the vocabulary, on unseen and seen test frames."""
+    import numpy as np
+    import torch
+
+    from lovmm.mapping.vocabulary import load_vocabulary
+    from lovmm.perception.data import render_frames
+    from lovmm.perception.module import confusion_stats
+    from lovmm.task_table import TASK_TABLE
+
+    vocab = load_vocabulary()
+    names = vocab.names
+    text = embedder.embed_text(names)  # (L, dim) projected vocabulary
+    trained = set(embedder.weights_info.get("trained_labels") or names)
+    out: dict[str, Any] = {}
+    for group, seen in (("unseen_scenes", False), ("seen_scenes", True)):
+        tasks = [t.name for t in TASK_TABLE if t.seen == seen]
+        fs = render_frames(tasks, "test", range(seeds), frames, seed=12345, recolor=0.0, extra_furniture=0,
+                           vocabulary=vocab, allow_unseen=not seen)
+        n = len(names)
+        conf = np.zeros((n, n), dtype=np.int64)
+        conf_trained = np.zeros((n, n), dtype=np.int64)
+        keep = np.array([nm in trained for nm in names])
+        for i in range(len(fs)):
+            with torch.no_grad():
+                feat = embedder.net(torch.from_numpy(fs.inputs(i))[None])
+                feat = torch.nn.functional.interpolate(feat, size=fs.labels.shape[1:], mode="bilinear", align_corners=False)
+            sims = np.einsum("chw,lc->lhw", feat[0].numpy(), text)
+            pred = sims.argmax(0)
+            sims[~keep] = -np.inf
+            pred_t = sims.argmax(0)
+            y = fs.labels[i].astype(np.int64)
+            v = y >= 0
+            conf += np.bincount(y[v] * n + pred[v], minlength=n * n).reshape(n, n)
+            conf_trained += np.bincount(y[v] * n + pred_t[v], minlength=n * n).reshape(n, n)
+        out[group] = {
+            "frames": len(fs), "scenes": sorted(set(fs.scenes)),
+            "over_vocabulary": confusion_stats(conf, names),
+            "over_trained_labels": {k: v for k, v in confusion_stats(conf_trained, names).items() if k != "pixels"},
+        }
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and write its JSON files."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--embedders", nargs="+", default=["lseg-tiny", "semantic"])
+    ap.add_argument("--weights", default=None, help="lseg-tiny weights (default: the shipped file)")
+    ap.add_argument("--tasks", nargs="*", default=None, help="task letters (default A-P)")
+    ap.add_argument("--seeds", type=int, default=2, help="test episodes per task")
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--out", default=None, help="localisation JSON (default: stdout)")
+    ap.add_argument("--quality-out", default=None, help="embedder-quality JSON (lseg-tiny only)")
+    ap.add_argument("--quality-seeds", type=int, default=2)
+    ap.add_argument("--quality-frames", type=int, default=12, help="frames per test episode for the quality numbers")
+    ap.add_argument("--note", default="", help="recorded in the JSON (e.g. 'shared machine')")
+    args = ap.parse_args(argv)
+
+    import torch
+
+    torch.set_num_threads(args.threads)
+    from lovmm.data.episode import atomic_write_json
+    from lovmm.registry import MAP_EMBEDDERS
+    from lovmm.task_table import TASK_TABLE
+
+    letters = args.tasks or [t.letter for t in TASK_TABLE]
+    embedders = {}
+    for name in args.embedders:
+        spec = {"name": name, **({"weights": args.weights} if name == "lseg-tiny" and args.weights else {})}
+        embedders[name] = MAP_EMBEDDERS.build(spec)
+    meta = {
+        "command": "python " + " ".join(["benchmarks/localisation.py", *(argv if argv is not None else sys.argv[1:])]),
+        "note": args.note, "threads": args.threads, "cpu": platform.processor() or platform.machine(),
+        "embedders": {n: {"spec": e.spec(), **e.info()} for n, e in embedders.items()},
+        "oracle": {n: bool(e.info().get("oracle")) for n, e in embedders.items()},
+        "success": "the standing pose the query gives observes the task's workspace (scene ground truth)",
+        "phrasings": {"table_v": "Table V wording", "parser": "rules parser output of the episode instruction",
+                      "held_out": HELD_OUT},
+        "rooms": "room extents come from the scene's floor plan (stored in the map), not perceived",
+    }
+    t0 = time.perf_counter()
+    result = {"meta": meta, **bench_localisation(letters, args.seeds, embedders)}
+    result["meta"]["seconds"] = round(time.perf_counter() - t0, 1)
+    if args.out:
+        atomic_write_json(args.out, result)
+    else:
+        json.dump(result, sys.stdout, indent=1)
+    print(json.dumps(result["summary"], indent=1), file=sys.stderr)
+    if args.quality_out and "lseg-tiny" in embedders:
+        q = {"meta": {**meta, "frames_per_episode": args.quality_frames, "seeds": args.quality_seeds,
+                      "labels": "generic vocabulary names of the segmentation (ground truth), as in training"},
+             **bench_quality(embedders["lseg-tiny"], args.quality_seeds, args.quality_frames)}
+        Path(args.quality_out).parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(args.quality_out, q)
+        print(json.dumps({k: v for k, v in q.items() if k != "meta"}, indent=1)[:3000], file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
