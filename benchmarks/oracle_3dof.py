@@ -1,10 +1,17 @@
-"""How much do the simulator's 6-DoF tasks punish a 3-DoF placement? The oracle against the oracle
-with roll and pitch of every place pose zeroed (yaw and height kept), as JSON.
+"""Do the simulator's 6-DoF tasks need 6-DoF? The oracle against the best 3-DoF (yaw-only) policy, as JSON.
 
-A 3-DoF method such as CLIPort can at best do what the yaw-only oracle does, so a task on which
-the two score alike does not tell 6-DoF methods from 3-DoF ones::
+``oracle`` is the simulator's expert (ground-truth object and receptacle poses, full SE(3)
+place). ``oracle-3dof`` is that expert squeezed into what a 3-DoF method such as CLIPort or
+LOVMM without its SE(3) heads can output: a place position, a yaw, roll = pitch = 0, and the
+height read off the place heightmap the way ``LOVMMModule.act`` does without SE(3) heads
+(z = observed height at the place pixel + observed height at the pick pixel, i.e. the carried
+object keeps its pick height above its base). It keeps the expert's pick, its yaw, and puts the
+tool where the object's centre lands over the expert's target centre, so it is an upper bound
+of what a 3-DoF model can do: a task on which it scores like the oracle does not tell 6-DoF
+methods from 3-DoF ones. Episodes are the test split's seeds (``lovmm.eval.runner.eval_seeds``);
+a seed whose layout cannot be built is counted, not scored::
 
-    python benchmarks/oracle_3dof.py --tasks carpet-bed-pack-shapes-6dof,basket-table-put-towels-6dof --seeds 20
+    python benchmarks/oracle_3dof.py --seeds 50 --out benchmarks/results/oracle_3dof_50seeds.json
 """
 
 from __future__ import annotations
@@ -12,11 +19,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-DEFAULT_TASKS = ("carpet-bed-put-block-in-bowl-6dof,carpet-bed-pack-shapes-6dof,"
-                 "ground-drawer-sort-toys-6dof,basket-table-put-towels-6dof")
+DEFAULT_TASKS = (
+    "carpet-bed-put-block-in-bowl-6dof,carpet-bed-pack-shapes-6dof,"
+    "ground-drawer-sort-toys-6dof,basket-table-put-towels-6dof"
+)
 
 
 def yaw_only(quat_xyzw: np.ndarray) -> np.ndarray:
@@ -26,32 +37,130 @@ def yaw_only(quat_xyzw: np.ndarray) -> np.ndarray:
     return np.array([0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)])
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--tasks", default=DEFAULT_TASKS)
-    ap.add_argument("--seeds", type=int, default=20, help="test seeds per task")
-    args = ap.parse_args(argv)
-    from lovmm.eval.episodes import OraclePolicy, run_episode
+def three_dof_place(
+    place_pose: np.ndarray, obj_in_tool: np.ndarray, pick_obs: Any, place_obs: Any, pick_xyz: np.ndarray
+) -> np.ndarray:
+    """The yaw-only place pose (place-workspace frame) closest to the expert's ``place_pose``.
+
+    Roll and pitch are zeroed; x, y are chosen so the carried object's centre (``obj_in_tool``:
+    its pose in the tool frame) lands over where the expert puts it; z is the place heightmap at
+    that pixel plus the pick heightmap at ``pick_xyz``, clipped to the workspace's height range,
+    as in ``LOVMMModule.act``'s SE(2) branch.
+    """
+    from lovmm import geometry
+    from lovmm.sim import poses
+
+    place_pose = np.asarray(place_pose, dtype=np.float64)
+    q = yaw_only(place_pose[3:])
+    offset = np.asarray(obj_in_tool[:3], dtype=np.float64)
+    xy = place_pose[:2] + poses.rotate(place_pose[3:], offset)[:2] - poses.rotate(q, offset)[:2]
+    b = place_obs.bounds
+    h, w = place_obs.height.shape
+    row, col = geometry.xyz_to_pixel(np.array([xy[0], xy[1], 0.0]), b)
+    row, col = min(max(row, 0), h - 1), min(max(col, 0), w - 1)
+    prow, pcol = geometry.xyz_to_pixel(pick_xyz, pick_obs.bounds)
+    prow, pcol = (
+        min(max(prow, 0), pick_obs.height.shape[0] - 1),
+        min(max(pcol, 0), pick_obs.height.shape[1] - 1),
+    )
+    z = float(place_obs.height[row, col]) + float(pick_obs.height[prow, pcol])
+    z = float(np.clip(z, 0.0, float(b[2, 1] - b[2, 0])))
+    return np.concatenate([[xy[0], xy[1], b[2, 0] + z], q])
+
+
+def make_policies() -> tuple[Any, Any]:
+    """(the oracle, the yaw-only 3-DoF oracle) as ``lovmm.eval`` policies of the tabletop env."""
+    from lovmm.eval.episodes import OraclePolicy
+    from lovmm.sim import poses
 
     class YawOnlyOracle(OraclePolicy):
+        """The expert's move as a 3-DoF policy outputs it (see the module docstring)."""
+
         name = "oracle-3dof"
 
         def act(self, env, pick_obs, place_obs, lang):
             out = super().act(env, pick_obs, place_obs, lang)
-            place = np.array(out["place_pose"], dtype=np.float64)
-            place[3:] = yaw_only(place[3:])
-            out["place_pose"] = place
+            body = env.task.plan()[0]
+            pick_world = env.pick_ws.to_world(out["pick_pose"])
+            obj_in_tool = poses.multiply(poses.invert(pick_world), env.world.pose(body))
+            out["place_pose"] = three_dof_place(
+                out["place_pose"],
+                obj_in_tool,
+                pick_obs,
+                pick_obs if place_obs is None else place_obs,
+                out["pick_pose"][:3],
+            )
             return out
 
-    results = {}
-    for task in [t.strip() for t in args.tasks.split(",") if t.strip()]:
-        row = {}
-        for policy in (OraclePolicy(), YawOnlyOracle()):
-            tsr = [run_episode(task, "test", seed, policy, nav="map")[0]["tsr"] for seed in range(args.seeds)]
-            row[policy.name] = round(100 * float(np.mean(tsr)), 1)
+    return OraclePolicy(), YawOnlyOracle()
+
+
+def evaluate(tasks: list[str], n_seeds: int, log: Any = None) -> dict[str, Any]:
+    """TSR (%) and solved episodes of both policies on the first ``n_seeds`` test seeds of each task."""
+    from lovmm.eval.episodes import is_unbuildable
+    from lovmm.eval.runner import eval_seeds, run_episode
+
+    results: dict[str, Any] = {}
+    for task in tasks:
+        row: dict[str, Any] = {}
+        for policy in make_policies():
+            records = [
+                run_episode(task, "test", seed, policy, nav="map")[0] for seed in eval_seeds("test", n_seeds)
+            ]
+            done = [r for r in records if not is_unbuildable(r)]
+            row[policy.name] = {
+                "tsr_percent": round(100 * float(np.mean([r["tsr"] for r in done])), 1) if done else None,
+                "solved": sum(bool(r["solved"]) for r in done),
+                "episodes": len(done),
+                "unbuildable_seeds": [int(r["seed"]) for r in records if is_unbuildable(r)],
+            }
         results[task] = row
-        print(f"{task}: oracle {row['oracle']} %, yaw-only oracle {row['oracle-3dof']} %", file=sys.stderr, flush=True)
-    print(json.dumps({"seeds": args.seeds, "tsr_percent": results}, indent=2))
+        if log is not None:
+            o, y = row["oracle"], row["oracle-3dof"]
+            print(
+                f"{task}: oracle {o['tsr_percent']} % ({o['solved']}/{o['episodes']} solved), "
+                f"yaw-only oracle {y['tsr_percent']} % ({y['solved']}/{y['episodes']} solved)",
+                file=log,
+                flush=True,
+            )
+    return results
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--tasks", default=DEFAULT_TASKS, help="comma-separated tabletop task names")
+    ap.add_argument("--seeds", type=int, default=20, help="test seeds per task")
+    ap.add_argument("--out", default=None, help="also write the JSON here (atomically)")
+    args = ap.parse_args(argv)
+    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    from lovmm.sim.env import tabletop_task_names
+
+    unknown = [t for t in tasks if t not in tabletop_task_names()]
+    if unknown or args.seeds < 1:
+        what = (
+            f"unknown task(s) {', '.join(unknown)}" if unknown else f"--seeds must be >= 1, not {args.seeds}"
+        )
+        print(
+            f"oracle_3dof: error: {what}; tasks are tabletop task names such as {DEFAULT_TASKS.split(',')[0]}",
+            file=sys.stderr,
+        )
+        return 2
+    report = {
+        "what": "TSR of the simulator's expert ('oracle': ground-truth poses, full SE(3) place) and of the same "
+        "expert restricted to 3-DoF ('oracle-3dof': roll = pitch = 0, z from the heightmaps as "
+        "LOVMMModule.act without SE(3) heads); test-split seeds. TSR as the tasks define it: in the "
+        "6-DoF tasks a target counts only when seated in its tilted receptacle (Task.seated: flush on "
+        "its floor, aligned with it within a few degrees)",
+        "command": "python benchmarks/oracle_3dof.py " + " ".join(sys.argv[1:] if argv is None else argv),
+        "seeds": args.seeds,
+        "results": evaluate(tasks, args.seeds, log=sys.stderr),
+    }
+    text = json.dumps(report, indent=2)
+    if args.out:
+        from lovmm.data.episode import atomic_write_json
+
+        atomic_write_json(Path(args.out), report)
+    print(text)
     return 0
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation
 
 
@@ -14,3 +15,47 @@ def test_yaw_only_drops_roll_and_pitch(load_benchmark):
         assert abs(out[0]) < 1e-9 and abs(out[1]) < 1e-9
         expected = yaw  # R = Rz(yaw) Ry(pitch) Rx(roll): the yaw of the ZYX split
         assert np.isclose(np.angle(np.exp(1j * (out[2] - expected))), 0.0, atol=1e-9)
+
+
+def test_three_dof_place_is_what_a_3dof_model_outputs(load_benchmark):
+    """roll = pitch = 0, the expert's yaw, z = place height at the pixel + pick height (as LOVMMModule.act
+    without SE(3) heads), and x, y put the carried object's centre over where the expert puts it."""
+    from types import SimpleNamespace
+
+    from lovmm import geometry
+    from lovmm.sim import poses
+
+    mod = load_benchmark("oracle_3dof")
+    bounds = np.array([[0.0, 1.0], [-0.25, 0.25], [0.1, 0.4]])
+    place_h = np.zeros((320, 160), dtype=np.float32)
+    place_h[150:170, 70:90] = 0.07  # a raised receptacle floor
+    pick_h = np.zeros((320, 160), dtype=np.float32)
+    pick_h[40:50, 40:50] = 0.04  # the top of the object, 4 cm above its base
+    pick_obs, place_obs = (
+        SimpleNamespace(bounds=bounds, height=pick_h),
+        SimpleNamespace(bounds=bounds, height=place_h),
+    )
+    pick_xyz = geometry.pixel_to_xyz((45, 45), pick_h, bounds)
+    tilted = np.concatenate([[0.5, 0.0, 0.25], geometry.quat_from_euler(0.4, -0.3, 1.0)])
+    obj_in_tool = poses.make_pose([0.003, -0.002, -0.02])
+    out = mod.three_dof_place(tilted, obj_in_tool, pick_obs, place_obs, pick_xyz)
+    roll, pitch, yaw = geometry.euler_from_quat(out[3:])
+    assert abs(roll) < 1e-9 and abs(pitch) < 1e-9 and np.isclose(yaw, 1.0)
+    assert np.allclose(poses.multiply(out, obj_in_tool)[:2], poses.multiply(tilted, obj_in_tool)[:2])
+    px = geometry.xyz_to_pixel(out[:3], bounds)
+    assert place_h[px] == np.float32(0.07)
+    assert out[2] == pytest.approx(bounds[2, 0] + 0.07 + 0.04, abs=1e-6)
+    # above the workspace's height range: clipped, as act() clips
+    place_h[:] = 0.29
+    assert mod.three_dof_place(tilted, obj_in_tool, pick_obs, place_obs, pick_xyz)[2] == pytest.approx(
+        bounds[2, 1]
+    )
+
+
+def test_bad_arguments_give_one_line_and_exit_2(load_benchmark, capsys):
+    mod = load_benchmark("oracle_3dof")
+    assert mod.main(["--tasks", "no-such-task", "--seeds", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no-such-task" in err[0] and err[0].startswith("oracle_3dof: error:")
+    assert mod.main(["--seeds", "0"]) == 2
+    assert "--seeds must be >= 1" in capsys.readouterr().err

@@ -27,8 +27,9 @@ Subclasses set the class attributes and implement ``build(rng)`` and ``plan()``:
 - ``tsr()``: volume-based (``volume_tsr``) for packing tasks, count-based for matching tasks.
 - ``max_steps``: the step budget (number of targets plus ``extra_steps``).
 
-Metrics: ``in_container`` (zone test in the container's frame) and ``pose_match`` (within
-1 cm and 15 deg yaw, symmetry-aware).
+Metrics: ``in_container`` (zone test in the container's frame), ``seated`` (the 6-DoF tasks'
+test: inside, flush on the container's floor and aligned with it within a few degrees) and
+``pose_match`` (within 1 cm and 15 deg yaw, symmetry-aware).
 """
 
 from __future__ import annotations
@@ -49,6 +50,8 @@ from lovmm.sim.world import SimObject, World
 
 POS_TOLERANCE = 0.01  # m
 YAW_TOLERANCE = math.radians(15)
+SEAT_TILT_TOLERANCE = math.radians(3)  # roll/pitch of a seated object relative to its container's floor
+SEAT_GAP_TOLERANCE = 0.005  # m, between a seated object's bottom and the container's floor
 
 
 class TaskResetError(RuntimeError):
@@ -192,6 +195,26 @@ class Task:
         else:
             inside = abs(local[0]) <= hx + slack and abs(local[1]) <= hy + slack
         return bool(inside and -0.02 <= local[2] <= hz + 0.06)
+
+    def seated(self, obj: SimObject, container: SimObject, tilt_tol: float = SEAT_TILT_TOLERANCE,
+               gap_tol: float = SEAT_GAP_TOLERANCE) -> bool:
+        """Whether ``obj`` really is in place in ``container``, all in the container's frame.
+
+        Its centre lies over the interior's floor, its up axis (either way up: the task objects
+        are symmetric top to bottom or rest on either face) is within ``tilt_tol`` of the floor's
+        normal, and its centre is within ``gap_tol`` of ``obj.bottom`` above the floor (the
+        container's origin): it rests flush on the floor. An object leaning on a wall, resting on
+        a rim or jammed half-way in does not count.
+        """
+        local = poses.multiply(poses.invert(self.world.pose(container.body)), self.world.pose(obj.body))
+        hx, hy, _ = (float(v) for v in container.inner)
+        if container.kind in ("bowl", "cup", "bin", "basket_round", "plate") or container.attrs.get("round"):
+            inside = math.hypot(local[0], local[1]) <= hx
+        else:
+            inside = abs(local[0]) <= hx and abs(local[1]) <= hy
+        up_z = abs(float(poses.rotate(local[3:], np.array([0.0, 0.0, 1.0]))[2]))
+        tilt = math.acos(min(1.0, up_z))
+        return bool(inside and tilt <= tilt_tol and abs(float(local[2]) - obj.bottom) <= gap_tol)
 
     def pose_match(self, obj: SimObject, target_world: np.ndarray, symmetry: float | None = None) -> bool:
         """Within 1 cm (xy in the target frame, 2 cm in z) and 15 deg yaw, modulo the object's symmetry."""

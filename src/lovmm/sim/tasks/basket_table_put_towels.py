@@ -7,7 +7,8 @@ towels lying on their specified plates over the total volume of the specified to
 
 Task-P fixes each target plate at a random roll and pitch within +-pi/4, raised by up to 10 cm,
 so the oracle places with roll, pitch and height; towels and plates grip (friction 1.5 each),
-so a towel stays where it is laid.
+so a towel stays where it is laid. There a towel counts only when it lies flat on its plate's
+floor (``Task.seated``: aligned with the plate within a few degrees, not perched on the rim).
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from lovmm.sim.world import SimObject
 VERBS_TOWELS = ("take", "put", "pick")
 PLACE_CLEARANCE = 0.004
 PLATE_RADIUS = (0.085, 0.1)
+SNUG_CLEARANCE = 0.004  # m, between a target towel's corners and its plate's rim in Task-P
+PLATE_RIM = 0.006  # m, the rim thickness of ``uo.plate`` (its interior radius is the radius less this)
 BASKET_WALL = 0.03
 TOWEL_PALETTE_EXCLUDE = (
     "brown",
@@ -39,6 +42,7 @@ class BasketTablePutTowels(Task):
     pick_surface = "basket"
     place_surface = "table"
     unseen = True
+    place_clearance = PLACE_CLEARANCE  # the oracle lets a towel go this far above its plate
 
     def build(self, rng: np.random.Generator) -> None:
         uo.decorate_surface(self.world, self.pick_ws.pose, self.pick_ws.bounds, "wicker", rng)
@@ -61,7 +65,7 @@ class BasketTablePutTowels(Task):
         tilted = self.tilt_range > 0
         self.plates: list[SimObject] = []
         for i, color in enumerate(plate_colors):
-            radius = float(rng.uniform(*PLATE_RADIUS))
+            radius = self.plate_radius(rng, i, n_pairs)
             x, y, _ = place_layout.sample(
                 rng, radius, radius, yaw=0.0
             )  # round: an upright square footprint packs best
@@ -74,8 +78,8 @@ class BasketTablePutTowels(Task):
                 pose = self.place_on(self.place_ws, x, y, 0.0065, yaw)
             self.plates.append(uo.plate(self.world, pose, color, radius))
         self.towels: list[SimObject] = []
-        for color in towel_colors:
-            size = str(rng.choice(sorted(uo.TOWEL_SIZES)))
+        for i, color in enumerate(towel_colors):
+            size = self.towel_size(rng, i)
             hx, hy, hz = uo.TOWEL_SIZES[size]
             x, y, yaw = pick_layout.sample(rng, hx, hy)
             self.towels.append(
@@ -91,6 +95,14 @@ class BasketTablePutTowels(Task):
         ]
         self.steps_lang = list(self.pair_lang)
         self.n_targets = n_pairs
+
+    def plate_radius(self, rng: np.random.Generator, i: int, n_pairs: int) -> float:
+        """Radius of plate ``i`` (the first ``n_pairs`` are the target plates, in pair order)."""
+        return float(rng.uniform(*PLATE_RADIUS))
+
+    def towel_size(self, rng: np.random.Generator, i: int) -> str:
+        """Size of towel ``i`` (the first towels are the target towels, in pair order)."""
+        return str(rng.choice(sorted(uo.TOWEL_SIZES)))
 
     def on_plate(self, towel: SimObject, plate: SimObject) -> bool:
         """Whether the towel's centre lies over the plate's floor, resting on it."""
@@ -116,13 +128,17 @@ class BasketTablePutTowels(Task):
         # Keep the towel's heading from the pick frame: the tool then has exactly the plate's
         # roll and pitch (within the tilt range), and a round plate does not care about yaw.
         heading = float(geometry.euler_from_quat(self.pick_ws.to_local(self.world.pose(towel.body))[3:])[2])
-        local = poses.make_pose([0, 0, towel.bottom + PLACE_CLEARANCE], poses.yaw_quat(heading))
+        local = poses.make_pose([0, 0, towel.bottom + self.place_clearance], poses.yaw_quat(heading))
         target = poses.multiply(self.world.pose(plate.body), local)
         return towel.body, target
 
+    def placed(self, towel: SimObject, plate: SimObject) -> bool:
+        """Whether a towel counts for the TSR: lying on its plate (``on_plate``)."""
+        return self.on_plate(towel, plate)
+
     def tsr(self) -> float:
         total = sum(t.volume for t, _ in self.pairs)
-        return float(sum(t.volume for t, pl in self.pairs if self.on_plate(t, pl)) / total)
+        return float(sum(t.volume for t, pl in self.pairs if self.placed(t, pl)) / total)
 
 
 @TASKS.register("basket-table-put-towels-6dof")
@@ -131,3 +147,23 @@ class BasketTablePutTowels6Dof(BasketTablePutTowels):
 
     tilt_range = math.pi / 4
     raise_range = 0.10
+    place_clearance = 0.002  # a short drop: a towel dropped 4 mm onto a steep plate slides into the snug rim
+
+    def plate_radius(self, rng: np.random.Generator, i: int, n_pairs: int) -> float:
+        """A target plate is made for its towel: the towel fits inside its rim in any heading with
+        ``SNUG_CLEARANCE`` to spare (the towel's size is drawn here, ``towel_size`` uses it)."""
+        if i == 0:
+            self._pair_sizes = [str(rng.choice(sorted(uo.TOWEL_SIZES))) for _ in range(n_pairs)]
+        if i >= n_pairs:
+            return super().plate_radius(rng, i, n_pairs)
+        hl, hw, _ = uo.TOWEL_SIZES[self._pair_sizes[i]]
+        return float(math.hypot(hl, hw) + SNUG_CLEARANCE + PLATE_RIM)
+
+    def towel_size(self, rng: np.random.Generator, i: int) -> str:
+        """The target towels have the sizes their plates were made for."""
+        return self._pair_sizes[i] if i < len(self._pair_sizes) else super().towel_size(rng, i)
+
+    def placed(self, towel: SimObject, plate: SimObject) -> bool:
+        """Whether a towel lies flat on its tilted plate: flush on its floor, aligned with it (``Task.seated``),
+        not perched on the rim or hanging over it."""
+        return self.seated(towel, plate)
