@@ -1,7 +1,8 @@
 """`lovmm quickstart`: the README's main job writes a report folder with real results.
 
 The default suite runs every stage for real except the `lovmm fit` subprocess (a checkpoint of a
-freshly built tiny model stands in for it); the slow test runs the whole job with --tiny.
+freshly built tiny model stands in for it), with the ground-truth `semantic` map embedder (fast;
+the report's labels say so); the slow test runs the whole job with --tiny and the defaults.
 """
 
 from __future__ import annotations
@@ -30,8 +31,11 @@ def _tiny_checkpoint(path: Path) -> Path:
 
 def _check_report(out: Path, with_ovmm: bool = True) -> None:
     readme = (out / "README.md").read_text()
-    assert "## Task success rate" in readme and "| LOVMM (tiny) (n=" in readme
-    pngs = ["affordance.png", "episode_strip.png"] + (["ovmm_map.png"] if with_ovmm else [])
+    assert "## Task success rate (household tasks" in readme and "| LOVMM (tiny) (n=" in readme
+    assert "Labels (what was oracle or ground truth): observation = the robot's own view" in readme
+    assert "navigation = the vision-language map" in readme and "## Where the episodes fail" in readme
+    assert "| parse | localise | navigate | pick | place | success |" in readme
+    pngs = ["phases.png", "affordance.png", "episode_strip.png"] + (["ovmm_map.png"] if with_ovmm else [])
     if with_ovmm and json.loads((out / "ovmm" / "run.json").read_text())["n_steps"] > 0:
         pngs.append("ovmm_strip.png")  # a strip exists once the robot reached a workspace and acted
     for png in pngs:
@@ -40,14 +44,21 @@ def _check_report(out: Path, with_ovmm: bool = True) -> None:
         assert f"]({png})" in readme
     assert (out / "index.html").read_text().count("<img") == len(pngs)
     rows = (out / "tables" / "results_by_task.csv").read_text().splitlines()
-    assert rows[0].startswith("method,") and "carpet-bed-put-block-in-bowl" in rows[0] and "sofa-pack-boxes" in rows[0]
+    assert rows[0].startswith("method,") and "livingroom-carpet-bed-put-block-in-bowl" in rows[0]
+    assert "bedroom-sofa-pack-boxes" in rows[0]
     assert any(r.startswith("LOVMM (tiny)") for r in rows[1:])
     summary = json.loads((out / "summary.json").read_text())
     stages = [s["stage"] for s in summary["stages"]]
     assert stages == ["demos", "fit", "eval", "figures"] + (["ovmm"] if with_ovmm else [])
     # real episode results behind the table
-    episodes = list((out / "eval" / "lovmm-tiny" / "episodes").rglob("*.json"))
-    assert len(episodes) == 2 and all(0.0 <= json.loads(p.read_text())["tsr"] <= 1.0 for p in episodes)
+    episodes = [json.loads(p.read_text()) for p in (out / "eval" / "lovmm-tiny" / "episodes").rglob("*.json")]
+    assert len(episodes) == 2 and all(0.0 <= r["tsr"] <= 1.0 for r in episodes)
+    assert all(r["kind"] == "ovmm" and r["labels"]["manipulation"] == "checkpoint" for r in episodes)
+    assert all(r["labels"]["navigation"] == "map" and r["labels"]["observation"] == "robot" for r in episodes)
+    # trained on household demos of the OVMM tasks
+    demos = out / "demos"
+    assert {p.name for p in demos.iterdir() if p.is_dir()} == {"bedroom-sofa-pack-boxes",
+                                                                "livingroom-carpet-bed-put-block-in-bowl"}
     if with_ovmm:
         run = json.loads((out / "ovmm" / "run.json").read_text())
         assert run["task"] == "livingroom-carpet-bed-put-block-in-bowl" and len(run["subtasks"]) == 2
@@ -62,13 +73,13 @@ def test_quickstart_all_stages_with_a_stand_in_checkpoint(tmp_path, monkeypatch,
     ckpt = _tiny_checkpoint(tmp_path / "ckpt" / "last.ckpt")
 
     def fake_fit(args, demos, report):
-        assert (demos / "sofa-pack-boxes" / "train" / "index.json").is_file()
+        assert (demos / "bedroom-sofa-pack-boxes" / "train" / "index.json").is_file()
         report.stage("fit", 0.0, checkpoint=str(ckpt), steps=0)
         return ckpt
 
     monkeypatch.setattr(quickstart, "stage_fit", fake_fit)
     out = tmp_path / "report"
-    rc = quickstart.main(["--tiny", "--out", str(out), "--no-progress"])
+    rc = quickstart.main(["--tiny", "--out", str(out), "--no-progress", "--embedder", "semantic"])
     assert rc == 0
     printed = capsys.readouterr()
     assert printed.out.strip().splitlines()[-1] == str((out / "README.md").resolve())
@@ -87,14 +98,14 @@ def test_quickstart_all_stages_with_a_stand_in_checkpoint(tmp_path, monkeypatch,
 
 
 def test_quickstart_bad_tasks_are_one_line(tmp_path, capsys):
-    rc = quickstart.main(["--tiny", "--out", str(tmp_path), "--tasks", "sofa-pack-boxes,no-such-task"])
+    rc = quickstart.main(["--tiny", "--out", str(tmp_path), "--tasks", "A,no-such-task"])
     assert rc == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("lovmm quickstart: error: unknown task 'no-such-task'")
-    rc = quickstart.main(["--tiny", "--out", str(tmp_path), "--tasks", "bedroom-sofa-pack-boxes"])
+    rc = quickstart.main(["--tiny", "--out", str(tmp_path), "--tasks", "sofa-pack-boxes"])
     assert rc == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "is an OVMM task" in err[0]
+    assert len(err) == 1 and "sofa-pack-boxes is a tabletop task" in err[0]
 
 
 def test_fit_command_trains_on_demo_folders(tmp_path):

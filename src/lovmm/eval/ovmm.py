@@ -11,7 +11,10 @@ localisation per workspace phrase, the driven path length and what the phase bre
 - ``steps``: per step also ``kind`` (``pick-place``, ``cross``, ``extra``), ``pick_ok``,
   ``place_ok`` and ``failed_phase``; ``extra_step`` (whether the protocol had it) and
   ``extra_steps`` (the extra steps, taken or skipped with the reason);
-- ``phases``: ``lovmm.eval.phases.episode_phases`` of the record.
+- ``phases``: ``lovmm.eval.phases.episode_phases`` of the record;
+- ``map``: ``scene`` (the scene's map, built once per scene and embedder in this process from
+  the furnished scene without the task's objects, as the household demonstrations use it:
+  ``lovmm.sim.household_demos.scene_map``) or ``given`` (the caller's).
 """
 
 from __future__ import annotations
@@ -56,14 +59,29 @@ def agent_fields(episode: Any) -> dict[str, list[dict[str, Any]]]:
     return {"steps": steps, "navigation": list(episode.navigation), "extra_steps": list(episode.extra)}
 
 
+_SCENE_MAPS: dict[tuple[str, str], Any] = {}
+
+
+def cached_scene_map(scene: str, embedder: Any) -> Any:
+    """The map of a household scene with an embedder (``lovmm.sim.household_demos.scene_map``), built
+    once per process and kept (a few MB per scene)."""
+    from lovmm.eval.labels import embedder_name
+    from lovmm.sim.household_demos import scene_map
+
+    key = (scene, embedder_name(embedder))
+    if key not in _SCENE_MAPS:
+        _SCENE_MAPS[key] = scene_map(scene, embedder=embedder)
+    return _SCENE_MAPS[key]
+
+
 def run_ovmm_episode(task: str, split: str, seed: int, policy: Policy, nav: str = "map", keep_frames: bool = False,
                      max_steps: int | None = None, grid: Any = None, embedder: Any = None,
                      extra_step: bool = True, view: str | None = None) -> tuple[dict[str, Any], EpisodeFrames | None]:
     """One OVMM episode with OvmmAgent: ``nav='map'`` queries the map, ``'fnr'`` drives fixed, annotated routes.
 
     The agent acts with ``policy.model`` (the simulator's oracle when it is None). ``grid`` is a
-    map of the scene built before (otherwise the agent builds one from the scene as it is, with
-    ``embedder``: a map-embedder spec, default the agent's). ``extra_step``: the paper's
+    map of the scene built before (default: the scene's map with ``embedder``, a map-embedder
+    spec, default the agent's; built once per process, ``cached_scene_map``). ``extra_step``: the paper's
     additional pick-and-place step after each cross-workspace place (on: the paper's protocol).
     ``view``: the env's observation frame (default the env's: the robot's own view).
     A seed whose layout cannot be built gives the unbuildable record; an instruction the parser
@@ -84,6 +102,9 @@ def run_ovmm_episode(task: str, split: str, seed: int, policy: Policy, nav: str 
             return unbuildable_record(task, "ovmm", split, seed, unbuildable, time.perf_counter() - t0), None
         instruction = env.instruction
         observation = str(getattr(env, "view", "workspace-gt"))
+        map_source = "given" if grid is not None or nav == "fnr" else "scene"
+        if grid is None and nav != "fnr":
+            grid = cached_scene_map(env.spec.scene, agent.embedder)
         labels = make_labels(observation, agent.embedder if grid is None else grid.meta.get("embedder", agent.embedder),
                              nav, manipulation_label(getattr(policy, "name", None), policy.model))
         budget = int(env.max_steps if max_steps is None else min(max_steps, env.max_steps))
@@ -128,7 +149,8 @@ def run_ovmm_episode(task: str, split: str, seed: int, policy: Policy, nav: str 
         "steps": steps, "extra_step": bool(extra_step), "extra_steps": fields["extra_steps"],
         "parse": parse, "navigation": fields["navigation"],
         "failure_reasons": reasons, "localized": dict(episode.localized) if episode else {},
-        "path_length_m": round(length, 3), "wall_s": round(time.perf_counter() - t0, 3),
+        "path_length_m": round(length, 3), "map": None if nav == "fnr" else map_source,
+        "wall_s": round(time.perf_counter() - t0, 3),
     }
     record["phases"] = episode_phases(record)
     frames = None

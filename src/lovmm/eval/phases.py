@@ -127,7 +127,7 @@ def phases_markdown(tables: dict[str, dict[str, Any]], per_task: bool = True) ->
             lines.append(f"| {row} | {b['episodes']} | " + " | ".join(_pct(b["share"][p]) for p in PHASES) + " |")
             if per_task and len(b.get("tasks", {})) > 1:
                 for task, tb in b["tasks"].items():
-                    lines.append(f"| &nbsp;&nbsp;{task} | {tb['episodes']} | "
+                    lines.append(f"| · {task} | {tb['episodes']} | "
                                  + " | ".join(_pct(tb["share"][p]) for p in PHASES) + " |")
         lines += ["", PHASES_CAPTION, ""]
     return "\n".join(lines)

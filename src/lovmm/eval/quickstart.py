@@ -2,13 +2,19 @@
 
 Stages (each one's size is a flag, so a test runs the whole job in a minute or two):
 
-1. ``lovmm demos``: a few oracle demonstrations of two seen tabletop tasks (train and val);
-2. ``lovmm fit --config configs/tiny.yaml`` on them for a fixed number of steps;
+1. ``lovmm demos --task T``: a few household demonstrations (the paper's D_i) of two seen OVMM
+   tasks (A and F by default; train and val): the robot starts at a random pose, navigates with
+   the map and records the oracle's steps with its own view;
+2. ``lovmm fit --config configs/tiny.yaml --config configs/data/demos_household.yaml`` on them
+   for a fixed number of steps (CLIPort's multi-task sampling);
 3. ``lovmm eval`` of the trained checkpoint (and of the untrained model, for comparison) on a
-   few test episodes per task; the TSR table;
-4. the affordance figure of the trained model and an episode strip of one test episode;
-5. ``lovmm run``: one full OVMM instruction in a household scene with the trained checkpoint
-   (parse, map, navigate, observe, act), its strip and the map with the driven path;
+   few test episodes of the household version of each task (robot's own view, map navigation,
+   the paper's extra pick-and-place step); the TSR table, its labels and the phase breakdown;
+4. the affordance figure of the trained model and an episode strip of one test episode of the
+   first task's tabletop version (the same workspace, the robot at its standing pose);
+5. ``lovmm run``: one full household instruction (``--ovmm-task``, Task-F by default) with the
+   trained checkpoint (parse, map, navigate, observe, act), its strip and the map with the
+   driven path;
 6. a report folder (README.md, index.html, the table as Markdown and CSV, the PNGs) whose
    path is printed at the end.
 """
@@ -31,8 +37,9 @@ from lovmm.data.episode import atomic_write_bytes, atomic_write_json
 from lovmm.eval.episodes import EvalError
 
 REPO = Path(__file__).resolve().parents[3]
-DEFAULT_TASKS = ("carpet-bed-put-block-in-bowl", "sofa-pack-boxes")
-# The household task of the OVMM stage: Task-F, the household version of the first training task.
+# Task-A and Task-F: the household tasks the quickstart trains on (one single-workspace, one cross-workspace).
+DEFAULT_TASKS = ("bedroom-sofa-pack-boxes", "livingroom-carpet-bed-put-block-in-bowl")
+# The household task of the OVMM stage: Task-F, one of the training tasks.
 DEFAULT_OVMM_TASK = "livingroom-carpet-bed-put-block-in-bowl"
 
 
@@ -84,7 +91,7 @@ def _run(cmd: list[str], log: Path, report: Report) -> None:
 
 
 def stage_demos(args: argparse.Namespace, report: Report) -> Path:
-    """Oracle demos of the tasks (train + val), resumable."""
+    """Household oracle demos of the tasks (train + val; map navigation, the robot's own view), resumable."""
     from lovmm.sim import demos as sim_demos
 
     root = report.out / "demos"
@@ -93,7 +100,9 @@ def stage_demos(args: argparse.Namespace, report: Report) -> Path:
         for split, n in (("train", args.demos), ("val", args.val_demos)):
             if n <= 0:
                 continue
-            argv = ["--task", task, "--split", split, "--n", str(n), "--out", str(root)]
+            argv = ["--task", task, "--split", split, "--n", str(n), "--out", str(root), "--quiet"]
+            if args.embedder:
+                argv += ["--embedder", args.embedder]
             report.commands.append("lovmm demos " + shlex.join(argv))
             rc = sim_demos.main(argv)
             if rc:
@@ -111,7 +120,7 @@ def latest_checkpoint(folder: Path) -> Path | None:
     return max(lasts or ckpts, key=lambda p: p.stat().st_mtime)
 
 
-DEMO_DATA_CONFIG = "configs/data/demos_two_tasks.yaml"
+DEMO_DATA_CONFIG = "configs/data/demos_household.yaml"
 
 
 def fit_argv(config: list[str], demos: Path, tasks: list[str], n: int, n_val: int, steps: int, train_dir: Path,
@@ -176,48 +185,56 @@ def trained_steps(ckpt: Path) -> int | None:
     return None if step is None else int(step)
 
 
+def _eval_flags(args: argparse.Namespace) -> list[str]:
+    """The ``lovmm eval`` / ``lovmm run`` options of the quickstart's OVMM protocol."""
+    flags = [] if args.extra_step else ["--no-extra-step"]
+    return flags + (["--embedder", args.embedder] if args.embedder else [])
+
+
 def stage_eval(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str, Any]:
-    """Evaluate the trained (and the untrained) model; write the TSR tables into the report."""
+    """Evaluate the trained (and the untrained) model on the household tasks; write the TSR tables,
+    their labels and the phase breakdown into the report."""
     from lovmm.eval.cli import write_tables_and_chart
     from lovmm.eval.runner import evaluate, mean_tsr
 
     t0 = time.time()
     folders = []
     results: dict[str, Any] = {}
-    trained = report.out / "eval" / "lovmm-tiny"
-    report.commands.append(
-        f"lovmm eval --checkpoint {ckpt} --tasks {','.join(args.tasks)} --episodes {args.episodes} --out {trained}"
-    )
-    recs = evaluate(str(ckpt), list(args.tasks), args.episodes, trained, method="lovmm-tiny", n=args.demos,
-                    workers=args.workers, max_steps=args.max_steps, progress=not args.no_progress)
-    folders.append(trained)
-    results["lovmm-tiny"] = mean_tsr(recs)
+    runs = [("lovmm-tiny", str(ckpt), args.demos, report.out / "eval" / "lovmm-tiny")]
     if args.compare_untrained:
-        spec = "untrained:" + "+".join(config_path(c) for c in args.config)
-        untrained = report.out / "eval" / "untrained"
-        report.commands.append(
-            f"lovmm eval --checkpoint {spec} --tasks {','.join(args.tasks)} --episodes {args.episodes} --out {untrained}"
-        )
-        recs_u = evaluate(spec, list(args.tasks), args.episodes, untrained, method="untrained-tiny", n=0,
-                          workers=args.workers, max_steps=args.max_steps, progress=not args.no_progress)
-        folders.append(untrained)
-        results["untrained-tiny"] = mean_tsr(recs_u)
+        runs.append(("untrained-tiny", "untrained:" + "+".join(config_path(c) for c in args.config), 0,
+                     report.out / "eval" / "untrained"))
+    for method, spec, n, folder in runs:
+        report.commands.append(shlex.join(["lovmm", "eval", "--checkpoint", spec, "--tasks", ",".join(args.tasks),
+                                           "--episodes", str(args.episodes), *_eval_flags(args), "--out", str(folder)]))
+        recs = evaluate(spec, list(args.tasks), args.episodes, folder, method=method, n=n, workers=args.workers,
+                        max_steps=args.max_steps, progress=not args.no_progress, embedder=args.embedder,
+                        extra_step=args.extra_step)
+        folders.append(folder)
+        results[method] = mean_tsr(recs)
     write_tables_and_chart(folders, report.out / "tables")
     md = (report.out / "tables" / "results_by_task.md").read_text()
-    report.sections.append(("Task success rate (tabletop, test episodes)", md))
+    report.sections.append(("Task success rate (household tasks, the robot's own view, map navigation; test episodes)", md))
+    phases = (report.out / "tables" / "phases.md").read_text()
+    block = phases[phases.index("### Where episodes fail: Task success rate by task"):]
+    report.sections.append(("Where the episodes fail", block.split("\n", 1)[1].strip()))
+    atomic_write_bytes(report.out / "phases.png", (report.out / "tables" / "phases.png").read_bytes())
+    report.images.append(("phases.png", "Where episodes fail: the share of test episodes past each phase, per table"))
     report.stage("eval", time.time() - t0, mean_tsr=results, episodes_per_task=args.episodes)
     return results
 
 
 def stage_figures(args: argparse.Namespace, ckpt: Path, report: Report) -> None:
-    """The affordance figure and an episode strip of the trained model on one test episode."""
+    """The affordance figure and an episode strip of the trained model on one test episode of the first
+    task's tabletop version (its household workspace, the robot at the canonical standing pose)."""
     from lovmm.eval.episodes import build_policy, run_tabletop_episode
     from lovmm.eval.plots import plot_affordance, plot_episode_strip
     from lovmm.eval.runner import eval_seeds
+    from lovmm.eval.tasks import NAME_INDEX
 
     t0 = time.time()
     policy = build_policy(str(ckpt))
-    task = args.tasks[0]
+    task = NAME_INDEX[args.tasks[0]][0].tabletop
     seed = eval_seeds("test", 1)[0]
     record, frames = run_tabletop_episode(task, "test", seed, policy, max_steps=args.max_steps, keep_frames=True)
     if frames is None or not frames.actions:
@@ -244,7 +261,7 @@ def ovmm_argv(args: argparse.Namespace, ckpt: Path, out: Path) -> list[str]:
         from lovmm.sim.ovmm_tasks import ovmm_spec
 
         argv = [args.instruction, "--scene", args.scene or ovmm_spec(args.ovmm_task).scene]
-    argv += ["--seed", str(args.ovmm_seed), "--checkpoint", str(ckpt), "--out", str(out)]
+    argv += ["--seed", str(args.ovmm_seed), "--checkpoint", str(ckpt), "--out", str(out), *_eval_flags(args)]
     if args.ovmm_max_steps is not None:
         argv += ["--max-steps", str(args.ovmm_max_steps)]
     return argv
@@ -436,7 +453,8 @@ def write_report(report: Report, args: argparse.Namespace) -> Path:
     md = [
         "# lovmm quickstart report",
         "",
-        (f"Two seen tabletop tasks ({tasks}), {args.demos} demos each, {configs} trained "
+        (f"Two seen household tasks ({tasks}), {args.demos} household demos each (the robot's own view, map "
+         f"navigation), {configs} trained "
          f"{trained} (cap {args.steps} steps or {args.train_minutes:.1f} min), {args.episodes} test episodes per task, "
          f"one household instruction; {report.threads} torch thread(s) per process. Total {total / 60:.1f} min."),
         "",
@@ -467,7 +485,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="runs/quickstart", help="report folder (default runs/quickstart)")
     p.add_argument("--minutes", type=float, default=10.0, help="the time the whole job aims at (sets the training cap)")
     p.add_argument("--tiny", action="store_true", help="smallest sizes of every stage (a test runs this)")
-    p.add_argument("--tasks", default=",".join(DEFAULT_TASKS), help="two (or more) seen tabletop tasks")
+    p.add_argument("--tasks", default="A,F", help="two (or more) seen OVMM tasks, names or letters (default A,F: "
+                   + ", ".join(DEFAULT_TASKS) + ")")
     p.add_argument("--demos", type=int, default=None, help="training demos per task (default 10; --tiny 2)")
     p.add_argument("--val-demos", type=int, default=None, help="validation demos per task (default 2; --tiny 1)")
     p.add_argument("--steps", type=int, default=None, help="training steps (default 600; --tiny 10)")
@@ -488,7 +507,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ovmm-seed", type=int, default=0, help="test seed of the household episode (default 0)")
     p.add_argument("--ovmm-max-steps", type=int, default=None, help="cap on the household episode's steps (--tiny 1)")
     p.add_argument("--batch-size", type=int, default=8, help="training batch size")
-    p.add_argument("--skip-ovmm", action="store_true", help="leave out the household stage")
+    p.add_argument("--skip-ovmm", action="store_true", help="leave out the household instruction stage")
+    p.add_argument("--embedder", default=None, metavar="NAME[:CKPT]",
+                   help="the map's pixel embedder of demos, eval and run (default: the agent's; 'semantic' = ground truth)")
+    p.add_argument("--no-extra-step", dest="extra_step", action="store_false", default=True,
+                   help="leave out the paper's extra pick-and-place step after a cross-workspace place")
     p.add_argument("--no-progress", action="store_true")
     return p
 
@@ -517,9 +540,11 @@ def run(args: argparse.Namespace) -> Path:
     from lovmm.eval.tasks import resolve_tasks, task_kind
 
     args = _defaults(args)
-    for t in resolve_tasks(",".join(args.tasks)):
-        if task_kind(t) != "tabletop":
-            raise EvalError(f"--tasks takes tabletop tasks to train on; {t} is an OVMM task (use its tabletop name)")
+    args.tasks = resolve_tasks(",".join(args.tasks))
+    for t in args.tasks:
+        if task_kind(t) != "ovmm":
+            raise EvalError(f"--tasks takes household (OVMM) tasks to train on; {t} is a tabletop task "
+                            "(give its OVMM name or letter, e.g. A or F)")
     import torch
 
     from lovmm.threads import auto_threads
