@@ -3,7 +3,10 @@
 For every OVMM task and test seed 0-19 whose layout can be built (a seed whose layout cannot be
 built is counted and left out, as ``lovmm eval`` does, through the same functions):
 
-- **oracle (GT nav)**: the oracle with the scene's ground-truth standing poses solves the task;
+All with the robot's own view. ``benchmarks/oracle_household.py`` writes the same agent column as
+a results table (JSON + Markdown), with the learned embedder or any other.
+
+- **oracle (GT nav)**: the oracle with the scene's canonical standing poses solves the task;
 - **localization (map)**: the full agent on a ``semantic`` map of the scene (built once per
   scene, then queried from each seed's random start) localises every workspace phrase so that
   the standing pose it drives to observes that workspace;
@@ -19,7 +22,7 @@ import pytest
 
 from lovmm.eval.episodes import OraclePolicy, is_unbuildable, reset_or_reason
 from lovmm.eval.ovmm import run_ovmm_episode
-from lovmm.registry import SCENES, TASKS
+from lovmm.registry import TASKS
 from lovmm.sim.household_env import OvmmEnv
 from lovmm.sim.household_oracle import run_oracle
 from lovmm.task_table import TASK_TABLE as OVMM_TASKS
@@ -30,12 +33,9 @@ _MAPS: dict[str, object] = {}
 
 def _scene_map(scene: str):
     if scene not in _MAPS:
-        from lovmm.mapping.builder import build_map
-        from lovmm.sim.world import World
+        from lovmm.sim.household_demos import scene_map
 
-        with World() as world:
-            layout = SCENES.build(scene).load(world.cid)
-            _MAPS[scene] = build_map(layout, scene_name=scene)
+        _MAPS[scene] = scene_map(scene, "semantic")
     return _MAPS[scene]
 
 
@@ -49,7 +49,8 @@ def _row(spec) -> dict:
                 unbuildable += 1
                 continue
             oracle += run_oracle(env).tsr >= 1 - 1e-6
-        rec, _ = run_ovmm_episode(spec.name, "test", seed, OraclePolicy(), nav="map", grid=_scene_map(spec.scene))
+        rec, _ = run_ovmm_episode(spec.name, "test", seed, OraclePolicy(), nav="map", grid=_scene_map(spec.scene),
+                                  embedder="semantic", view="robot")
         assert not is_unbuildable(rec), f"seed {seed} of {spec.name} was buildable once and not the second time"
         n += 1
         localized += len(rec["localized"]) == len(spec.workspaces) and all(rec["localized"].values())

@@ -25,11 +25,9 @@ SUCCESS_TSR = 1.0 - 1e-6
 
 def default_embedder() -> Any:
     """The map embedder the OVMM agent uses by default (what demos and evaluation share)."""
-    import inspect
-
     from lovmm.agent import OvmmAgent
 
-    return inspect.signature(OvmmAgent.__init__).parameters["embedder"].default
+    return OvmmAgent().embedder
 
 
 def embedder_label(embedder: Any) -> str:

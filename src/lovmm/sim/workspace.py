@@ -2,8 +2,9 @@
 
 A ``Workspace`` has a world ``pose`` (7,) of its frame and ``bounds`` (3, 2) in that frame
 (``geometry.default_bounds``: x along image rows, y along columns, z up from the surface).
-Tasks place their objects relative to workspace frames, so the same task can run on the
-tabletop platforms of ``TabletopEnv`` or on household furniture.
+Tasks place their objects relative to workspace frames; the household scenes define them
+(``lovmm.sim.scenes``), and the robot's own view is one too (``World.render_view``: the
+calibrated area in front of the base), so poses chosen on an image are in its frame.
 """
 
 from __future__ import annotations

@@ -20,6 +20,10 @@ GREY: Rgba = (0.5, 0.5, 0.52, 1.0)
 DARK: Rgba = (0.2, 0.2, 0.22, 1.0)
 
 REGION_X, REGION_Y = 1.0, 0.5
+# The observed region's near long edge lies this far inside the front edge of the furniture that
+# carries it, on every piece; the canonical standing pose (the calibrated view on the region) thus
+# puts the base centre ``geometry.VIEW_NEAR - REGION_INSET`` = 0.52 m from that front edge.
+REGION_INSET = 0.03
 
 
 def _front_region_center(origin: tuple[float, float], yaw: float, local_y: float) -> tuple[float, float]:
@@ -50,8 +54,9 @@ def sofa(
         ids.append(b.local_box(category, origin, yaw, (sx * 0.7, -0.14, 0.31), (0.05, 0.31, 0.31), rgba))
     if workspace is None:
         return None
-    return b.workspace(workspace, category, room, _front_region_center(origin, yaw, -0.17), seat_z, yaw, style,
-                       tuple(ids))
+    front = -0.45  # the seat base's front edge
+    return b.workspace(workspace, category, room, _front_region_center(origin, yaw, front + REGION_INSET + REGION_Y / 2),
+                       seat_z, yaw, style, tuple(ids))
 
 
 def armchair(
@@ -66,8 +71,9 @@ def armchair(
         ids.append(b.local_box(category, origin, yaw, (sx * 0.59, -0.1, 0.33), (0.03, 0.32, 0.33), rgba))
     if workspace is None:
         return None
-    return b.workspace(workspace, category, room, _front_region_center(origin, yaw, -0.14), seat_z, yaw, style,
-                       tuple(ids))
+    front = -0.42  # the seat's front edge
+    return b.workspace(workspace, category, room, _front_region_center(origin, yaw, front + REGION_INSET + REGION_Y / 2),
+                       seat_z, yaw, style, tuple(ids))
 
 
 def bed(
@@ -91,7 +97,7 @@ def bed(
             ids.append(b.local_box("pillow", origin, yaw, (sx, d / 2 - 0.2, top + 0.06), (0.3, 0.15, 0.06), WHITE))
     if workspace is None:
         return None
-    ylocal = -d / 2 + 0.05 + REGION_Y / 2
+    ylocal = -d / 2 + REGION_INSET + REGION_Y / 2
     return b.workspace(workspace, category, room, _front_region_center(origin, yaw, ylocal), top, yaw, style,
                        tuple(ids))
 
@@ -121,7 +127,7 @@ def table(
                                (0.05, 0.05, 0.15), (0.95, 0.85, 0.5, 1.0)))
     if workspace is None:
         return None
-    ylocal = -d / 2 + 0.03 + REGION_Y / 2
+    ylocal = -d / 2 + REGION_INSET + REGION_Y / 2
     return b.workspace(workspace, category, room, _front_region_center(origin, yaw, ylocal), height, yaw, style,
                        tuple(ids))
 
@@ -169,8 +175,9 @@ def basket_shelf(
     for sy in (-1, 1):
         ids.append(b.local_box(category, origin, yaw, (0, -0.07 + sy * 0.31, floor_z + wall_h / 2), (0.57, 0.01, wall_h / 2),
                                rgba))
-    return b.workspace(workspace, category, room, _front_region_center(origin, yaw, -0.07), floor_z, yaw, style,
-                       tuple(ids))
+    front = -0.07 - 0.32  # the basket rim's front edge
+    return b.workspace(workspace, category, room, _front_region_center(origin, yaw, front + REGION_INSET + REGION_Y / 2),
+                       floor_z, yaw, style, tuple(ids))
 
 
 def plant(b: SceneBuilder, xy: tuple[float, float], height: float = 0.9) -> list[int]:
