@@ -200,6 +200,18 @@ def test_household_demos_layout_labels_and_resume(tmp_path) -> None:
     assert main(["--task", "sofa-pack-boxes", "--split", "val", "--n", "1", "--out", str(tmp_path), "--nav", "map"]) == 2
 
 
+def test_household_demos_are_deterministic(tmp_path) -> None:
+    from lovmm.sim.household_demos import household_episode
+
+    files = []
+    for name in ("a", "b"):
+        steps, meta = household_episode("bedroom-sofa-chair-assemble-kits", "train", 3, nav="gt")
+        assert meta["tsr"] == pytest.approx(1.0) and steps
+        save_episode(tmp_path / f"{name}.npz", steps, meta)
+        files.append((tmp_path / f"{name}.npz").read_bytes())
+    assert files[0] == files[1]
+
+
 def test_household_demos_navigate_with_the_map(tmp_path) -> None:
     """The robot drives from a random start with the map's standing poses, and records what it saw there."""
     import json

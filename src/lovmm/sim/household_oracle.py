@@ -44,10 +44,8 @@ def _observes(env: OvmmEnv, workspace: str) -> bool:
 def run_oracle(env: OvmmEnv) -> OvmmEpisode:
     """Solve the reset ``env`` with the oracle and the scene's ground-truth standing poses."""
     spec = env.spec
-    steps: list[Step] = []
-    record: list[dict[str, Any]] = []
-    failures: list[str] = []
-    localized = True
+    ep = OvmmEpisode([], [], env.tsr, True)
+    steps, record, failures, localized = ep.steps, ep.record, ep.failures, True
     while not env.done:
         instruction, lang = env.instruction, env.lang
         pick_stand = env.standing_pose(spec.pick_workspace)
@@ -92,7 +90,7 @@ def run_oracle(env: OvmmEnv) -> OvmmEpisode:
         if not localized:
             failures.append(f"navigation to the {spec.place_workspace}: {nav.reason}")
             break
-    return OvmmEpisode(steps, record, env.tsr, localized, np.array(env.driven), failures)
+    return _finish(ep, env, localized)
 
 
 def run_oracle_with_map(env: OvmmEnv, grid: Any, embedder: Any = None, parser: str = "rules") -> OvmmEpisode:
@@ -108,10 +106,8 @@ def run_oracle_with_map(env: OvmmEnv, grid: Any, embedder: Any = None, parser: s
 
     agent = OvmmAgent(model=None, nav="map", parser=parser) if embedder is None else \
         OvmmAgent(model=None, nav="map", parser=parser, embedder=embedder)
-    steps: list[Step] = []
-    record: list[dict[str, Any]] = []
-    failures: list[str] = []
-    localized = True
+    out = OvmmEpisode([], [], env.tsr, True)
+    steps, record, failures, localized = out.steps, out.record, out.failures, True
     while not env.done:
         instruction, n_before = env.instruction, env.n_steps
         driven_before = len(env.driven)
@@ -131,7 +127,12 @@ def run_oracle_with_map(env: OvmmEnv, grid: Any, embedder: Any = None, parser: s
                 })
         if env.n_steps == n_before or not localized or any(not f.ok for f in ep.frames):
             break  # no progress (the agent could not localise, drive or act), or a failed step
-    return OvmmEpisode(steps, record, env.tsr, localized, np.array(env.driven), failures)
+    return _finish(out, env, localized)
+
+
+def _finish(episode: OvmmEpisode, env: OvmmEnv, localized: bool) -> OvmmEpisode:
+    episode.tsr, episode.localized, episode.path = env.tsr, bool(localized), np.array(env.driven)
+    return episode
 
 
 def path_length(pts: Any) -> float:
