@@ -116,7 +116,7 @@ def run_episode(task: str, split: str, seed: int, renderer: str | None = None,
                 failure = res.reason
                 break
         meta = {"task": task, "split": split, "seed": int(seed), "tsr": float(env.tsr), "lang": lang0,
-                "kind": "tabletop", "view": view}
+                "kind": "tabletop", "view": view, "scene": env.spec.scene}
         if failure:
             meta["failure"] = failure
         return steps, meta

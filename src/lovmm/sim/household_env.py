@@ -114,7 +114,7 @@ class OvmmEnv(EpisodeStatus):
         self._verb = self.spec.verbs[int(rng.integers(len(self.spec.verbs)))]
         self._grid = None
         base = self._random_start(rng) if start_pose is None else np.asarray(start_pose, dtype=np.float64)
-        self.robot = MobileSuctionRobot(self.world, geometry.planar_pose(*base))
+        self.robot = MobileSuctionRobot(self.world, geometry.planar_pose(*base[:3]))
         self.base = np.asarray(base[:3], dtype=np.float64)
         self.start = self.base.copy()
         self.driven = [self.base[:2].copy()]
