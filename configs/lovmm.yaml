@@ -1,16 +1,36 @@
-# LOVMM at paper scale (paper §3.3, SPEC.md §2): CLIP RN50 semantic stream + Transporter ResNet
-# spatial stream with bottleneck blocks, CLIP text, 320 x 160 heightmaps, k = 36 rotations,
+# LOVMM at paper scale (paper §3.3, SPEC.md §2): the two-stream model of CLIPort at CLIPort's
+# widths plus the paper's bottleneck blocks, SE(3) heads, 320 x 160 heightmaps, k = 36 rotations,
 # feature crop c = 64, d = 3, SE(3) heads d' = 24, Adam 1e-4, 600K steps, multi-task on the
 # demos of the eight seen tasks with SE(2) + photometric augmentation.
+#   spatial: CLIPort's Transporter ResNet (ResNet-43 blocks [f, f, f], mid_ratio 1.0; encoder 64 ...
+#            1024 at strides 1 ... 16, decoder 512 ... 32) + 2 bottleneck blocks at stride 16;
+#   semantic: CLIP RN50 trunk (frozen) + CLIPort's LingUNet decoder (3x3 2048 -> 1024 at stride 32,
+#            up levels 512, 256, 128 with the trunk's skips, then 64, 32, 16), 1024-d CLIP text;
+#   lateral fusion at CLIPort's levels (same strides; none at stride 32).
+# Trainable parameters: f_pick 115.7 M, place (psi, phi, SE(3) heads) 231.8 M; CLIPort's own
+# 92.3 M + 184.7 M (configs/baselines/cliport.yaml builds 92.6 M + 185.2 M). The lighter model the
+# project used before is configs/lovmm-lite.yaml.
 # Needs the OpenAI CLIP RN50 weights in the local cache (`pretrained: openai`); say
 # `pretrained: null` in both places for random weights (the run logs it).
 #   lovmm fit --config configs/lovmm.yaml --trainer.devices=2 --trainer.strategy=ddp
 seed_everything: 0
 model:
   stream:
-    spatial: {name: transporter-resnet, bottleneck: true}
-    semantic: {name: clip-rn50, pretrained: openai, freeze: true}
+    spatial:
+      name: transporter-resnet
+      widths: [64, 128, 256, 512, 1024]
+      decoder_widths: [512, 256, 128, 64, 32]
+      mid_ratio: 1.0
+      bottleneck: true
+      n_bottleneck: 2
+    semantic:
+      name: clip-rn50
+      pretrained: openai
+      freeze: true
+      decoder: lingunet
+      decoder_widths: [1024, 512, 256, 128, 64, 32, 16]
     text: {name: clip-text, pretrained: openai}
+    lateral: same-stride
   crop: {name: feature}
   n_rotations: 36
   crop_size: 64
@@ -19,6 +39,7 @@ model:
   image_shape: [320, 160]
   lr: 1.0e-4
   correlation: fft
+  precision: auto  # bf16-mixed on CPUs with AMX-BF16 (faster, measured), float32 elsewhere; act() and lovmm fit
 data:
   class_path: lovmm.data.datasets.DemoDataModule
   init_args:

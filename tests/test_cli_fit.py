@@ -6,6 +6,7 @@ import csv
 from pathlib import Path
 
 import pytest
+import torch
 import yaml
 
 from lovmm.cli import main as lovmm_main
@@ -127,3 +128,26 @@ def test_checkpoints_are_read_weights_only_unless_asked(tmp_path):
     assert argv.count("--weights_only=false") == 1 and "--weights_only=true" not in argv
     argv = prepare_argv(["fit"], str(tmp_path)).argv
     assert not any(a.startswith("--weights_only") for a in argv)
+
+
+@pytest.mark.parametrize("amx", [True, False])
+def test_precision_auto_sets_the_trainer_precision_from_the_cpu(tmp_path, monkeypatch, amx):
+    from lovmm.models import precision as prec
+    from lovmm.models.cli import prepare_argv
+
+    monkeypatch.setattr(prec, "has_amx_bf16", lambda: amx)
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    expected = "bf16-mixed" if amx else "32-true"
+
+    def trainer_precision(*args):
+        argv = prepare_argv(["fit", "--config", TINY, *args], str(tmp_path)).argv
+        cfg = yaml.safe_load(Path(argv[argv.index("--config") + 1]).read_text())
+        return cfg.get("trainer", {}).get("precision"), [a for a in argv if a.startswith("--trainer.precision")]
+
+    assert trainer_precision() == (None, [])  # tiny.yaml: float32, the trainer's default
+    assert trainer_precision("--model.precision=auto") == (expected, [])
+    assert trainer_precision("--trainer.precision=auto") == (expected, [])
+    # the trainer's own setting wins
+    assert trainer_precision("--model.precision=auto", "--trainer.precision=32-true") == (None, ["--trainer.precision=32-true"])
+    gpu = str(ROOT / "configs/trainer/gpu.yaml")
+    assert trainer_precision("--model.precision=auto", "--config", gpu)[0] == "bf16-mixed"

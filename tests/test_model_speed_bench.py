@@ -1,9 +1,10 @@
-"""benchmarks/model_speed.py's FLOP accounting: FFTs are counted (torch's FlopCounterMode counts none)."""
+"""benchmarks/model_speed.py: FLOP accounting, the configs it runs, the reference matched by CPU model."""
 
 from __future__ import annotations
 
 import math
 
+import pytest
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
@@ -25,8 +26,68 @@ def test_fft_flops_are_counted(load_benchmark):
     assert plain.get_total_flops() == 0  # what the benchmark would miss without the mapping
 
 
-def test_model_config_reads_the_project_configs(load_benchmark):
+def test_model_configs_read_the_project_configs(load_benchmark):
     ms = load_benchmark("model_speed")
     cfg = ms.model_config("cliport")
     assert cfg["crop"]["name"] == "input" and cfg.get("se3") is None
-    assert cfg["stream"]["semantic"]["pretrained"] is None
+    assert cfg["stream"]["semantic"]["pretrained"] is None and cfg["stream"]["text"]["pretrained"] is None
+    assert ms.model_config("lovmm")["stream"]["spatial"]["widths"] == [64, 128, 256, 512, 1024]
+    assert "widths" not in ms.model_config("lovmm-lite")["stream"]["spatial"]  # the encoders' slim defaults
+    assert set(ms.DEFAULT_CONFIGS) == {"lovmm", "lovmm-lite", "cliport"}
+
+
+def test_reference_is_used_only_on_its_cpu_model(load_benchmark):
+    ms = load_benchmark("model_speed")
+    ref = ms.load_reference()
+    amx = {"avx512f": True, "amx_bf16": True, "avx512_bf16": True}
+    m, why = ms.match_reference("Intel(R) Xeon(R) Processor", amx, ref)
+    assert m["cliport"]["step_s"] == 46.7 and m["cliport"]["act_s"] == 16.9 and m["cliport"]["peak_gb"] == 14.4
+    assert m["transporter"] == {"step_s": 28.4, "act_s": 9.7, "peak_gb": 7.3}
+    # the same name without AMX, or another model, is another machine: no ratio
+    assert ms.match_reference("Intel(R) Xeon(R) Processor", {"avx512f": True}, ref)[0] is None
+    none, why = ms.match_reference("Intel(R) Xeon(R) Platinum 8480+", amx, ref)
+    assert none is None and "no reference figure was measured on this CPU model" in why
+    amd, _ = ms.match_reference("AMD EPYC 7B13", {"avx512f": False}, ref)
+    assert amd["cliport"]["step_s_untuned_allocator"] == 75.8 and "step_s" not in amd["cliport"]
+
+
+def _run(config, precision, step, act, peak):
+    return {"config": config, "batch": 1, "precision": precision, "step_s": step, "act_s": act, "peak_rss_gb": peak,
+            "cpu_share": 1.0, "step_gflop": 100.0, "trainable_params_M": 1.0}
+
+
+def test_summary_ratios_goals_and_no_ratio_without_a_reference(load_benchmark):
+    ms = load_benchmark("model_speed")
+    mach = {"fp32_matmul_gflops": 250.0, "bf16_matmul_gflops": 1250.0, "precision_auto_resolves_to": "bf16-mixed"}
+    runs = [_run("lovmm", "32", 9.34, 3.38, 5.0), _run("lovmm", "bf16-mixed", 4.67, 1.0, 5.5),
+            _run("lovmm-lite", "32", 2.0, 0.7, 3.0), _run("lovmm-lite", "bf16-mixed", 1.0, 0.5, 3.0)]
+    ref, _ = ms.match_reference("Intel(R) Xeon(R) Processor", {"avx512f": True, "amx_bf16": True}, ms.load_reference())
+    s = ms.summarize([dict(r) for r in runs], mach, ref, "tuned")
+    lov = s["lovmm_b1"]
+    assert lov["fastest_step_precision"] == "bf16-mixed" and lov["step_speedup"] == 10.0
+    assert lov["step_speedup_fp32"] == 5.0 and lov["act_speedup"] == 16.9
+    assert lov["goals"] == {"speedup_at_least": 10.0, "step_met": True, "act_met": True, "peak_gb_below": 6.0,
+                            "peak_gb_in_default_precision": 5.5, "peak_met": True}
+    lite = s["lovmm-lite_b1"]
+    assert lite["goals"]["step_met"] is True and lite["goals"]["act_met"] is True  # 46.7x, 33.8x
+    runs_out = [dict(r) for r in runs]
+    ms.summarize(runs_out, mach, None, "tuned")
+    assert runs_out[1]["fraction_of_measured_peak"] == pytest.approx(100 / 4.67 / 1250, abs=1e-3)
+    no_ref = ms.summarize([dict(r) for r in runs], mach, None, "tuned")
+    assert "step_speedup" not in no_ref["lovmm_b1"] and "goals" not in no_ref["lovmm_b1"]
+
+
+def test_bad_run_lists_are_one_error_line(load_benchmark, capsys):
+    ms = load_benchmark("model_speed")
+    assert ms.main(["--runs", "lovmm:one"]) == 2
+    assert ms.main(["--runs", "resnet:1"]) == 2
+    assert ms.main(["--configs", "lovmm", "--precisions", "fp8"]) == 2
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln]
+    assert len(lines) == 3 and all(ln.startswith("model_speed: error: ") for ln in lines)
+    assert "CONFIG:BATCH[:PRECISION]" in lines[0] and "unknown config(s) resnet" in lines[1] and "fp8" in lines[2]
+
+
+def test_machine_peaks_are_measured(load_benchmark):
+    ms = load_benchmark("model_speed")
+    assert ms.matmul_gflops(1, "float32", n=128, repeats=2) > 0
+    assert ms.matmul_gflops(1, "bfloat16", n=128, repeats=2) > 0

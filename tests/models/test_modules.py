@@ -244,3 +244,54 @@ def test_act_in_bf16_autocast_returns_valid_poses() -> None:
     model.act_precision = "fp8"
     with pytest.raises(ValueError, match="act_precision"):
         model.act(random_observation(seed=4), None, "stack the cups")
+
+
+def _fit_weights(step_in_backward: bool, **trainer_kw) -> tuple[dict, list]:
+    torch.manual_seed(0)
+    model = tiny_lovmm()
+    model.step_in_backward = step_in_backward
+    seen: list = []
+
+    class Probe(L.Callback):
+        def on_train_batch_end(self, trainer, pl_module, *args) -> None:
+            seen.append(pl_module._step_hooks is not None)
+
+    trainer = L.Trainer(max_steps=3, limit_val_batches=0, logger=False, enable_checkpointing=False,
+                        enable_progress_bar=False, enable_model_summary=False, accelerator="cpu", devices=1,
+                        callbacks=[Probe()], **trainer_kw)
+    trainer.fit(model, DataLoader(_Samples(6), batch_size=2))
+    return {k: v.clone() for k, v in model.state_dict().items()}, seen
+
+
+def test_fit_steps_adam_inside_backward_to_the_same_weights() -> None:
+    fused, seen = _fit_weights(True)
+    plain, seen_plain = _fit_weights(False)
+    assert seen == [True] * 3 and seen_plain == [False] * 3
+    assert all(torch.equal(fused[k], plain[k]) for k in plain)
+    # gradient accumulation needs every gradient: then Adam steps after the backward pass
+    _, seen_acc = _fit_weights(True, accumulate_grad_batches=2)
+    assert not any(seen_acc)
+
+
+def test_precision_auto_follows_the_cpu(monkeypatch) -> None:
+    from lovmm.models import precision as prec
+
+    model = tiny_lovmm(precision="auto")
+    assert model.hparams.precision == "auto" and model.act_precision == "auto"
+    seen = []
+    real = model.predict_batch
+
+    def probe(*args, **kw):
+        seen.append(torch.is_autocast_enabled("cpu") and torch.get_autocast_dtype("cpu") == torch.bfloat16)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(model, "predict_batch", probe)
+    for amx, bf16 in ((True, True), (False, False)):
+        monkeypatch.setattr(prec, "has_amx_bf16", lambda amx=amx: amx)
+        model.__dict__.pop("_resolved_act_precision", None)
+        model.act(random_observation(seed=5), None, "stack the cups")
+        assert seen[-1] is bf16
+    assert prec.resolve_precision("auto", "cuda") == "32"
+    with pytest.raises(ValueError, match="model precision must be one of '32', 'bf16-mixed', 'auto'"):
+        tiny_lovmm(precision="fp16")
+    assert tiny_lovmm().act_precision == "32"  # the default (tiny.yaml) computes in float32

@@ -8,8 +8,10 @@ Usage::
     lovmm validate --config configs/tiny.yaml --ckpt_path runs/tiny/version_0/checkpoints/last.ckpt
     lovmm fit --config configs/tiny.yaml --print_config
 
-The model is always ``lovmm.models.LOVMMModule`` (its ``model:`` section holds the plugin specs
-as plain dicts); the data is any LightningDataModule given by ``data: {class_path, init_args}``.
+The model is ``lovmm.models.LOVMMModule`` (its ``model:`` section holds the plugin specs as plain
+dicts) unless the config's ``model:`` names another LightningModule by ``class_path``
+(``configs/perception/lseg_tiny.yaml``: the pixel embedder); the data is any LightningDataModule
+given by ``data: {class_path, init_args}``.
 
 Config files are merged in order by :func:`lovmm.config.merge_configs` (OmegaConf) before
 LightningCLI sees them, so an override file only states what it changes
@@ -108,6 +110,7 @@ def prepare_argv(argv: list[str], workdir: str) -> PreparedArgs:
     out: list[str] = []
     insert_at: int | None = None
     model_given = False
+    trainer_precision_given = False
     root_dir: str | None = None
     i = 0
     while i < len(rest):
@@ -132,12 +135,24 @@ def prepare_argv(argv: list[str], workdir: str) -> PreparedArgs:
             items.append(cfg)
             insert_at = len(out) if insert_at is None else insert_at
             continue
-        if parts[:1] == ["model"] and ((len(parts) >= 3 and parts[1] in dict_params) or parts[1:] == ["image_shape"]):
-            # into a dict argument (jsonargparse would replace the whole dict), or the image_shape
-            # that data configs follow through ${oc.select:model.image_shape,null}
+        if flag == "--trainer.precision":
+            value, i = _flag_value(rest, i, flag, eq, value)
+            if value == "auto":  # Lightning knows no "auto": resolved below like the model's own
+                items.append({"trainer": {"precision": "auto"}})
+                insert_at = len(out) if insert_at is None else insert_at
+            else:
+                trainer_precision_given = True
+                out.append(f"{flag}={value}")
+            continue
+        if parts[:1] == ["model"] and (
+            (len(parts) >= 3 and parts[1] in dict_params) or parts[1:] in (["image_shape"], ["precision"])
+        ):
+            # into a dict argument (jsonargparse would replace the whole dict), the image_shape
+            # that data configs follow through ${oc.select:model.image_shape,null}, or the
+            # precision the trainer's follows (resolve_training_precision)
             value, i = _flag_value(rest, i, flag, eq, value)
             try:
-                node: Any = yaml.safe_load(value)
+                node: Any = value if parts[1:] == ["precision"] else yaml.safe_load(value)
             except yaml.YAMLError:
                 node = value
             for key in reversed(parts):
@@ -156,6 +171,8 @@ def prepare_argv(argv: list[str], workdir: str) -> PreparedArgs:
         # Checkpoints are read without unpickling arbitrary objects unless the user opts out.
         out.append("--weights_only=true")
     merged = merge_configs(items)
+    if resolve_training_precision(merged, given_on_command_line=trainer_precision_given) is not None:
+        insert_at = len(out) if insert_at is None else insert_at
     trainer = merged.get("trainer") if isinstance(merged.get("trainer"), Mapping) else {}
     if root_dir is None:
         root_dir = str(trainer.get("default_root_dir") or DEFAULT_ROOT_DIR)
@@ -172,6 +189,38 @@ def prepare_argv(argv: list[str], workdir: str) -> PreparedArgs:
         path.write_text(yaml.safe_dump(merged, sort_keys=False))
         out[insert_at:insert_at] = ["--config", str(path)]
     return PreparedArgs([verb] + out, names, model_given, root_dir)
+
+
+def resolve_training_precision(merged: dict[str, Any], given_on_command_line: bool = False) -> str | None:
+    """Set ``trainer.precision`` from the model's ``precision`` (``"auto"`` resolved), in place.
+
+    The trainer's own setting wins (``configs/trainer/gpu.yaml``, ``--trainer.precision=...``),
+    except that ``trainer.precision: auto`` is resolved too. ``"auto"`` means bf16-mixed on a CPU
+    with AMX-BF16 and float32 otherwise (:mod:`lovmm.models.precision`); the choice is logged.
+    Returns the precision set, or None when nothing was changed.
+    """
+    from lovmm.models.precision import resolve_precision
+
+    trainer = merged.get("trainer")
+    if trainer is not None and not isinstance(trainer, dict):
+        return None
+    trainer = trainer if trainer is not None else {}
+    model = merged.get("model") if isinstance(merged.get("model"), Mapping) else {}
+    model = model.get("init_args", model) if isinstance(model.get("init_args", model), Mapping) else model
+    wanted = trainer.get("precision")
+    if given_on_command_line or (wanted is not None and str(wanted) != "auto"):
+        return None
+    if wanted is None:
+        wanted = model.get("precision")
+        if wanted is None or str(wanted) == "32":
+            return None
+    accelerator = str(trainer.get("accelerator", "auto"))
+    device = "cpu" if accelerator == "cpu" or (accelerator == "auto" and not torch.cuda.is_available()) else "gpu"
+    chosen = resolve_precision(str(wanted), device, "training precision")
+    trainer["precision"] = "32-true" if chosen == "32" else chosen
+    merged["trainer"] = trainer
+    log.info("trainer.precision = %s (from precision %s)", trainer["precision"], wanted)
+    return trainer["precision"]
 
 
 # --- LightningCLI ----------------------------------------------------------------------------
@@ -197,6 +246,22 @@ def _plain(value: Any) -> Any:
     if isinstance(value, (list, tuple)):
         return [_plain(v) for v in value]
     return value
+
+
+# model arguments that change how it computes, not which weights it has (a checkpoint trained in
+# another precision is still this architecture)
+NOT_ARCHITECTURE = ("precision",)
+
+
+def _module_defaults() -> dict[str, Any]:
+    """LOVMMModule's argument defaults: what a checkpoint written before an argument existed used."""
+    from lovmm.models.modules import LOVMMModule
+
+    return {
+        name: p.default
+        for name, p in inspect.signature(LOVMMModule.__init__).parameters.items()
+        if p.default is not inspect.Parameter.empty and not isinstance(p.default, (dict, list, tuple))
+    }
 
 
 def _build_cli_class():  # noqa: ANN202 - returns a class defined against lightning, imported lazily
@@ -244,9 +309,15 @@ def _build_cli_class():  # noqa: ANN202 - returns a class defined against lightn
             if not hparams:
                 return  # the state-dict comparison at load time decides
             current = _plain(self.config[sub].model)
+            if isinstance(current, dict) and "class_path" in current:
+                return  # another LightningModule: its own load_state_dict decides
             if self.model_given:
                 theirs, ours = _flatten(_plain(hparams)), _flatten(current)
-                differ = [k for k in sorted(set(theirs) | set(ours)) if theirs.get(k, "<unset>") != ours.get(k, "<unset>")]
+                defaults = _module_defaults()
+                differ = [
+                    k for k in sorted(set(theirs) | set(ours))
+                    if k not in NOT_ARCHITECTURE and theirs.get(k, defaults.get(k, "<unset>")) != ours.get(k, "<unset>")
+                ]
                 if differ:
                     shown = "; ".join(
                         f"{k} is {theirs.get(k, '<unset>')!r} there, {ours.get(k, '<unset>')!r} here" for k in differ[:3]
@@ -330,18 +401,19 @@ def run_cli(argv: list[str], run: bool = True) -> Any:
 
     import lovmm.data.datasets  # noqa: F401 - DataModules importable by class_path
     import lovmm.data.synthetic  # noqa: F401
-    from lovmm.models.modules import LOVMMModule
 
     cli_class = _build_cli_class()
     with tempfile.TemporaryDirectory(prefix="lovmm-cli-") as workdir:
         args, names, model_given, root_dir = prepare_argv(list(argv), workdir)
         cli_class.model_given = model_given
+        model_class, subclass_mode_model = _model_class(args)
         run_name = "+".join(names) if names else "lovmm"
         with warnings.catch_warnings():
             warnings.filterwarnings("ignore", message=".*LightningCLI's args parameter.*")
             warnings.filterwarnings("ignore", message=".*does not have many workers.*")
             return cli_class(
-                LOVMMModule,
+                model_class,
+                subclass_mode_model=subclass_mode_model,
                 subclass_mode_data=True,
                 args=args if run else args[1:],
                 run=run,
@@ -357,6 +429,21 @@ def run_cli(argv: list[str], run: bool = True) -> Any:
                 parser_kwargs={"exit_on_error": False},
                 auto_configure_optimizers=False,
             )
+
+
+def _model_class(args: list[str]) -> tuple[type, bool]:
+    """LOVMMModule, or any LightningModule (subclass mode) when the merged config's ``model`` has a ``class_path``."""
+    from lovmm.models.modules import LOVMMModule
+
+    for i, arg in enumerate(args[:-1]):
+        if arg == "--config":
+            model = (load_yaml_config(args[i + 1]) or {}).get("model")
+            if isinstance(model, Mapping) and "class_path" in model:
+                import lightning
+
+                return lightning.LightningModule, True
+            break
+    return LOVMMModule, False
 
 
 def instantiate(configs: list[str], args: list[str] = ()) -> Any:

@@ -40,6 +40,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from lovmm.models.conv import Conv2d
 from lovmm.models.preprocess import clip_normalize
 from lovmm.models.weights import create_open_clip
 from lovmm.registry import ENCODERS
@@ -65,16 +66,16 @@ class ResidualBlock(nn.Module):
         super().__init__()
         # never thinner than 16 channels (or the block's width): tiny configs keep full blocks
         mid = max(1, round(out_ch * mid_ratio), min(out_ch, 16))
-        self.conv1 = nn.Conv2d(in_ch, mid, 1, bias=norm == "none")
+        self.conv1 = Conv2d(in_ch, mid, 1, bias=norm == "none")
         self.n1 = _norm(norm, mid)
-        self.conv2 = nn.Conv2d(mid, mid, 3, stride=stride, padding=1, bias=norm == "none")
+        self.conv2 = Conv2d(mid, mid, 3, stride=stride, padding=1, bias=norm == "none")
         self.n2 = _norm(norm, mid)
-        self.conv3 = nn.Conv2d(mid, out_ch, 1, bias=norm == "none")
+        self.conv3 = Conv2d(mid, out_ch, 1, bias=norm == "none")
         self.n3 = _norm(norm, out_ch)
         self.shortcut = (
             nn.Identity()
             if in_ch == out_ch and stride == 1
-            else nn.Sequential(nn.Conv2d(in_ch, out_ch, 1, stride=stride, bias=norm == "none"), _norm(norm, out_ch))
+            else nn.Sequential(Conv2d(in_ch, out_ch, 1, stride=stride, bias=norm == "none"), _norm(norm, out_ch))
         )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -84,18 +85,39 @@ class ResidualBlock(nn.Module):
         return F.relu(y + self.shortcut(x))
 
 
-_Block = ResidualBlock
+def _upsample2(x: torch.Tensor) -> torch.Tensor:
+    return F.interpolate(x, scale_factor=2.0, mode="bilinear", align_corners=False)
+
+
+def _pair(in_ch: int, out_ch: int, stride: int, norm: str, mid_ratio: float) -> nn.Sequential:
+    """Transporter's stage: a conv block (projected shortcut, optional stride) and an identity block."""
+    return nn.Sequential(ResidualBlock(in_ch, out_ch, stride, norm, mid_ratio), ResidualBlock(out_ch, out_ch, 1, norm, mid_ratio))
 
 
 @ENCODERS.register("transporter-resnet")
 class TransporterResNet(nn.Module):
-    """Transporter ResNet-43-style hourglass on RGB-D: 8x down, optional bottleneck blocks, 8x up.
+    """Transporter ResNet hourglass on RGB-D: encoder stages, optional bottleneck blocks, decoder.
 
-    ``widths`` are the channels at strides 1, 2, 4, 8 (the decoder mirrors them);
-    ``bottleneck`` adds ``n_bottleneck`` extra residual blocks at the lowest resolution (LOVMM);
-    ``mid_ratio`` is the inner width of every residual block relative to its output (at least
-    16 channels): 0.25 (the default, ResNet-50 style) costs 11 GFLOP per 320 x 160 forward at
-    the default widths, 1.0 (Transporter's [64, 64, 64] blocks) 80 GFLOP.
+    ``widths`` are the encoder's channels at strides 1, 2, 4, ... (each stage: a residual conv
+    block, strided from the second stage on, and an identity block); ``bottleneck`` adds
+    ``n_bottleneck`` identity blocks at the lowest resolution (LOVMM); ``mid_ratio`` is the inner
+    width of every residual block relative to its output (at least 16 channels): 1.0 is
+    Transporter's own ``[f, f, f]`` blocks, 0.25 a ResNet-50-style bottleneck.
+
+    Two decoders:
+
+    * ``decoder_widths=None`` (the default, ``lovmm-lite`` and ``tiny``): the encoder mirrored;
+      each level upsamples x2 and then runs a stage to the encoder width of that stride.
+    * ``decoder_widths=[...]``: Transporter's order (Ravens ResNet43_8s, CLIPort ResNet45_10s):
+      each level runs a stage to its width at the current stride and then upsamples x2, until
+      stride 1; further widths are stages at stride 1. Transporter ResNet-43:
+      ``widths [64, 128, 256, 512], decoder_widths [256, 128, 64, 16]``; CLIPort's spatial
+      stream: ``widths [64, 128, 256, 512, 1024], decoder_widths [512, 256, 128, 64, 32]``
+      (CLIPort upsamples once more, to twice the input size, and ends with a 16-channel stage
+      there before resizing back; here the streams end at the input size).
+
+    The decoder features are the lowest-resolution map (after the bottleneck blocks) and every
+    decoder level's output, coarse to fine.
     """
 
     kind = "spatial"
@@ -103,44 +125,47 @@ class TransporterResNet(nn.Module):
     def __init__(
         self,
         in_channels: int = 6,
-        widths: tuple[int, int, int, int] = (64, 128, 256, 512),
+        widths: tuple[int, ...] = (64, 128, 256, 512),
         bottleneck: bool = True,
         n_bottleneck: int = 2,
         norm: str = "none",
         mid_ratio: float = 0.25,
+        decoder_widths: tuple[int, ...] | None = None,
     ) -> None:
         super().__init__()
-        if len(widths) != 4:
+        widths = tuple(int(w) for w in widths)
+        if decoder_widths is None and len(widths) != 4:
             raise ValueError(f"transporter-resnet widths are 4 channel counts (strides 1, 2, 4, 8), got {widths}")
-        w1, w2, w4, w8 = (int(w) for w in widths)
-
-        def BottleneckBlock(i: int, o: int, stride: int, norm: str) -> nn.Module:
-            return _Block(i, o, stride, norm, mid_ratio)
-
-        self.stem = nn.Sequential(nn.Conv2d(in_channels, w1, 3, padding=1), nn.ReLU(inplace=True))
+        if len(widths) < 2 or min(widths) < 1:
+            raise ValueError(f"transporter-resnet widths are 2 or more positive channel counts (strides 1, 2, 4, ...), got {widths}")
+        n = len(widths)
+        coarsest = 1 << (n - 1)
+        self.stem = nn.Sequential(Conv2d(in_channels, widths[0], 3, padding=1), nn.ReLU(inplace=True))
         self.down = nn.ModuleList(
-            [
-                nn.Sequential(BottleneckBlock(w1, w1, 1, norm), BottleneckBlock(w1, w1, 1, norm)),
-                nn.Sequential(BottleneckBlock(w1, w2, 2, norm), BottleneckBlock(w2, w2, 1, norm)),
-                nn.Sequential(BottleneckBlock(w2, w4, 2, norm), BottleneckBlock(w4, w4, 1, norm)),
-                nn.Sequential(BottleneckBlock(w4, w8, 2, norm), BottleneckBlock(w8, w8, 1, norm)),
-            ]
+            [_pair(widths[max(i - 1, 0)], widths[i], 1 if i == 0 else 2, norm, mid_ratio) for i in range(n)]
         )
         self.bottleneck = (
-            nn.Sequential(*[BottleneckBlock(w8, w8, 1, norm) for _ in range(n_bottleneck)])
+            nn.Sequential(*[ResidualBlock(widths[-1], widths[-1], 1, norm, mid_ratio) for _ in range(n_bottleneck)])
             if bottleneck and n_bottleneck > 0
             else None
         )
-        self.up = nn.ModuleList(
-            [
-                nn.Sequential(BottleneckBlock(w8, w4, 1, norm), BottleneckBlock(w4, w4, 1, norm)),
-                nn.Sequential(BottleneckBlock(w4, w2, 1, norm), BottleneckBlock(w2, w2, 1, norm)),
-                nn.Sequential(BottleneckBlock(w2, w1, 1, norm), BottleneckBlock(w1, w1, 1, norm)),
-            ]
-        )
-        self.decoder_channels = (w8, w4, w2, w1)
-        self.decoder_strides = (8, 4, 2, 1)
-        self.input_multiple = 8
+        self.upsample_first = decoder_widths is None
+        if decoder_widths is None:
+            # mirrored: level i upsamples to stride 2^(n-2-i), then a stage to that stride's width
+            dec = [widths[n - 2 - i] for i in range(n - 1)]
+            ins = [widths[-1], *dec[:-1]]
+            self.up = nn.ModuleList([_pair(i, o, 1, norm, mid_ratio) for i, o in zip(ins, dec)])
+            strides = [coarsest >> (i + 1) for i in range(n - 1)]
+        else:
+            dec = [int(w) for w in decoder_widths]
+            if not dec or min(dec) < 1:
+                raise ValueError(f"transporter-resnet decoder_widths are positive channel counts, got {tuple(decoder_widths)}")
+            ins = [widths[-1], *dec[:-1]]
+            self.up = nn.ModuleList([_pair(i, o, 1, norm, mid_ratio) for i, o in zip(ins, dec)])
+            strides = [max(coarsest >> (i + 1), 1) for i in range(len(dec))]
+        self.decoder_channels = (widths[-1], *dec)
+        self.decoder_strides = (coarsest, *strides)
+        self.input_multiple = coarsest
 
     def forward(self, x: torch.Tensor) -> list[torch.Tensor]:
         x = self.stem(x)
@@ -149,8 +174,15 @@ class TransporterResNet(nn.Module):
         if self.bottleneck is not None:
             x = self.bottleneck(x)
         feats = [x]
+        stride = self.decoder_strides[0]
         for stage in self.up:
-            x = stage(F.interpolate(x, scale_factor=2.0, mode="bilinear", align_corners=False))
+            if self.upsample_first:
+                x = stage(_upsample2(x))
+            else:
+                x = stage(x)
+                if stride > 1:
+                    x = _upsample2(x)
+                    stride //= 2
             feats.append(x)
         return feats
 
@@ -162,15 +194,15 @@ class UpBlock(nn.Module):
         super().__init__()
         self.upsample = upsample
         self.conv = nn.Sequential(
-            nn.Conv2d(in_ch + skip_ch, out_ch, 3, padding=1),
+            Conv2d(in_ch + skip_ch, out_ch, 3, padding=1),
             nn.ReLU(inplace=True),
-            nn.Conv2d(out_ch, out_ch, 3, padding=1),
+            Conv2d(out_ch, out_ch, 3, padding=1),
             nn.ReLU(inplace=True),
         )
 
     def forward(self, x: torch.Tensor, skip: torch.Tensor | None = None) -> torch.Tensor:
         if self.upsample:
-            x = F.interpolate(x, scale_factor=2.0, mode="bilinear", align_corners=False)
+            x = _upsample2(x)
         if skip is not None:
             x = torch.cat([x, skip], dim=1)
         return self.conv(x)
@@ -191,7 +223,7 @@ class SkipDecoder(nn.Module):
             )
         skips = dict(zip(trunk_strides[1:], trunk_channels[1:]))
         self.skip_strides = [coarsest >> i if (coarsest >> i) in skips else None for i in range(n_levels)]
-        self.reduce = nn.Sequential(nn.Conv2d(trunk_channels[0], widths[0], 1), nn.ReLU(inplace=True))
+        self.reduce = nn.Sequential(Conv2d(trunk_channels[0], widths[0], 1), nn.ReLU(inplace=True))
         layers = [UpBlock(widths[0], 0, widths[0], upsample=False)]
         for i in range(1, n_levels):
             s = coarsest >> i
@@ -212,14 +244,86 @@ class SkipDecoder(nn.Module):
         return feats
 
 
+class LingUNetDecoder(nn.Module):
+    """CLIPort's semantic decoder over a trunk's pyramid, conditioned after every level.
+
+    Level 0 is a 3x3 convolution of the coarsest trunk map to ``widths[0]`` (CLIPort: 2048 ->
+    1024 at stride 32). Each following level at a stride where the trunk has a skip map is a
+    U-Net up level: x2 bilinear upsampling, concatenation with the skip, and two 3x3 conv +
+    norm + ReLU layers whose inner width is half their input (CLIPort: 1024 + 1024 -> 1024 ->
+    512 at stride 16, 512 + 512 -> 512 -> 256, 256 + 256 -> 256 -> 128). The remaining levels
+    are Transporter stages (a residual conv block and an identity block, inner width = output)
+    followed by x2 upsampling, and stages at stride 1 once it is reached (CLIPort: 64, 32, 16).
+    """
+
+    def __init__(
+        self, trunk_channels: tuple[int, ...], trunk_strides: tuple[int, ...], widths: tuple[int, ...], norm: str = "batch"
+    ) -> None:
+        super().__init__()
+        widths = tuple(int(w) for w in widths)
+        skips = dict(zip(trunk_strides[1:], trunk_channels[1:]))
+        coarsest = trunk_strides[0]
+        bias = norm == "none"
+        self.first = nn.Sequential(Conv2d(trunk_channels[0], widths[0], 3, padding=1, bias=bias), nn.ReLU(inplace=True))
+        layers, kinds, strides = [], [], [coarsest]
+        stride = coarsest
+        for i in range(1, len(widths)):
+            prev, out = widths[i - 1], widths[i]
+            if stride > 1 and (stride // 2) in skips and "res" not in kinds:
+                cat = prev + skips[stride // 2]
+                mid = cat // 2
+                layers.append(
+                    nn.Sequential(
+                        Conv2d(cat, mid, 3, padding=1, bias=bias), _norm(norm, mid), nn.ReLU(inplace=True),
+                        Conv2d(mid, out, 3, padding=1, bias=bias), _norm(norm, out), nn.ReLU(inplace=True),
+                    )
+                )
+                kinds.append("up")
+                stride //= 2
+            else:
+                layers.append(_pair(prev, out, 1, "none", 1.0))
+                kinds.append("res")
+                stride = max(stride // 2, 1)
+            strides.append(stride)
+        if stride != 1:
+            raise ValueError(
+                f"the lingunet decoder needs {stride.bit_length() - 1} more width(s) to reach stride 1 "
+                f"(strides {tuple(strides)}), got {widths}"
+            )
+        self.layers = nn.ModuleList(layers)
+        self.kinds = tuple(kinds)
+        self.channels = widths
+        self.strides = tuple(strides)
+
+    def forward(self, pyramid: dict[int, torch.Tensor], condition: Condition | None) -> list[torch.Tensor]:
+        x = self.first(pyramid[self.strides[0]])
+        if condition is not None:
+            x = condition(0, x)
+        feats = [x]
+        for i, (layer, kind) in enumerate(zip(self.layers, self.kinds), start=1):
+            if kind == "up":
+                x = layer(torch.cat([_upsample2(x), pyramid[self.strides[i]]], dim=1))
+            else:
+                x = layer(x)
+                if self.strides[i] < self.strides[i - 1]:
+                    x = _upsample2(x)
+            if condition is not None:
+                x = condition(i, x)
+            feats.append(x)
+        return feats
+
+
 @ENCODERS.register("clip-rn50")
 class ClipRN50Encoder(nn.Module):
-    """CLIP ResNet-50 image trunk (open_clip) before attention pooling + skip-connected decoder.
+    """CLIP ResNet-50 image trunk (open_clip) before attention pooling + an upsampling decoder.
 
     ``pretrained``: ``"openai"`` (local cache), a checkpoint path, or ``None`` (random, logged).
     ``freeze`` keeps the trunk fixed (CLIPort does the same); its BatchNorms stay in eval mode.
-    ``decoder_widths``: channels at strides 32, 16, 8, 4, 2, 1 (the default costs 2.7 GFLOP per
-    320 x 160 forward; CLIPort-like (512, 256, 128, 64, 32, 16) 7 GFLOP).
+    ``decoder``: ``"skip"`` (the default, ``lovmm-lite``): a 1x1 reduction and :class:`UpBlock`
+    levels at strides 32, 16, 8, 4, 2, 1 with ``decoder_widths`` (default (256, 128, 64, 32, 16,
+    16), 2.7 GFLOP per 320 x 160 forward); ``"lingunet"``: CLIPort's decoder
+    (:class:`LingUNetDecoder`, ``decoder_widths`` (1024, 512, 256, 128, 64, 32, 16) at strides 32,
+    16, 8, 4, 2, 1, 1, ``decoder_norm`` its BatchNorm).
     """
 
     kind = "semantic"
@@ -228,9 +332,13 @@ class ClipRN50Encoder(nn.Module):
         self,
         pretrained: str | None = "openai",
         freeze: bool = True,
-        decoder_widths: tuple[int, ...] = (256, 128, 64, 32, 16, 16),
+        decoder_widths: tuple[int, ...] | None = None,
+        decoder: str = "skip",
+        decoder_norm: str = "batch",
     ) -> None:
         super().__init__()
+        if decoder not in ("skip", "lingunet"):
+            raise ValueError(f"clip-rn50 decoder must be 'skip' or 'lingunet', not {decoder!r}")
         clip = create_open_clip("RN50", pretrained, "encoder 'clip-rn50'", tower="visual")
         self.trunk = clip.visual
         self.trunk.attnpool = nn.Identity()  # features before attention pooling
@@ -239,7 +347,13 @@ class ClipRN50Encoder(nn.Module):
             self.trunk.requires_grad_(False)
             self.trunk.eval()
         # stem: stride 4, 64 ch; layers 1-4: strides 4, 8, 16, 32 with 256, 512, 1024, 2048 ch
-        self.decoder = SkipDecoder((2048, 1024, 512, 256), (32, 16, 8, 4), tuple(decoder_widths))
+        pyramid = ((2048, 1024, 512, 256), (32, 16, 8, 4))
+        if decoder == "skip":
+            widths = (256, 128, 64, 32, 16, 16) if decoder_widths is None else tuple(decoder_widths)
+            self.decoder = SkipDecoder(*pyramid, widths)
+        else:
+            widths = (1024, 512, 256, 128, 64, 32, 16) if decoder_widths is None else tuple(decoder_widths)
+            self.decoder = LingUNetDecoder(*pyramid, widths, decoder_norm)
         self.decoder_channels = self.decoder.channels
         self.decoder_strides = self.decoder.strides
         self.input_multiple = 32
@@ -279,9 +393,9 @@ class SmallSemanticEncoder(nn.Module):
         w1, w2, w4, w8 = (int(w) for w in widths)
 
         def down(i: int, o: int) -> nn.Module:
-            return nn.Sequential(nn.Conv2d(i, o, 3, stride=2, padding=1), nn.ReLU(inplace=True))
+            return nn.Sequential(Conv2d(i, o, 3, stride=2, padding=1), nn.ReLU(inplace=True))
 
-        self.stem = nn.Sequential(nn.Conv2d(3, w1, 3, padding=1), nn.ReLU(inplace=True))
+        self.stem = nn.Sequential(Conv2d(3, w1, 3, padding=1), nn.ReLU(inplace=True))
         self.down2, self.down4, self.down8 = down(w1, w2), down(w2, w4), down(w4, w8)
         self.decoder = SkipDecoder((w8, w4, w2), (8, 4, 2), (w8, w4, w2, w1))
         self.decoder_channels = self.decoder.channels

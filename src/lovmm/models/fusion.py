@@ -13,6 +13,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from lovmm.models.conv import Conv2d
 from lovmm.registry import FUSIONS
 
 
@@ -38,7 +39,7 @@ class LateralConcat(nn.Module):
 
     def __init__(self, channels: int, context_channels: int) -> None:
         super().__init__()
-        self.conv = nn.Conv2d(channels + context_channels, channels, 1)
+        self.conv = Conv2d(channels + context_channels, channels, 1)
 
     def forward(self, x: torch.Tensor, context: torch.Tensor) -> torch.Tensor:
         if context.shape[-2:] != x.shape[-2:]:

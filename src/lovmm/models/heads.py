@@ -21,6 +21,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from lovmm.models.conv import Conv2d
 from lovmm.registry import HEADS
 
 CORRELATIONS = ("fft", "conv")
@@ -112,7 +113,7 @@ class AttentionHead(nn.Module):
 
     def __init__(self, in_channels: int) -> None:
         super().__init__()
-        self.conv = nn.Conv2d(in_channels, 1, 1)
+        self.conv = Conv2d(in_channels, 1, 1)
 
     def forward(self, features: torch.Tensor) -> torch.Tensor:
         return self.conv(features)[:, 0]
@@ -144,8 +145,8 @@ class TransportHead(nn.Module):
             raise ValueError(f"correlation must be one of {', '.join(CORRELATIONS)}, not {correlation!r}")
         self.n_rotations, self.crop_size, self.feature_dim = int(n_rotations), int(crop_size), int(feature_dim)
         self.correlation = correlation
-        self.project_query = nn.Conv2d(in_channels, feature_dim, 1)
-        self.project_key = nn.Conv2d(in_channels, feature_dim, 1)
+        self.project_query = Conv2d(in_channels, feature_dim, 1)
+        self.project_key = Conv2d(in_channels, feature_dim, 1)
 
     def forward(self, query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
         return correlate(query, key, self.correlation)
@@ -191,8 +192,8 @@ class SE3Head(nn.Module):
         # The MLPs regress dof * scale (z in decimetres by default) so that a Huber loss with
         # delta 1 sees errors of a useful size; outputs are returned in physical units.
         self.register_buffer("target_scale", torch.tensor([float(s) for s in target_scale]), persistent=False)
-        self.project_query = nn.Conv2d(in_channels, channels, 1)
-        self.project_key = nn.Conv2d(in_channels, channels, 1)
+        self.project_query = Conv2d(in_channels, channels, 1)
+        self.project_key = Conv2d(in_channels, channels, 1)
         n_in = self.group * (2 * rot_window + 1) * window * window
         self.mlps = nn.ModuleDict(
             {

@@ -17,6 +17,7 @@ import torch
 
 from lovmm.config import ConfigError, merge_configs
 from lovmm.models.modules import CheckpointMismatchError, LOVMMModule, compare_state_dicts
+from lovmm.models.precision import check_precision
 from lovmm.models.weights import weights_from_checkpoint
 
 
@@ -38,14 +39,15 @@ def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
 
 
 def load_agent(
-    ckpt_path: str | os.PathLike, map_location: str | torch.device = "cpu", precision: str = "32"
+    ckpt_path: str | os.PathLike, map_location: str | torch.device = "cpu", precision: str | None = None
 ) -> LOVMMModule:
     """Rebuild the LOVMMModule a checkpoint was trained as and load its weights (eval mode).
 
-    ``precision``: ``"32"`` or ``"bf16-mixed"`` for act() (see ``LOVMMModule.act_precision``).
+    ``precision``: ``"32"``, ``"bf16-mixed"`` or ``"auto"`` for act() (see
+    ``LOVMMModule.act_precision``); None keeps the model's own ``precision`` hyper-parameter.
     """
-    if precision not in ("32", "bf16-mixed"):
-        raise ValueError(f"precision must be '32' or 'bf16-mixed', not {precision!r}")
+    if precision is not None:
+        check_precision(precision)
     ckpt = read_checkpoint(ckpt_path)
     module = ckpt.get("lovmm_module", "LOVMMModule")
     if module != "LOVMMModule":
@@ -70,7 +72,8 @@ def load_agent(
         model.state_dict(), sd, str(ckpt_path), "its hyper-parameters do not match its weights (was it edited?)"
     )
     model.load_state_dict(sd, strict=True)
-    model.act_precision = precision
+    if precision is not None:
+        model.act_precision = precision
     return model.to(map_location).eval()
 
 

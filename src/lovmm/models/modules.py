@@ -12,6 +12,7 @@ Final constructor of the agent (configs give plain dicts for the plugin specs)::
         image_shape: tuple[int, int] = (320, 160),
         lr: float = 1e-4,
         correlation: str = "fft",             # "fft" or "conv" (grouped conv)
+        precision: str = "32",                # "32", "bf16-mixed" or "auto" (act and lovmm fit)
     )
 
 ``PickModule(stream, image_shape, lr)``, ``PlaceModule(stream, crop, n_rotations, crop_size,
@@ -31,6 +32,7 @@ the expert's pick), ``val/yaw_err_deg``, ``val/{roll,pitch}_err_deg`` and ``val/
 from __future__ import annotations
 
 import contextlib
+import logging
 import math
 from collections.abc import Mapping
 from typing import Any
@@ -43,6 +45,8 @@ from torchmetrics import MeanMetric
 
 from lovmm import geometry
 from lovmm.data.resolution import block_factor, pixel_to_full, pose_to_full_frame, reduce_observation
+from lovmm.models.optim import adam, step_in_backward, step_in_backward_allowed
+from lovmm.models.precision import check_precision, resolve_precision
 from lovmm.models.preprocess import check_image
 from lovmm.models.streams import (
     PickNet,
@@ -54,6 +58,8 @@ from lovmm.models.streams import (
     unravel_pick,
     unravel_place,
 )
+
+log = logging.getLogger(__name__)
 
 
 class CheckpointMismatchError(ValueError):
@@ -144,9 +150,38 @@ class _ManipulationModule(L.LightningModule):
         metric.update(values.detach().float())
         self.log(f"{stage}/{name}", metric, on_step=False, on_epoch=True, batch_size=values.numel())
 
+    def _finish_setup(self) -> None:
+        # weights in channels_last like the activations (lovmm.models.streams): oneDNN would
+        # otherwise reorder every weight at every convolution call, forward and backward
+        self.to(memory_format=torch.channels_last)
+
     def configure_optimizers(self) -> torch.optim.Optimizer:
+        """Adam (CLIPort's, lr ``self.lr``), the fused kernel on CPU/CUDA (:func:`lovmm.models.optim.adam`)."""
         params = [p for p in self.parameters() if p.requires_grad]
-        return torch.optim.Adam(params, lr=self.lr)
+        return adam(params, self.lr)
+
+    #: update each weight as soon as its gradient is complete (lovmm.models.optim) where the
+    #: trainer allows it: same weights, 4 bytes per trained parameter less at the peak
+    step_in_backward: bool = True
+
+    def on_fit_start(self) -> None:
+        self._step_hooks = None
+        if not self.step_in_backward or not self.automatic_optimization:
+            return
+        why_not = step_in_backward_allowed(self.trainer)
+        if why_not is not None:
+            log.info("Adam steps after the backward pass: %s", why_not)
+            return
+        opts = self.trainer.optimizers
+        if len(opts) == 1:
+            self._step_hooks = step_in_backward(opts[0])
+            log.info("Adam updates each weight inside the backward pass (gradients are not kept)")
+
+    def on_fit_end(self) -> None:
+        hooks = getattr(self, "_step_hooks", None)
+        if hooks is not None:
+            hooks.remove()
+            self._step_hooks = None
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         checkpoint["lovmm_module"] = type(self).__name__  # which module rebuilds it (load_agent)
@@ -220,6 +255,7 @@ class PickModule(_ManipulationModule):
         self.pick = PickNet(stream, self.text.dim)
         share_frozen_trunks([self.pick.stream], [stream])
         self._add_metrics(("pick_px_err",))
+        self._finish_setup()
 
     def forward(self, image: torch.Tensor, lang: list[str]) -> torch.Tensor:
         """Pick logits (B, H, W) of (B, 4, H, W) images and their instructions."""
@@ -258,6 +294,7 @@ class PlaceModule(_ManipulationModule):
         )
         share_frozen_trunks([self.place.query, self.place.key], [stream, stream])
         self._add_metrics(("place_px_err", "yaw_err_deg"))
+        self._finish_setup()
 
     _keys = ("pick_img", "place_img", "pick_px", "place_px", "place_yaw", "lang")
 
@@ -296,6 +333,7 @@ class SE3Module(_ManipulationModule):
         )
         share_frozen_trunks([self.place.query, self.place.key], [stream, stream])
         self._add_metrics(("roll_err_deg", "pitch_err_deg", "z_err_m"))
+        self._finish_setup()
 
     _keys = ("pick_img", "place_img", "pick_px", "place_px", "place_yaw", "place_roll", "place_pitch", "place_z", "lang")
 
@@ -313,11 +351,12 @@ class SE3Module(_ManipulationModule):
 class LOVMMModule(_ManipulationModule):
     """The LOVMM agent: f_pick, ψ, φ (+ SE(3) heads) trained jointly; ``act`` gives SE(3) poses.
 
-    ``act_precision`` (an attribute, not a hyper-parameter): ``"32"`` or ``"bf16-mixed"`` (autocast
-    to bfloat16 in act(); about 2x faster on CPUs with AMX / AVX512-BF16, measured).
+    ``precision``: ``"32"``, ``"bf16-mixed"`` or ``"auto"`` (:mod:`lovmm.models.precision`: bf16
+    on CPUs with AMX-BF16, float32 elsewhere, resolved when it is used and logged). It is what
+    act() computes in and what ``lovmm fit`` trains in unless the trainer config sets
+    ``trainer.precision`` itself. ``act_precision`` (an attribute, initially ``precision``)
+    overrides it for act() alone (``load_agent(..., precision=...)`` sets it).
     """
-
-    act_precision: str = "32"
 
     def __init__(
         self,
@@ -330,6 +369,7 @@ class LOVMMModule(_ManipulationModule):
         image_shape: tuple[int, int] = (320, 160),
         lr: float = 1e-4,
         correlation: str = "fft",
+        precision: str = "32",
     ) -> None:
         super().__init__()
         self.save_hyperparameters()
@@ -344,6 +384,9 @@ class LOVMMModule(_ManipulationModule):
         if self.place.se3 is not None:
             names += ("roll_err_deg", "pitch_err_deg", "z_err_m")
         self._add_metrics(names)
+        self.precision = check_precision(precision, "model precision")
+        self.act_precision = self.precision
+        self._finish_setup()
 
     @property
     def n_rotations(self) -> int:
@@ -395,6 +438,16 @@ class LOVMMModule(_ManipulationModule):
             res["se3"] = out["se3"]
         return res
 
+    def _act_precision(self, device_type: str) -> str:
+        """``act_precision`` resolved for ``device_type`` ("auto" once per device type, logged)."""
+        p = check_precision(getattr(self, "act_precision", "32"), "act_precision")
+        if p != "auto":
+            return p
+        cache = self.__dict__.setdefault("_resolved_act_precision", {})
+        if device_type not in cache:
+            cache[device_type] = resolve_precision("auto", device_type, "act() precision")
+        return cache[device_type]
+
     @torch.no_grad()
     def act(self, pick_obs, place_obs=None, lang: str = "") -> dict[str, Any]:
         """SE(3) pick and place poses for one observation pair (see the agent API in the module docs).
@@ -418,12 +471,11 @@ class LOVMMModule(_ManipulationModule):
             dtype = next((p.dtype for p in self.parameters() if p.is_floating_point()), torch.float32)
             pick_img = torch.from_numpy(pick_obs.to_image()).to(dev, dtype)[None]
             place_img = pick_img if place_obs is pick_obs else torch.from_numpy(place_obs.to_image()).to(dev, dtype)[None]
-            if self.act_precision not in ("32", "bf16-mixed"):
-                raise ValueError(f"act_precision must be '32' or 'bf16-mixed', not {self.act_precision!r}")
+            precision = self._act_precision(dev.type)
             # "32" leaves any autocast the caller opened in force (no nested enabled=False)
             ctx = (
                 torch.autocast(dev.type, dtype=torch.bfloat16)
-                if self.act_precision == "bf16-mixed"
+                if precision == "bf16-mixed"
                 else contextlib.nullcontext()
             )
             with ctx:

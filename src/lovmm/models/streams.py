@@ -6,11 +6,16 @@ A *stream spec* is a plain dict (so configs stay a few lines)::
      "semantic": {"name": "clip-rn50", "pretrained": "openai"},       # or None (image only)
      "text": {"name": "clip-text", "pretrained": "openai"},           # or {"name": "none"}
      "lang_fusion": {"name": "lang-product"},                        # default
-     "lateral_fusion": {"name": "lateral-concat"}}                   # default
+     "lateral_fusion": {"name": "lateral-concat"},                   # default
+     "lateral": "nearest"}                                           # or "same-stride"
 
 Two-stream: the semantic decoder's features are multiplied by the projected sentence
 embedding after each decoder layer and fused laterally with the spatial decoder's features of
-the same stride (the encoders' interface is in :mod:`lovmm.models.encoders`). Image-only
+the same stride (the encoders' interface is in :mod:`lovmm.models.encoders`). Which levels pair
+(``lateral``): ``"nearest"`` (the default) fuses every semantic level with the spatial level of
+the nearest stride (resized); ``"same-stride"`` (CLIPort) pairs the levels from the finest one
+up while their strides agree, and the semantic levels left over (CLIPort's stride-32 level) get
+no lateral fusion. Image-only
 (``semantic: None``): the spatial stream alone, no language. Semantic-only (``spatial: None``):
 language-conditioned semantic stream without lateral fusion.
 
@@ -33,7 +38,8 @@ from torch import nn
 from lovmm.models.preprocess import rgb_input, spatial_input
 from lovmm.registry import CROPS, ENCODERS, FUSIONS, HEADS, TEXT_ENCODERS, RegistryError
 
-STREAM_KEYS = ("spatial", "semantic", "text", "lang_fusion", "lateral_fusion")
+STREAM_KEYS = ("spatial", "semantic", "text", "lang_fusion", "lateral_fusion", "lateral")
+LATERAL_PAIRINGS = ("nearest", "same-stride")
 DEFAULT_LANG_FUSION = {"name": "lang-product"}
 DEFAULT_LATERAL_FUSION = {"name": "lateral-concat"}
 
@@ -48,6 +54,8 @@ def check_stream_spec(spec: Mapping[str, Any]) -> dict[str, Any]:
     spec = dict(spec)
     if not spec.get("spatial") and not spec.get("semantic"):
         raise ValueError("stream needs a 'spatial' and/or a 'semantic' encoder")
+    if spec.get("lateral", "nearest") not in LATERAL_PAIRINGS:
+        raise ValueError(f"stream lateral must be one of {', '.join(map(repr, LATERAL_PAIRINGS))}, not {spec['lateral']!r}")
     return spec
 
 
@@ -62,6 +70,22 @@ def build_text_encoder(spec: Mapping[str, Any]) -> nn.Module:
 
 def _nearest_level(strides: tuple[int, ...], stride: int) -> int:
     return min(range(len(strides)), key=lambda i: abs(math.log2(strides[i]) - math.log2(stride)))
+
+
+def lateral_levels(sem_strides: tuple[int, ...], sp_strides: tuple[int, ...], pairing: str = "nearest") -> list[int | None]:
+    """For each semantic level, the spatial level it is fused with (None: no lateral fusion)."""
+    if pairing == "nearest":
+        return [_nearest_level(sp_strides, s) for s in sem_strides]
+    out: list[int | None] = [None] * len(sem_strides)
+    i, j = len(sem_strides) - 1, len(sp_strides) - 1
+    while i >= 0 and j >= 0 and sem_strides[i] == sp_strides[j]:
+        out[i] = j
+        i, j = i - 1, j - 1
+    if not any(v is not None for v in out):
+        raise ValueError(
+            f"lateral 'same-stride' pairs no level: semantic strides {tuple(sem_strides)}, spatial {tuple(sp_strides)}"
+        )
+    return out
 
 
 class Stream(nn.Module):
@@ -82,7 +106,7 @@ class Stream(nn.Module):
         self.lang_dim = int(lang_dim)
         self.lang_fusions = nn.ModuleList()
         self.lateral_fusions = nn.ModuleList()
-        self.lateral_levels: list[int] = []
+        self.lateral_levels: list[int | None] = []
         if self.semantic is not None:
             sem_ch, sem_st = self.semantic.decoder_channels, self.semantic.decoder_strides
             if self.lang_dim > 0:
@@ -91,9 +115,9 @@ class Stream(nn.Module):
             if self.spatial is not None:
                 lat_spec = spec.get("lateral_fusion") or DEFAULT_LATERAL_FUSION
                 sp_ch, sp_st = self.spatial.decoder_channels, self.spatial.decoder_strides
-                self.lateral_levels = [_nearest_level(sp_st, s) for s in sem_st]
+                self.lateral_levels = lateral_levels(sem_st, sp_st, spec.get("lateral", "nearest"))
                 self.lateral_fusions.extend(
-                    FUSIONS.build(lat_spec, channels=c, context_channels=sp_ch[j])
+                    nn.Identity() if j is None else FUSIONS.build(lat_spec, channels=c, context_channels=sp_ch[j])
                     for c, j in zip(sem_ch, self.lateral_levels)
                 )
             self.out_channels = sem_ch[-1]
@@ -122,7 +146,7 @@ class Stream(nn.Module):
             def condition(level: int, x: torch.Tensor) -> torch.Tensor:
                 if self.lang_fusions:
                     x = self.lang_fusions[level](x, lang)
-                if spatial is not None:
+                if spatial is not None and self.lateral_levels[level] is not None:
                     x = self.lateral_fusions[level](x, spatial[self.lateral_levels[level]])
                 return x
 

@@ -193,8 +193,11 @@ def _quiet_create(open_clip, model_name: str, pretrained: str | None, quick_gelu
     level = oc_log.level
     oc_log.setLevel(logging.ERROR)
     try:
+        # on torch's default device, so that a model built under ``with torch.device("meta")``
+        # (parameter counts without memory) stays there
         return open_clip.create_model(
-            model_name, pretrained=pretrained, force_quick_gelu=quick_gelu, require_pretrained=pretrained is not None
+            model_name, pretrained=pretrained, force_quick_gelu=quick_gelu, require_pretrained=pretrained is not None,
+            device=torch.get_default_device(),
         )
     finally:
         oc_log.setLevel(level)

@@ -1,0 +1,115 @@
+"""``Conv2d``: ``nn.Conv2d`` whose bfloat16-autocast path on CPU computes weight gradients fast.
+
+Under ``torch.autocast("cpu", dtype=torch.bfloat16)`` (``precision: bf16-mixed``) PyTorch runs a
+convolution's forward and input gradient in oneDNN, which is fast on CPUs with AMX, but
+oneDNN's bfloat16 *weight* gradient is slow where the feature map is small and the channels
+many: 12-75 GFLOP/s for the paper model's 20 x 10 maps at 1024 channels and its 1 x 1
+convolutions, against 200-250 GFLOP/s for the same product as one bfloat16 matrix multiply
+(2 threads, Intel Xeon with AMX; ``benchmarks/results/``). So, under bfloat16 autocast on CPU,
+this layer is an autograd function that
+
+* computes the output and the input gradient with the same oneDNN kernels autocast uses,
+* computes the weight gradient as a matrix product: ``grad_out^T @ input`` for 1 x 1
+  convolutions, ``grad_out @ im2col(input)^T`` for k x k ones on maps of fewer than
+  ``IM2COL_MAX_PIXELS`` output pixels, oneDNN's own kernel on larger maps (where it is fast),
+* keeps the float32 weight for the backward pass and casts it again there instead of holding a
+  bfloat16 copy of every weight from the forward to the backward pass (0.7 GB at the paper's
+  widths).
+
+The function and its gradients are the same (the products accumulate in float32 as oneDNN's
+do; tests/models/test_conv.py checks them against autocast's). In float32, on other devices,
+or without autocast, it is ``nn.Conv2d`` unchanged.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+BF16 = torch.bfloat16
+# below this many output pixels (20 x 10 maps at 320 x 160 input) a k x k weight gradient is faster
+# as im2col + matmul than in oneDNN (measured: 111-150 against 30-69 GFLOP/s per thread)
+IM2COL_MAX_PIXELS = 512
+
+
+def _autocast_bf16_cpu(x: torch.Tensor) -> bool:
+    return (
+        x.device.type == "cpu"
+        and torch.is_autocast_enabled("cpu")
+        and torch.get_autocast_dtype("cpu") == BF16
+    )
+
+
+def _nhwc_rows(t: torch.Tensor) -> torch.Tensor:
+    """(N, C, H, W) -> (N*H*W, C) (a view for channels_last tensors)."""
+    return t.permute(0, 2, 3, 1).reshape(-1, t.shape[1])
+
+
+def weight_grad(
+    x: torch.Tensor, g: torch.Tensor, weight_shape: tuple[int, ...], stride, padding, dilation, groups: int
+) -> torch.Tensor:
+    """Gradient (float32) of a convolution's weight given its input ``x`` and output gradient ``g``."""
+    cout, cin_g, kh, kw = weight_shape
+    if groups == 1 and (kh, kw) == (1, 1) and tuple(padding) == (0, 0):
+        xs = x[:, :, :: stride[0], :: stride[1]] if tuple(stride) != (1, 1) else x
+        gw = _nhwc_rows(g).t() @ _nhwc_rows(xs)  # (cout, cin)
+        return gw.float().view(cout, cin_g, 1, 1)
+    if groups == 1 and g.shape[-2] * g.shape[-1] < IM2COL_MAX_PIXELS:
+        n = x.shape[0]
+        cols = F.unfold(x, (kh, kw), dilation=dilation, padding=padding, stride=stride)  # (N, cin*kh*kw, L)
+        gm = g.reshape(n, cout, -1) if g.is_contiguous() else g.contiguous().reshape(n, cout, -1)
+        gw = torch.bmm(gm, cols.transpose(1, 2)).sum(0) if n > 1 else gm[0] @ cols[0].t()
+        return gw.float().view(cout, cin_g, kh, kw)
+    w = torch.empty(weight_shape, dtype=x.dtype, device=x.device)
+    gw = torch.ops.aten.convolution_backward(
+        g, x, w, None, list(stride), list(padding), list(dilation), False, [0, 0], groups, [False, True, False]
+    )[1]
+    return gw.float()
+
+
+class _BF16Conv(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, x, weight, bias, stride, padding, dilation, groups):
+        xb = x.to(BF16)
+        wb = weight.to(BF16)
+        bb = None if bias is None else bias.to(BF16)
+        with torch.autocast("cpu", enabled=False):
+            out = F.conv2d(xb, wb, bb, stride, padding, dilation, groups)
+        ctx.save_for_backward(xb, weight)
+        ctx.conf = (stride, padding, dilation, groups, x.dtype, bias is not None)
+        return out
+
+    @staticmethod
+    def backward(ctx, g):
+        xb, weight = ctx.saved_tensors
+        stride, padding, dilation, groups, x_dtype, has_bias = ctx.conf
+        g = g.to(BF16)
+        gx = gw = gb = None
+        with torch.autocast("cpu", enabled=False):
+            if ctx.needs_input_grad[0]:
+                wb = weight.to(BF16)
+                gx = torch.ops.aten.convolution_backward(
+                    g, xb, wb, None, list(stride), list(padding), list(dilation), False, [0, 0], groups,
+                    [True, False, False],
+                )[0].to(x_dtype)
+            if ctx.needs_input_grad[1]:
+                gw = weight_grad(xb, g, tuple(weight.shape), stride, padding, dilation, groups)
+            if has_bias and ctx.needs_input_grad[2]:
+                gb = g.sum(dim=(0, 2, 3), dtype=torch.float32)
+        return gx, gw, gb, None, None, None, None
+
+
+class Conv2d(nn.Conv2d):
+    """``nn.Conv2d`` (same parameters and state dict) with the fast bfloat16 path described above."""
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.padding_mode != "zeros" or not _autocast_bf16_cpu(x) or isinstance(self.padding, str):
+            return super().forward(x)
+        if not torch.is_grad_enabled():
+            # inference: exactly what autocast runs
+            return super().forward(x)
+        return _BF16Conv.apply(x, self.weight, self.bias, self.stride, self.padding, self.dilation, self.groups)
+
+
+__all__ = ["IM2COL_MAX_PIXELS", "Conv2d", "weight_grad"]

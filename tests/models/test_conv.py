@@ -1,0 +1,100 @@
+"""lovmm.models.conv.Conv2d: nn.Conv2d in float32; under CPU bfloat16 autocast the same outputs and
+gradients as autocast's own convolution, without a bfloat16 copy of the weight kept for backward."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from torch import nn
+
+from lovmm.models import conv as conv_mod
+from lovmm.models.conv import Conv2d
+
+CASES = [
+    # (in, out, kernel, stride, padding, bias, H, W): 1x1; 3x3 on a small map (im2col weight
+    # gradient); 3x3 strided; 3x3 on a map above IM2COL_MAX_PIXELS (oneDNN's weight gradient)
+    (16, 8, 1, 1, 0, True, 12, 10),
+    (16, 8, 1, 2, 0, False, 12, 10),
+    (8, 12, 3, 1, 1, True, 10, 6),
+    (8, 12, 3, 2, 1, False, 10, 6),
+    (4, 6, 3, 1, 1, True, 40, 20),
+]
+
+
+def _pair(cin, cout, k, stride, pad, bias):
+    torch.manual_seed(0)
+    ref = nn.Conv2d(cin, cout, k, stride=stride, padding=pad, bias=bias)
+    new = Conv2d(cin, cout, k, stride=stride, padding=pad, bias=bias)
+    new.load_state_dict(ref.state_dict())
+    return ref, new
+
+
+def _run(m, x, autocast: bool):
+    m.zero_grad(set_to_none=True)
+    x = x.detach().clone().requires_grad_()
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=autocast):
+        y = m(x)
+    (y.float() * torch.linspace(-1, 1, y.numel()).view_as(y)).sum().backward()
+    return y, x.grad, m.weight.grad, None if m.bias is None else m.bias.grad
+
+
+@pytest.mark.parametrize("cin, cout, k, stride, pad, bias, h, w", CASES)
+@pytest.mark.parametrize("channels_last", [False, True])
+def test_bf16_path_matches_autocast(cin, cout, k, stride, pad, bias, h, w, channels_last):
+    ref, new = _pair(cin, cout, k, stride, pad, bias)
+    x = torch.randn(2, cin, h, w)
+    if channels_last:
+        x = x.contiguous(memory_format=torch.channels_last)
+        ref, new = ref.to(memory_format=torch.channels_last), new.to(memory_format=torch.channels_last)
+    y0, gx0, gw0, gb0 = _run(ref, x, True)
+    y1, gx1, gw1, gb1 = _run(new, x, True)
+    assert y1.dtype == y0.dtype == torch.bfloat16 and torch.equal(y1, y0)
+    assert gx1.dtype == gx0.dtype and torch.allclose(gx1, gx0, rtol=1e-2, atol=1e-2)
+    assert gw1.dtype == gw0.dtype == torch.float32
+    # both accumulate in float32; bfloat16 rounding of the result differs at most by an ulp or so
+    assert torch.allclose(gw1, gw0, rtol=2e-2, atol=2e-2 * gw0.abs().max().item())
+    if bias:
+        assert torch.allclose(gb1, gb0, rtol=2e-2, atol=1e-2)
+
+
+def test_float32_and_no_grad_are_plain_conv2d():
+    ref, new = _pair(8, 12, 3, 1, 1, True)
+    x = torch.randn(1, 8, 9, 7)
+    for a, b in zip(_run(ref, x, False), _run(new, x, False)):
+        assert torch.equal(a, b)
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+        assert torch.equal(ref(x), new(x))
+
+
+def test_no_bfloat16_weight_copy_is_kept_for_backward():
+    """autocast keeps a bf16 copy of the weight alive until backward; this layer keeps the fp32 one."""
+    _, new = _pair(32, 32, 3, 1, 1, False)
+    ref, _ = _pair(32, 32, 3, 1, 1, False)
+    x = torch.randn(1, 32, 8, 8)
+
+    def saved_bf16_weights(m) -> int:
+        seen = []
+
+        def pack(t):
+            seen.append((tuple(t.shape), t.dtype))
+            return t
+
+        with torch.autograd.graph.saved_tensors_hooks(pack, lambda t: t), torch.autocast("cpu", dtype=torch.bfloat16):
+            m(x.requires_grad_())
+        return sum(1 for shape, dt in seen if shape == tuple(m.weight.shape) and dt == torch.bfloat16)
+
+    assert saved_bf16_weights(ref) == 1
+    assert saved_bf16_weights(new) == 0
+
+
+def test_weight_grad_methods_agree():
+    """The im2col / 1x1 matmul weight gradients equal oneDNN's own (float32, exact products)."""
+    torch.manual_seed(1)
+    for k, pad, stride in ((3, 1, 1), (3, 1, 2), (1, 0, 1), (1, 0, 2)):
+        x = torch.randn(2, 6, 9, 8, dtype=torch.float64).float()
+        w = torch.randn(5, 6, k, k)
+        g = torch.randn_like(torch.nn.functional.conv2d(x, w, stride=stride, padding=pad))
+        ref = torch.ops.aten.convolution_backward(g, x, w, None, [stride] * 2, [pad] * 2, [1, 1], False, [0, 0], 1,
+                                                  [False, True, False])[1]
+        got = conv_mod.weight_grad(x, g, tuple(w.shape), (stride, stride), (pad, pad), (1, 1), 1)
+        assert torch.allclose(got, ref, rtol=1e-4, atol=1e-4), (k, stride)
