@@ -151,7 +151,7 @@ class DemoDataset(Dataset):
         split: str = "train",
         n_demos: int | None = None,
         augmentations: AugmentationSpec = None,
-        cache_episodes: int = 8,
+        cache_episodes: int | None = None,
         seed: int = 0,
         image_shape: Sequence[int] | None = None,
         sources: Sequence[Any] | None = None,
@@ -160,6 +160,8 @@ class DemoDataset(Dataset):
         """``n_demos`` per task (the first ones of each index; ``None`` = all); ``image_shape``: see the module docs.
 
         ``use_val_counts``: each source's ``n_val_demos`` instead of its ``n_demos`` (the val split).
+        ``cache_episodes``: episodes kept in memory (default: all of them when ``image_shape``
+        reduces them as they load, they are small then; else 8).
         """
         if sources is None:
             if not tasks:
@@ -173,7 +175,7 @@ class DemoDataset(Dataset):
         self.split = split
         self.seed = int(seed)
         self.augment = build_augmentation(augmentations)
-        self.cache_episodes = max(1, int(cache_episodes))
+        self.cache_episodes = max(1, int(cache_episodes)) if cache_episodes is not None else None
         self._cache: OrderedDict[Path, dict[str, np.ndarray]] = OrderedDict()
         self.tasks: list[str] = []
         self.files: list[Path] = []
@@ -254,7 +256,7 @@ class DemoDataset(Dataset):
                 except ValueError as exc:
                     raise DemoConfigError(f"{exc}; give DemoDataModule the image_shape of the model") from None
             self._cache[path] = data
-            while len(self._cache) > self.cache_episodes:
+            while len(self._cache) > (self.cache_episodes or (len(self.files) if self.image_shape else 8)):
                 self._cache.popitem(last=False)
         else:
             self._cache.move_to_end(path)
@@ -411,7 +413,7 @@ class DemoDataModule(L.LightningDataModule):
         augmentations: list[str | dict[str, Any]] | None = None,
         batch_size: int = 8,
         num_workers: int = 0,
-        cache_episodes: int = 8,
+        cache_episodes: int | None = None,
         on_the_fly: bool = False,
         episodes_per_epoch: int = 64,
         seed: int = 0,
@@ -466,7 +468,7 @@ class DemoDataModule(L.LightningDataModule):
         self.augmentations = augmentations
         self.batch_size = int(batch_size)
         self.num_workers = int(num_workers)
-        self.cache_episodes = int(cache_episodes)
+        self.cache_episodes = None if cache_episodes is None else int(cache_episodes)
         self.on_the_fly = bool(on_the_fly)
         self.episodes_per_epoch = int(episodes_per_epoch)
         self.seed = int(seed)

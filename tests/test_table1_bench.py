@@ -1,0 +1,145 @@
+"""benchmarks/table1.py: every phase's commands, resuming, the seed-and-episode bootstrap, the report.
+
+The default suite checks the plan (--dry-run), the resume logic, the statistics and the report on
+hand-made evaluation folders (seconds); the slow test runs the tiny mode for real, in process.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from lovmm.data.episode import atomic_write_json
+
+
+@pytest.fixture
+def t1(load_benchmark):
+    return load_benchmark("table1")
+
+
+def test_dry_run_prints_every_phase(t1, tmp_path, capsys):
+    assert t1.main(["--dry-run", "--out", str(tmp_path / "t1")]) == 0
+    out = capsys.readouterr().out
+    for phrase in ("## demos: 16 job(s)", "## fit: 6 job(s)", "## select: 6 job(s)", "## test: 28 job(s)", "## report",
+                   "lovmm demos --task bedroom-sofa-pack-boxes --split train --n 10",
+                   "--config configs/baselines/cliport.yaml", "--config configs/baselines/transporter6dof.yaml",
+                   "--seed_everything=1", "--trainer.max_time=00:01:00:00", "--checkpoint.save_top_k=-1",
+                   "lovmm eval --select", "--split val", "--tasks A,B,C,D,E,F,G,H --episodes 50 --split test",
+                   "--tasks I,J,K,L,M,N,O,P --episodes 50", "untrained:configs/tiny.yaml", "estimated wall time"):
+        assert phrase in out, phrase
+    assert not (tmp_path / "t1").exists()  # a dry run writes nothing
+
+
+def test_bad_arguments_are_one_line(t1, tmp_path):
+    with pytest.raises(SystemExit, match=r"--budget-minutes must be in \(0, 60\]"):
+        t1.main(["--dry-run", "--budget-minutes", "90", "--out", str(tmp_path)])
+    with pytest.raises(SystemExit, match="unknown method"):
+        t1.main(["--dry-run", "--methods", "lovmm,gpt", "--out", str(tmp_path)])
+    with pytest.raises(SystemExit, match="letters A-P"):
+        t1.main(["--dry-run", "--seen", "AZ", "--out", str(tmp_path)])
+
+
+def test_a_stopped_run_resumes_from_its_last_checkpoint_and_a_done_one_is_skipped(t1, tmp_path):
+    args = t1.parse_args(["--out", str(tmp_path), "--methods", "lovmm", "--seeds", "0,1"])
+    ckpts = t1.run_dir(args, "lovmm", 0) / "checkpoints"
+    ckpts.mkdir(parents=True)
+    (ckpts / "step-1000.ckpt").write_bytes(b"x")
+    (ckpts / "last.ckpt").write_bytes(b"x")
+    jobs = dict(t1.fit_jobs(args))
+    assert f"--ckpt_path={ckpts / 'last.ckpt'}" in jobs["lovmm-seed0"]
+    assert not any(a.startswith("--ckpt_path") for a in jobs["lovmm-seed1"])
+    atomic_write_json(t1.run_dir(args, "lovmm", 0) / "done.json", {})
+    assert [n for n, _ in t1.fit_jobs(args)] == ["lovmm-seed1"]
+    # the plan still lists every run, from scratch
+    assert [n for n, _ in t1.fit_jobs(args, everything=True)] == ["lovmm-seed0", "lovmm-seed1"]
+    assert not any("--ckpt_path" in " ".join(c) for _, c in t1.fit_jobs(args, everything=True))
+
+
+def _rec(method, seed, task, test_seed, tsr):
+    return {"method": method, "train_seed": seed, "task": task, "seed": test_seed, "tsr": tsr}
+
+
+def test_seed_episode_bootstrap(load_benchmark):
+    lb = load_benchmark("learning_budget")
+    recs = []
+    for s, level in ((0, 0.6), (1, 0.8)):  # two training seeds of a, the same on both tasks
+        recs += [_rec("a", s, t, e, level) for t in ("t1", "t2") for e in range(20)]
+    recs += [_rec("b", s, t, e, 0.1 * (e % 2)) for s in (0, 1) for t in ("t1", "t2") for e in range(20)]
+    a = lb.seed_episode_bootstrap(recs, "a")
+    assert a["mean"] == pytest.approx(70.0) and a["train_seeds"] == 2 and a["episodes_per_task"] == 20
+    # the seed spread is all there is: the interval spans the two seeds' values, not more
+    assert 60.0 <= a["ci95"][0] < 70.0 < a["ci95"][1] <= 80.0
+    d = lb.seed_episode_bootstrap(recs, "a", "b")
+    assert d["mean"] == pytest.approx(65.0) and d["ci95"][0] > 0
+    one = lb.seed_episode_bootstrap([r for r in recs if r["train_seed"] == 0], "a")
+    assert one["ci95"] == [60.0, 60.0]  # one seed, no episode spread: no interval
+    assert lb.seed_episode_bootstrap(recs, "c") is None
+
+
+def _episode(task, seed, tsr, method, labels):
+    return {"task": task, "seed": seed, "tsr": tsr, "split": "test", "kind": "ovmm" if "-" in task[:12] else "tabletop",
+            "method": method, "labels": labels, "steps": [], "status": "finished"}
+
+
+def _fake_eval(folder: Path, method: str, tasks: dict[str, float], labels: dict, n: int = 4) -> None:
+    atomic_write_json(folder / "run.json", {"method": method, "n": 10, "nav": "map", "split": "test",
+                                            "checkpoint": str(folder)})
+    for task, tsr in tasks.items():
+        for e in range(n):
+            atomic_write_json(folder / "episodes" / task / f"{e:06d}.json",
+                              {"task": task, "seed": e, "tsr": tsr, "split": "test", "labels": labels,
+                               "method": method, "steps": [{"ok": tsr > 0}]})
+
+
+def test_the_report_reads_the_evaluation_folders(t1, tmp_path):
+    args = t1.parse_args(["--out", str(tmp_path), "--seen", "AF", "--unseen", "I", "--methods", "lovmm,cliport"])
+    house = {"observation": "robot", "embedder": "lseg-tiny", "navigation": "map", "manipulation": "checkpoint"}
+    table = {"observation": "robot", "embedder": "none", "navigation": "none", "manipulation": "checkpoint"}
+    level = {("lovmm", 0): 0.6, ("lovmm", 1): 0.8, ("cliport", 0): 0.3, ("cliport", 1): 0.4}
+    for (method, seed), v in level.items():
+        label = f"{method}-seed{seed}"
+        _fake_eval(t1.eval_folder(args, "seen", method, seed), label,
+                   {"bedroom-sofa-pack-boxes": v, "livingroom-carpet-bed-put-block-in-bowl": v / 2}, house)
+        _fake_eval(t1.eval_folder(args, "tabletop-seen", method, seed), label,
+                   {"sofa-pack-boxes": v, "carpet-bed-put-block-in-bowl": v}, table)
+    _fake_eval(t1.eval_folder(args, "seen", "untrained", None), "untrained",
+               {"bedroom-sofa-pack-boxes": 0.0, "livingroom-carpet-bed-put-block-in-bowl": 0.0},
+               {**house, "manipulation": "untrained"})
+    report = t1.write_report(args, {"total": 1.0}, [], "python benchmarks/table1.py")
+    seen = report["sets"]["seen"]
+    lov = seen["methods"]["lovmm"]
+    assert lov["per_seed"]["0"]["mean"] == pytest.approx(45.0) and lov["per_seed"]["1"]["mean"] == pytest.approx(60.0)
+    assert lov["mean"] == pytest.approx(52.5) and lov["train_seeds"] == 2
+    assert seen["methods"]["untrained"]["per_seed"]["untrained"]["mean"] == 0.0
+    assert seen["differences"]["cliport"]["mean"] == pytest.approx(52.5 - 26.25)
+    assert seen["labels"]["lovmm"] == house and report["sets"]["unseen"] is None
+    hvt = report["household_vs_tabletop"]["lovmm"]
+    assert hvt["A"] == {"household": 70.0, "tabletop": 70.0, "ratio": 1.0} and hvt["F"]["ratio"] == pytest.approx(0.5)
+    goals = report["goals"]
+    assert goals["lovmm_mean_tsr_at_least_50"] and goals["above_cliport"] and goals["difference_to_cliport_ci_excludes_0"]
+    assert goals["household_at_least_80pct_of_tabletop"] == {"A": True, "F": False}
+    md = (tmp_path / "table1.md").read_text()
+    assert "| LOVMM (tiny) | 45.0 | 60.0 | – | **52.5** |" in md and "| Untrained (tiny) | – | – | 0.0 | **0.0** |" in md and "| LOVMM - CLIPort (tiny baseline config) |" in md
+    assert "Labels (what was oracle or ground truth): observation = the robot's own view" in md
+    assert "| LOVMM (tiny) | 70.0 / 70.0 | 35.0 / 70.0 |" in md
+    assert json.loads((tmp_path / "table1.json").read_text())["goals"] == goals
+    assert (tmp_path / "tables" / "phases.json").is_file() and (tmp_path / "tables" / "table1_seen_ovmm.md").is_file()
+    # the plan: 4 demo runs (A, F x train, val), 4 fits and 4 selections (2 methods x 2 seeds), 5 models x 4 sets
+    assert len(report["commands"]) == 4 + 4 + 4 + 5 * 4
+
+
+@pytest.mark.slow
+def test_tiny_mode_runs_every_phase_in_process(t1, tmp_path):
+    out = tmp_path / "t1"
+    argv = ["--tiny", "--in-process", "--methods", "lovmm", "--seeds", "0", "--embedder", "semantic", "--out", str(out)]
+    assert t1.main(argv) == 0
+    report = json.loads((out / "table1.json").read_text())
+    assert report["sets"]["seen"]["methods"]["lovmm"]["per_seed"]["0"]["episodes"] == {
+        "livingroom-carpet-bed-put-block-in-bowl": 1}
+    assert (out / "select" / "lovmm" / "seed-0" / "selection.json").is_file()
+    assert (out / "train" / "lovmm" / "seed-0" / "done.json").is_file()
+    # a rerun finds everything done and only assembles the report again
+    assert t1.main(argv) == 0
+    assert not any("lovmm fit" in c for c in json.loads((out / "table1.json").read_text())["ran_now"])
