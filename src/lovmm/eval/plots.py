@@ -240,6 +240,6 @@ def plot_phases(phases: dict[str, Any], out: str | Path, max_tables: int = 8) ->
         ax.set_ylabel("episodes past it (%)", fontsize=8)
         ax.set_title(f"Where episodes fail: {table['title']}", fontsize=9)
         ax.grid(axis="y", alpha=0.3)
-        ax.legend(fontsize=7, loc="lower left", framealpha=0.85)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the bars, never over them
     fig.tight_layout()
     return _save(fig, out)
