@@ -42,9 +42,14 @@ def test_step_in_backward_equals_step_after_backward(make):
     assert all(p.grad is not None for p in b.parameters())  # hooks removed: plain gradients again
 
 
-def test_adam_is_fused_on_cpu():
+def test_adam_is_not_fused_on_cpu_unless_asked(monkeypatch):
+    # the fused CPU kernel corrupted the heap in a real 320 x 160 fit (see lovmm.models.optim.adam)
     opt = adam([nn.Parameter(torch.zeros(3))], 1e-4)
-    assert isinstance(opt, torch.optim.Adam) and opt.param_groups[0]["fused"] and opt.param_groups[0]["lr"] == 1e-4
+    assert isinstance(opt, torch.optim.Adam) and not opt.param_groups[0]["fused"] and opt.param_groups[0]["lr"] == 1e-4
+    import lovmm.models.optim as optim
+
+    monkeypatch.setattr(optim, "FUSED_ON_CPU", True)
+    assert optim.adam([nn.Parameter(torch.zeros(3))], 1e-4).param_groups[0]["fused"]
 
 
 def test_step_in_backward_is_ruled_out_where_all_gradients_are_needed():

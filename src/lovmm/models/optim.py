@@ -25,11 +25,19 @@ import torch
 log = logging.getLogger(__name__)
 
 
+FUSED_ON_CPU = False  # see adam()
+
+
 def adam(params: list[torch.nn.Parameter], lr: float) -> torch.optim.Adam:
-    """Adam at ``lr``; the fused single-pass kernel when all parameters are on CPU or CUDA
-    (same update rule, about 4x faster on CPU at the paper's widths, measured)."""
+    """Adam at ``lr``; the fused single-pass kernel when all parameters are on CUDA.
+
+    On CPU the fused kernel (about 4x faster at the paper's widths, measured) corrupted the heap
+    in a real ``lovmm fit`` of the tiny config at 320 x 160 with channels_last weights (glibc:
+    ``free(): invalid next size``, torch 2.14.1), while the default kernel ran the same fit, so it
+    stays off on CPU until that is understood (``FUSED_ON_CPU``)."""
     devices = {p.device.type for p in params}
-    fused = bool(params) and devices <= {"cpu", "cuda"} and all(p.is_floating_point() for p in params)
+    allowed = {"cpu", "cuda"} if FUSED_ON_CPU else {"cuda"}
+    fused = bool(params) and devices <= allowed and all(p.is_floating_point() for p in params)
     return torch.optim.Adam(params, lr=lr, fused=fused or None)
 
 
