@@ -238,7 +238,6 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
     from lovmm.data.episode import Observation
     from lovmm.geometry import IMAGE_SHAPE, default_bounds
     from lovmm.models.modules import LOVMMModule
-    from lovmm.models.optim import step_in_backward
 
     cfg = model_config(config)
     cfg.update(image_shape=tuple(IMAGE_SHAPE), correlation=correlation, precision=precision)
@@ -246,7 +245,8 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
     shared = share_random_trunks(model)
     model.log = lambda *a, **k: None  # no trainer attached: skip Lightning's logging
     opt = model.configure_optimizers()
-    hooks = step_in_backward(opt) if model.step_in_backward else None  # what lovmm fit does in one process
+    # what lovmm fit does in one process: every weight stepped inside the backward pass, f_pick's first
+    hooks = model.install_step_in_backward(opt) if model.step_in_backward else None
     data = _batch(batch, IMAGE_SHAPE, 36)
     n_params = sum(p.numel() for p in model.parameters())
     n_trainable = sum(p.numel() for p in model.parameters() if p.requires_grad)

@@ -3,13 +3,17 @@
 # feature crop c = 64, d = 3, SE(3) heads d' = 24, Adam 1e-4, 600K steps, multi-task on the
 # demos of the eight seen tasks with SE(2) + photometric augmentation.
 #   spatial: CLIPort's Transporter ResNet (ResNet-43 blocks [f, f, f], mid_ratio 1.0; encoder 64 ...
-#            1024 at strides 1 ... 16, decoder 512 ... 32) + 2 bottleneck blocks at stride 16;
+#            1024 at strides 1 ... 16, decoder 512 ... 32) + the paper's bottleneck blocks: 2 ResNet
+#            bottleneck blocks (1x1 1024 -> 256, 3x3 256, 1x1 256 -> 1024) at stride 16. The paper
+#            gives no widths; blocks of Transporter's [1024, 1024, 1024] kind would add 69 M trained
+#            parameters and take a training step to 6.9 GB (measured, bf16), over the 6 GB this
+#            project allows itself (issue 12).
 #   semantic: CLIP RN50 trunk (frozen) + CLIPort's LingUNet decoder (3x3 2048 -> 1024 at stride 32,
 #            up levels 512, 256, 128 with the trunk's skips, then 64, 32, 16), 1024-d CLIP text;
 #   lateral fusion at CLIPort's levels (same strides; none at stride 32).
-# Trainable parameters: f_pick 115.7 M, place (psi, phi, SE(3) heads) 231.8 M; CLIPort's own
+# Trained parameters: f_pick 94.8 M, place (psi, phi, SE(3) heads) 190.2 M; CLIPort's own
 # 92.3 M + 184.7 M (configs/baselines/cliport.yaml builds 92.6 M + 185.2 M). The lighter model the
-# project used before is configs/lovmm-lite.yaml.
+# project used before is configs/lovmm-lite.yaml (20.0 M).
 # Needs the OpenAI CLIP RN50 weights in the local cache (`pretrained: openai`); say
 # `pretrained: null` in both places for random weights (the run logs it).
 #   lovmm fit --config configs/lovmm.yaml --trainer.devices=2 --trainer.strategy=ddp
@@ -23,6 +27,7 @@ model:
       mid_ratio: 1.0
       bottleneck: true
       n_bottleneck: 2
+      bottleneck_mid_ratio: 0.25  # ResNet bottleneck blocks 1024 -> 256 -> 1024 (see above)
     semantic:
       name: clip-rn50
       pretrained: openai

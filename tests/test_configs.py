@@ -111,6 +111,7 @@ def test_paper_config_values():
     assert sem["decoder_widths"] == [1024, 512, 256, 128, 64, 32, 16]  # CLIPort's LingUNet
     assert sp["widths"] == [64, 128, 256, 512, 1024] and sp["decoder_widths"] == [512, 256, 128, 64, 32]
     assert sp["mid_ratio"] == 1.0 and sp["bottleneck"] is True  # Transporter's [f, f, f] blocks
+    assert (sp["n_bottleneck"], sp["bottleneck_mid_ratio"]) == (2, 0.25)  # + 2 ResNet bottleneck blocks
     assert m["stream"]["text"]["name"] == "clip-text" and m["stream"]["text"]["pretrained"] == "openai"
     assert m["stream"]["lateral"] == "same-stride"
     assert (m["n_rotations"], m["crop_size"], m["feature_dim"], m["se3"]["channels"]) == (36, 64, 3, 24)
@@ -130,7 +131,7 @@ def test_paper_config_values():
 # (1x1, 3x3, 1x1) with filters [64]*3, [128]*3, [256]*3, [512]*3, then [256]*3, [128]*3, [64]*3
 # (each followed by x2 upsampling) and [16, 16, out] at stride 1 (out = 1 for attention, 3 for
 # the transport key and query). The additions the paper makes are counted from their definition:
-# the bottleneck blocks (identity blocks at the lowest width, here 1024 channels) and the SE(3)
+# the bottleneck blocks (identity blocks at the lowest resolution, here 1024 channels) and the SE(3)
 # heads (1x1 projections to d' = 24 and three MLPs over 8-channel 7 x 7 windows).
 
 
@@ -161,7 +162,8 @@ def se3_head_params(in_channels: int = 16, channels: int = 24, window: int = 7, 
 
 
 CLIPORT_M = {"pick": 92.3, "place": 184.7}
-BOTTLENECK_1024 = 2 * _identity_block(1024, 1024, 1024)  # lovmm.yaml: n_bottleneck 2 at 1024 channels
+# lovmm.yaml: 2 ResNet bottleneck blocks (1x1 1024 -> 256, 3x3 256, 1x1 256 -> 1024) at stride 16
+BOTTLENECK_1024 = 2 * _identity_block(256, 256, 1024)
 REFERENCE_M = {
     "cliport": CLIPORT_M,
     "lovmm": {"pick": CLIPORT_M["pick"] + BOTTLENECK_1024 / 1e6,
@@ -207,7 +209,7 @@ def test_trained_parameters_match_the_reference_within_10_percent(name):
 def test_lite_is_the_former_paper_config_and_much_smaller():
     lite, paper = paper_model_on_meta("lovmm-lite"), paper_model_on_meta("lovmm")
     assert trainable(lite) == LITE_TRAINABLE
-    assert trainable(paper) > 15 * trainable(lite)
+    assert trainable(paper) > 10 * trainable(lite)
 
 
 def test_paper_scale_baselines_are_the_published_architectures():

@@ -90,11 +90,15 @@ def test_no_bfloat16_weight_copy_is_kept_for_backward():
 def test_weight_grad_methods_agree():
     """The im2col / 1x1 matmul weight gradients equal oneDNN's own (float32, exact products)."""
     torch.manual_seed(1)
-    for k, pad, stride in ((3, 1, 1), (3, 1, 2), (1, 0, 1), (1, 0, 2)):
-        x = torch.randn(2, 6, 9, 8, dtype=torch.float64).float()
+    cases = [(k, pad, stride, hw) for k, pad, stride in ((3, 1, 1), (3, 1, 2), (1, 0, 1), (1, 0, 2)) for hw in ((9, 8), (30, 20))]
+    for k, pad, stride, hw in cases:  # 9 x 8: im2col; 30 x 20 (> IM2COL_MAX_PIXELS at stride 1): oneDNN
+        x = torch.randn(2, 6, *hw)
         w = torch.randn(5, 6, k, k)
         g = torch.randn_like(torch.nn.functional.conv2d(x, w, stride=stride, padding=pad))
         ref = torch.ops.aten.convolution_backward(g, x, w, None, [stride] * 2, [pad] * 2, [1, 1], False, [0, 0], 1,
                                                   [False, True, False])[1]
-        got = conv_mod.weight_grad(x, g, tuple(w.shape), (stride, stride), (pad, pad), (1, 1), 1)
-        assert torch.allclose(got, ref, rtol=1e-4, atol=1e-4), (k, stride)
+        for fmt in (torch.contiguous_format, torch.channels_last):
+            like = w.contiguous(memory_format=fmt)
+            got = conv_mod.weight_grad(x, g, like, (stride, stride), (pad, pad), (1, 1), 1)
+            assert torch.allclose(got, ref, rtol=1e-4, atol=1e-4), (k, stride, hw, fmt)
+            assert got.stride() == like.stride() or k == 1  # the parameter's layout: autograd keeps it as is

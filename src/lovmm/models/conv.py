@@ -46,11 +46,12 @@ def _nhwc_rows(t: torch.Tensor) -> torch.Tensor:
     return t.permute(0, 2, 3, 1).reshape(-1, t.shape[1])
 
 
-def weight_grad(
-    x: torch.Tensor, g: torch.Tensor, weight_shape: tuple[int, ...], stride, padding, dilation, groups: int
-) -> torch.Tensor:
-    """Gradient (float32) of a convolution's weight given its input ``x`` and output gradient ``g``."""
-    cout, cin_g, kh, kw = weight_shape
+def weight_grad(x: torch.Tensor, g: torch.Tensor, weight: torch.Tensor, stride, padding, dilation, groups: int) -> torch.Tensor:
+    """Gradient (float32, in ``weight``'s memory format) of a convolution's weight given its input
+    ``x`` and output gradient ``g``. In the weight's own layout, autograd stores it as it is
+    (another layout would be copied into the parameter's, a full pass over the weight)."""
+    cout, cin_g, kh, kw = weight.shape
+    channels_last = weight.dim() == 4 and weight.is_contiguous(memory_format=torch.channels_last) and not weight.is_contiguous()
     if groups == 1 and (kh, kw) == (1, 1) and tuple(padding) == (0, 0):
         xs = x[:, :, :: stride[0], :: stride[1]] if tuple(stride) != (1, 1) else x
         gw = _nhwc_rows(g).t() @ _nhwc_rows(xs)  # (cout, cin)
@@ -58,10 +59,15 @@ def weight_grad(
     if groups == 1 and g.shape[-2] * g.shape[-1] < IM2COL_MAX_PIXELS:
         n = x.shape[0]
         cols = F.unfold(x, (kh, kw), dilation=dilation, padding=padding, stride=stride)  # (N, cin*kh*kw, L)
+        if channels_last:  # rows in (kh, kw, cin) order: the product comes out as an OHWI weight
+            cols = cols.view(n, cin_g, kh * kw, -1).transpose(1, 2).reshape(n, kh * kw * cin_g, -1)
         gm = g.reshape(n, cout, -1) if g.is_contiguous() else g.contiguous().reshape(n, cout, -1)
-        gw = torch.bmm(gm, cols.transpose(1, 2)).sum(0) if n > 1 else gm[0] @ cols[0].t()
-        return gw.float().view(cout, cin_g, kh, kw)
-    w = torch.empty(weight_shape, dtype=x.dtype, device=x.device)
+        gw = (torch.bmm(gm, cols.transpose(1, 2)).sum(0) if n > 1 else gm[0] @ cols[0].t()).float()
+        if channels_last:
+            return gw.view(cout, kh, kw, cin_g).permute(0, 3, 1, 2)
+        return gw.view(cout, cin_g, kh, kw)
+    fmt = torch.channels_last if channels_last else torch.contiguous_format
+    w = torch.empty(tuple(weight.shape), dtype=x.dtype, device=x.device, memory_format=fmt)
     gw = torch.ops.aten.convolution_backward(
         g, x, w, None, list(stride), list(padding), list(dilation), False, [0, 0], groups, [False, True, False]
     )[1]
@@ -94,7 +100,7 @@ class _BF16Conv(torch.autograd.Function):
                     [True, False, False],
                 )[0].to(x_dtype)
             if ctx.needs_input_grad[1]:
-                gw = weight_grad(xb, g, tuple(weight.shape), stride, padding, dilation, groups)
+                gw = weight_grad(xb, g, weight, stride, padding, dilation, groups)
             if has_bias and ctx.needs_input_grad[2]:
                 gb = g.sum(dim=(0, 2, 3), dtype=torch.float32)
         return gx, gw, gb, None, None, None, None

@@ -102,7 +102,8 @@ class TransporterResNet(nn.Module):
     block, strided from the second stage on, and an identity block); ``bottleneck`` adds
     ``n_bottleneck`` identity blocks at the lowest resolution (LOVMM); ``mid_ratio`` is the inner
     width of every residual block relative to its output (at least 16 channels): 1.0 is
-    Transporter's own ``[f, f, f]`` blocks, 0.25 a ResNet-50-style bottleneck.
+    Transporter's own ``[f, f, f]`` blocks, 0.25 a ResNet-50-style bottleneck;
+    ``bottleneck_mid_ratio`` that of the bottleneck blocks alone (default: ``mid_ratio``).
 
     Two decoders:
 
@@ -131,9 +132,11 @@ class TransporterResNet(nn.Module):
         norm: str = "none",
         mid_ratio: float = 0.25,
         decoder_widths: tuple[int, ...] | None = None,
+        bottleneck_mid_ratio: float | None = None,
     ) -> None:
         super().__init__()
         widths = tuple(int(w) for w in widths)
+        b_mid = mid_ratio if bottleneck_mid_ratio is None else float(bottleneck_mid_ratio)
         if decoder_widths is None and len(widths) != 4:
             raise ValueError(f"transporter-resnet widths are 4 channel counts (strides 1, 2, 4, 8), got {widths}")
         if len(widths) < 2 or min(widths) < 1:
@@ -145,7 +148,7 @@ class TransporterResNet(nn.Module):
             [_pair(widths[max(i - 1, 0)], widths[i], 1 if i == 0 else 2, norm, mid_ratio) for i in range(n)]
         )
         self.bottleneck = (
-            nn.Sequential(*[ResidualBlock(widths[-1], widths[-1], 1, norm, mid_ratio) for _ in range(n_bottleneck)])
+            nn.Sequential(*[ResidualBlock(widths[-1], widths[-1], 1, norm, b_mid) for _ in range(n_bottleneck)])
             if bottleneck and n_bottleneck > 0
             else None
         )

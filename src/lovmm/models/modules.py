@@ -164,6 +164,13 @@ class _ManipulationModule(L.LightningModule):
     #: trainer allows it: same weights, 4 bytes per trained parameter less at the peak
     step_in_backward: bool = True
 
+    _step_hooks = None
+
+    def install_step_in_backward(self, optimizer: torch.optim.Optimizer):
+        """Step ``optimizer`` inside the backward pass (what ``lovmm fit`` does in one process)."""
+        self._step_hooks = step_in_backward(optimizer)
+        return self._step_hooks
+
     def on_fit_start(self) -> None:
         self._step_hooks = None
         if not self.step_in_backward or not self.automatic_optimization:
@@ -174,7 +181,7 @@ class _ManipulationModule(L.LightningModule):
             return
         opts = self.trainer.optimizers
         if len(opts) == 1:
-            self._step_hooks = step_in_backward(opts[0])
+            self.install_step_in_backward(opts[0])
             log.info("Adam updates each weight inside the backward pass (gradients are not kept)")
 
     def on_fit_end(self) -> None:
@@ -406,7 +413,29 @@ class LOVMMModule(_ManipulationModule):
         return losses
 
     def training_step(self, batch: Mapping[str, Any], batch_idx: int) -> torch.Tensor:
+        if self._step_hooks is not None and torch.is_grad_enabled():
+            return self._log_losses("train", self._pick_first_losses(batch), len(batch["lang"]))
         return self._log_losses("train", self._losses(batch, None), len(batch["lang"]))
+
+    def _pick_first_losses(self, batch: Mapping[str, Any]) -> dict[str, torch.Tensor]:
+        """The losses of a training step whose pick part is back-propagated (and, with the weights
+        stepped inside the backward pass, f_pick updated) before the place networks run.
+
+        f_pick's parameters get gradients from the pick loss only and ψ, φ's from the place and
+        SE(3) losses only (the text encoder and CLIP trunks are frozen), so this is the same update
+        as one backward pass of the sum, while f_pick's activations are freed before ψ and φ make
+        theirs. The returned pick loss is detached; the caller back-propagates the rest.
+        """
+        _check_batch(batch, self._keys(), self.image_shape)
+        lang = self.text(batch["lang"])
+        cache: dict = {}
+        batch = same_workspace_images(batch)
+        losses = self._pick_losses(batch, lang, cache, None)
+        with torch.autocast(self.device.type, enabled=False):  # backward outside autocast, as Lightning's
+            losses["pick"].backward()
+        losses["pick"] = losses["pick"].detach()
+        losses.update(self._place_losses(batch, lang, cache, None))
+        return losses
 
     def _evaluate(self, batch: Mapping[str, Any], stage: str) -> torch.Tensor:
         return self._log_losses(stage, self._losses(batch, stage), len(batch["lang"]))
