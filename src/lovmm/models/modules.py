@@ -151,9 +151,12 @@ class _ManipulationModule(L.LightningModule):
         self.log(f"{stage}/{name}", metric, on_step=False, on_epoch=True, batch_size=values.numel())
 
     def _finish_setup(self) -> None:
-        # weights in channels_last like the activations (lovmm.models.streams): oneDNN would
-        # otherwise reorder every weight at every convolution call, forward and backward
-        self.to(memory_format=torch.channels_last)
+        # Weights stay in the default (contiguous) format. Converting them to channels_last like
+        # the activations saves oneDNN a reorder per convolution call, but with channels_last
+        # weights a real `lovmm fit` of the tiny config at 320 x 160 corrupted the heap (glibc:
+        # "free(): invalid next size", torch 2.14.1, CPU; float32 and bf16 alike), and the same
+        # fit with contiguous weights ran clean (tests/data/test_sim_demos.py catches it).
+        return
 
     def configure_optimizers(self) -> torch.optim.Optimizer:
         """Adam (CLIPort's, lr ``self.lr``), the fused kernel on CPU/CUDA (:func:`lovmm.models.optim.adam`)."""
