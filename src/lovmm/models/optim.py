@@ -31,10 +31,11 @@ FUSED_ON_CPU = False  # see adam()
 def adam(params: list[torch.nn.Parameter], lr: float) -> torch.optim.Adam:
     """Adam at ``lr``; the fused single-pass kernel when all parameters are on CUDA.
 
-    On CPU the fused kernel (about 4x faster at the paper's widths, measured) corrupted the heap
-    in a real ``lovmm fit`` of the tiny config at 320 x 160 with channels_last weights (glibc:
-    ``free(): invalid next size``, torch 2.14.1), while the default kernel ran the same fit, so it
-    stays off on CPU until that is understood (``FUSED_ON_CPU``)."""
+    On CPU the fused kernel is about 4x faster at the paper's widths (measured), but it was part
+    of a real ``lovmm fit`` (tiny config, 320 x 160) that corrupted the heap (glibc: ``free():
+    invalid next size``). The corruption was traced to channels_last weights (no longer used,
+    ``_ManipulationModule._finish_setup``); the fused CPU kernel stays off (``FUSED_ON_CPU``)
+    until it is re-measured and re-checked with contiguous weights."""
     devices = {p.device.type for p in params}
     allowed = {"cpu", "cuda"} if FUSED_ON_CPU else {"cuda"}
     fused = bool(params) and devices <= allowed and all(p.is_floating_point() for p in params)
