@@ -161,6 +161,11 @@ def _resolve_task(agent: OvmmAgent, instruction: str | None, scene: str | None,
         raise RunError("give an instruction (or --task NAME to run that task's own instruction)")
     if task is None and scene is None:
         raise RunError("give the household scene of the instruction with --scene (`lovmm plugins scene` lists them)")
+    if task is not None:  # a paper letter (A-P, Task-A) names its OVMM task
+        from lovmm.task_table import BY_LETTER
+
+        letter = task.removeprefix("Task-").removeprefix("task-").upper()
+        task = BY_LETTER[letter].name if len(letter) == 1 and letter in BY_LETTER else task
     subtasks = None
     if instruction is not None:
         try:
@@ -289,7 +294,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--checkpoint", default=None, help="a LOVMM checkpoint `lovmm fit` wrote; without it the oracle manipulates")
     ap.add_argument("--out", default=DEFAULT_OUT, help=f"output folder for run.json, strip.png and map.png ({DEFAULT_OUT})")
     ap.add_argument("--seed", type=int, default=0, help="episode seed (object layout and robot start)")
-    ap.add_argument("--task", default=None, help="the OVMM task whose objects to set up (default: from the instruction)")
+    ap.add_argument("--task", default=None,
+                    help="the OVMM task whose objects to set up, a name or letter A-P (default: from the instruction)")
     ap.add_argument("--split", default="test", choices=SPLITS)
     ap.add_argument("--parser", default="rules", help="instruction parser plugin (default rules)")
     ap.add_argument("--nav", default="map", choices=NAV_MODES, help="map: the vision-language map; gt: ground-truth poses")

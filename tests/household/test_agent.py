@@ -227,3 +227,17 @@ def test_an_ovmm_eval_record_says_what_was_oracle_and_where_it_failed(tmp_path) 
     ph = rec["phases"]
     assert ph["parse"] and ph["localise"] and ph["navigate"] and ph["pick"] and ph["place"]
     assert ph["failed_phase"] in (None, "success")
+
+
+def test_lovmm_run_takes_a_task_letter_and_records_the_oracle_options(tmp_path) -> None:
+    from lovmm.run import run_instruction
+
+    summary = run_instruction(None, None, None, tmp_path / "r", seed=0, task="F", nav="gt", max_steps=1, log=None,
+                              view="workspace-gt", extra_step=False)
+    assert summary["task"] == "livingroom-carpet-bed-put-block-in-bowl" and summary["view"] == "workspace-gt"
+    assert summary["labels"] == {"observation": "workspace-gt", "embedder": "none", "navigation": "gt",
+                                 "manipulation": "oracle"}
+    assert summary["extra_step"] is False and summary["extra_steps"] == [] and summary["steps"][0]["kind"] == "cross"
+    assert summary["phases"]["navigate"] is True and summary["navigation"][0]["truth"] == "living room carpet"
+    with pytest.raises(RunError, match="unknown view"):
+        run_instruction(None, None, None, tmp_path / "x", task="F", view="top", log=None)
