@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lovmm.perception.weights import shipped_weights
+
 from lovmm.mapping.camera import Frame, PinholeCamera
 from lovmm.registry import MAP_EMBEDDERS
 
@@ -27,6 +29,8 @@ def tiny_frame() -> Frame:
 
 @pytest.mark.parametrize("name", MAP_EMBEDDERS.names())
 def test_embedder_builds_and_embeds(name):
+    if name == "lseg-tiny" and not shipped_weights().is_file():  # weights not shipped yet (issue 11)
+        pytest.xfail("lseg-tiny weights not shipped yet: src/lovmm/perception/weights/lseg_tiny.safetensors")
     emb = MAP_EMBEDDERS.build({"name": name, **TINY_ARGS.get(name, {})})
     emb.prepare({0: "sofa", 3: "table"})
     out = emb.embed(tiny_frame())
@@ -60,6 +64,8 @@ def test_semantic_labels_pixels_with_generic_names_never_workspace_phrases():
 
 
 def test_lseg_tiny_reads_no_segmentation():
+    if not shipped_weights().is_file():  # the trained lseg-tiny weights are not in the repository yet (issue 11)
+        pytest.xfail("lseg-tiny weights not shipped yet: src/lovmm/perception/weights/lseg_tiny.safetensors")
     emb = MAP_EMBEDDERS.build("lseg-tiny")
     frame = tiny_frame()
     a = emb.embed(frame).dense
