@@ -53,6 +53,10 @@ HELD_OUT: dict[str, str] = {
     "living room table": "the coffee table in the lounge",
 }
 PHRASINGS = ("table_v", "parser", "held_out")
+# The abstract's example, "pack the bottles from the bed to the box in the guest room": its place
+# phrase names the box (on the guest room table in task I), not a workspace.
+ABSTRACT = {"task": "I", "phrase": "the box in the guest room", "workspace": "guest room table",
+            "instruction": "pack the bottles from the bed to the box in the guest room"}
 
 
 def _phrases(spec: Any, instruction: str) -> dict[str, list[str | None]]:
@@ -92,7 +96,8 @@ def bench_localisation(letters: list[str], seeds: int, embedders: dict[str, Any]
     from lovmm.mapping.query import QueryError, localize
     from lovmm.task_table import BY_LETTER
 
-    rows = []
+    rows: list[dict[str, Any]] = []
+    abstract: list[dict[str, Any]] = []
     for letter in letters:
         spec = BY_LETTER[letter]
         for seed in range(seeds):
@@ -121,12 +126,28 @@ def bench_localisation(letters: list[str], seeds: int, embedders: dict[str, Any]
                         rows.append({"task": letter, "seen": spec.seen, "seed": seed, "embedder": name,
                                      "phrasing": phrasing, "ok": all(q["ok"] for q in queries), "queries": queries,
                                      "map_build_s": round(secs[name], 2), "frames": grid.meta["n_frames"]})
+                if letter == ABSTRACT["task"]:
+                    for name, grid in maps.items():
+                        q = {"workspace": ABSTRACT["workspace"], "phrase": ABSTRACT["phrase"], "ok": False}
+                        try:
+                            r = localize(grid, ABSTRACT["phrase"], start_xy=base[:2])
+                            q["ok"] = bool(env.layout.workspace(ABSTRACT["workspace"]).observed_from(r.standing_xy_yaw))
+                            q["referent"] = r.referent
+                        except QueryError as exc:
+                            q["error"] = str(exc)
+                        abstract.append({"seed": seed, "embedder": name, **q})
             finally:
                 env.close()
             print(f"  task {letter} seed {seed}: " + ", ".join(
                 f"{r['embedder']}/{r['phrasing']} {'ok' if r['ok'] else 'FAIL'}"
                 for r in rows if r["task"] == letter and r["seed"] == seed), file=sys.stderr)
-    return {"rows": rows, "summary": _summary(rows)}
+    out = {"rows": rows, "summary": _summary(rows)}
+    if abstract:
+        from lovmm.registry import PARSERS
+
+        subs = PARSERS.build("rules").parse(ABSTRACT["instruction"])
+        out["abstract_example"] = {**ABSTRACT, "rules_parser": [s.to_dict() for s in subs], "queries": abstract}
+    return out
 
 
 def _rate(rows: list[dict[str, Any]], key: str = "ok") -> float | None:

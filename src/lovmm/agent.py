@@ -4,10 +4,12 @@
 
 1. the instruction parser (``rules`` by default) gives ordered subtasks (workspace phrase,
    manipulation phrase);
-2. the scene's vision-language map (built from RGB-D frames in the current scene, ``semantic``
-   embedder by default) is queried with each workspace phrase, giving a region and a standing
-   pose (paper §3.2); ``nav="gt"`` uses the scene's ground-truth standing poses instead (the
-   oracle demonstrations and the fixed-route baseline);
+2. the scene's vision-language map (built from RGB-D frames in the current scene; the learned
+   ``lseg-tiny`` embedder by default, ``semantic`` is the ground-truth oracle) is queried with
+   each workspace phrase, whatever the parser gave ("the couch", "the rug in the living room"),
+   giving a region and a standing pose (paper §3.2, ``lovmm.mapping.query``); ``nav="gt"``
+   uses the scene's ground-truth standing poses instead (the oracle demonstrations and the
+   fixed-route baseline);
 3. the base plans on the map's obstacle grid and drives there (collisions checked against the
    simulator's ground truth);
 4. at the workspace the robot observes top-down and acts: ``model.act(pick_obs, place_obs,
@@ -123,7 +125,7 @@ class OvmmAgent:
         model: Any = None,
         parser: str | dict = "rules",
         nav: str = "map",
-        embedder: str | dict = "semantic",
+        embedder: str | dict | None = None,
         cell_size: float = 0.05,
         log: Callable[[str], None] | None = None,
         extra_step: bool = True,
@@ -135,6 +137,10 @@ class OvmmAgent:
         self.model = model
         self.parser_spec = parser
         self.nav = nav
+        if embedder is None:  # the learned embedder with its shipped weights; "semantic" is the ground-truth oracle
+            from lovmm.mapping.embedders import DEFAULT_EMBEDDER
+
+            embedder = DEFAULT_EMBEDDER
         self.embedder = embedder
         self.cell_size = float(cell_size)
         self.log = log or (lambda msg: None)
@@ -179,13 +185,7 @@ class OvmmAgent:
         """
         instruction = instruction if instruction is not None else env.instruction
         subtasks = list(subtasks) if subtasks is not None else self.parse(instruction)
-        names = list(env.layout.workspaces)
-        for sub in subtasks:
-            if sub.workspace not in env.layout.workspaces:
-                raise RunError(
-                    f"the instruction names the workspace '{sub.workspace}', which scene '{env.layout.name}' "
-                    f"does not have; its workspaces: {', '.join(names)}"
-                )
+        # whatever workspace phrases the parser gave are localised on the map (no exact-name check)
         from lovmm.sim.tasks.base import TaskResetError
 
         episode = AgentEpisode(instruction, subtasks, env.tsr)
@@ -363,7 +363,7 @@ class OvmmAgent:
         nav = env.navigate(goal, grid=grid)
         ws = env.observed_workspace()
         entry.update(arrived=bool(nav.ok), observes=ws.name if ws is not None else None, reason=str(nav.reason))
-        seen = ws is not None and ws.name == phrase
+        seen = ws is not None and ws.name == (truth or phrase)
         episode.localized[phrase] = episode.localized.get(phrase, True) and seen
         self.log(
             f"  navigated to '{phrase}' at ({goal[0]:.2f}, {goal[1]:.2f}, yaw {np.degrees(goal[2]):.0f} deg): "

@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import json
 
-import pytest
-
 from lovmm.cli import main
 from lovmm.mapping.grid import GridMap
-from lovmm.perception.weights import shipped_weights
 
 
 def test_build_then_show_with_a_query(tmp_path, capsys):
@@ -26,11 +23,12 @@ def test_build_then_show_with_a_query(tmp_path, capsys):
     assert shown["referent"] == "sofa" and abs(shown["center"][0] - 0.35) < 0.15
     plain = tmp_path / "plain.png"
     assert main(["map", "show", str(out), "--out", str(plain)]) == 0 and plain.stat().st_size > 1000
+    labels = tmp_path / "labels.png"
+    assert main(["map", "show", str(out), "--labels", "--out", str(labels)]) == 0
+    assert labels.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 def test_the_default_embedder_is_the_learned_one(tmp_path, capsys):
-    if not shipped_weights().is_file():  # the trained lseg-tiny weights are not in the repository yet (issue 11)
-        pytest.xfail("lseg-tiny weights not shipped yet: src/lovmm/perception/weights/lseg_tiny.safetensors")
     out = tmp_path / "room.npz"
     assert main(["map", "build", "--scene", "test-room", "--out", str(out), "--cell", "0.1", "--spacing", "3"]) == 0
     info = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
@@ -40,8 +38,6 @@ def test_the_default_embedder_is_the_learned_one(tmp_path, capsys):
 
 
 def test_errors_are_one_line(tmp_path, capsys):
-    if not shipped_weights().is_file():  # the trained lseg-tiny weights are not in the repository yet (issue 11)
-        pytest.xfail("lseg-tiny weights not shipped yet: src/lovmm/perception/weights/lseg_tiny.safetensors")
     assert main(["map", "show", str(tmp_path / "none.npz"), "--out", str(tmp_path / "x.png")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("lovmm map: error:") and "does not exist" in err[0]
@@ -57,7 +53,7 @@ def test_errors_are_one_line(tmp_path, capsys):
     assert "takes no weights path" in capsys.readouterr().err
     assert main(["map", "export-embedder", str(tmp_path / "none.ckpt"), "--out", str(tmp_path / "w.safetensors")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "does not exist" in err[0]
+    assert len(err) == 1 and "do not exist" in err[0]
     assert main(["map", "export-embedder", str(tmp_path / "none.ckpt"), "--out", str(tmp_path / "w.bin")]) == 2
     assert ".safetensors" in capsys.readouterr().err
 

@@ -51,10 +51,11 @@ def test_frame_inputs_measure_height_and_horizontal_surfaces():
     fr = render_frame(room.client, camera_pose(np.array([1.0, 1.5, 1.0]), 0.0, math.radians(60)), cam)
     x = frame_inputs(fr.rgb, fr.depth, fr.pose, cam.intrinsics)
     assert x.shape == (IN_CHANNELS, 60, 80) and x.dtype == np.float32
-    floor = (x[3] < 0.02) & (x[5] > 0.99)
-    assert floor.mean() > 0.3 and np.median(x[4][floor]) > 0.95  # the floor: height 0, normal up
+    floor = (x[3] < 0.02) & (x[6] > 0.99)
+    assert floor.mean() > 0.3 and np.median(x[5][floor]) > 0.95  # the floor: height 0, normal up
+    assert np.median(x[4][floor]) < 0.4  # the low-height channel: the floor is near its bottom
     fr = render_frame(room.client, camera_pose(np.array([1.0, 1.2, 1.0]), 0.0, 0.0), cam)
     x = frame_inputs(fr.rgb, fr.depth, fr.pose, cam.intrinsics)
     p.disconnect(room.client)
     centre = x[:, 25:35, 35:45]  # the partition ahead at camera height: a wall, ~1 m up
-    assert np.median(centre[4]) < 0.1 and 0.5 < np.median(centre[3]) < 1.5
+    assert np.median(centre[5]) < 0.1 and 0.5 < np.median(centre[3]) < 1.5 and np.median(centre[4]) == 1.0

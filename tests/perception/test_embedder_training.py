@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 import torch
 
 from lovmm.perception.data import FrameDataset, render_frames
@@ -33,7 +34,7 @@ def test_a_few_steps_on_a_tiny_frame_set_lower_the_loss():
 
 def test_lovmm_fit_trains_it_and_the_checkpoint_builds_a_map(tmp_path, capsys):
     from lovmm.cli import main
-    from lovmm.mapping import build_map, build_test_room
+    from lovmm.mapping import QueryError, build_map, build_test_room, localize
     from lovmm.mapping.camera import PinholeCamera, coverage_poses
 
     tiny = tmp_path / "tiny.yaml"
@@ -62,5 +63,8 @@ def test_lovmm_fit_trains_it_and_the_checkpoint_builds_a_map(tmp_path, capsys):
                              camera=PinholeCamera(80, 60), cell_size=0.1)
             assert grid.meta["embedder"]["name"] == "lseg-tiny" and grid.meta["embedder_info"]["oracle"] is False
             assert len(grid.observed) > 50 and grid.dim == 32
+        grid.meta["embedder_info"]["sha256"] = "0" * 16  # as if the weights file had changed since
+        with pytest.raises(QueryError, match="rebuild the map"):
+            localize(grid, "sofa")
     finally:
         p.disconnect(room.client)

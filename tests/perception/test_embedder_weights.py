@@ -30,7 +30,7 @@ def test_save_then_load_is_exact(tmp_path):
     back, info = load_weights(path)
     assert info["note"] == "test" and info["dim"] == 6
     for (k, a), (_, b) in zip(net.state_dict().items(), back.state_dict().items()):
-        torch.testing.assert_close(a.float(), b, msg=k)
+        torch.testing.assert_close(a, b, msg=k)
 
 
 @pytest.mark.parametrize("content,match", [

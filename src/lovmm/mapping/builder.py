@@ -26,7 +26,7 @@ from lovmm.mapping.camera import (
     coverage_positions,
     render_frame,
 )
-from lovmm.mapping.embedders import PixelEmbedder, PixelEmbedding
+from lovmm.mapping.embedders import PixelEmbedder, PixelEmbedding, embedder_spec
 from lovmm.mapping.grid import GridMap
 from lovmm.mapping.scene import MapScene, as_map_scene
 from lovmm.registry import MAP_EMBEDDERS
@@ -186,11 +186,16 @@ def build_map(
     scene_name: str = "",
     progress: bool = False,
 ) -> GridMap:
-    """Render frames through ``scene`` (a coverage pattern unless ``camera_poses`` is given) into a map."""
+    """Render frames through ``scene`` (a coverage pattern unless ``camera_poses`` is given) into a map.
+
+    ``embedder``: a plugin, its spec, or ``NAME[:WEIGHTS]`` (``lseg-tiny:runs/x.ckpt``); the default
+    is the ``semantic`` oracle (ground-truth segmentation); the agent and ``lovmm map build`` use
+    ``lovmm.mapping.embedders.DEFAULT_EMBEDDER`` (the learned ``lseg-tiny``).
+    """
     ms: MapScene = as_map_scene(scene)
     camera = camera or PinholeCamera()
     if not isinstance(embedder, PixelEmbedder):
-        embedder = MAP_EMBEDDERS.build(embedder)
+        embedder = MAP_EMBEDDERS.build(embedder_spec(embedder))  # a name, NAME:WEIGHTS or a spec mapping
     embedder.prepare(ms.categories)
     if camera_poses is None:
         positions = coverage_positions(ms.client, ms.floor_bounds, ms.floor_ids, spacing, camera_height=camera_height)

@@ -38,6 +38,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("file", help="map file written by `lovmm map build`")
     s.add_argument("--query", default=None, help="a workspace phrase to localise, e.g. 'bedroom sofa'")
     s.add_argument("--out", required=True, help="output PNG")
+    s.add_argument("--labels", action="store_true",
+                   help="draw every cell's argmax over the vocabulary (what the map thinks is where) instead of colours")
     e = sub.add_parser("export-embedder", help="write a pixel-embedder checkpoint (`lovmm fit`) as a .safetensors file")
     e.add_argument("checkpoint", help="a .ckpt `lovmm fit --config configs/perception/lseg_tiny.yaml` wrote")
     e.add_argument("--out", required=True, help="output file (.safetensors)")
@@ -103,11 +105,16 @@ def _export(args: argparse.Namespace) -> int:
 def _show(args: argparse.Namespace) -> int:
     from lovmm.mapping.grid import GridMap
     from lovmm.mapping.query import localize
-    from lovmm.mapping.render import save_map_png
+    from lovmm.mapping.render import save_labels_png, save_map_png
 
     if not args.out.lower().endswith(".png"):
         raise ValueError(f"--out must end in .png, got '{args.out}'")
     grid = GridMap.load(args.file)
+    if args.labels:
+        if args.query is not None:
+            raise ValueError("--labels draws the whole vocabulary; leave out --query")
+        print(json.dumps({"png": str(save_labels_png(grid, args.out))}))
+        return 0
     result = localize(grid, args.query) if args.query is not None else None
     out = save_map_png(grid, args.out, result)
     info = {"png": str(out)}

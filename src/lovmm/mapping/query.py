@@ -8,13 +8,14 @@ reachable standing pose facing it:
    ``lovmm.lang.vocabulary`` knows), a relation ("in front of", "beside", "next to", "near",
    "by") with its anchor, and the thing named ("rug", "couch"); "floor"/"ground" (or a room
    alone) and "corner" name a place rather than a thing.
-2. The thing's text competes, per map cell, against the fixed generic vocabulary
-   (``household_vocabulary.json``) plus "other" -- never against the scene's own labels -- and the
-   cells it wins form its regions (the paper's ``M_c = argmax Q E^T``). The vocabulary category
-   the phrase names (exactly, by an alias, or as its nearest name by text similarity when that is
-   at least ``synonym_similarity``: "couch" -> "sofa") leaves the competition, and so does any
-   category at least ``close_similarity`` to it ("armchair" for "chair"), or the phrase would
-   lose every cell to its own category.
+2. Every map cell is labelled with its argmax over the fixed generic vocabulary
+   (``household_vocabulary.json``) plus "other" -- never over the scene's own labels (the
+   paper's ``M_c = argmax Q E^T``); for a learned embedder, over the vocabulary names it was
+   trained on (plus the phrase's own category). The thing's regions are the cells of the vocabulary category
+   it names: exactly, by an alias ("desk" -> "table"), by its head noun ("pantry basket" ->
+   "basket"), or as its nearest name by text similarity when that is at least
+   ``synonym_similarity`` ("couch" -> "sofa", "carpet" -> "rug"). A phrase close to no category
+   competes with its own text embedding against all of them (the open-vocabulary case).
 3. A room in the phrase keeps the regions in that room (room extents from the map's ``rooms``,
    which the scene's floor plan gives the builder). A place is a walkable region (a rug, mat or
    marked floor patch) in the room: "corner" the one nearest a corner of the room, "floor" the
@@ -153,9 +154,21 @@ def referent_category(text: str, vocabulary: Vocabulary, embed: Callable[[list[s
 
 
 def embedder_from_map(grid: GridMap) -> PixelEmbedder:
-    """The embedder that built ``grid`` (from its stored spec), for embedding query text."""
+    """The embedder that built ``grid`` (from its stored spec), for embedding query text.
+
+    A map built with other weights than the ones the spec finds now (the weights file changed) is
+    refused: its features are in another space.
+    """
     spec = dict(grid.meta.get("embedder") or {"name": "semantic"})
-    return MAP_EMBEDDERS.build(spec)
+    embedder = MAP_EMBEDDERS.build(spec)
+    built = (grid.meta.get("embedder_info") or {}).get("sha256")
+    now = embedder.info().get("sha256")
+    if built and now and built != now:
+        raise QueryError(
+            f"the map was built with {spec['name']} weights {built}, but {embedder.info().get('weights')} is {now}; "
+            f"rebuild the map with `lovmm map build`, or query it with the weights that built it"
+        )
+    return embedder
 
 
 def map_rooms(grid: GridMap) -> dict[str, np.ndarray]:
@@ -233,7 +246,6 @@ def localize(
     temperature: float = 0.05,
     merge_distance: float = 0.8,
     synonym_similarity: float = 0.6,
-    close_similarity: float = 0.7,
 ) -> QueryResult:
     """Find ``phrase``'s region on the map and a free standing pose facing it (see the module docstring).
 
@@ -260,23 +272,22 @@ def localize(
         room_extent = rooms[parts.room]
     scorer = _Scorer(grid, embedder, temperature)
     walkable_cats = vocab.of_kind("walkable")
+    # a learned embedder competes only with the categories it was trained on: an untrained name's
+    # text direction was never fitted, so it would soak up whatever the network has not seen
+    trained = embedder.info().get("trained_labels")
+    competing = [c for c in vocab.names if not trained or c in trained or c == vocab.other]
 
     def find(thing: str) -> tuple[str | None, list[str], np.ndarray, np.ndarray, list[dict[str, Any]]]:
         """Referent, labels, label map, regions and candidates of a thing's words."""
-        named = referent_category(thing, vocab)  # the category itself, an alias or a head noun
-        if named is not None:
-            # the phrase names a vocabulary category: that category's cells, against all the others
-            referent, labels = named, list(vocab.names)
-            target = labels.index(named)
+        referent = referent_category(thing, vocab, embedder.embed_text, synonym_similarity)
+        if referent is not None:
+            # the phrase names a vocabulary category (itself, an alias, a head noun, or its nearest
+            # name by text similarity): that category's cells, against all the others
+            labels = competing + ([referent] if referent not in competing else [])
+            target = labels.index(referent)
         else:
-            referent = referent_category(thing, vocab, embedder.embed_text, synonym_similarity)
-            drop = {referent, vocab.other, thing}
-            if referent is not None:
-                cats = list(vocab.categories)
-                e = embedder.embed_text([thing] + cats)
-                e = e / np.maximum(np.linalg.norm(e, axis=1, keepdims=True), 1e-12)
-                drop |= {c for c, s in zip(cats, e[1:] @ e[0]) if s >= close_similarity}
-            labels, target = [thing] + [c for c in vocab.categories if c not in drop] + [vocab.other], 0
+            # nothing in the vocabulary is close: the phrase's own text competes with every category
+            labels, target = [thing] + competing, 0
         label_map, prob = scorer.label_map(labels, target)
         regions, cands = _regions(grid, label_map == target, prob, merge_distance, min_cells, room_extent)
         if target:  # the thing's label first, as QueryResult.labels documents
@@ -286,7 +297,7 @@ def localize(
         return referent, labels, label_map, regions, cands
 
     def find_walkable() -> tuple[list[str], np.ndarray, np.ndarray, list[dict[str, Any]]]:
-        labels = list(vocab.names)
+        labels = competing + [c for c in walkable_cats if c not in competing]
         label_map, _ = scorer.label_map(labels)
         cells = np.isin(label_map, [labels.index(c) for c in walkable_cats])
         prob = np.zeros(grid.shape)

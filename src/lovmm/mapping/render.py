@@ -25,6 +25,22 @@ def map_image(grid: GridMap, query: QueryResult | None = None) -> np.ndarray:
     return img
 
 
+def _save_png(fig: object, out: Path) -> Path:
+    """Write a matplotlib figure to ``out`` atomically and close it."""
+    import matplotlib.pyplot as plt
+
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format="png")
+        os.replace(tmp, out)
+    finally:
+        plt.close(fig)
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return out
+
+
 def save_map_png(
     grid: GridMap,
     out: str | os.PathLike,
@@ -59,13 +75,36 @@ def save_map_png(
     label = title or (f"{scene}: '{query.phrase}' (score {query.score:.2f})" if query else f"{scene}")
     ax.set_title(label, fontsize=9)
     fig.tight_layout()
-    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.stem}.", suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, out)
-    finally:
-        plt.close(fig)
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return out
+    return _save_png(fig, out)
+
+
+def save_labels_png(grid: GridMap, out: str | os.PathLike, labels: Sequence[str] | None = None) -> Path:
+    """Write the map's per-cell argmax over ``labels`` (default: the vocabulary) as a PNG with a legend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lovmm.mapping.query import _Scorer, embedder_from_map
+    from lovmm.mapping.vocabulary import load_vocabulary
+
+    labels = list(labels or load_vocabulary().names)
+    label_map, _ = _Scorer(grid, embedder_from_map(grid), 0.05).label_map(labels)
+    present = [i for i in range(len(labels)) if (label_map == i).any()]
+    cmap = plt.get_cmap("tab20", max(len(present), 1))
+    img = np.full((*grid.shape, 3), 0.35)
+    for k, i in enumerate(present):
+        img[label_map == i] = cmap(k)[:3]
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    x0, x1, y0, y1 = grid.extent()
+    fig, ax = plt.subplots(figsize=(7, 6 * (x1 - x0) / max(y1 - y0, 1e-6) * 0.9 + 0.6), dpi=100)
+    ax.imshow(img, origin="lower", extent=(y0, y1, x0, x1), interpolation="nearest")
+    handles = [plt.Rectangle((0, 0), 1, 1, color=cmap(k)[:3]) for k in range(len(present))]
+    ax.legend(handles, [labels[i] for i in present], loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=7)
+    ax.set_xlabel("y (m)")
+    ax.set_ylabel("x (m)")
+    ax.set_title(f"{grid.meta.get('scene') or 'map'}: argmax over the vocabulary ({grid.meta.get('embedder', {}).get('name')})",
+                 fontsize=9)
+    fig.tight_layout()
+    return _save_png(fig, out)

@@ -76,7 +76,7 @@ class FrameSet:
         return np.bincount(lab, minlength=len(self.names))
 
     def inputs(self, i: int) -> np.ndarray:
-        """(6, H / 2, W / 2) network input of frame ``i``."""
+        """(7, H / 2, W / 2) network input of frame ``i``."""
         return frame_inputs(self.rgb[i], self.depth[i], self.pose[i], self.camera.intrinsics)
 
 

@@ -1,9 +1,10 @@
 """The LSeg-style pixel embedder network and its input features.
 
 ``frame_inputs`` turns one RGB-D frame with its camera pose into the network's input: colour,
-the height of every pixel above the floor and the upward component of its surface normal (both
-from the depth and the camera pose, the way the map builder back-projects pixels), and a validity
-mask. ``PixelEmbedderNet`` is a small encoder-decoder (stride 16 at the bottom, lateral skips)
+the height of every pixel above the floor (twice: over the room's height, and stretched over the
+first ``LOW_HEIGHT`` metres, where a rug or a floor mat differs from the floor) and the upward
+component of its surface normal (both from the depth and the camera pose, the way the map builder
+back-projects pixels), and a validity mask. ``PixelEmbedderNet`` is a small encoder-decoder (stride 16 at the bottom, lateral skips)
 that gives a ``dim``-dimensional unit feature per input pixel at a quarter of the input's
 resolution (the input is the frame at half resolution; the embedder upsamples the features to
 the frame).
@@ -23,15 +24,16 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-IN_CHANNELS = 6  # r, g, b, height, normal-up, valid
+IN_CHANNELS = 7  # r, g, b, height, low height, normal-up, valid
 HEIGHT_RANGE = (-0.2, 2.6)  # metres; heights are clipped to this range
+LOW_HEIGHT = 0.05  # metres: the low-height channel spans 0 to this (a rug or mat stands ~1-2 cm off the floor)
 RGB_MEAN, RGB_STD = 0.5, 0.25
 INPUT_REDUCE = 2  # the network sees frames at half resolution (block means)
 
 
 def frame_inputs(rgb: np.ndarray, depth: np.ndarray, pose: np.ndarray, intrinsics: np.ndarray,
                  reduce: int = INPUT_REDUCE) -> np.ndarray:
-    """(6, H / reduce, W / reduce) float32 network input of one frame (see the module docstring).
+    """(7, H / reduce, W / reduce) float32 network input of one frame (see the module docstring).
 
     ``depth`` is metres along the optical axis (inf where nothing was hit); ``pose`` the (7,)
     camera pose (OpenCV frame: x right, y down, z forward) in the world; ``intrinsics`` its K.
@@ -61,8 +63,9 @@ def frame_inputs(rgb: np.ndarray, depth: np.ndarray, pose: np.ndarray, intrinsic
     out = np.empty((IN_CHANNELS, h, w), dtype=np.float32)
     out[:3] = (np.moveaxis(rgb, -1, 0).astype(np.float32) / 255.0 - RGB_MEAN) / RGB_STD
     out[3] = height
-    out[4] = up
-    out[5] = valid
+    out[4] = np.clip(height, 0.0, LOW_HEIGHT) / LOW_HEIGHT
+    out[5] = up
+    out[6] = valid
     if reduce > 1:
         hh, ww = h // reduce, w // reduce
         out = out[:, : hh * reduce, : ww * reduce].reshape(IN_CHANNELS, hh, reduce, ww, reduce).mean(axis=(2, 4))
@@ -109,7 +112,7 @@ class PixelEmbedderNet(nn.Module):
         self.register_buffer("text_basis", torch.eye(self.text_dim, self.dim))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, 6, H, W) inputs -> (B, dim, ceil(H/4), ceil(W/4)) unit features."""
+        """(B, 7, H, W) inputs -> (B, dim, ceil(H/4), ceil(W/4)) unit features."""
         e1 = self.enc1(x)
         e2 = self.enc2(e1)
         e3 = self.enc3(e2)

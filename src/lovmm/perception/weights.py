@@ -50,7 +50,8 @@ def save_weights(net: PixelEmbedderNet, path: str | os.PathLike, info: dict[str,
     from lovmm.data.episode import atomic_write_bytes
 
     meta = {"format": FORMAT, "dim": net.dim, "widths": list(net.widths), "text_dim": net.text_dim, **info}
-    tensors = {k: v.detach().float().contiguous().cpu() for k, v in net.state_dict().items()}
+    tensors = {k: (v.detach().float() if v.is_floating_point() else v.detach()).contiguous().cpu()
+               for k, v in net.state_dict().items()}
     path = Path(path)
     atomic_write_bytes(path, save(tensors, metadata={"lovmm": json.dumps(meta, sort_keys=True)}))
     return path
