@@ -19,7 +19,8 @@ implementation, by CPU model) only when they were measured on this CPU model; on
 CPU it says so and prints none. Every step's FLOPs (FFTs included) are counted and divided by
 the measured peak of its precision. The machine may be shared: ``cpu_share`` (CPU time the
 run got / wall time x threads) below about 0.9 means other processes competed; label such runs
-(``--label "shared machine"``).
+(``--label "shared machine"``). There, ``--threads 1`` and the CPU seconds per step and act()
+(``step_cpu_s``, ``act_cpu_s``) say more than wall times, which then measure the other load.
 
     python benchmarks/model_speed.py --label quiet --out benchmarks/results/model_speed_quiet.json
     python benchmarks/model_speed.py --configs lovmm --precisions bf16-mixed --repeats 2
@@ -264,6 +265,7 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
         opt.step()  # with the hooks, every weight was updated inside backward() already
 
     cpu_used: list[float] = []
+    cpu_s: list[float] = []
     faults: list[int] = []
     sys_s: list[float] = []
 
@@ -272,7 +274,8 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
         train_step()
         wall = time.perf_counter() - t
         r1 = resource.getrusage(resource.RUSAGE_SELF)
-        cpu_used.append((_cpu_s(r1) - _cpu_s(r0)) / (wall * threads))
+        cpu_s.append(_cpu_s(r1) - _cpu_s(r0))
+        cpu_used.append(cpu_s[-1] / (wall * threads))
         faults.append(r1.ru_minflt - r0.ru_minflt)
         sys_s.append(r1.ru_stime - r0.ru_stime)
         return wall
@@ -300,6 +303,9 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
         # competing for the cores and wall times are inflated by roughly 1 / share
         "cpu_share": round(share, 3),
         "step_s_if_uncontended_est": round(statistics.median(times) * min(1.0, share / 0.95), 3),
+        # CPU seconds per step: on one thread about the wall time the step takes on a quiet core
+        # (the figure to compare on a shared machine; several threads add their waits to it)
+        "step_cpu_s": round(min(cpu_s[1:] or cpu_s), 3),
         "loadavg_1min": round(os.getloadavg()[0], 2),
         # minor page faults and kernel time per timed step: high values mean the allocator hands
         # big tensors back to the kernel and gets them zero-filled again (see lovmm.allocator)
@@ -321,16 +327,18 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
             default_bounds(),
         )
         model.act(obs, None, INSTRUCTION)  # warm-up (act() applies the model's precision itself)
-        acts, act_share = [], []
+        acts, act_share, act_cpu = [], [], []
         for _ in range(act_repeats):
             t, c = time.perf_counter(), _cpu_s()
             model.act(obs, None, INSTRUCTION)
             acts.append(time.perf_counter() - t)
-            act_share.append((_cpu_s() - c) / (acts[-1] * threads))
+            act_cpu.append(_cpu_s() - c)
+            act_share.append(act_cpu[-1] / (acts[-1] * threads))
         out["act_s"] = round(statistics.median(acts), 3)
         out["act_cpu_share"] = round(statistics.median(act_share), 3)
         out["act_s_if_uncontended_est"] = round(out["act_s"] * min(1.0, out["act_cpu_share"] / 0.95), 3)
         out["act_s_all"] = [round(t, 3) for t in acts]
+        out["act_cpu_s"] = round(min(act_cpu), 3)
         if flops:
             out["act_gflop"] = round(count_gflop(lambda: model.act(obs, None, INSTRUCTION))["total"], 1)
     out["peak_rss_gb"] = round(_rss_gb(), 2)
@@ -356,8 +364,9 @@ def summarize(runs: list[dict[str, Any]], mach: dict[str, Any], ref_machine: dic
     out: dict[str, Any] = {}
     for config, batch in dict.fromkeys((r["config"], r["batch"]) for r in runs):
         mine = {r["precision"]: r for r in runs if r["config"] == config and r["batch"] == batch}
-        s: dict[str, Any] = {p: {k: r.get(k) for k in ("step_s", "act_s", "peak_rss_gb", "cpu_share", "step_gflop",
-                                                       "fraction_of_measured_peak", "trainable_params_M")}
+        s: dict[str, Any] = {p: {k: r.get(k) for k in ("step_s", "act_s", "step_cpu_s", "act_cpu_s", "peak_rss_gb",
+                                                       "cpu_share", "step_gflop", "fraction_of_measured_peak",
+                                                       "trainable_params_M")}
                              for p, r in mine.items()}
         fastest_step = min(mine, key=lambda p: mine[p]["step_s"])
         with_act = [p for p in mine if "act_s" in mine[p]]

@@ -10,8 +10,9 @@ this layer is an autograd function that
 
 * computes the output and the input gradient with the same oneDNN kernels autocast uses,
 * computes the weight gradient as a matrix product: ``grad_out^T @ input`` for 1 x 1
-  convolutions, ``grad_out @ im2col(input)^T`` for k x k ones on maps of fewer than
-  ``IM2COL_MAX_PIXELS`` output pixels, oneDNN's own kernel on larger maps (where it is fast),
+  convolutions, ``grad_out @ im2col(input)^T`` for k x k ones with fewer than
+  ``IM2COL_MAX_PIXELS`` output pixels in the batch, oneDNN's own kernel on larger maps (where
+  it is fast),
 * keeps the float32 weight for the backward pass and casts it again there instead of holding a
   bfloat16 copy of every weight from the forward to the backward pass (0.7 GB at the paper's
   widths).
@@ -56,13 +57,15 @@ def weight_grad(x: torch.Tensor, g: torch.Tensor, weight: torch.Tensor, stride, 
         xs = x[:, :, :: stride[0], :: stride[1]] if tuple(stride) != (1, 1) else x
         gw = _nhwc_rows(g).t() @ _nhwc_rows(xs)  # (cout, cin)
         return gw.float().view(cout, cin_g, 1, 1)
-    if groups == 1 and g.shape[-2] * g.shape[-1] < IM2COL_MAX_PIXELS:
-        n = x.shape[0]
+    n = x.shape[0]
+    if groups == 1 and n * g.shape[-2] * g.shape[-1] < IM2COL_MAX_PIXELS:
         cols = F.unfold(x, (kh, kw), dilation=dilation, padding=padding, stride=stride)  # (N, cin*kh*kw, L)
         if channels_last:  # rows in (kh, kw, cin) order: the product comes out as an OHWI weight
             cols = cols.view(n, cin_g, kh * kw, -1).transpose(1, 2).reshape(n, kh * kw * cin_g, -1)
-        gm = g.reshape(n, cout, -1) if g.is_contiguous() else g.contiguous().reshape(n, cout, -1)
-        gw = (torch.bmm(gm, cols.transpose(1, 2)).sum(0) if n > 1 else gm[0] @ cols[0].t()).float()
+        # one product over all N * L output pixels: (cout, N*L) @ (N*L, cin*kh*kw)
+        gm = g.permute(1, 0, 2, 3).reshape(cout, -1)
+        cols = cols.permute(1, 0, 2).reshape(cols.shape[1], -1)
+        gw = (gm @ cols.t()).float()
         if channels_last:
             return gw.view(cout, kh, kw, cin_g).permute(0, 3, 1, 2)
         return gw.view(cout, cin_g, kh, kw)
