@@ -28,6 +28,7 @@ reachable standing pose facing it:
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from collections.abc import Callable, Sequence
@@ -153,6 +154,9 @@ def referent_category(text: str, vocabulary: Vocabulary, embed: Callable[[list[s
     return cats[best] if sims[best] >= synonym_similarity else None
 
 
+_EMBEDDERS: dict[str, PixelEmbedder] = {}
+
+
 def embedder_from_map(grid: GridMap) -> PixelEmbedder:
     """The embedder that built ``grid`` (from its stored spec), for embedding query text.
 
@@ -160,7 +164,10 @@ def embedder_from_map(grid: GridMap) -> PixelEmbedder:
     refused: its features are in another space.
     """
     spec = dict(grid.meta.get("embedder") or {"name": "semantic"})
-    embedder = MAP_EMBEDDERS.build(spec)
+    key = json.dumps(spec, sort_keys=True, default=str)
+    embedder = _EMBEDDERS.get(key)
+    if embedder is None:  # built once per process: a learned embedder loads its weights file
+        embedder = _EMBEDDERS[key] = MAP_EMBEDDERS.build(spec)
     built = (grid.meta.get("embedder_info") or {}).get("sha256")
     now = embedder.info().get("sha256")
     if built and now and built != now:
