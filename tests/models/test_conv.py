@@ -102,3 +102,37 @@ def test_weight_grad_methods_agree():
             got = conv_mod.weight_grad(x, g, like, (stride, stride), (pad, pad), (1, 1), 1)
             assert torch.allclose(got, ref, rtol=1e-4, atol=1e-4), (k, stride, hw, fmt)
             assert got.stride() == like.stride() or k == 1  # the parameter's layout: autograd keeps it as is
+
+
+def test_strided_pointwise_conv_is_the_unstrided_one_on_the_subsampled_input():
+    torch.manual_seed(0)
+    ref, new = _pair(6, 10, 1, 2, 0, True)
+    x = torch.randn(2, 6, 11, 8)  # contiguous: nn.Conv2d's own kernel is safe here
+    for autocast in (False, True):
+        got, want = _run(new, x, autocast), _run(ref, x, autocast)
+        for a, b in zip(got, want):
+            assert a.shape == b.shape and torch.allclose(a.float(), b.float(), rtol=2e-2, atol=2e-2)
+
+
+CRASH = """
+import torch
+from lovmm.models.conv import Conv2d
+torch.set_num_threads(1)
+for _ in range(5):
+    m = Conv2d(8, 16, 1, stride=2).to(memory_format=torch.channels_last)
+    x = torch.randn(1, 8, 320, 160).contiguous(memory_format=torch.channels_last).requires_grad_()
+    m(x).square().sum().backward()
+print("ok")
+"""
+
+
+def test_the_heap_corrupting_strided_pointwise_case_runs_clean():
+    """torch 2.14.1's oneDNN weight gradient of this 1 x 1 stride-2 convolution on channels_last maps
+    writes past its buffer (with nn.Conv2d this script dies: free(): invalid next size / SIGSEGV)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "MALLOC_CHECK_": "3"}  # glibc aborts at the first corrupted chunk
+    proc = subprocess.run([sys.executable, "-c", CRASH], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr[-500:]

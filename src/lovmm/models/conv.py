@@ -109,16 +109,32 @@ class _BF16Conv(torch.autograd.Function):
         return gx, gw, gb, None, None, None, None
 
 
+def _pointwise_strided(conv: nn.Conv2d) -> bool:
+    return (
+        tuple(conv.kernel_size) == (1, 1) and tuple(conv.stride) != (1, 1)
+        and not isinstance(conv.padding, str) and tuple(conv.padding) == (0, 0) and conv.padding_mode == "zeros"
+    )
+
+
 class Conv2d(nn.Conv2d):
-    """``nn.Conv2d`` (same parameters and state dict) with the fast bfloat16 path described above."""
+    """``nn.Conv2d`` (same parameters and state dict) with the fast bfloat16 path described above.
+
+    A strided 1 x 1 convolution runs as the unstrided one on the subsampled input (the same
+    function and gradients): oneDNN's own weight gradient of a strided 1 x 1 convolution on
+    channels_last maps corrupts the heap for some shapes in torch 2.14.1 on CPU (8 -> 16 channels
+    at 320 x 160, stride 2: ``free(): invalid next size``; tests/models/test_conv.py).
+    """
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        if self.padding_mode != "zeros" or not _autocast_bf16_cpu(x) or isinstance(self.padding, str):
-            return super().forward(x)
-        if not torch.is_grad_enabled():
-            # inference: exactly what autocast runs
-            return super().forward(x)
-        return _BF16Conv.apply(x, self.weight, self.bias, self.stride, self.padding, self.dilation, self.groups)
+        stride = self.stride
+        if _pointwise_strided(self):
+            x, stride = x[:, :, :: self.stride[0], :: self.stride[1]], (1, 1)
+        if self.padding_mode != "zeros" or isinstance(self.padding, str) or not _autocast_bf16_cpu(x) or not torch.is_grad_enabled():
+            # float32, other devices, inference: what nn.Conv2d (and autocast) run
+            if stride == self.stride:
+                return super().forward(x)
+            return F.conv2d(x, self.weight, self.bias, stride, self.padding, self.dilation, self.groups)
+        return _BF16Conv.apply(x, self.weight, self.bias, stride, self.padding, self.dilation, self.groups)
 
 
 __all__ = ["IM2COL_MAX_PIXELS", "Conv2d", "weight_grad"]
