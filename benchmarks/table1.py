@@ -213,7 +213,7 @@ def fit_jobs(args: argparse.Namespace, everything: bool = False) -> list[tuple[s
     ``everything``: every run's command as from scratch (the plan ``--dry-run`` prints and the report lists).
     """
     everything = everything or args.dry_run
-    hms = time.strftime("%H:%M:%S", time.gmtime(int(args.budget_minutes * 60)))
+    hms = time.strftime("%H:%M:%S", time.gmtime(int(args.budget_minutes * 60 * 3)))
     jobs = []
     for method in args.methods:
         for seed in args.seeds:
@@ -230,7 +230,11 @@ def fit_jobs(args: argparse.Namespace, everything: bool = False) -> list[tuple[s
                 "--data.init_args.tasks=[" + ",".join(letters_to_tasks(args.seen)) + "]",
                 f"--data.init_args.n_demos={args.demos}", f"--data.init_args.n_val_demos={args.val_demos}",
                 f"--data.init_args.batch_size={args.batch_size}",
-                f"--trainer.max_steps={args.max_steps}", f"--trainer.max_time=00:{hms}",
+                f"--trainer.max_steps={args.max_steps}",
+                # the budget is CPU time (the same compute per run on a shared machine), with a
+                # wall-clock cap at three times it in case a run is starved
+                "--trainer.callbacks+=lovmm.models.callbacks.CpuTimeBudget",
+                f"--trainer.callbacks.minutes={args.budget_minutes}", f"--trainer.max_time=00:{hms}",
                 f"--trainer.val_check_interval={min(args.ckpt_every, 250)}", "--trainer.limit_val_batches=8",
                 f"--trainer.log_every_n_steps={min(args.ckpt_every, 50)}",
                 "--trainer.enable_progress_bar=false",
@@ -421,7 +425,7 @@ def report_markdown(report: dict[str, Any]) -> str:
     """The Markdown of ``table1.json``: one table per evaluation set, differences, household vs tabletop, goals."""
     from lovmm.eval.labels import caption_line
 
-    lines = [(f"# Table I with learned models ({report['budget_minutes']:g} min of training per run, "
+    lines = [(f"# Table I with learned models ({report['budget_minutes']:g} CPU min of training per run, "
               f"{len(report['seeds'])} training seeds, n = {report['demos']} household demos per seen task)"), ""]
     for s in report["sets"].values():
         if not s:
@@ -456,6 +460,11 @@ def report_markdown(report: dict[str, Any]) -> str:
             lines.append(f"| {LABELS.get(m, m)} | " + " | ".join(
                 f"{_num(rows.get(x, {}).get('household'))} / {_num(rows.get(x, {}).get('tabletop'))}" for x in letters) + " |")
         lines.append("")
+    train = report.get("training") or {}
+    if train:
+        lines += [f"## Training runs (CPU: {report.get('cpu_model', '?')})", "", "| Run | steps | CPU minutes |", "|:---|---:|---:|"]
+        lines += [f"| {k} | {v['steps']} | {v['cpu_minutes']:.1f} |" for k, v in train.items()]
+        lines.append("")
     lines += ["## Goals (issue 10)", "", "```json", json.dumps(report.get("goals", {}), indent=1), "```", "",
               "## Seconds per phase (shared machine unless said otherwise)", "", "```json",
               json.dumps(report.get("seconds", {}), indent=1), "```", "", "## Commands", "", "```bash",
@@ -479,7 +488,7 @@ def estimate_hours(args: argparse.Namespace, cores: int) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--budget-minutes", type=float, default=60.0, help="training wall time per run (default 60, <= 60)")
+    ap.add_argument("--budget-minutes", type=float, default=60.0, help="training CPU minutes per run (default 60, <= 60; a wall-clock cap at 3x)")
     ap.add_argument("--seeds", default="0,1", help="training seeds per method (default 0,1)")
     ap.add_argument("--methods", default=",".join(METHODS), help="trained methods (default: all three)")
     ap.add_argument("--no-untrained", dest="untrained", action="store_false", help="leave out the untrained model")
@@ -555,6 +564,35 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def training_summary(args: argparse.Namespace) -> dict[str, Any]:
+    """Per trained run: the steps its last checkpoint reached and the CPU minutes it used (``CpuTimeBudget``)."""
+    import torch
+
+    out: dict[str, Any] = {}
+    for method in args.methods:
+        for seed in args.seeds:
+            last = last_checkpoint(run_dir(args, method, seed))
+            if last is None:
+                continue
+            ck = torch.load(last, weights_only=True, map_location="cpu")
+            budget = (ck.get("callbacks") or {}).get("CpuTimeBudget") or {}
+            out[f"{method}-seed{seed}"] = {"steps": int(ck.get("global_step", 0)),
+                                           "cpu_minutes": round(float(budget.get("used_s", 0.0)) / 60, 2)}
+    return out
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor() or "unknown"
+
+
 def plan(args: argparse.Namespace) -> list[str]:
     """Every command of every phase, as run from scratch (what a rerun of the whole benchmark types)."""
     jobs = demo_jobs(args) + fit_jobs(args, everything=True) + select_jobs(args, everything=True) + test_jobs(args)
@@ -577,6 +615,7 @@ def write_report(args: argparse.Namespace, seconds: dict[str, float], ran: list[
         "untrained": UNTRAINED[1] if args.untrained else None, "demos": args.demos, "val_demos": args.val_demos,
         "episodes": args.episodes, "select_episodes": args.select_episodes, "ckpt_every": args.ckpt_every,
         "embedder": args.embedder, "extra_step": args.extra_step, "parallel": args.parallel, "cores": cores,
+        "cpu_model": cpu_model(), "training": training_summary(args),
         "sets": sets, "household_vs_tabletop": household_vs_tabletop(sets.get("seen"), sets.get("tabletop-seen")),
         "seconds": seconds, "commands": plan(args), "ran_now": ran, "command": command,
     }

@@ -25,7 +25,8 @@ def test_dry_run_prints_every_phase(t1, tmp_path, capsys):
     for phrase in ("## demos: 16 job(s)", "## fit: 6 job(s)", "## select: 6 job(s)", "## test: 28 job(s)", "## report",
                    "lovmm demos --task bedroom-sofa-pack-boxes --split train --n 10",
                    "--config configs/baselines/cliport.yaml", "--config configs/baselines/transporter6dof.yaml",
-                   "--seed_everything=1", "--trainer.max_time=00:01:00:00", "--checkpoint.save_top_k=-1",
+                   "--seed_everything=1", "--trainer.max_time=00:03:00:00", "--trainer.callbacks+=lovmm.models.callbacks.CpuTimeBudget",
+                   "--trainer.callbacks.minutes=60.0", "--checkpoint.save_top_k=-1",
                    "lovmm eval --select", "--split val", "--tasks A,B,C,D,E,F,G,H --episodes 50 --split test",
                    "--tasks I,J,K,L,M,N,O,P --episodes 50", "untrained:configs/tiny.yaml", "estimated wall time"):
         assert phrase in out, phrase

@@ -1,0 +1,60 @@
+"""Training callbacks.
+
+``CpuTimeBudget`` stops ``lovmm fit`` once the run has used a given amount of CPU time. On a
+shared machine a wall-clock budget (``trainer.max_time``) gives a run that shares its core less
+compute than one that does not; CPU seconds are what "the same budget per run" means there::
+
+    lovmm fit --config configs/tiny.yaml \\
+        --trainer.callbacks+=lovmm.models.callbacks.CpuTimeBudget --trainer.callbacks.minutes=12
+
+The CPU time is the process's own (``time.process_time``: every thread of this process, user and
+system; data-loader worker processes are not counted, ``num_workers: 0`` is the default). It is
+stored in the checkpoint, so a run resumed from its ``last.ckpt`` goes on counting from where it
+stopped.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from lightning.pytorch.callbacks import Callback
+
+
+class CpuTimeBudget(Callback):
+    """Stop training after ``minutes`` of this process's CPU time (kept across a resume)."""
+
+    def __init__(self, minutes: float) -> None:
+        if not minutes > 0:
+            raise ValueError(f"CpuTimeBudget: minutes must be > 0, got {minutes!r}")
+        self.minutes = float(minutes)
+        self.used_s = 0.0  # CPU seconds of earlier (interrupted) runs, from the checkpoint
+        self._start: float | None = None
+
+    @property
+    def state_key(self) -> str:
+        return "CpuTimeBudget"
+
+    def elapsed(self) -> float:
+        """CPU seconds this run has used so far, resumed runs included."""
+        return self.used_s + (time.process_time() - self._start if self._start is not None else 0.0)
+
+    def on_train_start(self, trainer: Any, pl_module: Any) -> None:
+        self._start = time.process_time()
+
+    def on_train_batch_end(self, trainer: Any, pl_module: Any, outputs: Any, batch: Any, batch_idx: int) -> None:
+        if self.elapsed() >= self.minutes * 60.0 and not trainer.should_stop:
+            trainer.should_stop = True
+            pl_module.print(
+                f"CpuTimeBudget: stopping at step {trainer.global_step}: {self.elapsed() / 60:.2f} of "
+                f"{self.minutes:g} CPU minutes used"
+            )
+
+    def state_dict(self) -> dict[str, float]:
+        return {"used_s": self.elapsed(), "minutes": self.minutes}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        self.used_s = float(state_dict.get("used_s", 0.0))
+
+
+__all__ = ["CpuTimeBudget"]

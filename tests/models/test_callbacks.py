@@ -1,0 +1,65 @@
+"""CpuTimeBudget stops a fit after its CPU minutes and keeps counting across a resume."""
+
+from __future__ import annotations
+
+import time
+
+import lightning as L
+import pytest
+import torch
+from torch.utils.data import DataLoader, TensorDataset
+
+from lovmm.models.callbacks import CpuTimeBudget
+
+
+class Burner(L.LightningModule):
+    """A model whose every step burns about 20 ms of CPU."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.w = torch.nn.Linear(4, 1)
+
+    def training_step(self, batch, batch_idx):
+        t0 = time.process_time()
+        while time.process_time() - t0 < 0.02:
+            pass
+        return self.w(batch[0]).square().mean()
+
+    def configure_optimizers(self):
+        return torch.optim.SGD(self.parameters(), lr=0.01)
+
+
+def _loader():
+    return DataLoader(TensorDataset(torch.randn(64, 4)), batch_size=4)
+
+
+def _trainer(tmp_path, budget, max_steps):
+    return L.Trainer(max_steps=max_steps, callbacks=[budget], logger=False, enable_progress_bar=False,
+                     enable_model_summary=False, default_root_dir=tmp_path, accelerator="cpu",
+                     enable_checkpointing=False)
+
+
+def test_budget_stops_the_fit_and_resumes_counting(tmp_path):
+    budget = CpuTimeBudget(minutes=0.5 / 60)  # half a CPU second
+    trainer = _trainer(tmp_path, budget, max_steps=10_000)
+    trainer.fit(Burner(), _loader())
+    steps = trainer.global_step
+    assert 5 <= steps < 200, steps  # ~25 steps of 20 ms; far below max_steps
+    assert budget.elapsed() >= 0.5
+    ckpt = tmp_path / "c.ckpt"
+    trainer.save_checkpoint(ckpt)
+    state = torch.load(ckpt, weights_only=True)["callbacks"]["CpuTimeBudget"]
+    assert state["used_s"] >= 0.5 and state["minutes"] == pytest.approx(0.5 / 60)
+
+    # resumed with a budget of one CPU second: it goes on from the half second already used
+    again = CpuTimeBudget(minutes=1.0 / 60)
+    trainer2 = _trainer(tmp_path, again, max_steps=10_000)
+    trainer2.fit(Burner(), _loader(), ckpt_path=ckpt)
+    more = trainer2.global_step - steps
+    assert 3 <= more < steps * 1.8, (steps, more)  # about as many steps again, not twice as many
+    assert again.elapsed() >= 1.0
+
+
+def test_budget_must_be_positive():
+    with pytest.raises(ValueError, match="minutes must be > 0"):
+        CpuTimeBudget(minutes=0)
