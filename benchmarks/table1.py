@@ -52,6 +52,8 @@ METHODS: dict[str, list[str]] = {
     "lovmm": [TINY],
     "cliport": [TINY, "configs/baselines/cliport.yaml"],
     "transporter6dof": [TINY, "configs/baselines/transporter6dof.yaml"],
+    # Table III's ablation: no SE(3) heads (an SE(2) place, z from the heightmap, roll = pitch = 0)
+    "lovmm-3dof": [TINY, "configs/ablations/3dof.yaml"],
 }
 BASELINES = ("cliport", "transporter6dof")
 UNTRAINED = ("untrained", f"untrained:{TINY}")
@@ -359,7 +361,7 @@ def summarise_set(args: argparse.Namespace, name: str) -> dict[str, Any] | None:
     result: dict[str, Any] = {"title": EVAL_SETS[name][1], "methods": {m: method_summary(records, m) for m in methods}}
     if "lovmm" in methods:
         result["differences"] = {
-            b: LB.seed_episode_bootstrap(records, "lovmm", b) for b in (*BASELINES, UNTRAINED[0]) if b in methods
+            b: LB.seed_episode_bootstrap(records, "lovmm", b) for b in methods if b != "lovmm"
         }
     from lovmm.eval.labels import run_labels
 
@@ -401,8 +403,8 @@ def goals(report: dict[str, Any]) -> dict[str, Any]:
     if lov:
         out["lovmm_mean_tsr_at_least_50"] = lov["mean"] >= GOALS["lovmm_mean_tsr"]
         out["lovmm_ci_excludes_0"] = lov["ci95"][0] > 0
-        for b in BASELINES:
-            if diffs.get(b):
+        for b in diffs:
+            if b != UNTRAINED[0] and diffs.get(b):
                 out[f"above_{b}"] = diffs[b]["mean"] > 0
                 out[f"difference_to_{b}_ci_excludes_0"] = diffs[b]["ci95"][0] > 0
     hvt = report.get("household_vs_tabletop", {}).get("lovmm")
@@ -413,7 +415,7 @@ def goals(report: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-LABELS = {"lovmm": "LOVMM (tiny)", "cliport": "CLIPort (tiny baseline config)",
+LABELS = {"lovmm": "LOVMM (tiny)", "cliport": "CLIPort (tiny baseline config)", "lovmm-3dof": "LOVMM 3-DoF ablation (tiny)",
           "transporter6dof": "Transporter6DoF (tiny baseline config)", "untrained": "Untrained (tiny)"}
 
 
@@ -490,7 +492,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--budget-minutes", type=float, default=60.0, help="training CPU minutes per run (default 60, <= 60; a wall-clock cap at 3x)")
     ap.add_argument("--seeds", default="0,1", help="training seeds per method (default 0,1)")
-    ap.add_argument("--methods", default=",".join(METHODS), help="trained methods (default: all three)")
+    ap.add_argument("--methods", default="lovmm,cliport,transporter6dof",
+                    help="trained methods (default: Table I's three; lovmm-3dof is Table III's ablation)")
     ap.add_argument("--no-untrained", dest="untrained", action="store_false", help="leave out the untrained model")
     ap.add_argument("--demos", type=int, default=10, help="household training demos per seen task (default 10)")
     ap.add_argument("--val-demos", type=int, default=2, help="validation demos per seen task (val loss; default 2)")
@@ -509,7 +512,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--tiny", action="store_true", help="every phase at the smallest size (a test runs it)")
     ap.add_argument("--in-process", action="store_true", help="run the lovmm commands in this process, one at a time")
     ap.add_argument("--out", default="runs/table1")
-    ap.add_argument("--publish", action="store_true", help="also write table1.json/.md into benchmarks/results/")
+    ap.add_argument("--publish", action="store_true", help="also write <name>.json/.md into benchmarks/results/")
+    ap.add_argument("--name", default="table1", help="file name of the report (table1; table3 for the 3-DoF ablation)")
     ap.add_argument("--dry-run", action="store_true", help="print every phase's commands and the time estimate; run nothing")
     return ap
 
@@ -524,6 +528,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args.seeds = [int(s) for s in str(args.seeds).split(",") if s.strip()]
     args.methods = [m.strip() for m in str(args.methods).split(",") if m.strip()]
     args.skip_sets = {s.strip() for s in str(args.skip_sets).split(",") if s.strip()}
+    if not all(c.isalnum() or c in "-_" for c in args.name) or not args.name:
+        raise SystemExit(f"table1: --name is a file name of letters, digits, '-' and '_', got {args.name!r}")
     bad = [m for m in args.methods if m not in METHODS]
     if bad:
         raise SystemExit(f"table1: unknown method(s) {', '.join(bad)}; choose from {', '.join(METHODS)}")
@@ -624,11 +630,11 @@ def write_report(args: argparse.Namespace, seconds: dict[str, float], ran: list[
     if folders:
         write_tables_and_chart(folders, args.out / "tables")
     md = report_markdown(report)
-    atomic_write_json(args.out / "table1.json", report)
-    atomic_write_bytes(args.out / "table1.md", md.encode())
+    atomic_write_json(args.out / f"{args.name}.json", report)
+    atomic_write_bytes(args.out / f"{args.name}.md", md.encode())
     if args.publish:
-        atomic_write_json(REPO / "benchmarks" / "results" / "table1.json", report)
-        atomic_write_bytes(REPO / "benchmarks" / "results" / "table1.md", md.encode())
+        atomic_write_json(REPO / "benchmarks" / "results" / f"{args.name}.json", report)
+        atomic_write_bytes(REPO / "benchmarks" / "results" / f"{args.name}.md", md.encode())
     print(md)
     return report
 

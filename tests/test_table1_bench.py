@@ -144,3 +144,14 @@ def test_tiny_mode_runs_every_phase_in_process(t1, tmp_path):
     # a rerun finds everything done and only assembles the report again
     assert t1.main(argv) == 0
     assert not any("lovmm fit" in c for c in json.loads((out / "table1.json").read_text())["ran_now"])
+
+
+def test_table3_is_the_same_benchmark_with_the_3dof_ablation(t1, tmp_path, capsys):
+    out_dir = tmp_path / "t3"
+    assert t1.main(["--dry-run", "--methods", "lovmm,lovmm-3dof", "--no-untrained", "--seen", "GH", "--unseen", "",
+                    "--skip-sets", "unseen,tabletop", "--name", "table3", "--out", str(out_dir)]) == 0
+    out = capsys.readouterr().out
+    assert "## fit: 4 job(s)" in out and "--config configs/ablations/3dof.yaml" in out
+    assert "--tasks G,H --episodes 50 --split test" in out and "untrained:" not in out
+    with pytest.raises(SystemExit, match="--name is a file name"):
+        t1.main(["--dry-run", "--name", "../x", "--out", str(out_dir)])
