@@ -71,8 +71,9 @@ def test_referent_rules():
     assert referent_category("sofa", v) == "sofa"
     assert referent_category("the writing desk", v) == "table"  # an alias, by its head noun
     assert referent_category("pantry basket", v) == "basket"
-    assert referent_category("couch", v) is None  # no name or alias: text similarity decides
-    assert referent_category("couch", v, encode_texts) == "sofa"
+    assert referent_category("couch", v) == "sofa"  # a synonym the vocabulary lists
+    assert referent_category("sofa-like seat", v) is None  # no name, alias or synonym: text similarity decides
+    assert referent_category("sofa-like seat", v, encode_texts) == "sofa"
     assert referent_category("qwerty", v, encode_texts) is None
 
 
@@ -128,6 +129,9 @@ def _center_of(thing: int) -> np.ndarray:
     ("drawer dresser", 3),
     ("on the bedroom ground", 1),  # a place: the most likely floor patch of the room
     ("the corner of the bedroom", 3),  # the floor patch nearest a corner of the room
+    ("next to the chest of drawers", 3),  # a synonym with a stop word in it
+    ("in front of the washbasin in the washroom", 5),  # a synonym of the sink, a room synonym
+    ("the settee", 0),
 ])
 def test_phrases_pick_the_region_they_name(two_rooms, phrase, thing):
     q = localize(two_rooms, phrase)

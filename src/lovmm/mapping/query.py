@@ -12,10 +12,12 @@ reachable standing pose facing it:
    (``household_vocabulary.json``) plus "other" -- never over the scene's own labels (the
    paper's ``M_c = argmax Q E^T``); for a learned embedder, over the vocabulary names it was
    trained on (plus the phrase's own category). The thing's regions are the cells of the vocabulary category
-   it names: exactly, by an alias ("desk" -> "table"), by its head noun ("pantry basket" ->
-   "basket"), or as its nearest name by text similarity when that is at least
-   ``synonym_similarity`` ("couch" -> "sofa", "carpet" -> "rug"). A phrase close to no category
-   competes with its own text embedding against all of them (the open-vocabulary case).
+   it names: exactly, by an alias ("desk" -> "table") or a synonym the vocabulary lists ("couch",
+   "daybed", "chest of drawers", "washbasin": names with a stop word in them are matched before
+   stop words go), by its head noun ("pantry basket" -> "basket"), by the head of the closed
+   compound it is ("footstool" -> "stool" -> "chair"), or as its nearest name by text similarity
+   when that is at least ``synonym_similarity``. A phrase close to no category competes with its
+   own text embedding against all of them (the open-vocabulary case).
 3. A room in the phrase keeps the regions in that room (room extents from the map's ``rooms``,
    which the scene's floor plan gives the builder). A place is a walkable region (a rug, mat or
    marked floor patch) in the room: "corner" the one nearest a corner of the room, "floor" the
@@ -94,17 +96,40 @@ def _words(text: str) -> list[str]:
     return re.findall(r"[a-z0-9]+", text.lower())
 
 
-def _content(text: str) -> str:
-    return " ".join(w for w in _words(text) if w not in _STOP)
+def _keep_names(vocabulary: Vocabulary | None) -> list[list[str]]:
+    """The vocabulary's names with a stop word in them ("chest of drawers"), longest first, as word lists."""
+    if vocabulary is None:
+        return []
+    names = {*vocabulary.categories, *vocabulary.aliases, *vocabulary.synonyms}
+    out = [w for w in (_words(n) for n in names) if len(w) > 1 and any(x in _STOP for x in w)]
+    return sorted(out, key=len, reverse=True)
 
 
-def parse_phrase(phrase: str, rooms: Sequence[str] = ()) -> PhraseParts:
+def _content(text: str, keep: Sequence[Sequence[str]] = ()) -> str:
+    """The words of ``text`` without stop words, except inside the names ``keep`` lists ("chest of drawers")."""
+    words, out, i = _words(text), [], 0
+    while i < len(words):
+        name = next((k for k in keep if words[i:i + len(k)] == list(k)), None)
+        if name is not None:
+            out.extend(name)
+            i += len(name)
+            continue
+        if words[i] not in _STOP:
+            out.append(words[i])
+        i += 1
+    return " ".join(out)
+
+
+def parse_phrase(phrase: str, rooms: Sequence[str] = (), vocabulary: Vocabulary | None = None) -> PhraseParts:
     """Room, thing, place, relation and anchor of a workspace phrase.
 
     ``rooms``: room names the map knows (matched besides those of ``lovmm.lang.vocabulary``).
+    ``vocabulary`` (default: the household one): its names with a stop word in them ("chest of
+    drawers") keep their stop words.
     """
     from lovmm.lang.vocabulary import ROOMS, normalize_rooms
 
+    keep = _keep_names(vocabulary or load_vocabulary())
     text = normalize_rooms(phrase)
     room = None
     for name in sorted(set(ROOMS) | {r.lower() for r in rooms}, key=len, reverse=True):
@@ -117,10 +142,10 @@ def parse_phrase(phrase: str, rooms: Sequence[str] = ()) -> PhraseParts:
     for rel in RELATIONS:
         m = re.search(rf"\b{rel}\b", text)
         if m:
-            relation, anchor = rel, _content(text[m.end():])
+            relation, anchor = rel, _content(text[m.end():], keep)
             text = text[: m.start()]
             break
-    thing = _content(text)
+    thing = _content(text, keep)
     place = None
     words = thing.split()
     if words and words[-1] in PLACE_WORDS:
@@ -133,16 +158,21 @@ def parse_phrase(phrase: str, rooms: Sequence[str] = ()) -> PhraseParts:
 
 def referent_category(text: str, vocabulary: Vocabulary, embed: Callable[[list[str]], np.ndarray] | None = None,
                       synonym_similarity: float = 0.6) -> str | None:
-    """The vocabulary category ``text`` names: itself, an alias, or its nearest name by text similarity."""
+    """The vocabulary category ``text`` names: itself, an alias or synonym (``Vocabulary.lookup``, which also
+    takes plurals and closed compounds: "daybed" -> "bed"), that of its head noun ("pantry basket" ->
+    "basket"), or its nearest name by text similarity (when ``embed`` is given and that is at least
+    ``synonym_similarity``)."""
     norm = " ".join(_words(text))
     if not norm:
         return None
-    direct = vocabulary.canonical(norm)
-    if direct is not None:
-        return direct
-    words = norm.split()
-    for n in range(len(words) - 1, 0, -1):  # the head noun: "pantry basket" -> "basket"
-        tail = vocabulary.canonical(" ".join(words[-n:]))
+    content = _content(norm, _keep_names(vocabulary)) or norm
+    for name in dict.fromkeys((norm, content)):
+        direct = vocabulary.lookup(name)
+        if direct is not None:
+            return direct
+    words = content.split()
+    for n in range(len(words) - 1, 0, -1):  # the head noun: "pantry basket" -> "basket", "wooden daybed" -> "bed"
+        tail = vocabulary.lookup(" ".join(words[-n:]))
         if tail is not None:
             return tail
     if embed is None:
@@ -269,7 +299,7 @@ def localize(
     vocab = vocabulary or load_vocabulary()
     embedder = embedder or embedder_from_map(grid)
     rooms = map_rooms(grid)
-    parts = parse_phrase(phrase, list(rooms))
+    parts = parse_phrase(phrase, list(rooms), vocab)
     if not (parts.thing or parts.place or parts.anchor):
         raise QueryError(f"'{phrase}' names no furniture, place or room; give e.g. 'the sofa' or 'the bedroom floor'")
     room_extent = None

@@ -1,0 +1,92 @@
+"""The vocabulary's synonyms, closed compounds and names with a stop word resolve a query's words to a category.
+
+The first three cases are the held-out phrasings that failed for every embedder before the
+vocabulary listed synonyms (benchmarks/results/localisation_lseg_tiny.json): 'daybed',
+'washbasin' and 'chest of drawers' (its 'of' used to be dropped as a stop word).
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from lovmm.lang.vocabulary import ROOM_SYNONYMS
+from lovmm.mapping.query import parse_phrase, referent_category
+from lovmm.mapping.text import encode_texts
+from lovmm.mapping.vocabulary import VocabularyError, load_vocabulary
+
+
+@pytest.mark.parametrize("phrase,category", [
+    ("the daybed on the balcony", "bed"),
+    ("in front of the washbasin in the washroom", "sink"),
+    ("next to the chest of drawers", "dresser"),
+    ("the couch in the bedroom", "sofa"),
+    ("the bedside table in the guest bedroom", "table"),
+    ("beside the nightstand", "table"),  # text similarity alone would say 'bed'
+    ("the bar stool", "chair"),  # text similarity alone would say 'toilet'
+    ("the doormat in the hallway", "rug"),
+    ("the wooden daybed", "bed"),  # a synonym as the head noun
+    ("the two bookcases", "bookshelf"),  # a plural
+])
+def test_phrases_name_their_category_without_text_similarity(phrase, category):
+    v = load_vocabulary()
+    parts = parse_phrase(phrase)
+    words = parts.thing or parts.anchor
+    assert referent_category(words, v) == category
+    assert referent_category(words, v, encode_texts) == category
+
+
+def test_a_name_with_a_stop_word_keeps_it():
+    parts = parse_phrase("next to the chest of drawers")
+    assert (parts.relation, parts.anchor, parts.thing) == ("next to", "chest of drawers", "")
+    assert parse_phrase("the chest of drawers in the bedroom").thing == "chest of drawers"
+    assert parse_phrase("the floor of the utility room").place == "floor"  # other stop words still go
+    assert parse_phrase("the corner of the study").place == "corner"
+
+
+@pytest.mark.parametrize("word,category", [
+    ("daybed", "bed"), ("sunbed", "bed"), ("waterbed", "bed"), ("footstool", "chair"), ("wheelchair", "chair"),
+    ("doormat", "rug"), ("handbasin", "sink"), ("toolbox", "box"), ("breadbasket", "basket"),
+    ("seabed", None), ("flowerbed", None), ("vegetable", None), ("comfortable", None), ("portable", None),
+    ("timetable", None), ("format", None), ("dishwasher", None), ("toadstool", None), ("eggplant", None),
+    ("bedroom", None), ("bathroom", None), ("inbox", None),  # a prefix of fewer than 3 letters is no compound
+])
+def test_closed_compounds_name_their_head_where_safe(word, category):
+    assert load_vocabulary().lookup(word) == category
+
+
+@pytest.mark.parametrize("phrase,room", [
+    ("the bedroom", "bedroom"), ("the guest bedroom", "guest room"), ("the bathroom", "bathroom"),
+    ("the washroom", "bathroom"), ("the bed room", "bedroom"), ("the study", "office room"),
+])
+def test_room_words_are_rooms_never_things(phrase, room):
+    parts = parse_phrase(phrase)
+    assert (parts.room, parts.thing, parts.place) == (room, "", "floor")
+    assert parse_phrase(f"the daybed in {phrase}").thing == "daybed"
+
+
+def test_every_synonym_names_its_category_and_no_room():
+    v = load_vocabulary()
+    assert set(v.synonyms.values()) == set(v.categories)  # every category has synonyms
+    for name, cat in v.synonyms.items():
+        assert v.lookup(name) == cat, name
+        assert referent_category(name, v) == cat, name
+        parts = parse_phrase(f"the {name}")  # no room name in it: rooms are taken out of a phrase first
+        assert parts.room is None and parts.thing == name, name
+        assert not any(f" {r} " in f" {name} " for r in ROOM_SYNONYMS), name
+    assert v.canonical("couch") is None  # labels and aliases do not use synonyms
+
+
+@pytest.mark.parametrize("content,match", [
+    ({"categories": {"sofa": "surface", "chair": "surface"}, "synonyms": {"sofa": ["seat"], "chair": ["seat"]}},
+     "both 'sofa' and 'chair'"),
+    ({"categories": {"sofa": "surface"}, "synonyms": {"couch": ["settee"]}}, "not a category"),
+    ({"categories": {"sofa": "surface"}, "synonyms": {"sofa": ["sofa"]}}, "category or alias itself"),
+    ({"categories": {"sofa": "surface"}, "compounds": {"heads": ["bed"]}}, "compound head 'bed'"),
+])
+def test_malformed_synonyms_are_one_clear_error(tmp_path, content, match):
+    path = tmp_path / "v.json"
+    path.write_text(json.dumps(content))
+    with pytest.raises(VocabularyError, match=match):
+        load_vocabulary(path)
