@@ -1,17 +1,28 @@
 """Free-text localisation per task, and the pixel embedder's own quality, as JSON.
 
     python benchmarks/localisation.py [--embedders lseg-tiny semantic] [--tasks A B ...] [--seeds 2]
-        [--weights FILE] [--out benchmarks/results/localisation_NAME.json]
+        [--phrasings table_v parser held_out held_out_2] [--weights FILE]
+        [--out benchmarks/results/localisation_NAME.json]
         [--quality-out benchmarks/results/embedder_NAME.json] [--quality-seeds 2]
+    python benchmarks/localisation.py --text-only [--seeds 1] [--out FILE]
 
 Localisation: for every task and seed, the OVMM episode is reset (the task's objects on its
 workspaces), the robot is moved out of view, and the map is built with each embedder the way the
-agent builds it. Every workspace of the task is then queried with three phrasings:
+agent builds it. Every workspace of the task is then queried with four phrasings:
 
 - ``table_v``: the paper's Table V wording around the workspace ("in front of the bathroom sink");
 - ``parser``: what the ``rules`` parser makes of the episode's instruction (the agent's input);
-- ``held_out``: synonyms and other room names (``HELD_OUT`` below, written before any of these
-  numbers were measured and not changed after): "the couch in the bedroom", "the rug in the lounge".
+- ``held_out``: held-out set 1, synonyms and other room names (``HELD_OUT`` below, written before
+  any of these numbers were measured): "the couch in the bedroom", "the rug in the lounge". Its
+  failures ('daybed', 'washbasin', 'chest of drawers') were then fixed in the vocabulary's synonyms
+  and the query's compound and stop-word rules: set 1 was used while fixing them.
+- ``held_out_2``: held-out set 2 (``HELD_OUT_2``), written after those fixes were committed and
+  before any check of it, with words outside the vocabulary's synonym lists where possible (the
+  text-similarity fallback and the compound rule decide); not changed after.
+
+``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
+vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``
+with each embedder's text embedding) against the workspace's own category.
 
 A query succeeds when the standing pose it gives observes the task's workspace (the scene's
 ground truth ``observed_from``: every corner within reach, the centre in view) -- the check the
@@ -52,7 +63,28 @@ HELD_OUT: dict[str, str] = {
     "kitchen pantry basket": "the wicker basket in the kitchen",
     "living room table": "the coffee table in the lounge",
 }
-PHRASINGS = ("table_v", "parser", "held_out")
+# Held-out set 2: written after the synonym lists, the compound rule and the stop-word rule were
+# committed (6633f33), before any text check or localisation run of it; words outside the
+# vocabulary's synonym lists where possible. Not changed after.
+HELD_OUT_2: dict[str, str] = {
+    "bedroom sofa": "the two-seater in the bedroom",
+    "bedroom chair": "the seat in the bed room",
+    "living room carpet": "the floor covering in the living-room",
+    "balcony bed": "the airbed on the balcony",
+    "guest room bed": "the bedframe in the guestroom",
+    "guest room table": "the lamp table in the guest room",
+    "laundry room floor": "the open floor of the laundryroom",
+    "bathroom sink": "in front of the washbowl in the restroom",
+    "office room desk": "the workstation in the office",
+    "office room corner": "the far corner of the officeroom",
+    "living room corner": "the corner spot in the livingroom",
+    "bedroom floor": "on the bare ground in the bedroom",
+    "drawer dresser": "beside the drawer cabinet",
+    "kitchen pantry basket": "the breadbasket in the kitchen",
+    "living room table": "the cocktail table in the living room",
+}
+HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2}
+PHRASINGS = ("table_v", "parser", "held_out", "held_out_2")
 # The abstract's example, "pack the bottles from the bed to the box in the guest room": its place
 # phrase names the box (on the guest room table in task I), not a workspace.
 ABSTRACT = {"task": "I", "phrase": "the box in the guest room", "workspace": "guest room table",
@@ -70,7 +102,8 @@ def _phrases(spec: Any, instruction: str) -> dict[str, list[str | None]]:
     except ValueError:
         parsed = []
     parsed = parsed if len(parsed) == len(spec.workspaces) else [None] * len(spec.workspaces)
-    return {"table_v": table_v, "parser": parsed, "held_out": [HELD_OUT[w] for w in spec.workspaces]}
+    return {"table_v": table_v, "parser": parsed,
+            **{k: [v[w] for w in spec.workspaces] for k, v in HELD_OUT_SETS.items()}}
 
 
 def _episode_maps(spec: Any, seed: int, embedders: dict[str, Any]) -> tuple[Any, dict[str, Any], dict[str, float], str, Any]:
@@ -91,7 +124,8 @@ def _episode_maps(spec: Any, seed: int, embedders: dict[str, Any]) -> tuple[Any,
     return env, maps, secs, env.instruction, base
 
 
-def bench_localisation(letters: list[str], seeds: int, embedders: dict[str, Any]) -> dict[str, Any]:
+def bench_localisation(letters: list[str], seeds: int, embedders: dict[str, Any],
+                       phrasings: tuple[str, ...] = PHRASINGS) -> dict[str, Any]:
     """Localisation success per task, embedder and phrasing (see the module docstring)."""
     from lovmm.mapping.query import QueryError, localize
     from lovmm.task_table import BY_LETTER
@@ -105,7 +139,7 @@ def bench_localisation(letters: list[str], seeds: int, embedders: dict[str, Any]
             try:
                 phrases = _phrases(spec, instruction)
                 for name, grid in maps.items():
-                    for phrasing in PHRASINGS:
+                    for phrasing in phrasings:
                         queries = []
                         for truth, phrase in zip(spec.workspaces, phrases[phrasing]):
                             q: dict[str, Any] = {"workspace": truth, "phrase": phrase, "ok": False}
@@ -141,7 +175,7 @@ def bench_localisation(letters: list[str], seeds: int, embedders: dict[str, Any]
             print(f"  task {letter} seed {seed}: " + ", ".join(
                 f"{r['embedder']}/{r['phrasing']} {'ok' if r['ok'] else 'FAIL'}"
                 for r in rows if r["task"] == letter and r["seed"] == seed), file=sys.stderr)
-    out = {"rows": rows, "summary": _summary(rows)}
+    out = {"rows": rows, "summary": _summary(rows, phrasings)}
     if abstract:
         from lovmm.registry import PARSERS
 
@@ -154,11 +188,11 @@ def _rate(rows: list[dict[str, Any]], key: str = "ok") -> float | None:
     return round(sum(bool(r[key]) for r in rows) / len(rows), 4) if rows else None
 
 
-def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+def _summary(rows: list[dict[str, Any]], phrasings: tuple[str, ...] = PHRASINGS) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for emb in sorted({r["embedder"] for r in rows}):
         out[emb] = {}
-        for phrasing in PHRASINGS:
+        for phrasing in phrasings:
             sel = [r for r in rows if r["embedder"] == emb and r["phrasing"] == phrasing]
             qs = [(r, q) for r in sel for q in r["queries"]]
             out[emb][phrasing] = {
@@ -169,6 +203,77 @@ def _summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
                 "per_task": {t: _rate([r for r in sel if r["task"] == t]) for t in sorted({r["task"] for r in sel})},
             }
     return out
+
+
+def _expected(workspace: str, vocab: Any) -> tuple[str, str | None, str | None]:
+    """(room, place, category) a workspace's phrase should resolve to (its furniture's vocabulary category)."""
+    from lovmm.lang.vocabulary import WORKSPACES
+    from lovmm.mapping.query import PLACE_WORDS, referent_category
+
+    w = next(w for w in WORKSPACES if w.name == workspace)
+    if w.furniture in PLACE_WORDS:
+        return w.room, PLACE_WORDS[w.furniture], None
+    return w.room, None, referent_category(w.furniture, vocab)
+
+
+def text_check(letters: list[str], seeds: int, embedders: dict[str, Any],
+               phrasings: tuple[str, ...] = PHRASINGS) -> dict[str, Any]:
+    """Per phrase: the room, place and category the text side resolves it to, against the workspace's (no maps)."""
+    from lovmm.mapping.query import parse_phrase, referent_category
+    from lovmm.mapping.vocabulary import load_vocabulary
+    from lovmm.sim.household_env import OvmmEnv
+    from lovmm.task_table import BY_LETTER
+
+    vocab = load_vocabulary()
+    rows: list[dict[str, Any]] = []
+    seen_phrases: set[tuple[str, str, str, str]] = set()
+    for letter in letters:
+        spec = BY_LETTER[letter]
+        for seed in range(seeds):
+            if "parser" in phrasings:
+                env = OvmmEnv(spec.name, "test", seed)
+                try:
+                    env.reset()
+                    instruction = env.instruction
+                finally:
+                    env.close()
+            else:
+                instruction = ""
+            phrases = _phrases(spec, instruction)
+            for phrasing in phrasings:
+                for truth, phrase in zip(spec.workspaces, phrases[phrasing]):
+                    room, place, cat = _expected(truth, vocab)
+                    for name, emb in embedders.items():
+                        key = (phrasing, truth, str(phrase), name)
+                        if key in seen_phrases:
+                            continue
+                        seen_phrases.add(key)
+                        row: dict[str, Any] = {"phrasing": phrasing, "task": letter, "seed": seed, "workspace": truth,
+                                               "phrase": phrase, "embedder": name,
+                                               "expected": {"room": room, "place": place, "category": cat}}
+                        if phrase is None:
+                            row.update(ok=False, error="the rules parser gave no subtask for this workspace")
+                            rows.append(row)
+                            continue
+                        parts = parse_phrase(phrase)
+                        words = parts.thing or parts.anchor
+                        got = referent_category(words, vocab, emb.embed_text) if words else None
+                        row["resolved"] = {"room": parts.room, "place": parts.place, "thing": parts.thing,
+                                           "relation": parts.relation, "anchor": parts.anchor, "category": got}
+                        row["ok"] = bool((parts.room in (None, room)) and parts.place == place
+                                         and (place is not None or got == cat))
+                        rows.append(row)
+    summary = {f"{p}/{e}": f"{sum(r['ok'] for r in sel)}/{len(sel)}"
+               for p in phrasings for e in embedders
+               for sel in [[r for r in rows if r["phrasing"] == p and r["embedder"] == e]]}
+    for r in rows:
+        res = r.get("resolved") or {}
+        exp = r["expected"]
+        print(f"{'ok  ' if r['ok'] else 'FAIL'} {r['phrasing']:10s} {r['embedder']:9s} {r['workspace']:21s} "
+              f"{str(r['phrase'])!r:48s} -> room={res.get('room')} place={res.get('place')} "
+              f"cat={res.get('category')} (expected room={exp['room']} place={exp['place']} cat={exp['category']})",
+              file=sys.stderr)
+    return {"rows": rows, "summary": summary}
 
 
 def bench_quality(embedder: Any, seeds: int, frames: int) -> dict[str, Any]:
@@ -227,6 +332,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quality-seeds", type=int, default=2)
     ap.add_argument("--quality-frames", type=int, default=12, help="frames per test episode for the quality numbers")
     ap.add_argument("--note", default="", help="recorded in the JSON (e.g. 'shared machine')")
+    ap.add_argument("--phrasings", nargs="+", default=list(PHRASINGS), choices=PHRASINGS,
+                    help="phrasings to query (default: all)")
+    ap.add_argument("--text-only", action="store_true",
+                    help="build no map: print what each phrase resolves to (room, place, category) vs the workspace")
     args = ap.parse_args(argv)
 
     import torch
@@ -237,6 +346,7 @@ def main(argv: list[str] | None = None) -> int:
     from lovmm.task_table import TASK_TABLE
 
     letters = args.tasks or [t.letter for t in TASK_TABLE]
+    phrasings = tuple(p for p in PHRASINGS if p in args.phrasings)
     embedders = {}
     for name in args.embedders:
         spec = {"name": name, **({"weights": args.weights} if name == "lseg-tiny" and args.weights else {})}
@@ -248,11 +358,25 @@ def main(argv: list[str] | None = None) -> int:
         "oracle": {n: bool(e.info().get("oracle")) for n, e in embedders.items()},
         "success": "the standing pose the query gives observes the task's workspace (scene ground truth)",
         "phrasings": {"table_v": "Table V wording", "parser": "rules parser output of the episode instruction",
-                      "held_out": HELD_OUT},
+                      "held_out": {"about": "held-out set 1: written before any localisation number was measured; "
+                                            "used while fixing the synonyms (its daybed / washbasin / chest of drawers "
+                                            "failures were fixed in commit 6633f33)", **HELD_OUT},
+                      "held_out_2": {"about": "held-out set 2: written after the synonym fix was committed (6633f33), "
+                                              "before any text check or localisation run of it; words outside the "
+                                              "vocabulary's synonym lists where possible; not changed after",
+                                     **HELD_OUT_2}},
+        "phrasings_run": list(phrasings),
         "rooms": "room extents come from the scene's floor plan (stored in the map), not perceived",
     }
     t0 = time.perf_counter()
-    result = {"meta": meta, **bench_localisation(letters, args.seeds, embedders)}
+    if args.text_only:
+        meta["text_only"] = "no maps: what the text side (parse_phrase, referent_category) resolves each phrase to"
+        result = {"meta": meta, **text_check(letters, args.seeds, embedders, phrasings)}
+        if args.out:
+            atomic_write_json(args.out, result)
+        print(json.dumps(result["summary"], indent=1), file=sys.stderr)
+        return 0
+    result = {"meta": meta, **bench_localisation(letters, args.seeds, embedders, phrasings)}
     result["meta"]["seconds"] = round(time.perf_counter() - t0, 1)
     if args.out:
         atomic_write_json(args.out, result)
