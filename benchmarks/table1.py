@@ -215,7 +215,7 @@ def fit_jobs(args: argparse.Namespace, everything: bool = False) -> list[tuple[s
     ``everything``: every run's command as from scratch (the plan ``--dry-run`` prints and the report lists).
     """
     everything = everything or args.dry_run
-    hms = time.strftime("%H:%M:%S", time.gmtime(int(args.budget_minutes * 60 * 3)))
+    hms = time.strftime("%H:%M:%S", time.gmtime(int(args.budget_minutes * 60 * args.wall_cap)))
     jobs = []
     for method in args.methods:
         for seed in args.seeds:
@@ -234,7 +234,7 @@ def fit_jobs(args: argparse.Namespace, everything: bool = False) -> list[tuple[s
                 f"--data.init_args.batch_size={args.batch_size}",
                 f"--trainer.max_steps={args.max_steps}",
                 # the budget is CPU time (the same compute per run on a shared machine), with a
-                # wall-clock cap at three times it in case a run is starved
+                # wall-clock cap at --wall-cap times it in case a run is starved
                 "--trainer.callbacks+=lovmm.models.callbacks.CpuTimeBudget",
                 f"--trainer.callbacks.minutes={args.budget_minutes}", f"--trainer.max_time=00:{hms}",
                 f"--trainer.val_check_interval={min(args.ckpt_every, 250)}", "--trainer.limit_val_batches=8",
@@ -490,7 +490,9 @@ def estimate_hours(args: argparse.Namespace, cores: int) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--budget-minutes", type=float, default=60.0, help="training CPU minutes per run (default 60, <= 60; a wall-clock cap at 3x)")
+    ap.add_argument("--budget-minutes", type=float, default=60.0, help="training CPU minutes per run (default 60, <= 60; see --wall-cap)")
+    ap.add_argument("--wall-cap", type=float, default=3.0,
+                    help="wall-clock cap of a training run, in multiples of its CPU budget (default 3)")
     ap.add_argument("--seeds", default="0,1", help="training seeds per method (default 0,1)")
     ap.add_argument("--methods", default="lovmm,cliport,transporter6dof",
                     help="trained methods (default: Table I's three; lovmm-3dof is Table III's ablation)")
