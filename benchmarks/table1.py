@@ -54,6 +54,8 @@ METHODS: dict[str, list[str]] = {
     "transporter6dof": [TINY, "configs/baselines/transporter6dof.yaml"],
     # Table III's ablation: no SE(3) heads (an SE(2) place, z from the heightmap, roll = pitch = 0)
     "lovmm-3dof": [TINY, "configs/ablations/3dof.yaml"],
+    # the precision comparison (issue 12): the same model trained and acting in bfloat16
+    "lovmm-bf16": [TINY, "configs/trainer/bf16_cpu.yaml"],
 }
 BASELINES = ("cliport", "transporter6dof")
 UNTRAINED = ("untrained", f"untrained:{TINY}")
@@ -416,6 +418,7 @@ def goals(report: dict[str, Any]) -> dict[str, Any]:
 
 
 LABELS = {"lovmm": "LOVMM (tiny)", "cliport": "CLIPort (tiny baseline config)", "lovmm-3dof": "LOVMM 3-DoF ablation (tiny)",
+          "lovmm-bf16": "LOVMM (tiny), bf16-mixed",
           "transporter6dof": "Transporter6DoF (tiny baseline config)", "untrained": "Untrained (tiny)"}
 
 
