@@ -15,7 +15,12 @@ this layer is an autograd function that
   it is fast),
 * keeps the float32 weight for the backward pass and casts it again there instead of holding a
   bfloat16 copy of every weight from the forward to the backward pass (0.7 GB at the paper's
-  widths).
+  widths),
+* casts the weight straight into the layout oneDNN runs the convolution in (channels_last for
+  channels_last maps, :func:`bf16_weight`): one copy where a cast and oneDNN's reorder made two.
+
+Inference (no grad) under bfloat16 autocast is autocast's own convolution with the weight cast
+the same way.
 
 The function and its gradients are the same (the products accumulate in float32 as oneDNN's
 do; tests/models/test_conv.py checks them against autocast's). In float32, on other devices,
@@ -77,11 +82,24 @@ def weight_grad(x: torch.Tensor, g: torch.Tensor, weight: torch.Tensor, stride, 
     return gw.float()
 
 
+def bf16_weight(weight: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+    """``weight`` in bfloat16, in the memory format oneDNN will run ``x``'s convolution in.
+
+    oneDNN runs a convolution in NHWC when its input is channels_last and then reorders a
+    contiguous weight to channels_last on every call (a second full copy after the cast): one
+    cast straight into that layout does both at once. The copy is a temporary; the parameter
+    itself stays contiguous (``_ManipulationModule._finish_setup``)."""
+    # channels first stride 1 (channels_last, or a strided view of it), as torch's suggest_memory_format
+    if weight.dim() == 4 and x.dim() == 4 and x.shape[1] > 1 and x.stride(1) == 1 and not x.is_contiguous():
+        return weight.to(BF16, memory_format=torch.channels_last)
+    return weight.to(BF16)
+
+
 class _BF16Conv(torch.autograd.Function):
     @staticmethod
     def forward(ctx, x, weight, bias, stride, padding, dilation, groups):
         xb = x.to(BF16)
-        wb = weight.to(BF16)
+        wb = bf16_weight(weight, xb)
         bb = None if bias is None else bias.to(BF16)
         with torch.autocast("cpu", enabled=False):
             out = F.conv2d(xb, wb, bb, stride, padding, dilation, groups)
@@ -97,7 +115,7 @@ class _BF16Conv(torch.autograd.Function):
         gx = gw = gb = None
         with torch.autocast("cpu", enabled=False):
             if ctx.needs_input_grad[0]:
-                wb = weight.to(BF16)
+                wb = bf16_weight(weight, xb)
                 gx = torch.ops.aten.convolution_backward(
                     g, xb, wb, None, list(stride), list(padding), list(dilation), False, [0, 0], groups,
                     [True, False, False],
@@ -105,7 +123,9 @@ class _BF16Conv(torch.autograd.Function):
             if ctx.needs_input_grad[1]:
                 gw = weight_grad(xb, g, weight, stride, padding, dilation, groups)
             if has_bias and ctx.needs_input_grad[2]:
-                gb = g.sum(dim=(0, 2, 3), dtype=torch.float32)
+                # summed in bfloat16 storage (float32 accumulation) as oneDNN's bias gradient, without a
+                # float32 copy of the whole output gradient
+                gb = g.sum(dim=(0, 2, 3)).float()
         return gx, gw, gb, None, None, None, None
 
 
@@ -129,12 +149,19 @@ class Conv2d(nn.Conv2d):
         stride = self.stride
         if _pointwise_strided(self):
             x, stride = x[:, :, :: self.stride[0], :: self.stride[1]], (1, 1)
-        if self.padding_mode != "zeros" or isinstance(self.padding, str) or not _autocast_bf16_cpu(x) or not torch.is_grad_enabled():
-            # float32, other devices, inference: what nn.Conv2d (and autocast) run
+        if self.padding_mode != "zeros" or isinstance(self.padding, str) or not _autocast_bf16_cpu(x):
+            # float32, other devices: what nn.Conv2d runs
             if stride == self.stride:
                 return super().forward(x)
             return F.conv2d(x, self.weight, self.bias, stride, self.padding, self.dilation, self.groups)
+        if not torch.is_grad_enabled():
+            # inference under bfloat16 autocast: autocast's own convolution (all operands cast to
+            # bfloat16), with the weight cast straight into the layout oneDNN runs it in
+            xb = x.to(BF16)
+            bb = None if self.bias is None else self.bias.to(BF16)
+            with torch.autocast("cpu", enabled=False):
+                return F.conv2d(xb, bf16_weight(self.weight, xb), bb, stride, self.padding, self.dilation, self.groups)
         return _BF16Conv.apply(x, self.weight, self.bias, stride, self.padding, self.dilation, self.groups)
 
 
-__all__ = ["IM2COL_MAX_PIXELS", "Conv2d", "weight_grad"]
+__all__ = ["IM2COL_MAX_PIXELS", "Conv2d", "bf16_weight", "weight_grad"]

@@ -136,9 +136,14 @@ class Stream(nn.Module):
         ph, pw = (-h) % m, (-w) % m
         if ph or pw:
             image = F.pad(image, (0, pw, 0, ph))
-        # channels_last: oneDNN's 3x3 convolutions run ~2x faster in NHWC on CPU (measured)
+        # channels_last: oneDNN's 3x3 convolutions run ~2x faster in NHWC on CPU (measured), its
+        # bfloat16 ones up to 5x (every one reorders NCHW maps in and out)
         image = image.contiguous(memory_format=torch.channels_last)
-        spatial = self.spatial(spatial_input(image)) if self.spatial is not None else None
+        spatial = None
+        if self.spatial is not None:
+            # spatial_input's concatenation with the expanded height comes out NCHW (torch.cat of
+            # mixed layouts), and every map after it followed: the spatial stream ran NCHW
+            spatial = self.spatial(spatial_input(image).contiguous(memory_format=torch.channels_last))
         if self.semantic is None:
             out = spatial[-1]
         else:
