@@ -253,7 +253,22 @@ def fit_jobs(args: argparse.Namespace, everything: bool = False) -> list[tuple[s
     return jobs
 
 
-def mark_fits_done(args: argparse.Namespace) -> None:
+def budget_used(last: Path) -> tuple[float, int]:
+    """(CPU minutes, steps) a run's checkpoint records (``CpuTimeBudget``'s state; 0 without one)."""
+    import torch
+
+    ck = torch.load(last, weights_only=True, map_location="cpu")
+    used = float(((ck.get("callbacks") or {}).get("CpuTimeBudget") or {}).get("used_s", 0.0)) / 60
+    return used, int(ck.get("global_step", 0))
+
+
+def mark_fits_done(args: argparse.Namespace) -> list[str]:
+    """Write ``done.json`` of every run that used its CPU budget (or reached --max-steps).
+
+    A run the wall-clock cap stopped first is left to resume (the next invocation tops it up from
+    its ``last.ckpt``; give a larger ``--wall-cap`` on a crowded machine). Returns those runs.
+    """
+    short = []
     for method in args.methods:
         for seed in args.seeds:
             d = run_dir(args, method, seed)
@@ -261,7 +276,13 @@ def mark_fits_done(args: argparse.Namespace) -> None:
             if last is not None and not (d / "done.json").is_file():
                 from lovmm.data.episode import atomic_write_json
 
-                atomic_write_json(d / "done.json", {"last": str(last), "budget_minutes": args.budget_minutes})
+                used, steps = budget_used(last)
+                if used < 0.99 * args.budget_minutes and steps < args.max_steps:
+                    short.append(f"{method}-seed{seed} ({used:.2f} of {args.budget_minutes:g} CPU min, step {steps})")
+                    continue
+                atomic_write_json(d / "done.json", {"last": str(last), "budget_minutes": args.budget_minutes,
+                                                    "cpu_minutes": round(used, 3), "steps": steps})
+    return short
 
 
 def _protocol(args: argparse.Namespace) -> list[str]:
@@ -564,7 +585,10 @@ def main(argv: list[str] | None = None) -> int:
     runner.run("demos", demo_jobs(args))
     runner.run("fit", fit_jobs(args))
     if not args.dry_run:
-        mark_fits_done(args)
+        short = mark_fits_done(args)
+        if short:
+            raise SystemExit(f"table1: the wall-clock cap stopped {', '.join(short)} before the CPU budget; "
+                             "rerun the same command with a larger --wall-cap to top them up from their last.ckpt")
     runner.run("select", select_jobs(args))
     runner.run("test", test_jobs(args))
     print("## report", flush=True)

@@ -155,3 +155,21 @@ def test_table3_is_the_same_benchmark_with_the_3dof_ablation(t1, tmp_path, capsy
     assert "--tasks G,H --episodes 50 --split test" in out and "untrained:" not in out
     with pytest.raises(SystemExit, match="--name is a file name"):
         t1.main(["--dry-run", "--name", "../x", "--out", str(out_dir)])
+
+
+def test_a_run_the_wall_cap_stopped_is_topped_up_not_marked_done(t1, tmp_path):
+    import torch
+
+    args = t1.parse_args(["--out", str(tmp_path), "--methods", "lovmm", "--seeds", "0,1", "--budget-minutes", "10"])
+    for seed, used in ((0, 600.0), (1, 240.0)):
+        ckpts = t1.run_dir(args, "lovmm", seed) / "checkpoints"
+        ckpts.mkdir(parents=True)
+        torch.save({"global_step": 100 + seed, "callbacks": {"CpuTimeBudget": {"used_s": used, "minutes": 10.0}}},
+                   ckpts / "last.ckpt")
+    short = t1.mark_fits_done(args)
+    assert short == ["lovmm-seed1 (4.00 of 10 CPU min, step 101)"]
+    assert (t1.run_dir(args, "lovmm", 0) / "done.json").is_file()
+    assert not (t1.run_dir(args, "lovmm", 1) / "done.json").is_file()
+    jobs = dict(t1.fit_jobs(args))
+    assert list(jobs) == ["lovmm-seed1"] and any(a.startswith("--ckpt_path=") for a in jobs["lovmm-seed1"])
+    assert t1.training_summary(args)["lovmm-seed1"] == {"steps": 101, "cpu_minutes": 4.0}
