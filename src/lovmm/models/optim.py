@@ -25,17 +25,20 @@ import torch
 log = logging.getLogger(__name__)
 
 
-FUSED_ON_CPU = False  # see adam()
+FUSED_ON_CPU = True  # see adam()
 
 
 def adam(params: list[torch.nn.Parameter], lr: float) -> torch.optim.Adam:
-    """Adam at ``lr``; the fused single-pass kernel when all parameters are on CUDA.
+    """Adam at ``lr``; the fused single-pass kernel when all parameters are on CPU or CUDA.
 
-    On CPU the fused kernel is about 4x faster at the paper's widths (measured), but it was part
-    of a real ``lovmm fit`` (tiny config, 320 x 160) that corrupted the heap (glibc: ``free():
-    invalid next size``). The corruption was traced to channels_last weights (no longer used,
-    ``_ManipulationModule._finish_setup``); the fused CPU kernel stays off (``FUSED_ON_CPU``)
-    until it is re-measured and re-checked with contiguous weights."""
+    On CPU the fused kernel is 5x faster than the single-tensor one (one thread: 0.37 against
+    1.84 s per step for the paper model's 285 M trained parameters) and gives the same weights
+    (tests/models/test_optim.py). It was off on CPU for a while: it was part of a real ``lovmm
+    fit`` (tiny config, 320 x 160) that corrupted the heap (glibc: ``free(): invalid next size``).
+    That corruption was oneDNN's weight gradient of the tiny config's strided 1 x 1 shortcut
+    (8 -> 16 channels at 320 x 160) on channels_last maps (``lovmm.models.conv``, which now runs
+    it as an unstrided convolution); the same model at 320 x 160 with the fused kernel runs clean
+    under ``MALLOC_CHECK_=3`` (tests/models/test_optim.py). ``FUSED_ON_CPU = False`` turns it off."""
     devices = {p.device.type for p in params}
     allowed = {"cpu", "cuda"} if FUSED_ON_CPU else {"cuda"}
     fused = bool(params) and devices <= allowed and all(p.is_floating_point() for p in params)
