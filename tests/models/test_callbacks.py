@@ -63,3 +63,32 @@ def test_budget_stops_the_fit_and_resumes_counting(tmp_path):
 def test_budget_must_be_positive():
     with pytest.raises(ValueError, match="minutes must be > 0"):
         CpuTimeBudget(minutes=0)
+
+
+class StopAt(L.Callback):
+    def __init__(self, step: int) -> None:
+        self.step = step
+
+    def on_train_batch_end(self, trainer, *args):
+        if trainer.global_step >= self.step:
+            trainer.should_stop = True
+
+
+class Quick(Burner):
+    def training_step(self, batch, batch_idx):
+        return self.w(batch[0]).square().mean()
+
+
+def test_a_run_stopped_between_checkpoints_saves_its_final_state_as_last(tmp_path):
+    """Lightning alone keeps the step-8 interval checkpoint as last.ckpt of a run stopped at step 10."""
+    from lightning.pytorch.callbacks import ModelCheckpoint
+
+    budget = CpuTimeBudget(minutes=60)
+    ckpt = ModelCheckpoint(dirpath=tmp_path / "ck", every_n_train_steps=4, save_last=True, save_top_k=-1)
+    trainer = L.Trainer(max_steps=10_000, callbacks=[StopAt(10), budget, ckpt], logger=False, enable_progress_bar=False,
+                        enable_model_summary=False, default_root_dir=tmp_path, accelerator="cpu")
+    trainer.fit(Quick(), _loader())
+    assert trainer.global_step == 10
+    last = torch.load(tmp_path / "ck" / "last.ckpt", weights_only=True)
+    assert last["global_step"] == 10
+    assert last["callbacks"]["CpuTimeBudget"]["used_s"] > 0

@@ -50,6 +50,21 @@ class CpuTimeBudget(Callback):
                 f"{self.minutes:g} CPU minutes used"
             )
 
+    def on_train_end(self, trainer: Any, pl_module: Any) -> None:
+        """A run stopped between checkpoints (this budget, ``max_time``) saves its final state as ``last.ckpt``.
+
+        Lightning's ``ModelCheckpoint(save_last=True)`` with ``every_n_train_steps`` keeps the last
+        *interval* checkpoint as ``last.ckpt``: the steps after it would be lost (a 10 CPU-minute run
+        stopped at step 1788 left its step-1500 state), and a resume would train them again.
+        """
+        if not trainer.should_stop or getattr(trainer, "is_global_zero", True) is False:
+            return
+        import os
+
+        for cb in trainer.checkpoint_callbacks:
+            if getattr(cb, "save_last", False) and cb.dirpath:
+                trainer.save_checkpoint(os.path.join(cb.dirpath, cb.CHECKPOINT_NAME_LAST + cb.FILE_EXTENSION))
+
     def state_dict(self) -> dict[str, float]:
         return {"used_s": self.elapsed(), "minutes": self.minutes}
 
