@@ -30,7 +30,10 @@ Phases, each resumable (rerun the same command after an interruption):
 
 Methods (each config merged onto ``configs/tiny.yaml``): ``lovmm`` (tiny.yaml), ``cliport``
 (+ configs/baselines/cliport.yaml), ``transporter6dof`` (+ configs/baselines/transporter6dof.yaml);
-``untrained`` is ``untrained:configs/tiny.yaml``.
+``untrained`` is ``untrained:configs/tiny.yaml``. CLIPort's config changes only switches (input
+crop, no bottleneck, 3-DoF), so merged onto tiny.yaml it is CLIPort at tiny widths; Transporter6DoF's
+sets its published widths (ResNet-43, 29.5 M trained parameters), which replace tiny.yaml's: that row
+is a larger network than the others, trained with the same CPU budget (so far fewer steps).
 """
 
 from __future__ import annotations
@@ -440,7 +443,7 @@ def goals(report: dict[str, Any]) -> dict[str, Any]:
 
 LABELS = {"lovmm": "LOVMM (tiny)", "cliport": "CLIPort (tiny baseline config)", "lovmm-3dof": "LOVMM 3-DoF ablation (tiny)",
           "lovmm-bf16": "LOVMM (tiny), bf16-mixed",
-          "transporter6dof": "Transporter6DoF (tiny baseline config)", "untrained": "Untrained (tiny)"}
+          "transporter6dof": "Transporter6DoF (baseline config: published widths, 29.5 M parameters)", "untrained": "Untrained (tiny)"}
 
 
 def _num(v: float | None) -> str:
