@@ -136,3 +136,69 @@ def test_the_heap_corrupting_strided_pointwise_case_runs_clean():
     env = {**os.environ, "MALLOC_CHECK_": "3"}  # glibc aborts at the first corrupted chunk
     proc = subprocess.run([sys.executable, "-c", CRASH], capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr[-500:]
+
+
+MATMUL_CASES = [
+    # (in, out, kernel, stride, padding, dilation, bias, H, W): maps small and outputs wide enough
+    # that use_matmul picks the im2col + matrix product path
+    (32, 64, 3, 1, 1, 1, True, 4, 3),
+    (48, 96, 3, 2, 1, 1, False, 7, 5),
+    (16, 80, 3, 1, 2, 2, True, 5, 4),
+    (8, 64, (3, 1), 1, (1, 0), 1, True, 4, 4),
+]
+
+
+@pytest.mark.parametrize("cin, cout, k, stride, pad, dil, bias, h, w", MATMUL_CASES)
+@pytest.mark.parametrize("batch", [1, 2])
+def test_matmul_path_matches_autocast(cin, cout, k, stride, pad, dil, bias, h, w, batch):
+    torch.manual_seed(0)
+    ref = nn.Conv2d(cin, cout, k, stride=stride, padding=pad, dilation=dil, bias=bias)
+    new = Conv2d(cin, cout, k, stride=stride, padding=pad, dilation=dil, bias=bias)
+    new.load_state_dict(ref.state_dict())
+    x = torch.randn(batch, cin, h, w).contiguous(memory_format=torch.channels_last)
+    assert conv_mod.use_matmul(x, new.weight, new.stride, new.padding, new.dilation, 1)
+    y0, gx0, gw0, gb0 = _run(ref, x, True)
+    y1, gx1, gw1, gb1 = _run(new, x, True)
+    assert y1.dtype == y0.dtype == torch.bfloat16 and y1.shape == y0.shape
+    assert y1.is_contiguous(memory_format=torch.channels_last)
+    scale = y0.float().abs().max().item()
+    assert torch.allclose(y1.float(), y0.float(), rtol=2e-2, atol=1e-2 * scale)
+    assert gx1.dtype == gx0.dtype and gx1.is_contiguous(memory_format=torch.channels_last)
+    assert torch.allclose(gx1, gx0, rtol=2e-2, atol=2e-2 * gx0.abs().max().item())
+    assert gw1.dtype == torch.float32 and gw1.shape == gw0.shape and gw1.is_contiguous()
+    assert torch.allclose(gw1, gw0, rtol=2e-2, atol=2e-2 * gw0.abs().max().item())
+    if bias:
+        assert torch.allclose(gb1, gb0, rtol=2e-2, atol=2e-2 * gb0.abs().max().item())
+    with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
+        a, b = ref(x).float(), new(x).float()
+    assert torch.allclose(b, a, rtol=2e-2, atol=1e-2 * a.abs().max().item())
+
+
+def test_matmul_path_is_taken_for_the_paper_models_wide_small_maps_only():
+    def use(cin, cout, h, w, k=3, n=1):
+        x = torch.empty(n, cin, h, w)
+        return conv_mod.use_matmul(x, torch.empty(cout, cin, k, k), (1, 1), (k // 2,) * 2, (1, 1), 1)
+
+    assert use(2048, 1024, 10, 5) and use(2048, 1024, 20, 10) and use(1024, 1024, 20, 10) and use(1024, 512, 10, 5)
+    assert use(2048, 1024, 10, 5, n=8)
+    assert not use(1280, 128, 20, 10)  # thin output: oneDNN is faster
+    assert not use(512, 512, 40, 20)  # above IM2COL_MAX_PIXELS
+    assert not use(64, 64, 320, 160) and not use(1024, 256, 20, 10, k=1)
+
+
+def test_matmul_path_output_takes_an_inplace_relu():
+    torch.manual_seed(0)
+    m = nn.Sequential(Conv2d(32, 64, 3, padding=1), nn.ReLU(inplace=True))
+    ref = nn.Sequential(nn.Conv2d(32, 64, 3, padding=1), nn.ReLU(inplace=True))
+    ref.load_state_dict(m.state_dict())
+    x = torch.randn(1, 32, 4, 3).contiguous(memory_format=torch.channels_last)
+    assert conv_mod.use_matmul(x, m[0].weight, (1, 1), (1, 1), (1, 1), 1)
+    grads = []
+    for net in (ref, m):
+        xi = x.clone().requires_grad_()
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            y = net(xi)
+        y.float().square().sum().backward()
+        grads.append((y.float(), xi.grad, net[0].weight.grad))
+    for a, b in zip(*grads):
+        assert torch.allclose(b, a, rtol=2e-2, atol=2e-2 * a.abs().max().item())

@@ -37,6 +37,9 @@ BF16 = torch.bfloat16
 # below this many output pixels (20 x 10 maps at 320 x 160 input) a k x k weight gradient is faster
 # as im2col + matmul than in oneDNN (measured: 111-150 against 30-69 GFLOP/s per thread)
 IM2COL_MAX_PIXELS = 512
+# ... and there a k x k convolution with at least this many output channels per output pixel runs
+# forward and backward as matrix products too (see use_matmul)
+MATMUL_MIN_COUT_PER_PIXEL = 2
 
 
 def _autocast_bf16_cpu(x: torch.Tensor) -> bool:
@@ -93,6 +96,91 @@ def bf16_weight(weight: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
     if weight.dim() == 4 and x.dim() == 4 and x.shape[1] > 1 and x.stride(1) == 1 and not x.is_contiguous():
         return weight.to(BF16, memory_format=torch.channels_last)
     return weight.to(BF16)
+
+
+def _out_size(n: int, k: int, stride: int, padding: int, dilation: int) -> int:
+    return (n + 2 * padding - dilation * (k - 1) - 1) // stride + 1
+
+
+def use_matmul(x: torch.Tensor, weight: torch.Tensor, stride, padding, dilation, groups: int) -> bool:
+    """Whether a bfloat16 k x k convolution runs as im2col + matrix products (:func:`matmul_conv`).
+
+    Where the map is small and the weight big (the paper model's 1024- and 2048-channel 3 x 3
+    convolutions at 20 x 10 and 10 x 5), oneDNN's convolution is bound by the weight: it casts
+    it into channels_last and reorders it again into its own blocked layout on every call, for a
+    product over a few hundred pixels. As matrix products the weight is read as it is (a plain
+    cast): measured on one thread, forward + input gradient of 2048 -> 1024 at 10 x 5 in 88 ms
+    instead of 203 ms, 1024 -> 1024 at 20 x 10 in 39 ms instead of 72 ms; oneDNN stays faster
+    for thin outputs (1280 -> 128 at 20 x 10) and larger maps, hence the rule: fewer than
+    ``IM2COL_MAX_PIXELS`` output pixels in the batch and at least ``MATMUL_MIN_COUT_PER_PIXEL``
+    output channels per output pixel."""
+    if groups != 1 or weight.dim() != 4 or x.dim() != 4 or not weight.is_contiguous():
+        return False
+    cout, _, kh, kw = weight.shape
+    if (kh, kw) == (1, 1):
+        return False
+    ho = _out_size(x.shape[-2], kh, stride[0], padding[0], dilation[0])
+    wo = _out_size(x.shape[-1], kw, stride[1], padding[1], dilation[1])
+    pixels = x.shape[0] * ho * wo
+    return 0 < pixels < IM2COL_MAX_PIXELS and cout >= MATMUL_MIN_COUT_PER_PIXEL * pixels
+
+
+def matmul_conv(xb: torch.Tensor, wb: torch.Tensor, bb: torch.Tensor | None, stride, padding, dilation):
+    """The convolution of bfloat16 ``xb`` with contiguous bfloat16 ``wb`` as one matrix product
+    ``im2col(x)^T @ W^T`` (float32 accumulation, bfloat16 result, as oneDNN's), channels_last out;
+    also returns the im2col columns (N, cin*kh*kw, L) for the backward pass."""
+    n = xb.shape[0]
+    cout, _, kh, kw = wb.shape
+    ho = _out_size(xb.shape[-2], kh, stride[0], padding[0], dilation[0])
+    wo = _out_size(xb.shape[-1], kw, stride[1], padding[1], dilation[1])
+    cols = F.unfold(xb, (kh, kw), dilation=dilation, padding=padding, stride=stride)  # (N, K, L)
+    rows = cols.transpose(1, 2).reshape(n * ho * wo, -1)  # (N*L, K), a view for N = 1
+    wm = wb.view(cout, -1)
+    # the product is written straight into a channels_last output (a tensor of its own, not a view:
+    # in-place ReLUs may follow)
+    out = torch.empty((n, cout, ho, wo), dtype=xb.dtype, device=xb.device, memory_format=torch.channels_last)
+    y = out.permute(0, 2, 3, 1).view(n * ho * wo, cout)
+    if bb is None:
+        torch.mm(rows, wm.t(), out=y)
+    else:
+        torch.addmm(bb, rows, wm.t(), out=y)
+    return out, cols
+
+
+class _BF16MatmulConv(torch.autograd.Function):
+    """:func:`matmul_conv` with its gradients as matrix products (see :func:`use_matmul`)."""
+
+    @staticmethod
+    def forward(ctx, x, weight, bias, stride, padding, dilation):
+        xb = x.to(BF16)
+        bb = None if bias is None else bias.to(BF16)
+        with torch.autocast("cpu", enabled=False):
+            out, cols = matmul_conv(xb, weight.to(BF16), bb, stride, padding, dilation)
+        ctx.save_for_backward(cols, weight)
+        ctx.conf = (tuple(x.shape), stride, padding, dilation, x.dtype, bias is not None)
+        return out
+
+    @staticmethod
+    def backward(ctx, g):
+        cols, weight = ctx.saved_tensors
+        shape, stride, padding, dilation, x_dtype, has_bias = ctx.conf
+        cout, cin, kh, kw = weight.shape
+        g = g.to(BF16)
+        gx = gw = gb = None
+        with torch.autocast("cpu", enabled=False):
+            grows = _nhwc_rows(g)  # (N*L, cout), a view for channels_last g
+            if ctx.needs_input_grad[0]:
+                gcols = grows @ weight.to(BF16).view(cout, -1)  # (N*L, K)
+                gcols = gcols.view(shape[0], -1, gcols.shape[1]).transpose(1, 2).float()  # (N, K, L)
+                # col2im sums the overlapping columns in float32 (oneDNN accumulates in float32 too)
+                gx = F.fold(gcols, shape[-2:], (kh, kw), dilation=dilation, padding=padding, stride=stride)
+                gx = gx.to(x_dtype, memory_format=torch.channels_last)
+            if ctx.needs_input_grad[1]:
+                rows = cols.transpose(1, 2).reshape(grows.shape[0], -1)  # (N*L, K)
+                gw = (grows.t() @ rows).float().view(cout, cin, kh, kw)
+            if has_bias and ctx.needs_input_grad[2]:
+                gb = grows.sum(dim=0).float()
+        return gx, gw, gb, None, None, None
 
 
 class _BF16Conv(torch.autograd.Function):
@@ -154,14 +242,19 @@ class Conv2d(nn.Conv2d):
             if stride == self.stride:
                 return super().forward(x)
             return F.conv2d(x, self.weight, self.bias, stride, self.padding, self.dilation, self.groups)
+        matmul = use_matmul(x, self.weight, stride, self.padding, self.dilation, self.groups)
         if not torch.is_grad_enabled():
             # inference under bfloat16 autocast: autocast's own convolution (all operands cast to
             # bfloat16), with the weight cast straight into the layout oneDNN runs it in
             xb = x.to(BF16)
             bb = None if self.bias is None else self.bias.to(BF16)
             with torch.autocast("cpu", enabled=False):
+                if matmul:
+                    return matmul_conv(xb, self.weight.to(BF16), bb, stride, self.padding, self.dilation)[0]
                 return F.conv2d(xb, bf16_weight(self.weight, xb), bb, stride, self.padding, self.dilation, self.groups)
+        if matmul:
+            return _BF16MatmulConv.apply(x, self.weight, self.bias, stride, self.padding, self.dilation)
         return _BF16Conv.apply(x, self.weight, self.bias, stride, self.padding, self.dilation, self.groups)
 
 
-__all__ = ["IM2COL_MAX_PIXELS", "Conv2d", "bf16_weight", "weight_grad"]
+__all__ = ["IM2COL_MAX_PIXELS", "MATMUL_MIN_COUT_PER_PIXEL", "Conv2d", "bf16_weight", "matmul_conv", "use_matmul", "weight_grad"]
