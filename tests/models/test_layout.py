@@ -91,3 +91,38 @@ def test_bf16_inference_on_channels_last_maps_is_autocasts_convolution():
     x = torch.randn(1, 8, 20, 10).contiguous(memory_format=torch.channels_last)
     with torch.no_grad(), torch.autocast("cpu", dtype=torch.bfloat16):
         assert torch.equal(ref(x), new(x))
+
+
+@pytest.mark.parametrize("bf16", [False, True])
+def test_gradients_stay_channels_last_through_strided_blocks(bf16):
+    """The strided 1 x 1 shortcut subsamples its input (lovmm.models.conv.subsample): its gradient
+    is channels_last like the block's other branch, so the sum and everything before it stay so."""
+    torch.manual_seed(0)
+    enc = TransporterResNet(widths=(8, 8, 16, 16))
+    x = torch.randn(1, 6, *TINY_SHAPE).contiguous(memory_format=torch.channels_last).requires_grad_()
+    grads = []
+
+    def keep_grad(m, args, out):
+        out.register_hook(grads.append)
+
+    for stage in enc.down:
+        stage.register_forward_hook(keep_grad)
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        out = enc(x)[-1]
+    out.float().sum().backward()
+    assert len(grads) == len(enc.down)
+    assert all(_is_nhwc(g) for g in grads)
+    assert _is_nhwc(x.grad)
+
+
+def test_subsample_gradient_is_slicings_in_the_input_layout():
+    from lovmm.models.conv import subsample
+
+    for fmt in (torch.contiguous_format, torch.channels_last):
+        x = torch.randn(2, 5, 9, 7).contiguous(memory_format=fmt).requires_grad_()
+        y = subsample(x, (2, 3))
+        assert torch.equal(y, x[:, :, ::2, ::3]) and y.is_contiguous(memory_format=fmt)
+        g = torch.randn_like(y)
+        (gx,) = torch.autograd.grad(y, x, g)
+        (ref,) = torch.autograd.grad(x[:, :, ::2, ::3], x, g)
+        assert torch.equal(gx, ref) and gx.is_contiguous(memory_format=fmt)

@@ -217,6 +217,33 @@ class _BF16Conv(torch.autograd.Function):
         return gx, gw, gb, None, None, None, None
 
 
+def _like(x: torch.Tensor) -> torch.memory_format:
+    return torch.channels_last if x.dim() == 4 and x.shape[1] > 1 and x.stride(1) == 1 else torch.contiguous_format
+
+
+class _Subsample(torch.autograd.Function):
+    """``x[:, :, ::sh, ::sw]`` as a dense tensor in ``x``'s memory format, whose gradient is in that
+    format too (autograd's own slicing gradient is a contiguous, i.e. NCHW, tensor: added to the
+    channels_last gradient of the block's other branch it turned the gradients before it NCHW)."""
+
+    @staticmethod
+    def forward(ctx, x, sh, sw):
+        ctx.shape, ctx.step, ctx.fmt = tuple(x.shape), (sh, sw), _like(x)
+        return x[:, :, ::sh, ::sw].contiguous(memory_format=ctx.fmt)
+
+    @staticmethod
+    def backward(ctx, g):
+        sh, sw = ctx.step
+        gx = torch.empty(ctx.shape, dtype=g.dtype, device=g.device, memory_format=ctx.fmt).zero_()
+        gx[:, :, ::sh, ::sw] = g
+        return gx, None, None
+
+
+def subsample(x: torch.Tensor, stride) -> torch.Tensor:
+    """Every ``stride``-th row and column of (N, C, H, W) ``x`` (see :class:`_Subsample`)."""
+    return _Subsample.apply(x, int(stride[0]), int(stride[1]))
+
+
 def _pointwise_strided(conv: nn.Conv2d) -> bool:
     return (
         tuple(conv.kernel_size) == (1, 1) and tuple(conv.stride) != (1, 1)
@@ -236,7 +263,7 @@ class Conv2d(nn.Conv2d):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         stride = self.stride
         if _pointwise_strided(self):
-            x, stride = x[:, :, :: self.stride[0], :: self.stride[1]], (1, 1)
+            x, stride = subsample(x, self.stride), (1, 1)
         if self.padding_mode != "zeros" or isinstance(self.padding, str) or not _autocast_bf16_cpu(x):
             # float32, other devices: what nn.Conv2d runs
             if stride == self.stride:
