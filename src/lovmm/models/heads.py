@@ -83,11 +83,13 @@ def correlate_fft(query: torch.Tensor, key: torch.Tensor) -> torch.Tensor:
     def spectrum(x: torch.Tensor) -> torch.Tensor:  # (..., rows, cols) real -> (..., s2//2+1, s1)
         return torch.fft.fft(torch.fft.rfft(x.to(work), n=s2, dim=-1).transpose(-1, -2), n=s1, dim=-1)
 
-    kf = spectrum(keypad)  # (B, d, F2, S1)
-    qf = spectrum(query).conj()  # (B, k, d, F2, S1)
-    prod = kf[:, None, 0] * qf[:, :, 0]
+    # unbind, not indexing: its backward stacks the channels' gradients into one tensor (indexing's
+    # fills a zero spectrum per channel and adds them up)
+    kf = spectrum(keypad).unsqueeze(1).unbind(2)  # d x (B, 1, F2, S1)
+    qf = spectrum(query).conj().unbind(2)  # d x (B, k, F2, S1)
+    prod = kf[0] * qf[0]
     for ch in range(1, d):
-        prod = prod + kf[:, None, ch] * qf[:, :, ch]  # (B, k, F2, S1)
+        prod = prod + kf[ch] * qf[ch]  # (B, k, F2, S1)
     rows = torch.fft.ifft(prod, dim=-1)[..., :h].transpose(-1, -2)  # (B, k, h, F2)
     out = torch.fft.irfft(rows, n=s2, dim=-1)[..., :w]
     return out.to(dtype)
