@@ -384,7 +384,12 @@ def summarise_set(args: argparse.Namespace, name: str) -> dict[str, Any] | None:
     if not records:
         return None
     methods = [m for m in (*args.methods, UNTRAINED[0]) if any(r["method"] == m for r in records)]
-    result: dict[str, Any] = {"title": EVAL_SETS[name][1], "methods": {m: method_summary(records, m) for m in methods}}
+    title = EVAL_SETS[name][1]
+    if args.seen != SEEN:
+        title = title.replace("A-H", ", ".join(args.seen))
+    if args.unseen != UNSEEN:
+        title = title.replace("I-P", ", ".join(args.unseen))
+    result: dict[str, Any] = {"title": title, "methods": {m: method_summary(records, m) for m in methods}}
     if "lovmm" in methods:
         result["differences"] = {
             b: LB.seed_episode_bootstrap(records, "lovmm", b) for b in methods if b != "lovmm"
@@ -454,13 +459,17 @@ def report_markdown(report: dict[str, Any]) -> str:
     """The Markdown of ``table1.json``: one table per evaluation set, differences, household vs tabletop, goals."""
     from lovmm.eval.labels import caption_line
 
-    lines = [(f"# Table I with learned models ({report['budget_minutes']:g} CPU min of training per run, "
+    name = report.get("name", "table1")
+    heading = {"table1": "Table I with learned models",
+               "table3": "Table III at CPU scale: LOVMM tiny against its 3-DoF ablation"}.get(name, name)
+    lines = [(f"# {heading} ({report['budget_minutes']:g} CPU min of training per run, "
               f"{len(report['seeds'])} training seeds, n = {report['demos']} household demos per seen task)"), ""]
     for s in report["sets"].values():
         if not s:
             continue
         seeds = sorted({k for m in s["methods"].values() if m for k in m["per_seed"]})
-        lines += [f"## {s['title']}", "",
+        title = s["title"] if name == "table1" else s["title"].replace("Table I: ", "").replace("Table II: ", "").replace("Table IV: ", "")
+        lines += [f"## {title}", "",
                   "| Method | " + " | ".join("no training" if k == "untrained" else f"seed {k}" for k in seeds)
                   + " | mean | 95 % CI (seeds x episodes) |",
                   "|:---|" + "---:|" * (len(seeds) + 1) + ":---:|"]
@@ -494,7 +503,7 @@ def report_markdown(report: dict[str, Any]) -> str:
         lines += [f"## Training runs (CPU: {report.get('cpu_model', '?')})", "", "| Run | steps | CPU minutes |", "|:---|---:|---:|"]
         lines += [f"| {k} | {v['steps']} | {v['cpu_minutes']:.1f} |" for k, v in train.items()]
         lines.append("")
-    lines += ["## Goals (issue 10)", "", "```json", json.dumps(report.get("goals", {}), indent=1), "```", "",
+    lines += ["## Goals (issue 10)" if name == "table1" else "## Checks", "", "```json", json.dumps(report.get("goals", {}), indent=1), "```", "",
               "## Seconds per phase (shared machine unless said otherwise)", "", "```json",
               json.dumps(report.get("seconds", {}), indent=1), "```", "", "## Commands", "", "```bash",
               *report.get("commands", []), "```", ""]
@@ -649,7 +658,7 @@ def write_report(args: argparse.Namespace, seconds: dict[str, float], ran: list[
     cores = os.cpu_count() or 1
     sets = {name: summarise_set(args, name) for name in EVAL_SETS}
     report: dict[str, Any] = {
-        "budget_minutes": args.budget_minutes, "seeds": args.seeds, "methods": {m: METHODS[m] for m in args.methods},
+        "name": args.name, "budget_minutes": args.budget_minutes, "seeds": args.seeds, "methods": {m: METHODS[m] for m in args.methods},
         "untrained": UNTRAINED[1] if args.untrained else None, "demos": args.demos, "val_demos": args.val_demos,
         "episodes": args.episodes, "select_episodes": args.select_episodes, "ckpt_every": args.ckpt_every,
         "embedder": args.embedder, "extra_step": args.extra_step, "parallel": args.parallel, "cores": cores,
