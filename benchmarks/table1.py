@@ -379,8 +379,21 @@ def method_summary(records: list[dict[str, Any]], method: str) -> dict[str, Any]
     return {"per_seed": per_seed, "mean": boot["mean"], "ci95": boot["ci95"], "train_seeds": boot["train_seeds"]}
 
 
+def common_episodes(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The records of the test episodes every model has, per task (an interrupted, resumed or
+    larger evaluation of one model leaves it more seeds than the others; the comparison is paired
+    by episode, so each model is scored on the same seeds)."""
+    seeds: dict[str, set[int]] = {}
+    groups: dict[tuple[str, int, str], set[int]] = {}
+    for r in records:
+        groups.setdefault((r["method"], r["train_seed"], r["task"]), set()).add(int(r["seed"]))
+    for (_, _, task), got in groups.items():
+        seeds[task] = got if task not in seeds else seeds[task] & got
+    return [r for r in records if int(r["seed"]) in seeds[r["task"]]]
+
+
 def summarise_set(args: argparse.Namespace, name: str) -> dict[str, Any] | None:
-    records = load_records(args, name)
+    records = common_episodes(load_records(args, name))
     if not records:
         return None
     methods = [m for m in (*args.methods, UNTRAINED[0]) if any(r["method"] == m for r in records)]

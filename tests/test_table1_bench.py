@@ -173,3 +173,12 @@ def test_a_run_the_wall_cap_stopped_is_topped_up_not_marked_done(t1, tmp_path):
     jobs = dict(t1.fit_jobs(args))
     assert list(jobs) == ["lovmm-seed1"] and any(a.startswith("--ckpt_path=") for a in jobs["lovmm-seed1"])
     assert t1.training_summary(args)["lovmm-seed1"] == {"steps": 101, "cpu_minutes": 4.0}
+
+
+def test_models_are_scored_on_the_test_seeds_they_all_have(t1):
+    recs = [{"method": "lovmm", "train_seed": 0, "task": "A", "seed": s, "tsr": 1.0} for s in (0, 3, 6, 9)]
+    recs += [{"method": "cliport", "train_seed": 0, "task": "A", "seed": s, "tsr": 0.0} for s in (0, 3)]
+    recs += [{"method": "lovmm", "train_seed": 0, "task": "B", "seed": 1, "tsr": 1.0}]
+    kept = t1.common_episodes(recs)
+    assert sorted((r["method"], r["task"], r["seed"]) for r in kept) == [
+        ("cliport", "A", 0), ("cliport", "A", 3), ("lovmm", "A", 0), ("lovmm", "A", 3), ("lovmm", "B", 1)]
