@@ -150,13 +150,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _cpu() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
+    from lovmm.models.precision import cpu_info
+
+    return cpu_info()["model"] or "unknown"
 
 
 if __name__ == "__main__":

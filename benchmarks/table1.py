@@ -60,16 +60,15 @@ METHODS: dict[str, list[str]] = {
     # the precision comparison (issue 12): the same model trained and acting in bfloat16
     "lovmm-bf16": [TINY, "configs/trainer/bf16_cpu.yaml"],
 }
-BASELINES = ("cliport", "transporter6dof")
 UNTRAINED = ("untrained", f"untrained:{TINY}")
 DATA_CONFIG = "configs/data/demos_household.yaml"
 SEEN, UNSEEN = "ABCDEFGH", "IJKLMNOP"
-# evaluation sets: name -> (lovmm eval --tasks, what it is)
+# evaluation sets: name -> (the paper's table it is in the Table I benchmark, or "", what it is)
 EVAL_SETS: dict[str, tuple[str, str]] = {
-    "seen": ("seen", "Table I: seen OVMM tasks A-H (household, map navigation, the robot's own view)"),
-    "unseen": ("unseen", "Table II: unseen OVMM tasks I-P (household, map navigation, the robot's own view)"),
-    "tabletop": ("tabletop", "Table IV: tabletop versions of the unseen tasks I-P"),
-    "tabletop-seen": ("tabletop-seen", "tabletop versions of the seen tasks A-H"),
+    "seen": ("Table I", "seen OVMM tasks A-H (household, map navigation, the robot's own view)"),
+    "unseen": ("Table II", "unseen OVMM tasks I-P (household, map navigation, the robot's own view)"),
+    "tabletop": ("Table IV", "tabletop versions of the unseen tasks I-P"),
+    "tabletop-seen": ("", "tabletop versions of the seen tasks A-H"),
 }
 # rough costs on one core of this machine (quiet), for the printed estimate only
 EST_SECONDS = {"household_demo": 3.0, "household_episode": 3.0, "tabletop_episode": 0.7, "fit_start": 20.0}
@@ -397,7 +396,9 @@ def summarise_set(args: argparse.Namespace, name: str) -> dict[str, Any] | None:
     if not records:
         return None
     methods = [m for m in (*args.methods, UNTRAINED[0]) if any(r["method"] == m for r in records)]
-    title = EVAL_SETS[name][1]
+    table, title = EVAL_SETS[name]
+    if table and args.name == "table1":  # another benchmark (Table III) reuses the sets, not their table numbers
+        title = f"{table}: {title}"
     if args.seen != SEEN:
         title = title.replace("A-H", ", ".join(args.seen))
     if args.unseen != UNSEEN:
@@ -481,8 +482,7 @@ def report_markdown(report: dict[str, Any]) -> str:
         if not s:
             continue
         seeds = sorted({k for m in s["methods"].values() if m for k in m["per_seed"]})
-        title = s["title"] if name == "table1" else s["title"].replace("Table I: ", "").replace("Table II: ", "").replace("Table IV: ", "")
-        lines += [f"## {title}", "",
+        lines += [f"## {s['title']}", "",
                   "| Method | " + " | ".join("no training" if k == "untrained" else f"seed {k}" for k in seeds)
                   + " | mean | 95 % CI (seeds x episodes) |",
                   "|:---|" + "---:|" * (len(seeds) + 1) + ":---:|"]
@@ -626,31 +626,20 @@ def main(argv: list[str] | None = None) -> int:
 
 def training_summary(args: argparse.Namespace) -> dict[str, Any]:
     """Per trained run: the steps its last checkpoint reached and the CPU minutes it used (``CpuTimeBudget``)."""
-    import torch
-
     out: dict[str, Any] = {}
     for method in args.methods:
         for seed in args.seeds:
             last = last_checkpoint(run_dir(args, method, seed))
-            if last is None:
-                continue
-            ck = torch.load(last, weights_only=True, map_location="cpu")
-            budget = (ck.get("callbacks") or {}).get("CpuTimeBudget") or {}
-            out[f"{method}-seed{seed}"] = {"steps": int(ck.get("global_step", 0)),
-                                           "cpu_minutes": round(float(budget.get("used_s", 0.0)) / 60, 2)}
+            if last is not None:
+                used, steps = budget_used(last)
+                out[f"{method}-seed{seed}"] = {"steps": steps, "cpu_minutes": round(used, 2)}
     return out
 
 
 def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    import platform
+    from lovmm.models.precision import cpu_info
 
-    return platform.processor() or "unknown"
+    return cpu_info()["model"] or "unknown"
 
 
 def plan(args: argparse.Namespace) -> list[str]:

@@ -16,6 +16,14 @@ def _net() -> nn.Module:
     return nn.Sequential(nn.Conv2d(3, 8, 3, padding=1), nn.ReLU(), nn.Conv2d(8, 2, 1), nn.Flatten(), nn.Linear(2 * 36, 3))
 
 
+def _train_step(pairs, x):
+    """One training step of each (network, optimiser) pair on the same input."""
+    for net, opt in pairs:
+        opt.zero_grad(set_to_none=True)
+        net(x).square().mean().backward()
+        opt.step()
+
+
 @pytest.mark.parametrize("make", [lambda ps: adam(ps, 1e-2), lambda ps: torch.optim.Adam(ps, lr=1e-2, amsgrad=True),
                                   lambda ps: torch.optim.SGD(ps, lr=1e-2, momentum=0.9)])
 def test_step_in_backward_equals_step_after_backward(make):
@@ -24,10 +32,7 @@ def test_step_in_backward_equals_step_after_backward(make):
     hooks = step_in_backward(ob)
     x = torch.randn(4, 3, 6, 6)
     for _ in range(3):
-        for net, opt in ((a, oa), (b, ob)):
-            opt.zero_grad(set_to_none=True)
-            net(x).square().mean().backward()
-            opt.step()
+        _train_step(((a, oa), (b, ob)), x)
         assert all(p.grad is None for p in b.parameters())  # never all held at once
     assert all(torch.equal(p, q) for p, q in zip(a.parameters(), b.parameters()))
     # the optimiser's own state holds what it would hold (checkpoints resume the same way)
@@ -59,10 +64,7 @@ def test_fused_cpu_adam_in_backward_gives_the_single_tensor_adams_weights():
     hooks = step_in_backward(ob)
     x = torch.randn(4, 3, 6, 6)
     for _ in range(5):
-        for net, opt in ((a, oa), (b, ob)):
-            opt.zero_grad(set_to_none=True)
-            net(x).square().mean().backward()
-            opt.step()
+        _train_step(((a, oa), (b, ob)), x)
     for p, q in zip(a.parameters(), b.parameters()):
         assert torch.allclose(p, q, rtol=1e-6, atol=1e-7)
     for k, v in oa.state_dict()["state"].items():
