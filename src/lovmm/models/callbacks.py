@@ -57,8 +57,8 @@ class CpuTimeBudget(Callback):
         *interval* checkpoint as ``last.ckpt``: the steps after it would be lost (a 10 CPU-minute run
         stopped at step 1788 left its step-1500 state), and a resume would train them again.
         """
-        if not trainer.should_stop or getattr(trainer, "is_global_zero", True) is False:
-            return
+        if not trainer.should_stop:
+            return  # (trainer.save_checkpoint runs on every rank; the strategy writes once)
         import os
 
         for cb in trainer.checkpoint_callbacks:
