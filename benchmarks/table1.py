@@ -69,7 +69,14 @@ EVAL_SETS: dict[str, tuple[str, str]] = {
     "unseen": ("Table II", "unseen OVMM tasks I-P (household, map navigation, the robot's own view)"),
     "tabletop": ("Table IV", "tabletop versions of the unseen tasks I-P"),
     "tabletop-seen": ("", "tabletop versions of the seen tasks A-H"),
+    "unseen-fnr": ("", "unseen OVMM tasks I-P with fixed navigation routes (FNR: the scene's annotated standing "
+                       "poses in the task's order) instead of the map, the robot's own view"),
 }
+# Table VI (paper): the FNR runs of every model against LOVMM with the map, on the unseen tasks
+# (the map row is the "unseen" set's LOVMM run; both sets run the same test seeds, so the
+# comparison is paired by episode)
+TABLE6 = ("Table VI", "unseen OVMM tasks I-P, FNR (fixed navigation routes) against LOVMM with the vision-language map")
+FNR = "fnr+"
 # rough costs on one core of this machine (quiet), for the printed estimate only
 EST_SECONDS = {"household_demo": 3.0, "household_episode": 3.0, "tabletop_episode": 0.7, "fit_start": 20.0}
 GOALS = {"lovmm_mean_tsr": 50.0, "household_over_tabletop": 0.8}
@@ -324,7 +331,8 @@ def eval_folder(args: argparse.Namespace, name: str, method: str, seed: int | No
 def eval_sets(args: argparse.Namespace) -> dict[str, str]:
     """Evaluation set -> ``--tasks`` (letters or tabletop names), for the tasks this run covers."""
     return {"seen": ",".join(args.seen), "unseen": ",".join(args.unseen),
-            "tabletop": ",".join(tabletop_names(args.unseen)), "tabletop-seen": ",".join(tabletop_names(args.seen))}
+            "tabletop": ",".join(tabletop_names(args.unseen)), "tabletop-seen": ",".join(tabletop_names(args.seen)),
+            "unseen-fnr": ",".join(args.unseen)}
 
 
 def test_jobs(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
@@ -337,7 +345,8 @@ def test_jobs(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
             label = method if seed is None else f"{method}-seed{seed}"
             cmd = lovmm_cmd("eval", "--checkpoint", spec, "--tasks", tasks, "--episodes", str(args.episodes),
                             "--split", "test", "--method", label, "--n", str(n), "--threads", "1",
-                            "--out", str(eval_folder(args, name, method, seed)), "--no-progress", *_protocol(args))
+                            "--out", str(eval_folder(args, name, method, seed)), "--no-progress", *_protocol(args),
+                            *(["--nav", "fnr"] if name == "unseen-fnr" else []))
             jobs.append((f"{name}-{label}", cmd))
     return jobs
 
@@ -414,6 +423,28 @@ def summarise_set(args: argparse.Namespace, name: str) -> dict[str, Any] | None:
     return result
 
 
+def summarise_table6(args: argparse.Namespace) -> dict[str, Any] | None:
+    """Table VI: every model with fixed navigation routes (method ``fnr+<m>``) and LOVMM with the map,
+    on the unseen tasks' common test episodes, with LOVMM (map) minus each FNR row (paired)."""
+    fnr = [{**r, "method": FNR + r["method"]} for r in load_records(args, "unseen-fnr")]
+    if not fnr:
+        return None
+    records = common_episodes(fnr + [r for r in load_records(args, "unseen") if r["method"] == "lovmm"])
+    methods = [m for m in ("lovmm", *(FNR + x for x in (*args.methods, UNTRAINED[0])))
+               if any(r["method"] == m for r in records)]
+    table, title = TABLE6
+    if args.unseen != UNSEEN:
+        title = title.replace("I-P", ", ".join(args.unseen))
+    result: dict[str, Any] = {"title": f"{table}: {title}" if args.name == "table1" else title,
+                              "methods": {m: method_summary(records, m) for m in methods}}
+    if "lovmm" in methods:
+        result["differences"] = {b: LB.seed_episode_bootstrap(records, "lovmm", b) for b in methods if b != "lovmm"}
+    from lovmm.eval.labels import run_labels
+
+    result["labels"] = {m: run_labels(r for r in records if r["method"] == m) for m in methods}
+    return result
+
+
 def household_vs_tabletop(seen: dict[str, Any] | None, tabletop: dict[str, Any] | None) -> dict[str, Any]:
     """Per method and seen task: household TSR, tabletop TSR (the same checkpoints, seeds averaged) and their ratio."""
     from lovmm.eval.tasks import NAME_INDEX
@@ -465,6 +496,13 @@ LABELS = {"lovmm": "LOVMM (tiny)", "cliport": "CLIPort (tiny baseline config)", 
           "transporter6dof": "Transporter6DoF (baseline config: published widths, 29.5 M parameters)", "untrained": "Untrained (tiny)"}
 
 
+def label(method: str) -> str:
+    """The display name of a method of the report (``fnr+cliport``: the CLIPort row with fixed routes)."""
+    if method.startswith(FNR):
+        return "FNR + " + LABELS.get(method[len(FNR):], method[len(FNR):])
+    return LABELS.get(method, method)
+
+
 def _num(v: float | None) -> str:
     return "–" if v is None else f"{v:.1f}"
 
@@ -490,17 +528,17 @@ def report_markdown(report: dict[str, Any]) -> str:
             if not ms:
                 continue
             cells = [_num(ms["per_seed"].get(k, {}).get("mean")) for k in seeds]
-            lines.append(f"| {LABELS.get(m, m)} | " + " | ".join(cells)
+            lines.append(f"| {label(m)} | " + " | ".join(cells)
                          + f" | **{ms['mean']:.1f}** | {ms['ci95'][0]:.1f} to {ms['ci95'][1]:.1f} |")
         for b, d in (s.get("differences") or {}).items():
             if d:
-                lines.append(f"| LOVMM - {LABELS.get(b, b)} | " + " | ".join("" for _ in seeds)
+                lines.append(f"| LOVMM - {label(b)} | " + " | ".join("" for _ in seeds)
                              + f" | {d['mean']:+.1f} | {d['ci95'][0]:.1f} to {d['ci95'][1]:.1f} |")
         eps = {m: sorted({n for p in ms["per_seed"].values() for n in p["episodes"].values()}) for m, ms in
                s["methods"].items() if ms}
         lines += ["", (f"Mean TSR (%) over the tasks (each task weighs the same); test episodes per task: {eps}. "
                        "The interval resamples both the training seeds and the test episodes (paired for differences)."),
-                  "", caption_line((LABELS.get(m, m), lab) for m, lab in (s.get("labels") or {}).items()), ""]
+                  "", caption_line((label(m), lab) for m, lab in (s.get("labels") or {}).items()), ""]
     hvt = report.get("household_vs_tabletop") or {}
     if hvt:
         letters = sorted({k for rows in hvt.values() for k in rows})
@@ -559,7 +597,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--no-extra-step", dest="extra_step", action="store_false", help="leave out the paper's extra step")
     ap.add_argument("--seen", default=SEEN, help="seen task letters (default A-H)")
     ap.add_argument("--unseen", default=UNSEEN, help="unseen task letters (default I-P)")
-    ap.add_argument("--skip-sets", default="", help="evaluation sets to leave out: seen,unseen,tabletop,tabletop-seen")
+    ap.add_argument("--skip-sets", default="", help="evaluation sets to leave out: seen,unseen,tabletop,tabletop-seen,unseen-fnr")
     ap.add_argument("--tiny", action="store_true", help="every phase at the smallest size (a test runs it)")
     ap.add_argument("--in-process", action="store_true", help="run the lovmm commands in this process, one at a time")
     ap.add_argument("--out", default="runs/table1")
@@ -659,6 +697,7 @@ def write_report(args: argparse.Namespace, seconds: dict[str, float], ran: list[
 
     cores = os.cpu_count() or 1
     sets = {name: summarise_set(args, name) for name in EVAL_SETS}
+    sets["table6"] = summarise_table6(args)
     report: dict[str, Any] = {
         "name": args.name, "budget_minutes": args.budget_minutes, "seeds": args.seeds, "methods": {m: METHODS[m] for m in args.methods},
         "untrained": UNTRAINED[1] if args.untrained else None, "demos": args.demos, "val_demos": args.val_demos,

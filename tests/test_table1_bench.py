@@ -22,13 +22,13 @@ def t1(load_benchmark):
 def test_dry_run_prints_every_phase(t1, tmp_path, capsys):
     assert t1.main(["--dry-run", "--out", str(tmp_path / "t1")]) == 0
     out = capsys.readouterr().out
-    for phrase in ("## demos: 16 job(s)", "## fit: 6 job(s)", "## select: 6 job(s)", "## test: 28 job(s)", "## report",
+    for phrase in ("## demos: 16 job(s)", "## fit: 6 job(s)", "## select: 6 job(s)", "## test: 35 job(s)", "## report",
                    "lovmm demos --task bedroom-sofa-pack-boxes --split train --n 10",
                    "--config configs/baselines/cliport.yaml", "--config configs/baselines/transporter6dof.yaml",
                    "--seed_everything=1", "--trainer.max_time=00:03:00:00", "--trainer.callbacks+=lovmm.models.callbacks.CpuTimeBudget",
                    "--trainer.callbacks.minutes=60.0", "--checkpoint.save_top_k=-1",
                    "lovmm eval --select", "--split val", "--tasks A,B,C,D,E,F,G,H --episodes 50 --split test",
-                   "--tasks I,J,K,L,M,N,O,P --episodes 50", "untrained:configs/tiny.yaml", "estimated wall time"):
+                   "--tasks I,J,K,L,M,N,O,P --episodes 50", "--nav fnr", "untrained:configs/tiny.yaml", "estimated wall time"):
         assert phrase in out, phrase
     assert not (tmp_path / "t1").exists()  # a dry run writes nothing
 
@@ -85,7 +85,8 @@ def _episode(task, seed, tsr, method, labels):
 
 
 def _fake_eval(folder: Path, method: str, tasks: dict[str, float], labels: dict, n: int = 4) -> None:
-    atomic_write_json(folder / "run.json", {"method": method, "n": 10, "nav": "map", "split": "test",
+    nav = "fnr" if labels.get("navigation") == "fnr" else "map"
+    atomic_write_json(folder / "run.json", {"method": method, "n": 10, "nav": nav, "split": "test",
                                             "checkpoint": str(folder)})
     for task, tsr in tasks.items():
         for e in range(n):
@@ -127,8 +128,9 @@ def test_the_report_reads_the_evaluation_folders(t1, tmp_path):
     assert "| LOVMM (tiny) | 70.0 / 70.0 | 35.0 / 70.0 |" in md
     assert json.loads((tmp_path / "table1.json").read_text())["goals"] == goals
     assert (tmp_path / "tables" / "phases.json").is_file() and (tmp_path / "tables" / "table1_seen_ovmm.md").is_file()
-    # the plan: 4 demo runs (A, F x train, val), 4 fits and 4 selections (2 methods x 2 seeds), 5 models x 4 sets
-    assert len(report["commands"]) == 4 + 4 + 4 + 5 * 4
+    # the plan: 4 demo runs (A, F x train, val), 4 fits and 4 selections (2 methods x 2 seeds), 5 models x 5 sets
+    assert len(report["commands"]) == 4 + 4 + 4 + 5 * 5
+    assert sum("--nav fnr" in c for c in report["commands"]) == 5 and report["sets"]["table6"] is None
 
 
 @pytest.mark.slow
@@ -182,3 +184,28 @@ def test_models_are_scored_on_the_test_seeds_they_all_have(t1):
     kept = t1.common_episodes(recs)
     assert sorted((r["method"], r["task"], r["seed"]) for r in kept) == [
         ("cliport", "A", 0), ("cliport", "A", 3), ("lovmm", "A", 0), ("lovmm", "A", 3), ("lovmm", "B", 1)]
+
+
+def test_table6_pairs_the_fnr_runs_with_lovmm_on_the_map(t1, tmp_path):
+    args = t1.parse_args(["--out", str(tmp_path), "--seen", "A", "--unseen", "IJ", "--methods", "lovmm,cliport"])
+    house = {"observation": "robot", "embedder": "lseg-tiny", "navigation": "map", "manipulation": "checkpoint"}
+    fnr = {**house, "embedder": "none", "navigation": "fnr"}
+    tasks = ("guestroom-bed-table-organize-bottles", "laundry-bathroom-basket-pack-shoes")
+    for seed in (0, 1):
+        _fake_eval(t1.eval_folder(args, "unseen", "lovmm", seed), f"lovmm-seed{seed}", dict.fromkeys(tasks, 0.5), house)
+        _fake_eval(t1.eval_folder(args, "unseen", "cliport", seed), f"cliport-seed{seed}", dict.fromkeys(tasks, 0.9), house)
+        _fake_eval(t1.eval_folder(args, "unseen-fnr", "lovmm", seed), f"lovmm-seed{seed}", dict.fromkeys(tasks, 0.25), fnr)
+        # CLIPort's FNR run has one more episode per task than the others: it is left out
+        _fake_eval(t1.eval_folder(args, "unseen-fnr", "cliport", seed), f"cliport-seed{seed}", dict.fromkeys(tasks, 0.0), fnr, n=5)
+    report = t1.write_report(args, {"total": 1.0}, [], "python benchmarks/table1.py")
+    t6 = report["sets"]["table6"]
+    assert list(t6["methods"]) == ["lovmm", "fnr+lovmm", "fnr+cliport"]  # CLIPort with the map is not a Table VI row
+    assert t6["methods"]["lovmm"]["mean"] == pytest.approx(50.0) and t6["methods"]["fnr+lovmm"]["mean"] == pytest.approx(25.0)
+    assert t6["differences"]["fnr+lovmm"]["mean"] == pytest.approx(25.0)
+    assert t6["differences"]["fnr+cliport"]["mean"] == pytest.approx(50.0)
+    assert {e for p in t6["methods"]["fnr+cliport"]["per_seed"].values() for e in p["episodes"].values()} == {4}
+    assert t6["labels"]["lovmm"]["navigation"] == "map" and t6["labels"]["fnr+cliport"]["navigation"] == "fnr"
+    md = (tmp_path / "table1.md").read_text()
+    assert "## Table VI: unseen OVMM tasks I, J, FNR" in md
+    assert "| FNR + CLIPort (tiny baseline config) | 0.0 | 0.0 | **0.0** |" in md
+    assert "| LOVMM - FNR + LOVMM (tiny) |  |  | +25.0 |" in md
