@@ -1,7 +1,7 @@
 """Free-text localisation per task, and the pixel embedder's own quality, as JSON.
 
     python benchmarks/localisation.py [--embedders lseg-tiny semantic] [--tasks A B ...] [--seeds 2]
-        [--phrasings table_v parser held_out held_out_2] [--weights FILE]
+        [--phrasings table_v parser held_out held_out_2 held_out_3] [--weights FILE]
         [--out benchmarks/results/localisation_NAME.json]
         [--quality-out benchmarks/results/embedder_NAME.json] [--quality-seeds 2]
     python benchmarks/localisation.py --text-only [--seeds 1] [--out FILE]
@@ -18,7 +18,11 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   and the query's compound and stop-word rules: set 1 was used while fixing them.
 - ``held_out_2``: held-out set 2 (``HELD_OUT_2``), written after those fixes were committed and
   before any check of it, with words outside the vocabulary's synonym lists where possible (the
-  text-similarity fallback and the compound rule decide); not changed after.
+  text-similarity fallback and the compound rule decide); not changed after. Its failures were
+  then used (with set 1's) while changing the text side's nearest-name rule: set 2 too was used
+  while fixing.
+- ``held_out_3``: held-out set 3 (``HELD_OUT_3``), written before that change and before any check
+  of it; everyday phrasings, not chosen for being hard or easy; not changed after.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``
@@ -83,8 +87,29 @@ HELD_OUT_2: dict[str, str] = {
     "kitchen pantry basket": "the breadbasket in the kitchen",
     "living room table": "the cocktail table in the living room",
 }
-HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2}
-PHRASINGS = ("table_v", "parser", "held_out", "held_out_2")
+# Held-out set 3: written on 2026-12-16 (fifth session) before the text side's nearest-name change
+# that session, and before any text check or localisation run of it; everyday phrasings a user
+# might type, not chosen for being hard or easy. Not changed after. Sets 1 and 2 were used while
+# changing the text side; this one measures it.
+HELD_OUT_3: dict[str, str] = {
+    "bedroom sofa": "the settee in the bedroom",
+    "bedroom chair": "the chair in the master bedroom",
+    "living room carpet": "the area rug in the family room",
+    "balcony bed": "the bunk on the balcony",
+    "guest room bed": "the double bed in the guest room",
+    "guest room table": "the nightstand in the guest room",
+    "laundry room floor": "the tiled floor in the laundry",
+    "bathroom sink": "in front of the basin in the bathroom",
+    "office room desk": "the computer desk in the home office",
+    "office room corner": "the corner of the home office",
+    "living room corner": "the empty corner of the lounge",
+    "bedroom floor": "the floor space in the bedroom",
+    "drawer dresser": "next to the bureau",
+    "kitchen pantry basket": "the hamper in the pantry",
+    "living room table": "the low table in the sitting room",
+}
+HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2, "held_out_3": HELD_OUT_3}
+PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3")
 # The abstract's example, "pack the bottles from the bed to the box in the guest room": its place
 # phrase names the box (on the guest room table in task I), not a workspace.
 ABSTRACT = {"task": "I", "phrase": "the box in the guest room", "workspace": "guest room table",
@@ -364,7 +389,10 @@ def main(argv: list[str] | None = None) -> int:
                       "held_out_2": {"about": "held-out set 2: written after the synonym fix was committed (6633f33), "
                                               "before any text check or localisation run of it; words outside the "
                                               "vocabulary's synonym lists where possible; not changed after",
-                                     **HELD_OUT_2}},
+                                     **HELD_OUT_2},
+                      "held_out_3": {"about": "held-out set 3: written 2026-12-16 before that session's change of the "
+                                              "text side's nearest-name rule and before any check of it; sets 1 and 2 "
+                                              "were used while changing it; not changed after", **HELD_OUT_3}},
         "phrasings_run": list(phrasings),
         "rooms": "room extents come from the scene's floor plan (stored in the map), not perceived",
     }
