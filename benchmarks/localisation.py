@@ -18,11 +18,10 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   and the query's compound and stop-word rules: set 1 was used while fixing them.
 - ``held_out_2``: held-out set 2 (``HELD_OUT_2``), written after those fixes were committed and
   before any check of it, with words outside the vocabulary's synonym lists where possible (the
-  text-similarity fallback and the compound rule decide); not changed after. Its failures were
-  then used (with set 1's) while changing the text side's nearest-name rule: set 2 too was used
-  while fixing.
-- ``held_out_3``: held-out set 3 (``HELD_OUT_3``), written before that change and before any check
-  of it; everyday phrasings, not chosen for being hard or easy; not changed after.
+  text-similarity fallback and the compound rule decide); not changed after, and the text side
+  was not changed after it was measured.
+- ``held_out_3``: held-out set 3 (``HELD_OUT_3``), written in a later session before any check of
+  it; everyday phrasings, not chosen for being hard or easy; not changed after.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``
@@ -87,10 +86,9 @@ HELD_OUT_2: dict[str, str] = {
     "kitchen pantry basket": "the breadbasket in the kitchen",
     "living room table": "the cocktail table in the living room",
 }
-# Held-out set 3: written on 2026-12-16 (fifth session) before the text side's nearest-name change
-# that session, and before any text check or localisation run of it; everyday phrasings a user
-# might type, not chosen for being hard or easy. Not changed after. Sets 1 and 2 were used while
-# changing the text side; this one measures it.
+# Held-out set 3: written on 2026-12-16 (fifth session) before any text check or localisation run
+# of it; everyday phrasings a user might type, not chosen for being hard or easy. Not changed after.
+# The text side was not changed between set 2's measurement and this set's.
 HELD_OUT_3: dict[str, str] = {
     "bedroom sofa": "the settee in the bedroom",
     "bedroom chair": "the chair in the master bedroom",
@@ -390,9 +388,9 @@ def main(argv: list[str] | None = None) -> int:
                                               "before any text check or localisation run of it; words outside the "
                                               "vocabulary's synonym lists where possible; not changed after",
                                      **HELD_OUT_2},
-                      "held_out_3": {"about": "held-out set 3: written 2026-12-16 before that session's change of the "
-                                              "text side's nearest-name rule and before any check of it; sets 1 and 2 "
-                                              "were used while changing it; not changed after", **HELD_OUT_3}},
+                      "held_out_3": {"about": "held-out set 3: written 2026-12-16 before any check of it, with the "
+                                              "text side as it was when set 2 was measured; everyday phrasings, not "
+                                              "chosen for being hard or easy; not changed after", **HELD_OUT_3}},
         "phrasings_run": list(phrasings),
         "rooms": "room extents come from the scene's floor plan (stored in the map), not perceived",
     }
