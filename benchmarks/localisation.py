@@ -1,7 +1,7 @@
 """Free-text localisation per task, and the pixel embedder's own quality, as JSON.
 
     python benchmarks/localisation.py [--embedders lseg-tiny semantic] [--tasks A B ...] [--seeds 2]
-        [--phrasings table_v parser held_out held_out_2 held_out_3] [--weights FILE]
+        [--phrasings table_v parser held_out held_out_2 held_out_3 held_out_4] [--weights FILE]
         [--out benchmarks/results/localisation_NAME.json]
         [--quality-out benchmarks/results/embedder_NAME.json] [--quality-seeds 2]
     python benchmarks/localisation.py --text-only [--seeds 1] [--out FILE]
@@ -21,7 +21,11 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   text-similarity fallback and the compound rule decide); not changed after, and the text side
   was not changed after it was measured.
 - ``held_out_3``: held-out set 3 (``HELD_OUT_3``), written in a later session before any check of
-  it; everyday phrasings, not chosen for being hard or easy; not changed after.
+  it; everyday phrasings, not chosen for being hard or easy; not changed after. Its text check
+  (10 of 15 phrases before any change) then showed generic failures that were fixed: set 3 was
+  used while fixing.
+- ``held_out_4``: held-out set 4 (``HELD_OUT_4``), written after set 3's check and before that
+  fix, and before any check of it; not changed after.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``
@@ -106,8 +110,29 @@ HELD_OUT_3: dict[str, str] = {
     "kitchen pantry basket": "the hamper in the pantry",
     "living room table": "the low table in the sitting room",
 }
-HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2, "held_out_3": HELD_OUT_3}
-PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3")
+# Held-out set 4: written on 2026-12-16 right after set 3's text check showed its failures
+# (room names with modifiers, "home office", "laundry", "pantry"; place words that are not the
+# last word) and before the text side was changed for them, and before any check of this set.
+# Not changed after: after that change, sets 1-3 were used while fixing and this one measures it.
+HELD_OUT_4: dict[str, str] = {
+    "bedroom sofa": "the sofa in the master bedroom",
+    "bedroom chair": "the reading chair in the bedroom",
+    "living room carpet": "the carpet in the front room",
+    "balcony bed": "the bed out on the balcony",
+    "guest room bed": "the single bed in the guest bedroom",
+    "guest room table": "the bedside table in the spare bedroom",
+    "laundry room floor": "the laundry room floor",
+    "bathroom sink": "in front of the wash basin in the bathroom",
+    "office room desk": "the desk in the study room",
+    "office room corner": "the empty corner in the office",
+    "living room corner": "a corner of the living room",
+    "bedroom floor": "the bedroom floor",
+    "drawer dresser": "in front of the dresser drawers",
+    "kitchen pantry basket": "the basket in the kitchen pantry",
+    "living room table": "the coffee table in the front room",
+}
+HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2, "held_out_3": HELD_OUT_3, "held_out_4": HELD_OUT_4}
+PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3", "held_out_4")
 # The abstract's example, "pack the bottles from the bed to the box in the guest room": its place
 # phrase names the box (on the guest room table in task I), not a workspace.
 ABSTRACT = {"task": "I", "phrase": "the box in the guest room", "workspace": "guest room table",
@@ -390,7 +415,10 @@ def main(argv: list[str] | None = None) -> int:
                                      **HELD_OUT_2},
                       "held_out_3": {"about": "held-out set 3: written 2026-12-16 before any check of it, with the "
                                               "text side as it was when set 2 was measured; everyday phrasings, not "
-                                              "chosen for being hard or easy; not changed after", **HELD_OUT_3}},
+                                              "chosen for being hard or easy; not changed after", **HELD_OUT_3},
+                      "held_out_4": {"about": "held-out set 4: written 2026-12-16 after set 3's text check and before "
+                                              "the text side was changed for set 3's failures, and before any check "
+                                              "of it; not changed after", **HELD_OUT_4}},
         "phrasings_run": list(phrasings),
         "rooms": "room extents come from the scene's floor plan (stored in the map), not perceived",
     }
