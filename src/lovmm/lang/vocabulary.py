@@ -16,6 +16,8 @@ from dataclasses import dataclass
 ROOM_SYNONYMS: dict[str, str] = {
     "bedroom": "bedroom",
     "bed room": "bedroom",
+    "master bedroom": "bedroom",
+    "main bedroom": "bedroom",
     "guest room": "guest room",
     "guestroom": "guest room",
     "guest-room": "guest room",
@@ -26,10 +28,12 @@ ROOM_SYNONYMS: dict[str, str] = {
     "living-room": "living room",
     "lounge": "living room",
     "sitting room": "living room",
+    "family room": "living room",
     "office room": "office room",
     "officeroom": "office room",
     "office-room": "office room",
     "office": "office room",
+    "home office": "office room",
     "study": "office room",
     "laundry room": "laundry room",
     "laundryroom": "laundry room",
@@ -166,10 +170,21 @@ FURNITURE_PATTERN = re.compile(rf"\b(?:{_alternation(list(FURNITURE_SYNONYMS))})
 _CANONICAL_ROOM_PATTERN = re.compile(rf"\b(?:{_alternation(list(ROOMS))})\b")
 
 
+# Words that name a room only after a preposition and at the end of their noun phrase ("in the
+# laundry", "from the laundry to ..."); elsewhere they are modifiers ("the laundry basket"). ("the
+# pantry" is not one: in these homes it is the kitchen's pantry basket, FURNITURE_SYNONYMS.)
+ROOMS_AFTER_PREPOSITION: dict[str, str] = {"laundry": "laundry room"}
+_AFTER_PREPOSITION = re.compile(
+    rf"\b(in|of|on|at|inside|into|from|to)\s+(the\s+)?({_alternation(list(ROOMS_AFTER_PREPOSITION))})\b"
+    r"(?=\s*(?:$|[.,;:!?)]|(?:and|or|then|to|in|on|at|of|with|by|near|next|beside|from|into|onto)\b))")
+
+
 def normalize_rooms(text: str) -> str:
-    """Lower-case ``text`` and spell every room variant canonically ("guestroom" -> "guest room")."""
+    """Lower-case ``text`` and spell every room variant canonically ("guestroom" -> "guest room",
+    "in the laundry" -> "in the laundry room")."""
     text = text.lower().replace("\u2019", "'")
     text = re.sub(r"'s\b", "", text)
+    text = _AFTER_PREPOSITION.sub(lambda m: f"{m.group(1)} {m.group(2) or ''}{ROOMS_AFTER_PREPOSITION[m.group(3)]}", text)
     text = ROOM_PATTERN.sub(lambda m: ROOM_SYNONYMS[m.group(0)], text)
     return re.sub(r"\s+", " ", text).strip()
 

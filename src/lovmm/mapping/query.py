@@ -54,7 +54,7 @@ ADJACENT = 0.6  # metres: a walkable region this close to an anchor's region is 
 RELATIONS = ("in front of", "next to", "beside", "near", "by")
 PLACE_WORDS = {"floor": "floor", "ground": "floor", "corner": "corner"}
 _STOP = {"the", "a", "an", "on", "in", "at", "to", "from", "into", "onto", "of", "inside", "top", "over", "its", "this",
-         "that", "area", "spot", "place"}
+         "that", "area", "spot", "place", "space", "surface"}
 
 
 class QueryError(ValueError):
