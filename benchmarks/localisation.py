@@ -25,7 +25,9 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   (10 of 15 phrases before any change) then showed generic failures that were fixed: set 3 was
   used while fixing.
 - ``held_out_4``: held-out set 4 (``HELD_OUT_4``), written after set 3's check and before that
-  fix, and before any check of it; not changed after.
+  fix, and before any check of it; not changed after. It was measured (text check and maps) with
+  that fix in, before the next: its failures (rooms the vocabulary does not know, modifiers before
+  a room name) were then fixed too, so after that set 4 was used while fixing as well.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``

@@ -81,6 +81,15 @@ def test_room_words_are_rooms_never_things(phrase, room):
     ("the pantry basket", None, "pantry basket", None),
     ("the box in the pantry", None, "box pantry", None),
     ("the shoes in the laundry room", "laundry room", "shoes", None),
+    # held-out set 4's failures before the second fix: a room the vocabulary does not know, a
+    # modifier before a room, a repeated "room" after one
+    ("the carpet in the front room", None, "carpet", None),
+    ("the coffee table in the front room", None, "coffee table", None),
+    ("the desk in the study room", "office room", "desk", None),
+    ("the chair in the small bathroom", "bathroom", "chair", None),
+    ("the bedside table in the spare bedroom", "bedroom", "bedside table", None),  # known gap: a spare bedroom is the guest room
+    ("from the living room carpet", "living room", "carpet", None),  # 'the' is no modifier
+    ("the box on the guest room table", "guest room", "box table", None),
 ])
 def test_room_names_with_modifiers_and_place_words_inside_the_phrase(phrase, room, thing, place):
     parts = parse_phrase(phrase)

@@ -52,6 +52,8 @@ WALKABLE_REACH = (0.8, 0.5, 1.1)  # preferred, min, max distance (m) from the ba
 ADJACENT = 0.6  # metres: a walkable region this close to an anchor's region is "beside" / "in front of" it
 
 RELATIONS = ("in front of", "next to", "beside", "near", "by")
+# the words before a room name that are not its modifiers ("in the bedroom", "of the office")
+_PREPOSITIONS = "the|a|an|in|on|at|of|from|to|into|onto|inside|by|near|beside|and|or|this|that|my|our|your"
 PLACE_WORDS = {"floor": "floor", "ground": "floor", "corner": "corner"}
 _STOP = {"the", "a", "an", "on", "in", "at", "to", "from", "into", "onto", "of", "inside", "top", "over", "its", "this",
          "that", "area", "spot", "place", "space", "surface"}
@@ -133,11 +135,15 @@ def parse_phrase(phrase: str, rooms: Sequence[str] = (), vocabulary: Vocabulary 
     text = normalize_rooms(phrase)
     room = None
     for name in sorted(set(ROOMS) | {r.lower() for r in rooms}, key=len, reverse=True):
-        m = re.search(rf"\b{re.escape(name)}\b", text)
+        # a modifier word before the room ("the small bathroom") and a repeated "room" after it
+        # ("the study room" -> "office room room") belong to the room phrase, not to the thing
+        m = re.search(rf"(?:\b(?!(?:{_PREPOSITIONS})\b)(?P<mod>[a-z]+)\s+)?\b{re.escape(name)}\b(?:\s+room\b)?", text)
         if m:
             room = name
             text = (text[: m.start()] + " " + text[m.end():]).strip()
             break
+    if room is None:  # a room the vocabulary does not know ("in the front room"): not part of the thing
+        text = re.sub(rf"\b((?:{_PREPOSITIONS})\s+)(?:the\s+)?(?:[a-z]+\s+)?room\b", " ", text).strip()
     relation, anchor = None, ""
     for rel in RELATIONS:
         m = re.search(rf"\b{rel}\b", text)
