@@ -1,7 +1,7 @@
 """Free-text localisation per task, and the pixel embedder's own quality, as JSON.
 
     python benchmarks/localisation.py [--embedders lseg-tiny semantic] [--tasks A B ...] [--seeds 2]
-        [--phrasings table_v parser held_out held_out_2 held_out_3 held_out_4] [--weights FILE]
+        [--phrasings table_v parser held_out ... held_out_5] [--weights FILE]
         [--out benchmarks/results/localisation_NAME.json]
         [--quality-out benchmarks/results/embedder_NAME.json] [--quality-seeds 2]
     python benchmarks/localisation.py --text-only [--seeds 1] [--out FILE]
@@ -28,6 +28,8 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   fix, and before any check of it; not changed after. It was measured (text check and maps) with
   that fix in, before the next: its failures (rooms the vocabulary does not know, modifiers before
   a room name) were then fixed too, so after that set 4 was used while fixing as well.
+- ``held_out_5``: held-out set 5 (``HELD_OUT_5``), written after set 4's fix was committed and
+  before any check of it; not changed after.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``
@@ -133,8 +135,28 @@ HELD_OUT_4: dict[str, str] = {
     "kitchen pantry basket": "the basket in the kitchen pantry",
     "living room table": "the coffee table in the front room",
 }
-HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2, "held_out_3": HELD_OUT_3, "held_out_4": HELD_OUT_4}
-PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3", "held_out_4")
+# Held-out set 5: written on 2026-12-16 after the fix for set 4's failures was committed, before any
+# check of it; everyday phrasings. Not changed after.
+HELD_OUT_5: dict[str, str] = {
+    "bedroom sofa": "the comfy couch in the bedroom",
+    "bedroom chair": "the armchair by the bedroom window",
+    "living room carpet": "the big rug in the living room",
+    "balcony bed": "the balcony bed",
+    "guest room bed": "the guest bed",
+    "guest room table": "the small table in the guest room",
+    "laundry room floor": "the floor of the laundry",
+    "bathroom sink": "at the bathroom sink",
+    "office room desk": "the office desk",
+    "office room corner": "a corner in the office",
+    "living room corner": "the living room corner",
+    "bedroom floor": "the floor of the bedroom",
+    "drawer dresser": "by the dresser",
+    "kitchen pantry basket": "the pantry basket in the kitchen",
+    "living room table": "the table in the lounge",
+}
+HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2, "held_out_3": HELD_OUT_3, "held_out_4": HELD_OUT_4,
+                 "held_out_5": HELD_OUT_5}
+PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3", "held_out_4", "held_out_5")
 # The abstract's example, "pack the bottles from the bed to the box in the guest room": its place
 # phrase names the box (on the guest room table in task I), not a workspace.
 ABSTRACT = {"task": "I", "phrase": "the box in the guest room", "workspace": "guest room table",
@@ -420,7 +442,10 @@ def main(argv: list[str] | None = None) -> int:
                                               "chosen for being hard or easy; not changed after", **HELD_OUT_3},
                       "held_out_4": {"about": "held-out set 4: written 2026-12-16 after set 3's text check and before "
                                               "the text side was changed for set 3's failures, and before any check "
-                                              "of it; not changed after", **HELD_OUT_4}},
+                                              "of it; measured with set 3's fix in; its failures were then fixed, "
+                                              "so it was used while fixing after that", **HELD_OUT_4},
+                      "held_out_5": {"about": "held-out set 5: written 2026-12-16 after set 4's fix was committed, "
+                                              "before any check of it; not changed after", **HELD_OUT_5}},
         "phrasings_run": list(phrasings),
         "rooms": "room extents come from the scene's floor plan (stored in the map), not perceived",
     }
