@@ -157,8 +157,9 @@ HELD_OUT_5: dict[str, str] = {
 HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2, "held_out_3": HELD_OUT_3, "held_out_4": HELD_OUT_4,
                  "held_out_5": HELD_OUT_5}
 PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3", "held_out_4", "held_out_5")
-# The abstract's example, "pack the bottles from the bed to the box in the guest room": its place
-# phrase names the box (on the guest room table in task I), not a workspace.
+# The abstract's example, "pack the bottles from the bed to the box in the guest room": two subtasks,
+# its place phrase names the box (on the guest room table in task I), not a workspace; the map
+# finds the box's workspace (``_abstract_queries``).
 ABSTRACT = {"task": "I", "phrase": "the box in the guest room", "workspace": "guest room table",
             "instruction": "pack the bottles from the bed to the box in the guest room"}
 
@@ -194,6 +195,29 @@ def _episode_maps(spec: Any, seed: int, embedders: dict[str, Any]) -> tuple[Any,
         maps[name] = build_map(env.layout, embedder=emb, scene_name=env.layout.name)
         secs[name] = time.perf_counter() - t0
     return env, maps, secs, env.instruction, base
+
+
+def _abstract_queries(env: Any, grid: Any, base: Any) -> dict[str, Any]:
+    """The abstract's instruction as the agent localises it: the rules parser's subtasks in order,
+    each phrase on the map with the earlier ones' regions excluded for an object the map has no
+    region of (``OvmmAgent._go``); ``ok`` when the place phrase's pose observes the box's workspace."""
+    from lovmm.mapping.query import QueryError, localize
+    from lovmm.registry import PARSERS
+
+    subs = PARSERS.build("rules").parse(ABSTRACT["instruction"])
+    out: dict[str, Any] = {"workspace": ABSTRACT["workspace"], "phrase": subs[-1].workspace, "ok": False,
+                           "subtasks": [s.workspace for s in subs]}
+    done: list[Any] = []
+    try:
+        for sub in subs:
+            done.append(localize(grid, sub.workspace, start_xy=base[:2], exclude=[d.mask for d in done]))
+        r = done[-1]
+        seen = env.layout.observed_workspace(r.standing_xy_yaw)
+        out.update(ok=len(subs) == 2 and seen is not None and seen.name == ABSTRACT["workspace"],
+                   observes=seen.name if seen is not None else None, referent=r.referent, support_of=r.support_of)
+    except QueryError as exc:
+        out["error"] = str(exc)
+    return out
 
 
 def bench_localisation(letters: list[str], seeds: int, embedders: dict[str, Any],
@@ -234,14 +258,7 @@ def bench_localisation(letters: list[str], seeds: int, embedders: dict[str, Any]
                                      "map_build_s": round(secs[name], 2), "frames": grid.meta["n_frames"]})
                 if letter == ABSTRACT["task"]:
                     for name, grid in maps.items():
-                        q = {"workspace": ABSTRACT["workspace"], "phrase": ABSTRACT["phrase"], "ok": False}
-                        try:
-                            r = localize(grid, ABSTRACT["phrase"], start_xy=base[:2])
-                            q["ok"] = bool(env.layout.workspace(ABSTRACT["workspace"]).observed_from(r.standing_xy_yaw))
-                            q["referent"] = r.referent
-                        except QueryError as exc:
-                            q["error"] = str(exc)
-                        abstract.append({"seed": seed, "embedder": name, **q})
+                        abstract.append({"seed": seed, "embedder": name, **_abstract_queries(env, grid, base)})
             finally:
                 env.close()
             print(f"  task {letter} seed {seed}: " + ", ".join(

@@ -350,14 +350,26 @@ class OvmmAgent:
 
             if phrase not in episode.queries:
                 try:
-                    episode.queries[phrase] = localize(episode.grid, phrase, start_xy=env.base[:2])
+                    # the other workspaces' regions: an object the map has no region of is not on them
+                    others = [q.mask for p, q in episode.queries.items() if p != phrase]
+                    episode.queries[phrase] = localize(episode.grid, phrase, start_xy=env.base[:2], exclude=others)
                 except QueryError as exc:
                     episode.failures.append(f"localisation of '{phrase}' failed: {exc}")
                     episode.localized[phrase] = False
                     entry["reason"] = f"localisation failed: {_first_line(exc)}"
                     self.log(f"  could not localise '{phrase}': {exc}")
                     return False
-            goal, grid = episode.queries[phrase].standing_xy_yaw, self._planning_grid(episode, env)
+                query = episode.queries[phrase]
+                if query.support_of:
+                    self.log(f"  '{phrase}': the map has no region of the {query.support_of}; going to the surface "
+                             "most likely holding it")
+                if query.anchor_not_found:
+                    self.log(f"  '{phrase}': the map has no region of the {query.anchor_not_found}; found the thing alone")
+            query = episode.queries[phrase]
+            goal, grid = query.standing_xy_yaw, self._planning_grid(episode, env)
+            for key in ("support_of", "anchor_not_found"):
+                if getattr(query, key):
+                    entry[key] = getattr(query, key)
         entry["goal"] = [round(float(v), 4) for v in np.asarray(goal)[:3]]
         entry["localised"] = None if truth is None else _view_holds(env, goal, truth)
         nav = env.navigate(goal, grid=grid)

@@ -241,3 +241,20 @@ def test_lovmm_run_takes_a_task_letter_and_records_the_oracle_options(tmp_path) 
     assert summary["phases"]["navigate"] is True and summary["navigation"][0]["truth"] == "living room carpet"
     with pytest.raises(RunError, match="unknown view"):
         run_instruction(None, None, None, tmp_path / "x", task="F", view="top", log=None)
+
+
+def test_the_abstracts_example_finds_the_boxs_workspace_on_the_map(tmp_path, capsys) -> None:
+    """'pack the bottles from the bed to the box in the guest room' (issue 11): two subtasks; the box
+    has no map region of its own, so the robot goes to the surface of the guest room most likely
+    holding it that is not the bed -- the table, where task I puts the box."""
+    out = tmp_path / "abstract"
+    rc = run_mod.main(["pack the bottles from the bed to the box in the guest room", "--task", "I", "--seed", "0",
+                       "--out", str(out), "--max-steps", "1"])
+    text = capsys.readouterr().out
+    assert rc == 0, text
+    summary = json.loads((out / "run.json").read_text())
+    assert [s["workspace"] for s in summary["subtasks"]] == ["guest room bed", "the box in the guest room"]
+    place = [n for n in summary["navigation"] if n["workspace"] == "the box in the guest room"]
+    assert place and place[0]["observes"] == "guest room table" and place[0]["support_of"] == "box"
+    assert summary["localized"] == {"guest room bed": True, "the box in the guest room": True}
+    assert summary["tsr"] > 0

@@ -156,7 +156,10 @@ DEV_PARAPHRASES: list[tuple[str, list[tuple[str, str]]]] = [
         "pick all the supplement bottles off the bed in the guest room and put them in the brown wood box on the table",
         _two(GBED, GTABLE, "pick all the supplement bottles and put them in the brown wood box"),
     ),
-    ("pack the bottles from the bed to the box in the guestroom", [(GBED, "pack the bottles to the box")]),
+    # the abstract's example (issue 11): the box is only said to be in the guest room, so its
+    # workspace is a phrase for the map to find, not the bed
+    ("pack the bottles from the bed to the box in the guestroom",
+     _two(GBED, "the box in the guest room", "pack the bottles to the box")),
     (
         "move every supplement bottle from the bed in the guest bedroom to the brown wood box on the table",
         _two(GBED, GTABLE, "move every supplement bottle to the brown wood box"),

@@ -146,3 +146,50 @@ def test_a_room_the_map_lacks_and_an_anchor_it_lacks_are_one_line_errors(two_roo
         localize(two_rooms, "the sofa in the bathroom")
     with pytest.raises(QueryError, match="fridge"):
         localize(two_rooms, "beside the fridge")
+
+
+# -- objects and anchors the map has no region of ------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def bed_and_table() -> GridMap:
+    """One room with a bed and a table; a box on the table is too small to win cells of its own:
+    a few table cells lean towards 'box' without their argmax changing."""
+    shape = (80, 60)  # 4 m x 3 m
+    xs, ys = (np.arange(shape[0]) + 0.5) * CELL, (np.arange(shape[1]) + 0.5) * CELL
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    names = ["floor", "bed", "table", "box"]
+    text = encode_texts(names).astype(np.float32)
+    label = np.zeros(shape, dtype=np.int64)
+    bed = (X >= 0.5) & (X < 1.9) & (Y >= 0.5) & (Y < 2.5)
+    table = (X >= 2.8) & (X < 3.6) & (Y >= 1.0) & (Y < 2.0)
+    label[bed], label[table] = 1, 2
+    emb = text[label.reshape(-1)].reshape(*shape, -1)
+    box = (X >= 3.1) & (X < 3.3) & (Y >= 1.4) & (Y < 1.6)
+    lean = text[2] + 0.6 * text[3]
+    emb[box] = lean / np.linalg.norm(lean)
+    v = emb.reshape(-1, emb.shape[-1])
+    assert (np.argmax(v[box.reshape(-1)] @ text.T, axis=1) == 2).all()  # the box cells still read 'table'
+    return GridMap(origin=np.zeros(2), cell_size=CELL, shape=shape, observed=np.arange(label.size),
+                   embeddings=v.astype(np.float16), obstacle=label > 0, floor=label == 0,
+                   color=np.zeros((*shape, 3), dtype=np.uint8), height=np.where(label > 0, 0.5, 0.0).astype(np.float32),
+                   meta={"embedder": {"name": "semantic"}, "rooms": [{"name": "guest room", "extent": [[0.0, 4.0], [0.0, 3.0]]}]})
+
+
+def test_an_object_without_a_region_is_found_on_the_surface_most_likely_holding_it(bed_and_table):
+    q = localize(bed_and_table, "the box in the guest room")
+    assert q.support_of == "box" and q.labels[0] == "box"
+    np.testing.assert_allclose(q.center[:2], [3.2, 1.5], atol=0.1)  # the table's centre
+    bed = localize(bed_and_table, "the bed in the guest room")
+    assert bed.support_of is None
+    # the instruction's other workspace is left out: 'from the table to the box' -> the box is not on the table
+    q2 = localize(bed_and_table, "the box in the guest room", exclude=[q.mask])
+    assert q2.support_of == "box" and bool(bed.mask[q2.mask].all())
+    with pytest.raises(QueryError, match="matches 'box'"):
+        localize(bed_and_table, "the box in the guest room", exclude=[q.mask, bed.mask])
+
+
+def test_a_relation_whose_anchor_the_map_lacks_finds_the_thing_alone(two_rooms):
+    q = localize(two_rooms, "the sofa by the bedroom window")
+    assert q.anchor_not_found == "window" and q.anchor is None
+    np.testing.assert_allclose(q.center[:2], _center_of(0), atol=0.08)
+    assert localize(two_rooms, "the sofa").anchor_not_found is None

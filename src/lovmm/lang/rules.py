@@ -438,6 +438,9 @@ class _Clause:
             else:
                 sources.append(m)
         workspaces = list(dict.fromkeys(m.name for m in sources + targets))
+        located = self._located_target(mentions, targets, target)
+        if located is not None and workspaces:
+            workspaces.append(located)
         if not workspaces:
             raise InstructionError(
                 f"no workspace found in {_quote(self.text)}; say where the objects are, "
@@ -452,6 +455,26 @@ class _Clause:
             objects=" ".join(t for _, t in objects),
             target=" ".join(t for _, t in target),
         )
+
+    def _located_target(self, mentions: list[Mention], targets: list[Mention], target: list[tuple[int, str]]) -> str | None:
+        """The place phrase of a target object located by a room alone, or None.
+
+        "pack the bottles from the bed to the box in the guest room": the box is where the objects
+        go, and the sentence says only which room it is in, not on what. Its workspace is then
+        the phrase "the box in the guest room", for the map to find (a second subtask), instead
+        of the box being assumed to stand on the bed. Only when no furniture is named after the
+        link and the room mention directly follows the target's words.
+        """
+        if targets or not target:
+            return None
+        last = target[-1][0]
+        room = next((m for m in mentions if m.furniture is None and m.room is not None and m.start == last + 1), None)
+        words = [t for _, t in target if t not in ("all", "every", "each")]
+        if room is None or not words:
+            return None
+        if words[0] not in DETERMINERS:
+            words = ["the", *words]
+        return " ".join([*words, "in the", room.room])
 
     def _check_truncated(self) -> None:
         words = [t for t in self.tokens if t not in ",;."]

@@ -26,6 +26,13 @@ reachable standing pose facing it:
    vocabulary) when the map shows such a region next to it.
 4. The most likely region (largest probability mass) wins; ``standing_pose`` picks a free base
    pose facing it.
+5. Objects and anchors the map has no region of. An object ("the box in the guest room") is
+   often too small or too novel to win any cell: the region is then the surface (sofa, bed,
+   table, ...) in the room with the highest probability of the object on its cells, leaving out
+   the ``exclude`` regions (the agent gives the instruction's other workspaces: "from the bed to
+   the box" says the box is not on the bed); ``QueryResult.support_of`` names the object. A
+   relation whose anchor has no region ("the armchair by the window" on a map without windows)
+   finds the thing alone; ``QueryResult.anchor_not_found`` names the anchor.
 """
 
 from __future__ import annotations
@@ -80,6 +87,8 @@ class QueryResult:
     candidates: list[dict[str, Any]] = field(default_factory=list)  # every region: cells, score, centre
     room: str | None = None  # the room the phrase names (None: any)
     anchor: str | None = None  # the anchor of a relation or fixture the region lies next to
+    support_of: str | None = None  # an object the map shows no region of: the region is the surface most likely holding it
+    anchor_not_found: str | None = None  # a relation's anchor the map shows no region of: the thing was found alone
     walkable: bool = False  # the region is walkable (a rug or floor patch), not furniture
 
 
@@ -289,8 +298,13 @@ def localize(
     temperature: float = 0.05,
     merge_distance: float = 0.8,
     synonym_similarity: float = 0.6,
+    exclude: Sequence[np.ndarray] = (),
 ) -> QueryResult:
     """Find ``phrase``'s region on the map and a free standing pose facing it (see the module docstring).
+
+    ``exclude``: (rows, cols) masks of regions the phrase cannot mean when it names an object the map
+    shows no region of (the agent gives those of the instruction's other workspaces: in "from the
+    bed to the box in the guest room" the box is not on the bed); see step 5 of the module docstring.
 
     Regions closer than ``merge_distance`` count as one instance (a desk whose top is split by
     the clutter standing on it); ``standoff`` is (preferred, min, max) metres between the base
@@ -349,7 +363,7 @@ def localize(
         regions, cands = _regions(grid, cells, prob, merge_distance, min_cells, room_extent)
         return labels, label_map, regions, cands
 
-    anchor_name = None
+    anchor_name = support_of = anchor_not_found = None
     if parts.place is not None or (parts.relation is not None and not parts.thing):
         referent = walkable_cats[0] if walkable_cats else None
         labels, label_map, regions, cands = find_walkable()
@@ -366,13 +380,23 @@ def localize(
             cands.sort(key=lambda c: c["corner_distance"])
     else:
         referent, labels, label_map, regions, cands = find(parts.thing)
+        if not cands and referent is not None and vocab.kind(referent) == "object":
+            # an object (a box) is often too small or too novel to win cells of its own; what holds it is
+            # the surface in the room where the map's evidence for it is strongest (other workspaces excluded)
+            labels, label_map, regions, cands = _support(grid, scorer, vocab, competing, referent, merge_distance,
+                                                         min_cells, room_extent, exclude)
+            support_of = referent
         if not cands:
             where = f" in the {parts.room}" if parts.room else ""
             raise QueryError(
                 f"no map region{where} matches '{parts.thing}' better than the vocabulary's other categories "
                 f"(the phrase was '{phrase}')"
             )
-        if parts.relation is not None:
+        if parts.relation is not None and not parts.anchor:
+            raise QueryError(f"'{phrase}' has a relation without an anchor; give e.g. 'beside the dresser'")
+        if parts.relation is not None and not find(parts.anchor)[4]:
+            anchor_not_found = parts.anchor  # "the armchair by the window" on a map without windows: the armchair
+        elif parts.relation is not None:
             anchor_name = parts.anchor
             cands = _next_to(grid, cands, regions, anchor_name, find, f"'{parts.thing}'", phrase)
         elif referent is not None and vocab.kind(referent) == "fixture":
@@ -402,10 +426,33 @@ def localize(
         standing_pose=np.concatenate([[x, y, 0.0], quat_from_euler(0.0, 0.0, yaw)]),
         standing_xy_yaw=np.array([x, y, yaw]),
         candidates=cands,
+        support_of=support_of,
+        anchor_not_found=anchor_not_found,
         room=parts.room,
         anchor=anchor_name,
         walkable=walkable,
     )
+
+
+def _support(grid: GridMap, scorer: _Scorer, vocab: Vocabulary, competing: list[str], obj: str, merge_distance: float,
+             min_cells: int, room: np.ndarray | None, exclude: Sequence[np.ndarray]) -> tuple[list[str], np.ndarray, np.ndarray, list[dict[str, Any]]]:
+    """Labels, label map, regions and candidates of the surfaces that may hold ``obj``: every region
+    of a surface category (in the room), most likely holder first (the highest probability of
+    ``obj`` on its cells), those overlapping an ``exclude`` mask by half or more left out."""
+    labels = competing + ([obj] if obj not in competing else [])
+    label_map, prob = scorer.label_map(labels, labels.index(obj))
+    surfaces = [labels.index(c) for c in vocab.of_kind("surface") if c in labels]
+    regions, cands = _regions(grid, np.isin(label_map, surfaces), prob, merge_distance, min_cells, room)
+    out = []
+    for c in cands:
+        mask = regions == c["region"]
+        if any(float(np.asarray(e, dtype=bool)[mask].mean()) >= 0.5 for e in exclude):
+            continue
+        out.append({**c, "object_probability": float(prob[mask].max())})
+    out.sort(key=lambda c: -c["object_probability"])
+    t = labels.index(obj)  # the object's label first, as QueryResult.labels documents
+    label_map = np.where(label_map == t, 0, np.where((label_map >= 0) & (label_map < t), label_map + 1, label_map))
+    return [obj] + labels[:t] + labels[t + 1:], label_map, regions, out
 
 
 def _near(grid: GridMap, cands: list[dict[str, Any]], regions: np.ndarray, anchor: np.ndarray) -> list[dict[str, Any]]:
