@@ -29,7 +29,10 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   that fix in, before the next: its failures (rooms the vocabulary does not know, modifiers before
   a room name) were then fixed too, so after that set 4 was used while fixing as well.
 - ``held_out_5``: held-out set 5 (``HELD_OUT_5``), written after set 4's fix was committed and
-  before any check of it; not changed after.
+  before any check of it; not changed after. Measured held out in
+  ``results/localisation_lseg_tiny_heldout_5.json``; its one failure ("the armchair by the bedroom
+  window": a map without windows) then led to the anchor fallback of ``localize``, so after that
+  set 5 was used while fixing too.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``
