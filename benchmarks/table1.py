@@ -69,8 +69,8 @@ EVAL_SETS: dict[str, tuple[str, str]] = {
     "unseen": ("Table II", "unseen OVMM tasks I-P (household, map navigation, the robot's own view)"),
     "tabletop": ("Table IV", "tabletop versions of the unseen tasks I-P"),
     "tabletop-seen": ("", "tabletop versions of the seen tasks A-H"),
-    "unseen-fnr": ("", "unseen OVMM tasks I-P with fixed navigation routes (FNR: the scene's annotated standing "
-                       "poses in the task's order) instead of the map, the robot's own view"),
+    "unseen-fnr": ("", ("unseen OVMM tasks I-P with fixed navigation routes (FNR: the scene's annotated standing "
+                        "poses in the task's order) instead of the map, the robot's own view")),
 }
 # Table VI (paper): the FNR runs of every model against LOVMM with the map, on the unseen tasks
 # (the map row is the "unseen" set's LOVMM run; both sets run the same test seeds, so the

@@ -92,3 +92,29 @@ def test_a_run_stopped_between_checkpoints_saves_its_final_state_as_last(tmp_pat
     last = torch.load(tmp_path / "ck" / "last.ckpt", weights_only=True)
     assert last["global_step"] == 10
     assert last["callbacks"]["CpuTimeBudget"]["used_s"] > 0
+
+
+@pytest.mark.parametrize("final", [True, False])
+def test_final_last_checkpoint_keeps_the_state_training_stopped_in(tmp_path, final):
+    from lightning.pytorch.callbacks import ModelCheckpoint
+
+    from lovmm.models.callbacks import FinalLastCheckpoint
+
+    cls = FinalLastCheckpoint if final else ModelCheckpoint
+    ck = cls(dirpath=tmp_path / "ck", every_n_train_steps=5, save_last=True, save_top_k=-1, filename="step-{step}")
+    trainer = L.Trainer(max_steps=100, callbacks=[StopAt(7), ck], logger=False, enable_progress_bar=False,
+                        enable_model_summary=False, default_root_dir=tmp_path, accelerator="cpu")
+    trainer.fit(Burner(), _loader())
+    last = torch.load(tmp_path / "ck" / "last.ckpt", weights_only=True, map_location="cpu")
+    # Lightning's own class keeps the step-5 interval state as last.ckpt; ours the step-7 one
+    assert last["global_step"] == (7 if final else 5)
+    assert len(list((tmp_path / "ck").glob("step-*5.ckpt"))) == 1  # the interval checkpoint is kept either way
+
+
+def test_lovmm_fit_checkpoints_with_final_last_checkpoint():
+    from lovmm.models.cli import _build_cli_class
+
+    cli = _build_cli_class()
+    import inspect
+
+    assert "FinalLastCheckpoint" in inspect.getsource(cli.add_arguments_to_parser)

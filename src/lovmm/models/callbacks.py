@@ -18,7 +18,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from lightning.pytorch.callbacks import Callback
+from lightning.pytorch.callbacks import Callback, ModelCheckpoint
 
 
 class CpuTimeBudget(Callback):
@@ -62,6 +62,8 @@ class CpuTimeBudget(Callback):
         import os
 
         for cb in trainer.checkpoint_callbacks:
+            if isinstance(cb, FinalLastCheckpoint):
+                continue  # it saves the final state itself (after this callback: checkpoints run last)
             if getattr(cb, "save_last", False) and cb.dirpath:
                 trainer.save_checkpoint(os.path.join(cb.dirpath, cb.CHECKPOINT_NAME_LAST + cb.FILE_EXTENSION))
 
@@ -72,4 +74,21 @@ class CpuTimeBudget(Callback):
         self.used_s = float(state_dict.get("used_s", 0.0))
 
 
-__all__ = ["CpuTimeBudget"]
+class FinalLastCheckpoint(ModelCheckpoint):
+    """``ModelCheckpoint`` whose ``last.ckpt`` is the state training ended in, however it ended.
+
+    Lightning's own saves ``last`` at train end only when no ``last`` was saved before: a run with
+    ``every_n_train_steps=500`` that ``max_time`` (or any callback) stopped at step 1788 kept its
+    step-1500 state as ``last.ckpt``, and a resume trained 288 steps again. ``lovmm fit``'s
+    ``checkpoint`` is this class.
+    """
+
+    def on_train_end(self, trainer: Any, pl_module: Any) -> None:
+        saved_at = getattr(self, "_last_global_step_saved", None)
+        if self.save_last and self.dirpath and trainer.global_step > 0 and saved_at != trainer.global_step:
+            self._save_last_checkpoint(trainer, self._monitor_candidates(trainer))
+            return
+        super().on_train_end(trainer, pl_module)
+
+
+__all__ = ["CpuTimeBudget", "FinalLastCheckpoint"]

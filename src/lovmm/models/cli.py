@@ -265,8 +265,9 @@ def _module_defaults() -> dict[str, Any]:
 
 
 def _build_cli_class():  # noqa: ANN202 - returns a class defined against lightning, imported lazily
-    from lightning.pytorch.callbacks import ModelCheckpoint
     from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
+
+    from lovmm.models.callbacks import FinalLastCheckpoint
 
     class LovmmCLI(LightningCLI):
         """LightningCLI with lovmm's checkpoint defaults and checkpoint/config consistency checks."""
@@ -274,7 +275,8 @@ def _build_cli_class():  # noqa: ANN202 - returns a class defined against lightn
         model_given = False
 
         def add_arguments_to_parser(self, parser: LightningArgumentParser) -> None:
-            parser.add_lightning_class_args(ModelCheckpoint, "checkpoint")
+            # last.ckpt is the state training ended in, also when max_time or CpuTimeBudget stopped it
+            parser.add_lightning_class_args(FinalLastCheckpoint, "checkpoint")
             parser.set_defaults(
                 {
                     "checkpoint.monitor": "val/loss",
