@@ -211,6 +211,10 @@ def plot_episode_strip(
     return _save(fig, out)
 
 
+def _all_na(rows: list, phase: str) -> bool:
+    return all(b["share"][phase] is None for _, b in rows)
+
+
 def plot_phases(phases: dict[str, Any], out: str | Path, max_tables: int = 8) -> Path:
     """Where episodes fail: per table a panel of grouped bars, the share (%) of its episodes that
     got past each phase, one bar per row (method). ``phases`` is ``phases.json``'s content:
@@ -226,14 +230,22 @@ def plot_phases(phases: dict[str, Any], out: str | Path, max_tables: int = 8) ->
         rows = list(table["rows"].items())
         width = 0.8 / max(1, len(rows))
         x = np.arange(len(PHASES))
+        # many runs side by side: only the success bars get numbers (vertical), so they stay legible
+        crowded = len(rows) > 6
         for i, (row, b) in enumerate(rows):
             vals = [np.nan if b["share"][p] is None else 100.0 * b["share"][p] for p in PHASES]
             bars = ax.bar(x - 0.4 + width * (i + 0.5), np.nan_to_num(vals, nan=0.0), width,
                           label=f"{row} ({b['episodes']} ep)")
-            for bar, v in zip(bars, vals):
+            for bar, v, phase in zip(bars, vals, PHASES):
+                if (crowded and phase != PHASES[-1]) or (np.isnan(v) and (crowded or _all_na(rows, phase))):
+                    continue
                 text = "n/a" if np.isnan(v) else f"{v:.0f}"
                 ax.annotate(text, (bar.get_x() + bar.get_width() / 2, 0 if np.isnan(v) else v),
-                            textcoords="offset points", xytext=(0, 2), ha="center", fontsize=6)
+                            textcoords="offset points", xytext=(0, 2), ha="center", fontsize=6,
+                            rotation=90 if crowded else 0, va="bottom")
+        for j, phase in enumerate(PHASES):
+            if _all_na(rows, phase):  # a phase no run has (navigation on the tabletop): said once
+                ax.text(x[j], 3, "n/a", ha="center", fontsize=7, color="0.35")
         ax.set_xticks(x)
         ax.set_xticklabels(PHASES, fontsize=8)
         ax.set_ylim(0, 112)
