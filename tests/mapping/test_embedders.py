@@ -5,9 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lovmm.perception.weights import shipped_weights
-
 from lovmm.mapping.camera import Frame, PinholeCamera
+from lovmm.perception.weights import shipped_weights
 from lovmm.registry import MAP_EMBEDDERS
 
 TINY_ARGS = {"clip-dense": {"pretrained": None, "input_size": (64, 64)}}

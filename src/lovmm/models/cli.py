@@ -264,7 +264,7 @@ def _module_defaults() -> dict[str, Any]:
     }
 
 
-def _build_cli_class():  # noqa: ANN202 - returns a class defined against lightning, imported lazily
+def _build_cli_class():
     from lightning.pytorch.cli import LightningArgumentParser, LightningCLI
 
     from lovmm.models.callbacks import FinalLastCheckpoint
@@ -340,7 +340,7 @@ def _build_cli_class():  # noqa: ANN202 - returns a class defined against lightn
     return LovmmCLI
 
 
-def _make_wandb_logger_class():  # noqa: ANN202
+def _make_wandb_logger_class():
     from lightning.pytorch.loggers import WandbLogger as _Wandb
 
     class WandbLogger(_Wandb):
@@ -401,7 +401,7 @@ def run_cli(argv: list[str], run: bool = True) -> Any:
     from jsonargparse import lazy_instance
     from lightning.pytorch.loggers import CSVLogger
 
-    import lovmm.data.datasets  # noqa: F401 - DataModules importable by class_path
+    import lovmm.data.datasets
     import lovmm.data.synthetic  # noqa: F401
 
     cli_class = _build_cli_class()
