@@ -12,6 +12,10 @@ methods from 3-DoF ones. Episodes are the test split's seeds (``lovmm.eval.runne
 a seed whose layout cannot be built is counted, not scored::
 
     python benchmarks/oracle_3dof.py --seeds 50 --out benchmarks/results/oracle_3dof_50seeds.json
+    python benchmarks/oracle_3dof.py --seeds 20 --tilt-errors 0,3,6,10,15 --out benchmarks/results/oracle_tilt_tolerance.json
+
+``--tilt-errors`` instead runs the full oracle with its place orientation off by each angle (about
+a random horizontal axis): the roll/pitch precision a learned SE(3) head needs.
 """
 
 from __future__ import annotations
@@ -95,6 +99,50 @@ def make_policies() -> tuple[Any, Any]:
     return OraclePolicy(), YawOnlyOracle()
 
 
+def tilted_by(quat_xyzw: np.ndarray, error_deg: float, rng: np.random.Generator) -> np.ndarray:
+    """The orientation turned by ``error_deg`` about a random horizontal axis (world frame): a roll and
+    pitch error of that size in a random direction, the yaw about the same."""
+    from lovmm import geometry
+
+    phi = rng.uniform(0.0, 2.0 * np.pi)
+    half = np.radians(error_deg) / 2.0
+    dq = np.array([np.cos(phi) * np.sin(half), np.sin(phi) * np.sin(half), 0.0, np.cos(half)])
+    return geometry.quat_multiply(dq, np.asarray(quat_xyzw, dtype=np.float64))
+
+
+def tilt_tolerance(tasks: list[str], n_seeds: int, errors_deg: list[float], log: Any = None) -> dict[str, Any]:
+    """TSR (%) of the full oracle whose every place orientation is off by each of ``errors_deg``
+    (``tilted_by``, a fixed generator per task and error): how precise an SE(3) head must be."""
+    from lovmm.eval.episodes import OraclePolicy, is_unbuildable
+    from lovmm.eval.runner import eval_seeds, run_episode
+
+    class TiltedOracle(OraclePolicy):
+        def __init__(self, error_deg: float, seed: int) -> None:
+            super().__init__()
+            self.error_deg, self.rng = float(error_deg), np.random.default_rng(seed)
+            self.name = f"oracle-tilt-{error_deg:g}deg"
+
+        def act(self, env, pick_obs, place_obs, lang):
+            out = super().act(env, pick_obs, place_obs, lang)
+            place = np.asarray(out["place_pose"], dtype=np.float64).copy()
+            place[3:] = tilted_by(place[3:], self.error_deg, self.rng)
+            return {**out, "place_pose": place}
+
+    results: dict[str, Any] = {}
+    for task in tasks:
+        row = {}
+        for k, err in enumerate(errors_deg):
+            policy = TiltedOracle(err, k)
+            records = [run_episode(task, "test", seed, policy, nav="map")[0] for seed in eval_seeds("test", n_seeds)]
+            done = [r for r in records if not is_unbuildable(r)]
+            row[f"{err:g}"] = {"tsr_percent": round(100 * float(np.mean([r["tsr"] for r in done])), 1) if done else None,
+                               "solved": sum(bool(r["solved"]) for r in done), "episodes": len(done)}
+        results[task] = row
+        if log is not None:
+            print(f"{task}: " + ", ".join(f"{e} deg {v['tsr_percent']} %" for e, v in row.items()), file=log, flush=True)
+    return results
+
+
 def evaluate(tasks: list[str], n_seeds: int, log: Any = None) -> dict[str, Any]:
     """TSR (%) and solved episodes of both policies on the first ``n_seeds`` test seeds of each task."""
     from lovmm.eval.episodes import is_unbuildable
@@ -131,7 +179,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tasks", default=DEFAULT_TASKS, help="comma-separated tabletop task names")
     ap.add_argument("--seeds", type=int, default=20, help="test seeds per task")
     ap.add_argument("--out", default=None, help="also write the JSON here (atomically)")
+    ap.add_argument("--tilt-errors", default=None, metavar="DEG,DEG,...",
+                    help="instead: the full oracle with its place roll/pitch off by each of these degrees "
+                         "(how precise an SE(3) head must be), e.g. 0,3,6,10,15")
     args = ap.parse_args(argv)
+    errors = None
+    if args.tilt_errors is not None:
+        try:
+            errors = [float(x) for x in args.tilt_errors.split(",") if x.strip()]
+        except ValueError:
+            errors = []
+        if not errors or any(e < 0 or e > 90 for e in errors):
+            print(f"oracle_3dof: error: --tilt-errors takes degrees in [0, 90] separated by commas, got "
+                  f"{args.tilt_errors!r}", file=sys.stderr)
+            return 2
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     from lovmm.sim.env import tabletop_task_names
 
@@ -145,6 +206,21 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    if errors is not None:
+        report = {
+            "what": "TSR of the simulator's expert whose every place orientation is turned by the given angle "
+                    "about a random horizontal axis (a roll/pitch error of that size): how precise the SE(3) "
+                    "heads must be; test-split seeds",
+            "command": "python benchmarks/oracle_3dof.py " + " ".join(sys.argv[1:] if argv is None else argv),
+            "seeds": args.seeds, "tilt_errors_deg": errors,
+            "results": tilt_tolerance(tasks, args.seeds, errors, log=sys.stderr),
+        }
+        if args.out:
+            from lovmm.data.episode import atomic_write_json
+
+            atomic_write_json(Path(args.out), report)
+        print(json.dumps(report, indent=2))
+        return 0
     report = {
         "what": "TSR of the simulator's expert ('oracle': ground-truth poses, full SE(3) place) and of the same "
         "expert restricted to 3-DoF ('oracle-3dof': roll = pitch = 0, z from the heightmaps as "

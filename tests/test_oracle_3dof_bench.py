@@ -59,3 +59,23 @@ def test_bad_arguments_give_one_line_and_exit_2(load_benchmark, capsys):
     assert len(err) == 1 and "no-such-task" in err[0] and err[0].startswith("oracle_3dof: error:")
     assert mod.main(["--seeds", "0"]) == 2
     assert "--seeds must be >= 1" in capsys.readouterr().err
+
+
+def test_tilted_by_turns_about_a_horizontal_axis_by_the_angle(load_benchmark):
+    mod = load_benchmark("oracle_3dof")
+    rng = np.random.default_rng(0)
+    for yaw in (0.0, 1.1, -2.0):
+        q = Rotation.from_euler("xyz", [0.0, 0.0, yaw]).as_quat()
+        out = mod.tilted_by(q, 6.0, rng)
+        up = Rotation.from_quat(out).apply([0.0, 0.0, 1.0])
+        assert np.isclose(np.degrees(np.arccos(up[2])), 6.0, atol=1e-6)  # the tilt is the angle
+    q = Rotation.from_euler("xyz", [0.2, -0.1, 0.5]).as_quat()
+    assert np.allclose(np.abs(mod.tilted_by(q, 0.0, rng)), np.abs(q))
+
+
+def test_tilt_errors_must_be_degrees(load_benchmark, capsys):
+    mod = load_benchmark("oracle_3dof")
+    assert mod.main(["--tilt-errors", "3,x", "--seeds", "1"]) == 2
+    assert mod.main(["--tilt-errors", "120", "--seeds", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 2 and all(e.startswith("oracle_3dof: error: --tilt-errors") for e in err)
