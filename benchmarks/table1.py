@@ -59,6 +59,7 @@ METHODS: dict[str, list[str]] = {
     "lovmm-3dof": [TINY, "configs/ablations/3dof.yaml"],
     # the precision comparison (issue 12): the same model trained and acting in bfloat16
     "lovmm-bf16": [TINY, "configs/trainer/bf16_cpu.yaml"],
+    "cliport-bf16": [TINY, "configs/baselines/cliport.yaml", "configs/trainer/bf16_cpu.yaml"],
 }
 UNTRAINED = ("untrained", f"untrained:{TINY}")
 DATA_CONFIG = "configs/data/demos_household.yaml"
@@ -492,7 +493,7 @@ def goals(report: dict[str, Any]) -> dict[str, Any]:
 
 
 LABELS = {"lovmm": "LOVMM (tiny)", "cliport": "CLIPort (tiny baseline config)", "lovmm-3dof": "LOVMM 3-DoF ablation (tiny)",
-          "lovmm-bf16": "LOVMM (tiny), bf16-mixed",
+          "lovmm-bf16": "LOVMM (tiny), bf16-mixed", "cliport-bf16": "CLIPort (tiny baseline config), bf16-mixed",
           "transporter6dof": "Transporter6DoF (baseline config: published widths, 29.5 M parameters)", "untrained": "Untrained (tiny)"}
 
 
