@@ -225,7 +225,10 @@ def plot_phases(phases: dict[str, Any], out: str | Path, max_tables: int = 8) ->
     tables = list(phases.items())[:max_tables]
     if not tables:
         raise ValueError("a phase breakdown needs at least one table")
-    fig, axes = plt.subplots(len(tables), 1, figsize=(7.2, 2.6 * len(tables)), squeeze=False)
+    # a panel is as tall as its legend needs (one line per run), at least 2.6 in
+    heights = [max(2.6, 0.17 * len(t["rows"]) + 0.6) for _, t in tables]
+    fig, axes = plt.subplots(len(tables), 1, figsize=(7.2, sum(heights)), squeeze=False,
+                             gridspec_kw={"height_ratios": heights})
     for ax, (_, table) in zip(axes[:, 0], tables):
         rows = list(table["rows"].items())
         width = 0.8 / max(1, len(rows))
