@@ -113,8 +113,7 @@ def tilted_by(quat_xyzw: np.ndarray, error_deg: float, rng: np.random.Generator)
 def tilt_tolerance(tasks: list[str], n_seeds: int, errors_deg: list[float], log: Any = None) -> dict[str, Any]:
     """TSR (%) of the full oracle whose every place orientation is off by each of ``errors_deg``
     (``tilted_by``, a fixed generator per task and error): how precise an SE(3) head must be."""
-    from lovmm.eval.episodes import OraclePolicy, is_unbuildable
-    from lovmm.eval.runner import eval_seeds, run_episode
+    from lovmm.eval.episodes import OraclePolicy
 
     class TiltedOracle(OraclePolicy):
         def __init__(self, error_deg: float, seed: int) -> None:
@@ -130,38 +129,34 @@ def tilt_tolerance(tasks: list[str], n_seeds: int, errors_deg: list[float], log:
 
     results: dict[str, Any] = {}
     for task in tasks:
-        row = {}
-        for k, err in enumerate(errors_deg):
-            policy = TiltedOracle(err, k)
-            records = [run_episode(task, "test", seed, policy, nav="map")[0] for seed in eval_seeds("test", n_seeds)]
-            done = [r for r in records if not is_unbuildable(r)]
-            row[f"{err:g}"] = {"tsr_percent": round(100 * float(np.mean([r["tsr"] for r in done])), 1) if done else None,
-                               "solved": sum(bool(r["solved"]) for r in done), "episodes": len(done)}
+        row = {f"{err:g}": score(task, n_seeds, TiltedOracle(err, k)) for k, err in enumerate(errors_deg)}
         results[task] = row
         if log is not None:
             print(f"{task}: " + ", ".join(f"{e} deg {v['tsr_percent']} %" for e, v in row.items()), file=log, flush=True)
     return results
 
 
-def evaluate(tasks: list[str], n_seeds: int, log: Any = None) -> dict[str, Any]:
-    """TSR (%) and solved episodes of both policies on the first ``n_seeds`` test seeds of each task."""
+def score(task: str, n_seeds: int, policy: Any) -> dict[str, Any]:
+    """TSR (%), solved and scored episodes of ``policy`` on the first ``n_seeds`` test seeds of ``task``
+    (seeds whose layout cannot be built are listed, not scored)."""
     from lovmm.eval.episodes import is_unbuildable
     from lovmm.eval.runner import eval_seeds, run_episode
 
+    records = [run_episode(task, "test", seed, policy, nav="map")[0] for seed in eval_seeds("test", n_seeds)]
+    done = [r for r in records if not is_unbuildable(r)]
+    return {
+        "tsr_percent": round(100 * float(np.mean([r["tsr"] for r in done])), 1) if done else None,
+        "solved": sum(bool(r["solved"]) for r in done),
+        "episodes": len(done),
+        "unbuildable_seeds": [int(r["seed"]) for r in records if is_unbuildable(r)],
+    }
+
+
+def evaluate(tasks: list[str], n_seeds: int, log: Any = None) -> dict[str, Any]:
+    """TSR (%) and solved episodes of both policies on the first ``n_seeds`` test seeds of each task."""
     results: dict[str, Any] = {}
     for task in tasks:
-        row: dict[str, Any] = {}
-        for policy in make_policies():
-            records = [
-                run_episode(task, "test", seed, policy, nav="map")[0] for seed in eval_seeds("test", n_seeds)
-            ]
-            done = [r for r in records if not is_unbuildable(r)]
-            row[policy.name] = {
-                "tsr_percent": round(100 * float(np.mean([r["tsr"] for r in done])), 1) if done else None,
-                "solved": sum(bool(r["solved"]) for r in done),
-                "episodes": len(done),
-                "unbuildable_seeds": [int(r["seed"]) for r in records if is_unbuildable(r)],
-            }
+        row = {policy.name: score(task, n_seeds, policy) for policy in make_policies()}
         results[task] = row
         if log is not None:
             o, y = row["oracle"], row["oracle-3dof"]
@@ -215,12 +210,7 @@ def main(argv: list[str] | None = None) -> int:
             "seeds": args.seeds, "tilt_errors_deg": errors,
             "results": tilt_tolerance(tasks, args.seeds, errors, log=sys.stderr),
         }
-        if args.out:
-            from lovmm.data.episode import atomic_write_json
-
-            atomic_write_json(Path(args.out), report)
-        print(json.dumps(report, indent=2))
-        return 0
+        return _emit(report, args.out)
     report = {
         "what": "TSR of the simulator's expert ('oracle': ground-truth poses, full SE(3) place) and of the same "
         "expert restricted to 3-DoF ('oracle-3dof': roll = pitch = 0, z from the heightmaps as "
@@ -231,12 +221,16 @@ def main(argv: list[str] | None = None) -> int:
         "seeds": args.seeds,
         "results": evaluate(tasks, args.seeds, log=sys.stderr),
     }
-    text = json.dumps(report, indent=2)
-    if args.out:
+    return _emit(report, args.out)
+
+
+def _emit(report: dict[str, Any], out: str | None) -> int:
+    """Write the report to ``out`` (atomically) when given, print it; exit status 0."""
+    if out:
         from lovmm.data.episode import atomic_write_json
 
-        atomic_write_json(Path(args.out), report)
-    print(text)
+        atomic_write_json(Path(out), report)
+    print(json.dumps(report, indent=2))
     return 0
 
 
