@@ -401,27 +401,35 @@ def common_episodes(records: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return [r for r in records if int(r["seed"]) in seeds[r["task"]]]
 
 
-def summarise_set(args: argparse.Namespace, name: str) -> dict[str, Any] | None:
-    records = common_episodes(load_records(args, name))
-    if not records:
-        return None
-    methods = [m for m in (*args.methods, UNTRAINED[0]) if any(r["method"] == m for r in records)]
-    table, title = EVAL_SETS[name]
-    if table and args.name == "table1":  # another benchmark (Table III) reuses the sets, not their table numbers
+def _set_title(args: argparse.Namespace, table: str, title: str) -> str:
+    """A set's title: its paper table number in the Table I benchmark (another benchmark, Table III,
+    reuses the sets, not their table numbers), with the task letters of this run."""
+    if table and args.name == "table1":
         title = f"{table}: {title}"
     if args.seen != SEEN:
         title = title.replace("A-H", ", ".join(args.seen))
     if args.unseen != UNSEEN:
         title = title.replace("I-P", ", ".join(args.unseen))
-    result: dict[str, Any] = {"title": title, "methods": {m: method_summary(records, m) for m in methods}}
-    if "lovmm" in methods:
-        result["differences"] = {
-            b: LB.seed_episode_bootstrap(records, "lovmm", b) for b in methods if b != "lovmm"
-        }
+    return title
+
+
+def _summarise(records: list[dict[str, Any]], methods: list[str], title: str) -> dict[str, Any]:
+    """Per method its summary, LOVMM minus each other method (paired), and what was oracle in each."""
     from lovmm.eval.labels import run_labels
 
+    methods = [m for m in methods if any(r["method"] == m for r in records)]
+    result: dict[str, Any] = {"title": title, "methods": {m: method_summary(records, m) for m in methods}}
+    if "lovmm" in methods:
+        result["differences"] = {b: LB.seed_episode_bootstrap(records, "lovmm", b) for b in methods if b != "lovmm"}
     result["labels"] = {m: run_labels(r for r in records if r["method"] == m) for m in methods}
     return result
+
+
+def summarise_set(args: argparse.Namespace, name: str) -> dict[str, Any] | None:
+    records = common_episodes(load_records(args, name))
+    if not records:
+        return None
+    return _summarise(records, [*args.methods, UNTRAINED[0]], _set_title(args, *EVAL_SETS[name]))
 
 
 def summarise_table6(args: argparse.Namespace) -> dict[str, Any] | None:
@@ -431,19 +439,7 @@ def summarise_table6(args: argparse.Namespace) -> dict[str, Any] | None:
     if not fnr:
         return None
     records = common_episodes(fnr + [r for r in load_records(args, "unseen") if r["method"] == "lovmm"])
-    methods = [m for m in ("lovmm", *(FNR + x for x in (*args.methods, UNTRAINED[0])))
-               if any(r["method"] == m for r in records)]
-    table, title = TABLE6
-    if args.unseen != UNSEEN:
-        title = title.replace("I-P", ", ".join(args.unseen))
-    result: dict[str, Any] = {"title": f"{table}: {title}" if args.name == "table1" else title,
-                              "methods": {m: method_summary(records, m) for m in methods}}
-    if "lovmm" in methods:
-        result["differences"] = {b: LB.seed_episode_bootstrap(records, "lovmm", b) for b in methods if b != "lovmm"}
-    from lovmm.eval.labels import run_labels
-
-    result["labels"] = {m: run_labels(r for r in records if r["method"] == m) for m in methods}
-    return result
+    return _summarise(records, ["lovmm", *(FNR + x for x in (*args.methods, UNTRAINED[0]))], _set_title(args, *TABLE6))
 
 
 def household_vs_tabletop(seen: dict[str, Any] | None, tabletop: dict[str, Any] | None) -> dict[str, Any]:
