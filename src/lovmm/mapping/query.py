@@ -334,8 +334,16 @@ def localize(
     trained = embedder.info().get("trained_labels")
     competing = [c for c in vocab.names if not trained or c in trained or c == vocab.other]
 
+    found: dict[str, tuple[str | None, list[str], np.ndarray, np.ndarray, list[dict[str, Any]]]] = {}
+
     def find(thing: str) -> tuple[str | None, list[str], np.ndarray, np.ndarray, list[dict[str, Any]]]:
-        """Referent, labels, label map, regions and candidates of a thing's words."""
+        """Referent, labels, label map, regions and candidates of a thing's words (scored once per
+        query: a relation's anchor is looked at both to see whether the map has it and to use it)."""
+        if thing not in found:
+            found[thing] = _find(thing)
+        return found[thing]
+
+    def _find(thing: str) -> tuple[str | None, list[str], np.ndarray, np.ndarray, list[dict[str, Any]]]:
         referent = referent_category(thing, vocab, embedder.embed_text, synonym_similarity)
         if referent is not None:
             # the phrase names a vocabulary category (itself, an alias, a head noun, or its nearest
@@ -347,10 +355,7 @@ def localize(
             labels, target = [thing] + competing, 0
         label_map, prob = scorer.label_map(labels, target)
         regions, cands = _regions(grid, label_map == target, prob, merge_distance, min_cells, room_extent)
-        if target:  # the thing's label first, as QueryResult.labels documents
-            labels = [labels[target]] + labels[:target] + labels[target + 1:]
-            label_map = np.where(label_map == target, 0, np.where((label_map >= 0) & (label_map < target), label_map + 1,
-                                                                  label_map))
+        labels, label_map = _label_first(labels, label_map, target)
         return referent, labels, label_map, regions, cands
 
     def find_walkable() -> tuple[list[str], np.ndarray, np.ndarray, list[dict[str, Any]]]:
@@ -450,9 +455,17 @@ def _support(grid: GridMap, scorer: _Scorer, vocab: Vocabulary, competing: list[
             continue
         out.append({**c, "object_probability": float(prob[mask].max())})
     out.sort(key=lambda c: -c["object_probability"])
-    t = labels.index(obj)  # the object's label first, as QueryResult.labels documents
-    label_map = np.where(label_map == t, 0, np.where((label_map >= 0) & (label_map < t), label_map + 1, label_map))
-    return [obj] + labels[:t] + labels[t + 1:], label_map, regions, out
+    labels, label_map = _label_first(labels, label_map, labels.index(obj))
+    return labels, label_map, regions, out
+
+
+def _label_first(labels: list[str], label_map: np.ndarray, target: int) -> tuple[list[str], np.ndarray]:
+    """``labels`` with ``labels[target]`` moved first and the label map's indices renumbered to match
+    (-1, unobserved, stays), as ``QueryResult.labels`` documents."""
+    if not target:
+        return labels, label_map
+    label_map = np.where(label_map == target, 0, np.where((label_map >= 0) & (label_map < target), label_map + 1, label_map))
+    return [labels[target]] + labels[:target] + labels[target + 1:], label_map
 
 
 def _near(grid: GridMap, cands: list[dict[str, Any]], regions: np.ndarray, anchor: np.ndarray) -> list[dict[str, Any]]:
