@@ -145,6 +145,36 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     )
 
 
+def relative_rotation(place_quat: np.ndarray, pick_quat: np.ndarray) -> np.ndarray:
+    """(roll, pitch, yaw) of ``R_place R_pick^-1``: the turn the carried object makes between pick and place.
+
+    A suction pick holds the object rigidly, so it ends at ``R_place R_pick^-1 R_object``. A model
+    that picks with the identity orientation must output exactly this rotation as its place pose;
+    ``place yaw - pick yaw`` with the place's own roll and pitch is the same only when the pick
+    has no yaw or the place no tilt.
+    """
+    return euler_from_quat(quat_multiply(np.asarray(place_quat, dtype=np.float64), quat_inverse(np.asarray(pick_quat, dtype=np.float64))))
+
+
+def tilt_at_yaw(roll, pitch, yaw, at_yaw, xp=np):
+    """Roll and pitch that, composed with ``at_yaw`` (``Rz(at_yaw) Ry(pitch') Rx(roll')``), point the tool
+    axis where ``Rz(yaw) Ry(pitch) Rx(roll)`` points it.
+
+    A model whose yaw comes from k bins places at ``Rz(bin yaw) Ry Rx``: with the exact Euler roll
+    and pitch, the tilt's direction turns with the bin's yaw error (up to 22.5 degrees at k = 8,
+    which jams a block in a 30-degree tilted bowl). With these, only the spin about the tool axis
+    is off by the bin error, as it is for a 3-DoF place. ``xp`` is ``numpy`` or ``torch`` (elementwise
+    on arrays or tensors of one shape).
+    """
+    d = yaw - at_yaw
+    a = xp.cos(roll) * xp.sin(pitch)  # tool axis Ry Rx e_z = (cos r sin p, -sin r, cos r cos p)
+    b = -xp.sin(roll)
+    vx = xp.cos(d) * a - xp.sin(d) * b
+    vy = xp.sin(d) * a + xp.cos(d) * b
+    vz = xp.cos(roll) * xp.cos(pitch)
+    return -xp.arcsin(xp.clip(vy, -1.0, 1.0)), xp.arctan2(vx, vz)
+
+
 def wrap_angle(a: float | np.ndarray) -> float | np.ndarray:
     """Wrap an angle to [-pi, pi)."""
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi

@@ -16,6 +16,7 @@ from lovmm.data.augment import (
     se2_transform,
     transform_pixel,
 )
+from lovmm import geometry
 from lovmm.registry import AUGMENTATIONS, RegistryError
 
 H, W = 64, 32
@@ -67,18 +68,45 @@ def test_se2_labels_follow_the_image(same, seed):
         assert img[3, r, c] == pytest.approx(0.1)  # height stays physical (nearest neighbour)
     # the bright blob moved (the transform is not the identity)
     assert not np.array_equal(out["pick_px"], sample["pick_px"])
-    assert out["place_roll"] == sample["place_roll"] and out["place_z"] == sample["place_z"]
+    assert out["place_z"] == sample["place_z"]
     assert same_workspace(out) == same
+
+
+def _matrix(sample) -> np.ndarray:
+    return geometry.quat_to_matrix(geometry.quat_from_euler(
+        float(sample["place_roll"]), float(sample["place_pitch"]), float(sample["place_yaw"])))
+
+
+def _rz(a: float) -> np.ndarray:
+    return geometry.quat_to_matrix(geometry.quat_from_euler(0.0, 0.0, a))
+
+
+@pytest.mark.parametrize("same", [True, False])
+def test_se2_turns_a_tilted_place_rotation_as_the_images_turn(same):
+    # labels are R = R_place R_pick^-1: the object starts turned by a0 and must end turned by a1, so
+    # R becomes Rz(a1) R Rz(-a0) and the tool axis (the tilt's direction) turns with the place image
+    sample = marked_sample(same=same)
+    sample["place_roll"], sample["place_pitch"] = np.float32(0.4), np.float32(-0.3)
+    a0, a1 = 1.1, (1.1 if same else -0.6)
+    out = se2_transform(sample, (a0, (0.0, 0.0)), None if same else (a1, (0.0, 0.0)))
+    assert out is not None
+    np.testing.assert_allclose(_matrix(out), _rz(a1) @ _matrix(sample) @ _rz(-a0), atol=1e-5)
+    np.testing.assert_allclose(_matrix(out)[:, 2], _rz(a1) @ _matrix(sample)[:, 2], atol=1e-5)
+    # keeping roll and pitch (a plain yaw shift) would point the tilt elsewhere
+    shifted = geometry.quat_to_matrix(geometry.quat_from_euler(0.4, -0.3, 1.0 + a1 - a0))
+    assert np.abs(shifted[:, 2] - _matrix(out)[:, 2]).max() > 0.1
 
 
 def test_se2_yaw_labels():
     sample = marked_sample(same=True)
+    sample["place_roll"], sample["place_pitch"] = np.float32(0.0), np.float32(0.0)  # flat: yaw only
     phi = 0.7
     out = se2_transform(sample, (phi, (0.0, 0.0)))
     assert out is not None
     assert float(out["pick_yaw"]) == pytest.approx(0.3 + phi, abs=1e-5)
     assert float(out["place_yaw"]) == pytest.approx(1.0, abs=1e-5)  # relative: both images turned alike
     cross = marked_sample(same=False)
+    cross["place_roll"], cross["place_pitch"] = np.float32(0.0), np.float32(0.0)
     out = se2_transform(cross, (phi, (0.0, 0.0)), (0.2, (1.0, -1.0)))
     assert out is not None
     assert float(out["place_yaw"]) == pytest.approx((1.0 + 0.2 - phi) % (2 * math.pi), abs=1e-5)

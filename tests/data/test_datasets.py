@@ -86,7 +86,10 @@ def test_labels_match_the_stored_poses(demo_root):
         b = steps[t].pick_obs.bounds
         assert tuple(s["pick_px"]) == g.xyz_to_pixel(steps[t].pick_pose[:3], b)
         assert tuple(s["place_px"]) == g.xyz_to_pixel(steps[t].place_pose[:3], b)
-        assert float(s["place_roll"]) == pytest.approx(0.1, abs=1e-5)
+        # roll, pitch and yaw of R_place R_pick^-1 (lovmm.data.episode)
+        labels = g.quat_to_matrix(g.quat_from_euler(float(s["place_roll"]), float(s["place_pitch"]), float(s["place_yaw"])))
+        expected = g.quat_to_matrix(steps[t].place_pose[3:]) @ g.quat_to_matrix(steps[t].pick_pose[3:]).T
+        np.testing.assert_allclose(labels, expected, atol=1e-5)
 
 
 @pytest.mark.parametrize("sampling", ["cliport", "uniform", "task-balanced"])

@@ -31,7 +31,9 @@ def test_labels_sit_on_the_named_block_and_bowl(cross):
         # floor height at the centre is place_z (one pixel off the exact centre: the plane's slope)
         assert s["place_img"][3, r, c] == pytest.approx(float(s["place_z"]), abs=0.02)
         assert 0 <= s["place_yaw"] < 2 * math.pi
-        assert abs(s["place_roll"]) <= math.pi / 6 and abs(s["place_pitch"]) <= math.pi / 6
+        # the floor's roll and pitch are within +-30 degrees, so its normal is within their combined tilt
+        axis_z = math.cos(float(s["place_roll"])) * math.cos(float(s["place_pitch"]))
+        assert axis_z >= math.cos(math.pi / 6) ** 2 - 1e-6
         assert (s["place_img"] is s["pick_img"]) == (not cross)
 
 
@@ -87,7 +89,7 @@ def test_roll_and_pitch_can_be_read_back_from_the_floor():
     px = ds.pixel_size
     for i in range(10):
         s = ds.make_sample(i)
-        assert float(s["pick_yaw"]) == 0 and float(s["place_yaw"]) == 0
+        assert float(s["pick_yaw"]) == 0 and abs(math.remainder(float(s["place_yaw"]), 2 * math.pi)) < 1e-6
         r0, c0 = s["place_px"]
         rad = int(0.5 * ds.bowl_radius / px)
         rows, cols = np.mgrid[r0 - rad : r0 + rad + 1, c0 - rad : c0 + rad + 1]

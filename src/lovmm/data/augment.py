@@ -19,7 +19,9 @@ Registered:
 Geometry follows ``lovmm.geometry``: rows run along the workspace x axis and columns along y,
 yaw is counter-clockwise from +x toward +y. Rotating the scene by ``phi`` therefore maps a pixel
 offset ``(dr, dc)`` to ``(cos phi dr - sin phi dc, sin phi dr + cos phi dc)`` and adds ``phi``
-to every absolute yaw; roll and pitch (extrinsic X-Y-Z Euler angles) do not change.
+to every absolute yaw. The place labels are the rotation from pick to place, R = R_place R_pick^-1
+(extrinsic X-Y-Z Euler angles); turning the pick image by ``a0`` and the place image by ``a1``
+makes it Rz(a1) R Rz(-a0), whose roll and pitch differ from R's whenever ``a0`` is not 0.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
+from lovmm import geometry
 from lovmm.registry import AUGMENTATIONS, RegistryError
 
 Sample = dict[str, Any]
@@ -142,10 +145,31 @@ def se2_transform(
         yaw = float(_as_numpy(sample["pick_yaw"])) + a0
         out["pick_yaw"] = _like(np.float32((yaw + math.pi) % (2 * math.pi) - math.pi), sample["pick_yaw"])
     if "place_yaw" in sample:
-        # the place yaw is relative to the pick: it turns by what the place image turned minus the pick's
-        rel = (float(_as_numpy(sample["place_yaw"])) + a1 - a0) % (2 * math.pi)
-        out["place_yaw"] = _like(np.float32(rel), sample["place_yaw"])
+        out.update(_turn_place_rotation(sample, a0, a1))
     return out
+
+
+def _turn_place_rotation(sample: Mapping[str, Any], a0: float, a1: float) -> Sample:
+    """The place labels after the pick image turned by ``a0`` and the place image by ``a1``.
+
+    The labels are the rotation R = R_place R_pick^-1 (``lovmm.data.episode``). The carried object
+    now starts turned by ``a0`` and must end turned by ``a1``, so R becomes Rz(a1) R Rz(-a0). With
+    no tilt that is the yaw plus a1 - a0; with a tilt, roll and pitch change too whenever a0 is not
+    0 (keeping them, as a plain yaw shift does, turns the tilt's direction by -a0).
+    """
+    yaw = float(_as_numpy(sample["place_yaw"]))
+    if "place_roll" not in sample or "place_pitch" not in sample:
+        return {"place_yaw": _like(np.float32((yaw + a1 - a0) % (2 * math.pi)), sample["place_yaw"])}
+    roll, pitch = float(_as_numpy(sample["place_roll"])), float(_as_numpy(sample["place_pitch"]))
+    q = geometry.quat_from_euler(roll, pitch, yaw)
+    q = geometry.quat_multiply(geometry.quat_multiply(geometry.quat_from_euler(0.0, 0.0, a1), q),
+                               geometry.quat_from_euler(0.0, 0.0, -a0))
+    r, p, y = geometry.euler_from_quat(q)
+    return {
+        "place_yaw": _like(np.float32(y % (2 * math.pi)), sample["place_yaw"]),
+        "place_roll": _like(np.float32(r), sample["place_roll"]),
+        "place_pitch": _like(np.float32(p), sample["place_pitch"]),
+    }
 
 
 @AUGMENTATIONS.register("se2")

@@ -30,9 +30,9 @@ lang           str
 pick_px        int64 (2,)        (row, col) of the pick
 pick_yaw       float32 ()        yaw of the suction at pick (radians)
 place_px       int64 (2,)        (row, col) of the place in the place image
-place_yaw      float32 ()        place yaw minus pick yaw (Euler XYZ), in [0, 2 pi)
-place_roll     float32 ()        roll of the place pose (radians)
-place_pitch    float32 ()        pitch of the place pose (radians)
+place_yaw      float32 ()        yaw of R_place R_pick^-1 (Euler XYZ), in [0, 2 pi)
+place_roll     float32 ()        roll of R_place R_pick^-1 (radians)
+place_pitch    float32 ()        pitch of R_place R_pick^-1 (radians)
 place_z        float32 ()        height of the place pose above the place surface (m)
 task           str
 ============== ================= ====================================================
@@ -192,11 +192,12 @@ def step_to_sample(data: dict[str, np.ndarray], t: int, n_rotations: int = 36) -
     pick_px = geometry.xyz_to_pixel(pick_pose[:3], pick_b)
     place_px = geometry.xyz_to_pixel(place_pose[:3], place_b)
     pick_rpy = geometry.euler_from_quat(pick_pose[3:])
-    # The place heading relative to the pick heading: what the transport head's k bins represent.
-    # Euler XYZ (extrinsic) puts yaw last, R = Rz(yaw) Ry(pitch) Rx(roll), so the heading is the
-    # yaw angle itself and a place pose is rebuilt as quat_from_euler(roll, pitch, pick_yaw + place_yaw).
-    place_rpy = geometry.euler_from_quat(place_pose[3:])
-    rel_yaw = float(place_rpy[2] - pick_rpy[2]) % (2 * np.pi)
+    # The place orientation relative to the pick, R_place R_pick^-1: what a model that picks with the
+    # identity orientation outputs as its place (LOVMMModule.act: quat_from_euler(roll, pitch, yaw)).
+    # Euler XYZ (extrinsic) puts yaw last, R = Rz(yaw) Ry(pitch) Rx(roll), so the yaw is the heading
+    # the transport head's k bins represent and roll, pitch tilt the tool in that heading's frame.
+    place_rpy = geometry.relative_rotation(place_pose[3:], pick_pose[3:])
+    rel_yaw = float(place_rpy[2]) % (2 * np.pi)
     meta = episode_meta(data)
     return {
         "pick_img": observation_to_image(data["pick_color"][t], data["pick_height"][t]),

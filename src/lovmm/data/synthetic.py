@@ -7,10 +7,11 @@ The labels are those of a real demonstration (``lovmm.data.episode`` sample cont
 - ``pick_px``: the centre of the named block; ``pick_yaw``: the block's yaw. Blocks are
   rectangles with a lighter stripe at their +x end, so their yaw is visible modulo 2 pi.
 - ``place_px``: the centre of the named bowl. Each bowl has a white notch in its rim at its
-  yaw; ``place_yaw`` = bowl yaw - block yaw (the rotation that lines the block's stripe up
-  with the notch, relative to the pick as the transport head sees it).
+  yaw; ``place_yaw`` is the yaw of ``R_place R_pick^-1`` (bowl pose times the inverse of the
+  block's yaw: the turn that lines the block's stripe up with the notch and tilts it onto the
+  floor, relative to the pick as the transport head sees it); bowl yaw - block yaw when flat.
 - ``place_z``: the height of the bowl floor at its centre; ``place_roll``/``place_pitch``: the
-  tilt of that floor. The floor is drawn into the height channel as the plane through the
+  tilt of that floor, as the roll and pitch of the same relative rotation. The floor is drawn into the height channel as the plane through the
   centre with normal ``Rz(bowl yaw) Ry(pitch) Rx(roll) e_z`` (the place pose's own rotation), so
   the SE(3) targets can be read from the image. With ``six_dof=False`` floors are flat and low
   (roll = pitch = 0).
@@ -183,6 +184,12 @@ class SyntheticPickPlaceDataset(Dataset):
         pick_px = np.floor(block_centres[i_block]).astype(np.int64)
         place_px = np.floor(bowl_centres[i_bowl]).astype(np.int64)
         lang = f"put the {block_colours[i_block]} block in the {bowl_colours[i_bowl]} bowl"
+        # the block is picked at its yaw and placed at the bowl's pose; the labels are the turn between
+        # them (lovmm.data.episode: R_place R_pick^-1), as a model that picks with no yaw outputs it
+        rel = geometry.relative_rotation(
+            geometry.quat_from_euler(float(tilts[i_bowl, 0]), float(tilts[i_bowl, 1]), float(bowl_yaws[i_bowl])),
+            geometry.quat_from_euler(0.0, 0.0, float(block_yaws[i_block])),
+        )
         return {
             "pick_img": pick_img,
             "place_img": place_img,
@@ -190,9 +197,9 @@ class SyntheticPickPlaceDataset(Dataset):
             "pick_px": pick_px,
             "pick_yaw": np.float32(block_yaws[i_block]),
             "place_px": place_px,
-            "place_yaw": np.float32((bowl_yaws[i_bowl] - block_yaws[i_block]) % (2 * math.pi)),
-            "place_roll": np.float32(tilts[i_bowl, 0]),
-            "place_pitch": np.float32(tilts[i_bowl, 1]),
+            "place_yaw": np.float32(rel[2] % (2 * math.pi)),
+            "place_roll": np.float32(rel[0]),
+            "place_pitch": np.float32(rel[1]),
             "place_z": np.float32(floors[i_bowl]),
             "task": self.task,
         }

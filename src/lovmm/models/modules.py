@@ -237,7 +237,13 @@ class _ManipulationModule(L.LightningModule):
                 yaw = rot.double() * (2 * math.pi / k)
                 self._log_metric(stage, "yaw_err_deg", torch.rad2deg(angle_error(yaw, batch["place_yaw"].double())))
         if se3 and self.place.se3 is not None:
-            target = torch.stack([batch["place_roll"], batch["place_pitch"], batch["place_z"]], dim=1).float()
+            # roll and pitch as act() uses them, composed with the bin's yaw (not the exact one): the
+            # tool axis then points where the demonstration's did (geometry.tilt_at_yaw)
+            roll, pitch = geometry.tilt_at_yaw(
+                batch["place_roll"].double(), batch["place_pitch"].double(), batch["place_yaw"].double(),
+                place_bin.double() * (2 * math.pi / k), xp=torch,
+            )
+            target = torch.stack([roll, pitch, batch["place_z"].double()], dim=1).float()
             pred = out["se3"]
             losses.update(self.place.se3.loss(pred, target))
             if stage is not None:
