@@ -1,7 +1,7 @@
 """Free-text localisation per task, and the pixel embedder's own quality, as JSON.
 
     python benchmarks/localisation.py [--embedders lseg-tiny semantic] [--tasks A B ...] [--seeds 2]
-        [--phrasings table_v parser held_out ... held_out_5] [--weights FILE]
+        [--phrasings table_v parser held_out ... held_out_6] [--weights FILE]
         [--out benchmarks/results/localisation_NAME.json]
         [--quality-out benchmarks/results/embedder_NAME.json] [--quality-seeds 2]
     python benchmarks/localisation.py --text-only [--seeds 1] [--out FILE]
@@ -33,6 +33,8 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   ``results/localisation_lseg_tiny_heldout_5.json``; its one failure ("the armchair by the bedroom
   window": a map without windows) then led to the anchor fallback of ``localize``, so after that
   set 5 was used while fixing too.
+- ``held_out_6``: held-out set 6 (``HELD_OUT_6``), written at the start of a later session, after set
+  5's fix was committed and before any check of it; not changed after.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``
@@ -157,9 +159,29 @@ HELD_OUT_5: dict[str, str] = {
     "kitchen pantry basket": "the pantry basket in the kitchen",
     "living room table": "the table in the lounge",
 }
+# Held-out set 6: written on 2026-12-16 (sixth session) at the session's start, before any check of it
+# and with the text side as set 5's measurement and the anchor fallback left it; everyday phrasings,
+# not chosen for being hard or easy. Not changed after.
+HELD_OUT_6: dict[str, str] = {
+    "bedroom sofa": "the sofa by the bed",
+    "bedroom chair": "the chair in my bedroom",
+    "living room carpet": "the living room rug",
+    "balcony bed": "the lounger on the balcony",
+    "guest room bed": "the spare bed in the guest room",
+    "guest room table": "the table next to the guest bed",
+    "laundry room floor": "the floor by the washing machine",
+    "bathroom sink": "the sink in the bathroom",
+    "office room desk": "my desk in the office",
+    "office room corner": "the corner of the office room",
+    "living room corner": "the corner by the living room sofa",
+    "bedroom floor": "the ground in the bedroom",
+    "drawer dresser": "in front of the chest of drawers",
+    "kitchen pantry basket": "the basket in the pantry",
+    "living room table": "the living room coffee table",
+}
 HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2, "held_out_3": HELD_OUT_3, "held_out_4": HELD_OUT_4,
-                 "held_out_5": HELD_OUT_5}
-PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3", "held_out_4", "held_out_5")
+                 "held_out_5": HELD_OUT_5, "held_out_6": HELD_OUT_6}
+PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3", "held_out_4", "held_out_5", "held_out_6")
 # The abstract's example, "pack the bottles from the bed to the box in the guest room": two subtasks,
 # its place phrase names the box (on the guest room table in task I), not a workspace; the map
 # finds the box's workspace (``_abstract_queries``).
@@ -465,7 +487,10 @@ def main(argv: list[str] | None = None) -> int:
                                               "of it; measured with set 3's fix in; its failures were then fixed, "
                                               "so it was used while fixing after that", **HELD_OUT_4},
                       "held_out_5": {"about": "held-out set 5: written 2026-12-16 after set 4's fix was committed, "
-                                              "before any check of it; not changed after", **HELD_OUT_5}},
+                                              "before any check of it; not changed after", **HELD_OUT_5},
+                      "held_out_6": {"about": "held-out set 6: written 2026-12-16 (sixth session) before any check "
+                                              "of it, after set 5's anchor fallback was committed; not changed "
+                                              "after", **HELD_OUT_6}},
         "phrasings_run": list(phrasings),
         "rooms": "room extents come from the scene's floor plan (stored in the map), not perceived",
     }
