@@ -1,7 +1,7 @@
 """Free-text localisation per task, and the pixel embedder's own quality, as JSON.
 
     python benchmarks/localisation.py [--embedders lseg-tiny semantic] [--tasks A B ...] [--seeds 2]
-        [--phrasings table_v parser held_out ... held_out_6] [--weights FILE]
+        [--phrasings table_v parser held_out ... held_out_7] [--weights FILE]
         [--out benchmarks/results/localisation_NAME.json]
         [--quality-out benchmarks/results/embedder_NAME.json] [--quality-seeds 2]
     python benchmarks/localisation.py --text-only [--seeds 1] [--out FILE]
@@ -34,7 +34,11 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   window": a map without windows) then led to the anchor fallback of ``localize``, so after that
   set 5 was used while fixing too.
 - ``held_out_6``: held-out set 6 (``HELD_OUT_6``), written at the start of a later session, after set
-  5's fix was committed and before any check of it; not changed after.
+  5's fix was committed and before any check of it; not changed after. Measured held out in
+  ``results/localisation_lseg_tiny_heldout_6.json``; its failures then led to the changes of that
+  session, so after that set 6 was used while fixing too.
+- ``held_out_7``: held-out set 7 (``HELD_OUT_7``), written right after set 6 was measured and before
+  any change for it, and before any check of this set; not changed after.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``
@@ -179,9 +183,29 @@ HELD_OUT_6: dict[str, str] = {
     "kitchen pantry basket": "the basket in the pantry",
     "living room table": "the living room coffee table",
 }
+# Held-out set 7: written on 2026-12-16 (sixth session) right after set 6 was measured and before any
+# change for set 6's failures, and before any check of this set; everyday phrasings. Not changed after.
+HELD_OUT_7: dict[str, str] = {
+    "bedroom sofa": "the little sofa in the bedroom",
+    "bedroom chair": "the bedroom armchair",
+    "living room carpet": "on the carpet in the lounge",
+    "balcony bed": "the bed outside on the balcony",
+    "guest room bed": "the bed in the guest bedroom",
+    "guest room table": "the guest room side table",
+    "laundry room floor": "the floor in the laundry room",
+    "bathroom sink": "by the bathroom basin",
+    "office room desk": "the study desk",
+    "office room corner": "the corner in the study",
+    "living room corner": "the far corner of the lounge",
+    "bedroom floor": "the floor next to the bedroom sofa",
+    "drawer dresser": "the drawers in the bedroom",
+    "kitchen pantry basket": "the kitchen basket",
+    "living room table": "the table in the sitting room",
+}
 HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2, "held_out_3": HELD_OUT_3, "held_out_4": HELD_OUT_4,
-                 "held_out_5": HELD_OUT_5, "held_out_6": HELD_OUT_6}
-PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3", "held_out_4", "held_out_5", "held_out_6")
+                 "held_out_5": HELD_OUT_5, "held_out_6": HELD_OUT_6, "held_out_7": HELD_OUT_7}
+PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3", "held_out_4", "held_out_5", "held_out_6",
+             "held_out_7")
 # The abstract's example, "pack the bottles from the bed to the box in the guest room": two subtasks,
 # its place phrase names the box (on the guest room table in task I), not a workspace; the map
 # finds the box's workspace (``_abstract_queries``).
@@ -490,7 +514,10 @@ def main(argv: list[str] | None = None) -> int:
                                               "before any check of it; not changed after", **HELD_OUT_5},
                       "held_out_6": {"about": "held-out set 6: written 2026-12-16 (sixth session) before any check "
                                               "of it, after set 5's anchor fallback was committed; not changed "
-                                              "after", **HELD_OUT_6}},
+                                              "after", **HELD_OUT_6},
+                      "held_out_7": {"about": "held-out set 7: written 2026-12-16 right after set 6 was measured, "
+                                              "before any change for set 6's failures and before any check of it; "
+                                              "not changed after", **HELD_OUT_7}},
         "phrasings_run": list(phrasings),
         "rooms": "room extents come from the scene's floor plan (stored in the map), not perceived",
     }

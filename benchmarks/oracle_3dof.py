@@ -13,9 +13,12 @@ a seed whose layout cannot be built is counted, not scored::
 
     python benchmarks/oracle_3dof.py --seeds 50 --out benchmarks/results/oracle_3dof_50seeds.json
     python benchmarks/oracle_3dof.py --seeds 20 --tilt-errors 0,3,6,10,15 --out benchmarks/results/oracle_tilt_tolerance.json
+    python benchmarks/oracle_3dof.py --seeds 20 --bins 8 --out benchmarks/results/oracle_binned_8.json
 
 ``--tilt-errors`` instead runs the full oracle with its place orientation off by each angle (about
-a random horizontal axis): the roll/pitch precision a learned SE(3) head needs.
+a random horizontal axis): the roll/pitch precision a learned SE(3) head needs. ``--bins K`` runs it
+with its place orientation as a model with K yaw bins outputs it (the bin's yaw, roll and pitch of
+the SE(3) heads' targets, against the exact Euler ones): what the targets allow at perfect regression.
 """
 
 from __future__ import annotations
@@ -136,6 +139,43 @@ def tilt_tolerance(tasks: list[str], n_seeds: int, errors_deg: list[float], log:
     return results
 
 
+def binned_place(quat_xyzw: np.ndarray, n_rotations: int, tilt: str) -> np.ndarray:
+    """The place orientation as an SE(3) model with ``n_rotations`` yaw bins outputs it (``LOVMMModule.act``:
+    ``quat_from_euler(roll, pitch, bin yaw)``) when its heads predicted their training targets exactly.
+
+    ``tilt="axis"``: roll and pitch that point the tool axis where the expert's does at the bin's yaw
+    (``geometry.tilt_at_yaw``, the targets the SE(3) heads train on); ``tilt="euler"``: the expert's
+    own Euler roll and pitch (the targets before, which turn the tilt with the bin's yaw error).
+    """
+    from lovmm import geometry
+
+    roll, pitch, yaw = geometry.euler_from_quat(np.asarray(quat_xyzw, dtype=np.float64))
+    at = geometry.bin_to_yaw(geometry.yaw_to_bin(yaw, n_rotations), n_rotations)
+    if tilt == "axis":
+        roll, pitch = geometry.tilt_at_yaw(roll, pitch, yaw, at)
+    elif tilt != "euler":
+        raise ValueError(f"tilt must be 'axis' or 'euler', not {tilt!r}")
+    return geometry.quat_from_euler(float(roll), float(pitch), at)
+
+
+def binned_policies(n_rotations: int) -> list[Any]:
+    """The expert with its place orientation through ``binned_place`` (both tilt conventions)."""
+    from lovmm.eval.episodes import OraclePolicy
+
+    class BinnedOracle(OraclePolicy):
+        def __init__(self, tilt: str) -> None:
+            super().__init__()
+            self.tilt, self.name = tilt, f"oracle-{n_rotations}-bins-{tilt}"
+
+        def act(self, env, pick_obs, place_obs, lang):
+            out = super().act(env, pick_obs, place_obs, lang)
+            place = np.asarray(out["place_pose"], dtype=np.float64).copy()
+            place[3:] = binned_place(place[3:], n_rotations, self.tilt)
+            return {**out, "place_pose": place}
+
+    return [BinnedOracle("axis"), BinnedOracle("euler")]
+
+
 def score(task: str, n_seeds: int, policy: Any) -> dict[str, Any]:
     """TSR (%), solved and scored episodes of ``policy`` on the first ``n_seeds`` test seeds of ``task``
     (seeds whose layout cannot be built are listed, not scored)."""
@@ -152,13 +192,17 @@ def score(task: str, n_seeds: int, policy: Any) -> dict[str, Any]:
     }
 
 
-def evaluate(tasks: list[str], n_seeds: int, log: Any = None) -> dict[str, Any]:
-    """TSR (%) and solved episodes of both policies on the first ``n_seeds`` test seeds of each task."""
+def evaluate(tasks: list[str], n_seeds: int, log: Any = None, bins: int | None = None) -> dict[str, Any]:
+    """TSR (%) and solved episodes of both policies on the first ``n_seeds`` test seeds of each task
+    (with ``bins``: of the two ``binned_policies`` instead)."""
     results: dict[str, Any] = {}
     for task in tasks:
-        row = {policy.name: score(task, n_seeds, policy) for policy in make_policies()}
+        policies = make_policies() if bins is None else binned_policies(bins)
+        row = {policy.name: score(task, n_seeds, policy) for policy in policies}
         results[task] = row
-        if log is not None:
+        if log is not None and bins is not None:
+            print(f"{task}: " + ", ".join(f"{k} {v['tsr_percent']} %" for k, v in row.items()), file=log, flush=True)
+        elif log is not None:
             o, y = row["oracle"], row["oracle-3dof"]
             print(
                 f"{task}: oracle {o['tsr_percent']} % ({o['solved']}/{o['episodes']} solved), "
@@ -177,7 +221,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--tilt-errors", default=None, metavar="DEG,DEG,...",
                     help="instead: the full oracle with its place roll/pitch off by each of these degrees "
                          "(how precise an SE(3) head must be), e.g. 0,3,6,10,15")
+    ap.add_argument("--bins", type=int, default=None, metavar="K",
+                    help="instead: the expert with its place orientation as a model with K yaw bins outputs it, "
+                         "roll and pitch at the bin's yaw (the SE(3) heads' targets) against the exact Euler ones")
     args = ap.parse_args(argv)
+    if args.bins is not None and args.bins < 1:
+        print(f"oracle_3dof: error: --bins must be >= 1 yaw bins, not {args.bins}", file=sys.stderr)
+        return 2
     errors = None
     if args.tilt_errors is not None:
         try:
@@ -209,6 +259,18 @@ def main(argv: list[str] | None = None) -> int:
             "command": "python benchmarks/oracle_3dof.py " + " ".join(sys.argv[1:] if argv is None else argv),
             "seeds": args.seeds, "tilt_errors_deg": errors,
             "results": tilt_tolerance(tasks, args.seeds, errors, log=sys.stderr),
+        }
+        return _emit(report, args.out)
+    if args.bins is not None:
+        report = {
+            "what": f"TSR of the simulator's expert whose place orientation is what an SE(3) model with {args.bins} "
+                    "yaw bins outputs when its heads hit their targets exactly (LOVMMModule.act: "
+                    "quat_from_euler(roll, pitch, bin yaw)): 'axis' = roll and pitch that point the tool axis "
+                    "where the expert's does at the bin's yaw (geometry.tilt_at_yaw, the SE(3) heads' training "
+                    "targets), 'euler' = the expert's exact Euler roll and pitch (the targets before); test-split seeds",
+            "command": "python benchmarks/oracle_3dof.py " + " ".join(sys.argv[1:] if argv is None else argv),
+            "seeds": args.seeds, "bins": args.bins,
+            "results": evaluate(tasks, args.seeds, log=sys.stderr, bins=args.bins),
         }
         return _emit(report, args.out)
     report = {

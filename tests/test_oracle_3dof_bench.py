@@ -79,3 +79,29 @@ def test_tilt_errors_must_be_degrees(load_benchmark, capsys):
     assert mod.main(["--tilt-errors", "120", "--seeds", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(e.startswith("oracle_3dof: error: --tilt-errors") for e in err)
+
+
+def test_binned_place_points_the_tool_axis_like_the_expert(load_benchmark):
+    from lovmm import geometry
+
+    mod = load_benchmark("oracle_3dof")
+    q = geometry.quat_from_euler(0.45, -0.35, 0.3)  # 0.3 rad from the nearest of 8 bins (0)
+    axis = geometry.quat_to_matrix(q)[:, 2]
+    for tilt, close in (("axis", True), ("euler", False)):
+        out = mod.binned_place(q, 8, tilt)
+        assert abs(geometry.euler_from_quat(out)[2]) < 1e-9  # the bin's yaw
+        assert np.allclose(geometry.quat_to_matrix(out)[:, 2], axis, atol=1e-9) == close
+    with pytest.raises(ValueError, match="tilt must be"):
+        mod.binned_place(q, 8, "other")
+
+
+@pytest.mark.parametrize("seed_count", [6])
+def test_an_oracle_at_8_bins_seats_tilted_blocks_with_the_heads_targets(load_benchmark, seed_count):
+    """The targets the SE(3) heads train on solve the tilted-bowl task at the tiny model's 8 yaw bins;
+    the exact Euler roll and pitch (the targets before) do not."""
+    mod = load_benchmark("oracle_3dof")
+    axis, euler = mod.binned_policies(8)
+    task = "carpet-bed-put-block-in-bowl-6dof"
+    a, e = mod.score(task, seed_count, axis), mod.score(task, seed_count, euler)
+    assert a["episodes"] >= 4 and a["solved"] == a["episodes"]
+    assert e["solved"] < a["solved"]
