@@ -365,9 +365,11 @@ class OvmmAgent:
                              "most likely holding it")
                 if query.anchor_not_found:
                     self.log(f"  '{phrase}': the map has no region of the {query.anchor_not_found}; found the thing alone")
+                if query.relation_relaxed:
+                    self.log(f"  '{phrase}': nothing lies right next to the {query.anchor}; took the nearest one")
             query = episode.queries[phrase]
             goal, grid = query.standing_xy_yaw, self._planning_grid(episode, env)
-            for key in ("support_of", "anchor_not_found"):
+            for key in ("support_of", "anchor_not_found", "relation_relaxed"):
                 if getattr(query, key):
                     entry[key] = getattr(query, key)
         entry["goal"] = [round(float(v), 4) for v in np.asarray(goal)[:3]]

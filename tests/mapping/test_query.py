@@ -193,3 +193,30 @@ def test_a_relation_whose_anchor_the_map_lacks_finds_the_thing_alone(two_rooms):
     assert q.anchor_not_found == "window" and q.anchor is None
     np.testing.assert_allclose(q.center[:2], _center_of(0), atol=0.08)
     assert localize(two_rooms, "the sofa").anchor_not_found is None
+
+
+def test_a_loose_relation_takes_the_nearest_candidate_up_to_nearby(two_rooms):
+    # the sofa is 1.5 m from the dresser: not "next to" it by ADJACENT, but the one meant
+    q = localize(two_rooms, "the sofa by the dresser")
+    assert q.relation_relaxed and q.anchor == "dresser"
+    np.testing.assert_allclose(q.center[:2], _center_of(0), atol=0.08)
+    # of the bedroom's two rugs, the one nearer the sofa (0.9 m away)
+    q = localize(two_rooms, "the rug by the sofa")
+    assert q.relation_relaxed
+    np.testing.assert_allclose(q.center[:2], _center_of(1), atol=0.08)
+    # an adjacent one is not relaxed
+    assert not localize(two_rooms, "beside the drawer dresser").relation_relaxed
+    # farther than NEARBY from every region of the anchor: still an error, one line
+    with pytest.raises(QueryError, match=r"no 'sink' lies within 2.5 m of a 'sofa'"):
+        localize(two_rooms, "the sink by the sofa")
+
+
+def test_a_room_word_as_a_modifier_names_the_room(bed_and_table):
+    from lovmm.mapping.query import parse_phrase
+
+    parts = parse_phrase("the table next to the guest bed", ["guest room"])
+    assert (parts.room, parts.thing, parts.relation, parts.anchor) == ("guest room", "table", "next to", "bed")
+    assert parse_phrase("the guest bed").room == "guest room"
+    assert parse_phrase("the dining table").room is None  # a dining table is a kind of table, in any room
+    q = localize(bed_and_table, "the table next to the guest bed")  # 0.9 m from the bed
+    np.testing.assert_allclose(q.center[:2], [3.2, 1.5], atol=0.1)

@@ -179,13 +179,22 @@ _AFTER_PREPOSITION = re.compile(
     r"(?=\s*(?:$|[.,;:!?)]|(?:and|or|then|to|in|on|at|of|with|by|near|next|beside|from|into|onto)\b))")
 
 
+# A room's own word used as a noun modifier names the room: "the guest bed" is the guest room's bed,
+# "the utility sink" the laundry room's. (Not "living" or "laundry": "the laundry basket" holds
+# laundry, ROOMS_AFTER_PREPOSITION handles "in the laundry"; not "dining": a dining table stands in
+# kitchens and living rooms too.)
+ROOM_MODIFIERS: dict[str, str] = {"guest": "guest room", "utility": "laundry room"}
+_MODIFIER = re.compile(rf"\b({_alternation(list(ROOM_MODIFIERS))})\s+(?!room\b)(?=[a-z])")
+
+
 def normalize_rooms(text: str) -> str:
     """Lower-case ``text`` and spell every room variant canonically ("guestroom" -> "guest room",
-    "in the laundry" -> "in the laundry room")."""
+    "in the laundry" -> "in the laundry room", "the guest bed" -> "the guest room bed")."""
     text = text.lower().replace("\u2019", "'")
     text = re.sub(r"'s\b", "", text)
     text = _AFTER_PREPOSITION.sub(lambda m: f"{m.group(1)} {m.group(2) or ''}{ROOMS_AFTER_PREPOSITION[m.group(3)]}", text)
     text = ROOM_PATTERN.sub(lambda m: ROOM_SYNONYMS[m.group(0)], text)
+    text = _MODIFIER.sub(lambda m: ROOM_MODIFIERS[m.group(1)] + " ", text)
     return re.sub(r"\s+", " ", text).strip()
 
 

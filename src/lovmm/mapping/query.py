@@ -32,7 +32,11 @@ reachable standing pose facing it:
    the ``exclude`` regions (the agent gives the instruction's other workspaces: "from the bed to
    the box" says the box is not on the bed); ``QueryResult.support_of`` names the object. A
    relation whose anchor has no region ("the armchair by the window" on a map without windows)
-   finds the thing alone; ``QueryResult.anchor_not_found`` names the anchor.
+   finds the thing alone; ``QueryResult.anchor_not_found`` names the anchor. A relation nothing
+   satisfies within ``ADJACENT`` of the anchor's most likely region takes the candidate nearest any
+   region of the anchor, up to ``NEARBY`` ("the sofa by the bed" a metre and a half from it;
+   ``QueryResult.relation_relaxed``). "The corner by the sofa" ranks the walkable regions near the
+   anchor by their distance to it plus their distance to a room corner.
 """
 
 from __future__ import annotations
@@ -57,6 +61,7 @@ DEFAULT_ROBOT_RADIUS = 0.36  # the simulated base (0.55 m x 0.45 m) turning on t
 DEFAULT_STANDOFF = (0.45, 0.35, 0.9)  # preferred, min, max distance (m) from the base centre to the region
 WALKABLE_REACH = (0.8, 0.5, 1.1)  # preferred, min, max distance (m) from the base centre to a floor region's centre
 ADJACENT = 0.6  # metres: a walkable region this close to an anchor's region is "beside" / "in front of" it
+NEARBY = 2.5  # metres: when nothing is ADJACENT, the candidate nearest any region of the anchor, up to this far
 
 RELATIONS = ("in front of", "next to", "beside", "near", "by")
 # the words before a room name that are not its modifiers ("in the bedroom", "of the office")
@@ -89,6 +94,7 @@ class QueryResult:
     anchor: str | None = None  # the anchor of a relation or fixture the region lies next to
     support_of: str | None = None  # an object the map shows no region of: the region is the surface most likely holding it
     anchor_not_found: str | None = None  # a relation's anchor the map shows no region of: the thing was found alone
+    relation_relaxed: bool = False  # nothing was within ADJACENT of the anchor: the nearest candidate (<= NEARBY) won
     walkable: bool = False  # the region is walkable (a rug or floor patch), not furniture
 
 
@@ -375,14 +381,22 @@ def localize(
         what = f"a {' or '.join(walkable_cats) or 'walkable'} region" + (f" in the {parts.room}" if parts.room else "")
         if not cands:
             raise QueryError(f"no map region is {what} (for '{phrase}')")
-        if parts.relation is not None:
-            anchor_name = parts.anchor
-            cands = _next_to(grid, cands, regions, anchor_name, find, what, phrase)
-        elif parts.place == "corner":
+        if parts.place == "corner":
             corners = _room_corners(grid, rooms, room_extent)
             for c in cands:
                 c["corner_distance"] = float(np.min(np.hypot(corners[:, 0] - c["center"][0], corners[:, 1] - c["center"][1])))
             cands.sort(key=lambda c: c["corner_distance"])
+        if parts.relation is not None and parts.place == "corner":
+            # "the corner by the sofa": the corner patch, not whatever floor region touches the sofa;
+            # nearness to the anchor and to a room corner count alike
+            anchor_name = parts.anchor
+            near = _next_to(grid, cands, regions, anchor_name, find, what.removeprefix("a "), phrase)
+            if not near[0].get("relaxed"):
+                near = _next_to_any(grid, cands, regions, anchor_name, find) or near
+            cands = sorted(near, key=lambda c: c["corner_distance"] + c["anchor_distance"])
+        elif parts.relation is not None:
+            anchor_name = parts.anchor
+            cands = _next_to(grid, cands, regions, anchor_name, find, what.removeprefix("a "), phrase)
     else:
         referent, labels, label_map, regions, cands = find(parts.thing)
         if not cands and referent is not None and vocab.kind(referent) == "object":
@@ -433,6 +447,7 @@ def localize(
         candidates=cands,
         support_of=support_of,
         anchor_not_found=anchor_not_found,
+        relation_relaxed=bool(best.get("relaxed")),
         room=parts.room,
         anchor=anchor_name,
         walkable=walkable,
@@ -468,13 +483,14 @@ def _label_first(labels: list[str], label_map: np.ndarray, target: int) -> tuple
     return [labels[target]] + labels[:target] + labels[target + 1:], label_map
 
 
-def _near(grid: GridMap, cands: list[dict[str, Any]], regions: np.ndarray, anchor: np.ndarray) -> list[dict[str, Any]]:
-    """The candidates within ``ADJACENT`` of the anchor mask, nearest first."""
+def _near(grid: GridMap, cands: list[dict[str, Any]], regions: np.ndarray, anchor: np.ndarray,
+          within: float = ADJACENT) -> list[dict[str, Any]]:
+    """The candidates within ``within`` metres of the anchor mask, nearest first."""
     dist = ndimage.distance_transform_edt(~anchor) * grid.cell_size
     out = []
     for c in cands:
         d = float(dist[regions == c["region"]].min())
-        if d <= ADJACENT:
+        if d <= within:
             out.append({**c, "anchor_distance": round(d, 3)})
     out.sort(key=lambda c: (c["anchor_distance"], -c["mass"]))
     return out
@@ -482,16 +498,35 @@ def _near(grid: GridMap, cands: list[dict[str, Any]], regions: np.ndarray, ancho
 
 def _next_to(grid: GridMap, cands: list[dict[str, Any]], regions: np.ndarray, anchor: str,
              find: Callable[[str], Any], what: str, phrase: str) -> list[dict[str, Any]]:
-    """The candidates next to the most likely region of ``anchor``."""
+    """The candidates next to the most likely region of ``anchor``, nearest first.
+
+    "By", "next to" and "near" are loose in everyday speech ("the sofa by the bed" a metre and a
+    half away), and the most likely anchor region need not be the one meant ("the table next to
+    the guest bed" when the map's strongest bed is another room's). When no candidate lies within
+    ``ADJACENT`` of the most likely anchor region, the candidates nearest to any region of the
+    anchor, up to ``NEARBY`` metres, are taken instead (each marked ``"relaxed": True``).
+    """
     if not anchor:
         raise QueryError(f"'{phrase}' has a relation without an anchor; give e.g. 'beside the dresser'")
     _, _, _, a_regions, a_cands = find(anchor)
     if not a_cands:
         raise QueryError(f"no map region matches '{anchor}' (the anchor of '{phrase}')")
     near = _near(grid, cands, regions, a_regions == a_cands[0]["region"])
-    if not near:
-        raise QueryError(f"no {what} lies within {ADJACENT} m of the '{anchor}' (for '{phrase}')")
-    return near
+    if near:
+        return near
+    loose = _near(grid, cands, regions, np.isin(a_regions, [c["region"] for c in a_cands]), NEARBY)
+    if not loose:
+        raise QueryError(f"no {what} lies within {NEARBY} m of a '{anchor}' (for '{phrase}')")
+    return [{**c, "relaxed": True} for c in loose]
+
+
+def _next_to_any(grid: GridMap, cands: list[dict[str, Any]], regions: np.ndarray, anchor: str,
+                 find: Callable[[str], Any]) -> list[dict[str, Any]]:
+    """The candidates within ``NEARBY`` of any region of ``anchor`` (nearest first; [] when none)."""
+    _, _, _, a_regions, a_cands = find(anchor)
+    if not a_cands:
+        return []
+    return _near(grid, cands, regions, np.isin(a_regions, [c["region"] for c in a_cands]), NEARBY)
 
 
 def _room_corners(grid: GridMap, rooms: dict[str, np.ndarray], room: np.ndarray | None) -> np.ndarray:
