@@ -38,7 +38,10 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   ``results/localisation_lseg_tiny_heldout_6.json``; its failures then led to the changes of that
   session, so after that set 6 was used while fixing too.
 - ``held_out_7``: held-out set 7 (``HELD_OUT_7``), written right after set 6 was measured and before
-  any change for it, and before any check of this set; not changed after.
+  any change for it, and before any check of this set; not changed after. Measured held out (with
+  set 6's fixes in) in ``results/localisation_lseg_tiny_heldout_7.json``; its one failure ("the
+  floor next to the bedroom sofa" in scenes whose bedroom has no sofa) then led to the place-alone
+  fallback, so after that set 7 was used while fixing too.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``

@@ -220,3 +220,11 @@ def test_a_room_word_as_a_modifier_names_the_room(bed_and_table):
     assert parse_phrase("the dining table").room is None  # a dining table is a kind of table, in any room
     q = localize(bed_and_table, "the table next to the guest bed")  # 0.9 m from the bed
     np.testing.assert_allclose(q.center[:2], [3.2, 1.5], atol=0.1)
+
+
+def test_a_place_whose_anchor_the_map_lacks_is_the_place_alone(two_rooms):
+    q = localize(two_rooms, "the floor next to the bathroom sofa")  # the bathroom has no sofa
+    assert q.anchor_not_found == "sofa"
+    np.testing.assert_allclose(q.center[:2], _center_of(5), atol=0.08)  # the bathroom's floor patch
+    with pytest.raises(QueryError, match="fridge"):  # a relation and nothing else: nothing to fall back on
+        localize(two_rooms, "beside the fridge")

@@ -32,7 +32,8 @@ reachable standing pose facing it:
    the ``exclude`` regions (the agent gives the instruction's other workspaces: "from the bed to
    the box" says the box is not on the bed); ``QueryResult.support_of`` names the object. A
    relation whose anchor has no region ("the armchair by the window" on a map without windows)
-   finds the thing alone; ``QueryResult.anchor_not_found`` names the anchor. A relation nothing
+   finds the thing (or the place: "the floor next to the sofa" in a room without one) alone;
+   ``QueryResult.anchor_not_found`` names the anchor. A relation nothing
    satisfies within ``ADJACENT`` of the anchor's most likely region takes the candidate nearest any
    region of the anchor, up to ``NEARBY`` ("the sofa by the bed" a metre and a half from it;
    ``QueryResult.relation_relaxed``). "The corner by the sofa" ranks the walkable regions near the
@@ -386,7 +387,10 @@ def localize(
             for c in cands:
                 c["corner_distance"] = float(np.min(np.hypot(corners[:, 0] - c["center"][0], corners[:, 1] - c["center"][1])))
             cands.sort(key=lambda c: c["corner_distance"])
-        if parts.relation is not None and parts.place == "corner":
+        if parts.relation is not None and parts.place is not None and parts.anchor and not find(parts.anchor)[4]:
+            # "the floor next to the sofa" in a room without a sofa: the place alone, as for a thing
+            anchor_not_found = parts.anchor
+        elif parts.relation is not None and parts.place == "corner":
             # "the corner by the sofa": the corner patch, not whatever floor region touches the sofa;
             # nearness to the anchor and to a room corner count alike
             anchor_name = parts.anchor
