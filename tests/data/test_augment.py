@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from lovmm import geometry
 from lovmm.data.augment import (
     PhotometricJitter,
     SE2Perturbation,
@@ -16,7 +17,6 @@ from lovmm.data.augment import (
     se2_transform,
     transform_pixel,
 )
-from lovmm import geometry
 from lovmm.registry import AUGMENTATIONS, RegistryError
 
 H, W = 64, 32
