@@ -43,7 +43,9 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   floor next to the bedroom sofa" in scenes whose bedroom has no sofa) then led to the place-alone
   fallback, so after that set 7 was used while fixing too.
 - ``held_out_8``: held-out set 8 (``HELD_OUT_8``), written after set 7's fix was committed and before
-  any check of it; each place named by itself; not changed after.
+  any check of it; each place named by itself; not changed after. Measured held out in
+  ``results/localisation_lseg_tiny_heldout_8.json``; its failures (filler words: "my", "out") then
+  led to the possessive and adverb stop words, so after that set 8 was used while fixing too.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``

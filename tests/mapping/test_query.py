@@ -64,6 +64,11 @@ def test_parse_phrase():
     parts = parse_phrase("the corner of the study")
     assert (parts.room, parts.thing, parts.place) == ("office room", "", "corner")
     assert parse_phrase("from the kitchen pantry basket").thing == "pantry basket"
+    # possessives and adverbs of place are filler: "my" and "out" name nothing
+    parts = parse_phrase("the floor of my bedroom")
+    assert (parts.room, parts.thing, parts.place) == ("bedroom", "", "floor")
+    assert parse_phrase("the desk in my study").thing == "desk"
+    assert parse_phrase("the daybed out on the balcony").thing == "daybed"
 
 
 def test_referent_rules():

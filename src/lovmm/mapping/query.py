@@ -69,7 +69,10 @@ RELATIONS = ("in front of", "next to", "beside", "near", "by")
 _PREPOSITIONS = "the|a|an|in|on|at|of|from|to|into|onto|inside|by|near|beside|and|or|this|that|my|our|your"
 PLACE_WORDS = {"floor": "floor", "ground": "floor", "corner": "corner"}
 _STOP = {"the", "a", "an", "on", "in", "at", "to", "from", "into", "onto", "of", "inside", "top", "over", "its", "this",
-         "that", "area", "spot", "place", "space", "surface"}
+         "that", "area", "spot", "place", "space", "surface",
+         # possessives and adverbs of place say nothing about which thing ("the desk in my study",
+         # "the daybed out on the balcony")
+         "my", "our", "your", "his", "her", "their", "out", "outside", "there", "here"}
 
 
 class QueryError(ValueError):
