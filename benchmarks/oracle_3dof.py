@@ -113,26 +113,34 @@ def tilted_by(quat_xyzw: np.ndarray, error_deg: float, rng: np.random.Generator)
     return geometry.quat_multiply(dq, np.asarray(quat_xyzw, dtype=np.float64))
 
 
-def tilt_tolerance(tasks: list[str], n_seeds: int, errors_deg: list[float], log: Any = None) -> dict[str, Any]:
-    """TSR (%) of the full oracle whose every place orientation is off by each of ``errors_deg``
-    (``tilted_by``, a fixed generator per task and error): how precise an SE(3) head must be."""
+def turned_oracle(name: str, turn: Any) -> Any:
+    """The expert (``OraclePolicy``) with every place orientation (quaternion x, y, z, w) replaced by
+    ``turn(quat)``; its position and the pick stay the expert's."""
     from lovmm.eval.episodes import OraclePolicy
 
-    class TiltedOracle(OraclePolicy):
-        def __init__(self, error_deg: float, seed: int) -> None:
-            super().__init__()
-            self.error_deg, self.rng = float(error_deg), np.random.default_rng(seed)
-            self.name = f"oracle-tilt-{error_deg:g}deg"
-
+    class TurnedOracle(OraclePolicy):
         def act(self, env, pick_obs, place_obs, lang):
             out = super().act(env, pick_obs, place_obs, lang)
             place = np.asarray(out["place_pose"], dtype=np.float64).copy()
-            place[3:] = tilted_by(place[3:], self.error_deg, self.rng)
+            place[3:] = turn(place[3:])
             return {**out, "place_pose": place}
+
+    policy = TurnedOracle()
+    policy.name = name
+    return policy
+
+
+def tilt_tolerance(tasks: list[str], n_seeds: int, errors_deg: list[float], log: Any = None) -> dict[str, Any]:
+    """TSR (%) of the full oracle whose every place orientation is off by each of ``errors_deg``
+    (``tilted_by``, a fixed generator per task and error): how precise an SE(3) head must be."""
+
+    def tilted_oracle(error_deg: float, seed: int) -> Any:
+        rng = np.random.default_rng(seed)
+        return turned_oracle(f"oracle-tilt-{error_deg:g}deg", lambda q: tilted_by(q, error_deg, rng))
 
     results: dict[str, Any] = {}
     for task in tasks:
-        row = {f"{err:g}": score(task, n_seeds, TiltedOracle(err, k)) for k, err in enumerate(errors_deg)}
+        row = {f"{err:g}": score(task, n_seeds, tilted_oracle(err, k)) for k, err in enumerate(errors_deg)}
         results[task] = row
         if log is not None:
             print(f"{task}: " + ", ".join(f"{e} deg {v['tsr_percent']} %" for e, v in row.items()), file=log, flush=True)
@@ -160,20 +168,8 @@ def binned_place(quat_xyzw: np.ndarray, n_rotations: int, tilt: str) -> np.ndarr
 
 def binned_policies(n_rotations: int) -> list[Any]:
     """The expert with its place orientation through ``binned_place`` (both tilt conventions)."""
-    from lovmm.eval.episodes import OraclePolicy
-
-    class BinnedOracle(OraclePolicy):
-        def __init__(self, tilt: str) -> None:
-            super().__init__()
-            self.tilt, self.name = tilt, f"oracle-{n_rotations}-bins-{tilt}"
-
-        def act(self, env, pick_obs, place_obs, lang):
-            out = super().act(env, pick_obs, place_obs, lang)
-            place = np.asarray(out["place_pose"], dtype=np.float64).copy()
-            place[3:] = binned_place(place[3:], n_rotations, self.tilt)
-            return {**out, "place_pose": place}
-
-    return [BinnedOracle("axis"), BinnedOracle("euler")]
+    return [turned_oracle(f"oracle-{n_rotations}-bins-{tilt}", lambda q, tilt=tilt: binned_place(q, n_rotations, tilt))
+            for tilt in ("axis", "euler")]
 
 
 def score(task: str, n_seeds: int, policy: Any) -> dict[str, Any]:

@@ -11,8 +11,9 @@ The labels are those of a real demonstration (``lovmm.data.episode`` sample cont
   block's yaw: the turn that lines the block's stripe up with the notch and tilts it onto the
   floor, relative to the pick as the transport head sees it); bowl yaw - block yaw when flat.
 - ``place_z``: the height of the bowl floor at its centre; ``place_roll``/``place_pitch``: the
-  tilt of that floor, as the roll and pitch of the same relative rotation. The floor is drawn into the height channel as the plane through the
-  centre with normal ``Rz(bowl yaw) Ry(pitch) Rx(roll) e_z`` (the place pose's own rotation), so
+  tilt of that floor, as the roll and pitch of the same relative rotation. The floor is drawn into
+  the height channel as the plane through the centre with normal ``Rz(bowl yaw) Ry(pitch) Rx(roll)
+  e_z`` (the place pose's own rotation), so
   the SE(3) targets can be read from the image. With ``six_dof=False`` floors are flat and low
   (roll = pitch = 0).
 

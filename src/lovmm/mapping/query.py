@@ -521,7 +521,7 @@ def _next_to(grid: GridMap, cands: list[dict[str, Any]], regions: np.ndarray, an
     near = _near(grid, cands, regions, a_regions == a_cands[0]["region"])
     if near:
         return near
-    loose = _near(grid, cands, regions, np.isin(a_regions, [c["region"] for c in a_cands]), NEARBY)
+    loose = _next_to_any(grid, cands, regions, anchor, find)
     if not loose:
         raise QueryError(f"no {what} lies within {NEARBY} m of a '{anchor}' (for '{phrase}')")
     return [{**c, "relaxed": True} for c in loose]
