@@ -1,7 +1,7 @@
 """Free-text localisation per task, and the pixel embedder's own quality, as JSON.
 
     python benchmarks/localisation.py [--embedders lseg-tiny semantic] [--tasks A B ...] [--seeds 2]
-        [--phrasings table_v parser held_out ... held_out_8] [--weights FILE]
+        [--phrasings table_v parser held_out ... held_out_9] [--weights FILE]
         [--out benchmarks/results/localisation_NAME.json]
         [--quality-out benchmarks/results/embedder_NAME.json] [--quality-seeds 2]
     python benchmarks/localisation.py --text-only [--seeds 1] [--out FILE]
@@ -46,6 +46,9 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   any check of it; each place named by itself; not changed after. Measured held out in
   ``results/localisation_lseg_tiny_heldout_8.json``; its failures (filler words: "my", "out") then
   led to the possessive and adverb stop words, so after that set 8 was used while fixing too.
+- ``held_out_9``: held-out set 9 (``HELD_OUT_9``), written at the seventh session's start, before any
+  check of it and before any text-side change that session; not changed after. Measured held out
+  in ``results/localisation_lseg_tiny_heldout_9.json``.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``
@@ -231,10 +234,31 @@ HELD_OUT_8: dict[str, str] = {
     "kitchen pantry basket": "the basket in the kitchen",
     "living room table": "the coffee table",
 }
+# Held-out set 9: written on 2026-12-16 (seventh session) at the session's start, before any check of it
+# and before any change to the text side this session (as set 8's fixes left it at a646e75);
+# everyday phrasings, not chosen for being hard or easy. Not changed after.
+HELD_OUT_9: dict[str, str] = {
+    "bedroom sofa": "the sofa in our bedroom",
+    "bedroom chair": "the easy chair in the bedroom",
+    "living room carpet": "the rug in the lounge room",
+    "balcony bed": "the sun lounger on the balcony",
+    "guest room bed": "the bed in the guest room",
+    "guest room table": "the end table in the guest room",
+    "laundry room floor": "the floor of the laundry room",
+    "bathroom sink": "the bathroom washbasin",
+    "office room desk": "the work desk in the office",
+    "office room corner": "the corner of my office",
+    "living room corner": "a corner of the sitting room",
+    "bedroom floor": "the bedroom's floor",
+    "drawer dresser": "the dresser",
+    "kitchen pantry basket": "the pantry basket",
+    "living room table": "the coffee table in the living room",
+}
 HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2, "held_out_3": HELD_OUT_3, "held_out_4": HELD_OUT_4,
-                 "held_out_5": HELD_OUT_5, "held_out_6": HELD_OUT_6, "held_out_7": HELD_OUT_7, "held_out_8": HELD_OUT_8}
+                 "held_out_5": HELD_OUT_5, "held_out_6": HELD_OUT_6, "held_out_7": HELD_OUT_7, "held_out_8": HELD_OUT_8,
+                 "held_out_9": HELD_OUT_9}
 PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3", "held_out_4", "held_out_5", "held_out_6",
-             "held_out_7", "held_out_8")
+             "held_out_7", "held_out_8", "held_out_9")
 # The abstract's example, "pack the bottles from the bed to the box in the guest room": two subtasks,
 # its place phrase names the box (on the guest room table in task I), not a workspace; the map
 # finds the box's workspace (``_abstract_queries``).
@@ -549,7 +573,10 @@ def main(argv: list[str] | None = None) -> int:
                                               "not changed after", **HELD_OUT_7},
                       "held_out_8": {"about": "held-out set 8: written 2026-12-16 after set 7's fix was committed, "
                                               "before any check of it; each place named by itself (no made-up "
-                                              "relations); not changed after", **HELD_OUT_8}},
+                                              "relations); not changed after", **HELD_OUT_8},
+                      "held_out_9": {"about": "held-out set 9: written 2026-12-16 (seventh session) at its start, "
+                                              "before any check of it and before any text-side change that "
+                                              "session; not changed after", **HELD_OUT_9}},
         "phrasings_run": list(phrasings),
         "rooms": "room extents come from the scene's floor plan (stored in the map), not perceived",
     }
