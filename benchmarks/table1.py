@@ -57,11 +57,16 @@ METHODS: dict[str, list[str]] = {
     "transporter6dof": [TINY, "configs/baselines/transporter6dof.yaml"],
     # Table III's ablation: no SE(3) heads (an SE(2) place, z from the heightmap, roll = pitch = 0)
     "lovmm-3dof": [TINY, "configs/ablations/3dof.yaml"],
+    # LOVMM tiny whose SE(3) heads read the place image's heights (a CPU-scale option, not the
+    # paper's correlation heads, which learn no roll or pitch in these budgets)
+    "lovmm-se3local": [TINY, "configs/plugins/se3_local.yaml"],
     # the precision comparison (issue 12): the same model trained and acting in bfloat16
     "lovmm-bf16": [TINY, "configs/trainer/bf16_cpu.yaml"],
     "cliport-bf16": [TINY, "configs/baselines/cliport.yaml", "configs/trainer/bf16_cpu.yaml"],
 }
 UNTRAINED = ("untrained", f"untrained:{TINY}")
+# LOVMM variants compared with every other row as LOVMM is (their own paired differences and goals)
+VARIANTS = ("lovmm-se3local",)
 DATA_CONFIG = "configs/data/demos_household.yaml"
 SEEN, UNSEEN = "ABCDEFGH", "IJKLMNOP"
 # evaluation sets: name -> (the paper's table it is in the Table I benchmark, or "", what it is)
@@ -421,6 +426,10 @@ def _summarise(records: list[dict[str, Any]], methods: list[str], title: str) ->
     result: dict[str, Any] = {"title": title, "methods": {m: method_summary(records, m) for m in methods}}
     if "lovmm" in methods:
         result["differences"] = {b: LB.seed_episode_bootstrap(records, "lovmm", b) for b in methods if b != "lovmm"}
+    variants = [v for v in VARIANTS if v in methods]
+    if variants:
+        result["variant_differences"] = {v: {b: LB.seed_episode_bootstrap(records, v, b) for b in methods if b != v}
+                                         for v in variants}
     result["labels"] = {m: run_labels(r for r in records if r["method"] == m) for m in methods}
     return result
 
@@ -480,6 +489,14 @@ def goals(report: dict[str, Any]) -> dict[str, Any]:
             if b != UNTRAINED[0] and diffs.get(b):
                 out[f"above_{b}"] = diffs[b]["mean"] > 0
                 out[f"difference_to_{b}_ci_excludes_0"] = diffs[b]["ci95"][0] > 0
+    for v, vd in (seen.get("variant_differences") or {}).items():
+        ms = (seen.get("methods") or {}).get(v)
+        if ms:
+            out[f"{v}_mean_tsr_at_least_50"] = ms["mean"] >= GOALS["lovmm_mean_tsr"]
+            for b, d in vd.items():
+                if b not in (UNTRAINED[0], "lovmm") and d:
+                    out[f"{v}_above_{b}"] = d["mean"] > 0
+                    out[f"{v}_difference_to_{b}_ci_excludes_0"] = d["ci95"][0] > 0
     hvt = report.get("household_vs_tabletop", {}).get("lovmm")
     if hvt:
         ratios = {k: v["ratio"] for k, v in hvt.items()}
@@ -488,7 +505,7 @@ def goals(report: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-LABELS = {"lovmm": "LOVMM (tiny)", "cliport": "CLIPort (tiny baseline config)", "lovmm-3dof": "LOVMM 3-DoF ablation (tiny)",
+LABELS = {"lovmm": "LOVMM (tiny)", "lovmm-se3local": "LOVMM (tiny, se3-local heads: CNN on the place heights)", "cliport": "CLIPort (tiny baseline config)", "lovmm-3dof": "LOVMM 3-DoF ablation (tiny)",
           "lovmm-bf16": "LOVMM (tiny), bf16-mixed", "cliport-bf16": "CLIPort (tiny baseline config), bf16-mixed",
           "transporter6dof": "Transporter6DoF (baseline config: published widths, 29.5 M parameters)", "untrained": "Untrained (tiny)"}
 
@@ -531,6 +548,11 @@ def report_markdown(report: dict[str, Any]) -> str:
             if d:
                 lines.append(f"| LOVMM - {label(b)} | " + " | ".join("" for _ in seeds)
                              + f" | {d['mean']:+.1f} | {d['ci95'][0]:.1f} to {d['ci95'][1]:.1f} |")
+        for v, vd in (s.get("variant_differences") or {}).items():
+            for b, d in vd.items():
+                if d and b != UNTRAINED[0]:
+                    lines.append(f"| {label(v)} - {label(b)} | " + " | ".join("" for _ in seeds)
+                                 + f" | {d['mean']:+.1f} | {d['ci95'][0]:.1f} to {d['ci95'][1]:.1f} |")
         eps = {m: sorted({n for p in ms["per_seed"].values() for n in p["episodes"].values()}) for m, ms in
                s["methods"].items() if ms}
         lines += ["", (f"Mean TSR (%) over the tasks (each task weighs the same); test episodes per task: {eps}. "

@@ -19,6 +19,7 @@ TINY_ARGS = {
     "hashed-bow": {"dim": 16},
     "transport": {"n_rotations": 4, "crop_size": 8, "feature_dim": 3},
     "se3": {"n_rotations": 4, "crop_size": 8, "window": 3, "hidden": 8},
+    "se3-local": {"n_rotations": 4, "size": 5, "widths": [4, 8], "hidden": 8},
 }
 
 
@@ -101,6 +102,15 @@ def test_head_builds_and_forwards(name: str) -> None:
         logits = head(q, key)
         assert logits.shape == (2, k, 16, 8)
         loss = head.loss(logits, torch.tensor([[0, 0], [15, 7]]), torch.tensor([0, k - 1]))
+    elif head.role == "se3" and getattr(head, "reads", "features") == "image":
+        k = head.n_rotations
+        image = torch.rand(2, 4, 16, 8, requires_grad=True)
+        pred = head(image, torch.tensor([[0, 0], [15, 7]]), torch.tensor([0, k - 1]))
+        assert pred.shape == (2, len(head.dofs))
+        loss = sum(head.loss(pred, torch.zeros(2, len(head.dofs))).values())
+        loss.backward()
+        assert image.grad is not None and torch.isfinite(image.grad).all()
+        return
     elif head.role == "se3":
         k, c = head.n_rotations, head.crop_size
         q = torch.randn(2, k, head.channels, c, c)

@@ -65,3 +65,60 @@ def test_se3_heads_learn_roll_pitch_z() -> None:
     err = (out["se3"] - target).abs().mean(0)
     ratio = (err / baseline).tolist()
     assert all(r < 0.5 for r in ratio), f"roll/pitch/z error vs predict-the-mean baseline: {ratio}"
+
+
+def tilted_plane_batch(n: int, rng: np.random.Generator, k: int) -> dict:
+    """Place onto a disc whose normal is the tool axis Rz(yaw) Ry(pitch) Rx(roll) e_z, at true scale.
+
+    The yaw is one of k bins, so the head's labels (roll, pitch at the bin's yaw) are the Euler
+    angles themselves; the heights are the plane's, h = -(vx dx + vy dy) / vz (x along rows).
+    """
+    h, w = SHAPE
+    rows, cols = np.mgrid[0:h, 0:w]
+    batch = tilted_target_batch(n, rng)
+    place_px = batch["place_px"].numpy()
+    roll, pitch = rng.uniform(-0.5, 0.5, n), rng.uniform(-0.5, 0.5, n)
+    bins = rng.integers(0, k, n)
+    yaw = bins * (2 * np.pi / k)
+    z = batch["place_z"].numpy()
+    img = np.zeros((n, 4, h, w), np.float32)
+    for i in range(n):
+        ax = np.array([np.cos(roll[i]) * np.sin(pitch[i]), -np.sin(roll[i]), np.cos(roll[i]) * np.cos(pitch[i])])
+        c, s = np.cos(yaw[i]), np.sin(yaw[i])
+        v = np.array([c * ax[0] - s * ax[1], s * ax[0] + c * ax[1], ax[2]])
+        dx, dy = (rows - place_px[i, 0]) * PIXEL_SIZE, (cols - place_px[i, 1]) * PIXEL_SIZE
+        disc = dx**2 + dy**2 <= (6 * PIXEL_SIZE) ** 2
+        height = z[i] - (v[0] * dx + v[1] * dy) / v[2]
+        img[i, 2][disc] = 0.8
+        img[i, 3][disc] = np.clip(height[disc], 0, 0.28)
+    batch.update(place_img=torch.from_numpy(img), place_yaw=torch.from_numpy(yaw).float(),
+                 place_roll=torch.from_numpy(roll).float(), place_pitch=torch.from_numpy(pitch).float())
+    return batch
+
+
+def test_se3_local_head_learns_true_scale_tilt_in_every_bin() -> None:
+    """se3-local reads the heights and turns its tool axis into the bin's frame: one network for all bins."""
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    k = 4
+    model = SE3Module(
+        stream={"spatial": {"name": "transporter-resnet", "widths": [8, 8, 8, 8], "bottleneck": False, "mid_ratio": 1.0}},
+        n_rotations=k, crop_size=8, se3={"name": "se3-local", "size": 9, "hidden": 32}, image_shape=SHAPE, lr=3e-3,
+    )
+    model.log = lambda *a, **kw: None
+    opt = model.configure_optimizers()
+    test = tilted_plane_batch(128, np.random.default_rng(99), k)
+    target = torch.stack([test["place_roll"], test["place_pitch"], test["place_z"]], 1)
+    baseline = (target - target.mean(0)).abs().mean(0)
+    for step in range(300):
+        batch = tilted_plane_batch(16, rng, k)
+        opt.zero_grad()
+        model.training_step(batch, step).backward()
+        opt.step()
+    model.eval()
+    bins = torch.round(test["place_yaw"] / (2 * np.pi / k)).long() % k
+    with torch.no_grad():
+        lang = model.text(test["lang"])
+        out = model.place(test["pick_img"], test["place_img"], lang, test["pick_px"], test["place_px"], bins)
+    ratio = ((out["se3"] - target).abs().mean(0) / baseline).tolist()
+    assert all(r < 0.3 for r in ratio), f"roll/pitch/z error vs predict-the-mean baseline: {ratio}"

@@ -15,6 +15,7 @@ features, with a class attribute ``role`` (``"pick"``, ``"place"`` or ``"se3"``)
 
 from __future__ import annotations
 
+import math
 import warnings
 
 import torch
@@ -237,6 +238,95 @@ class SE3Head(nn.Module):
             x = corr[:, :, g * self.group : (g + 1) * self.group].reshape(b, -1)
             out.append(self.mlps[dof](x)[:, 0])
         return torch.stack(out, dim=1) / self.target_scale.to(query.dtype)
+
+    def loss(self, pred: torch.Tensor, target: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Huber loss (δ = huber_delta) per degree of freedom: {dof: loss}."""
+        scale = self.target_scale.to(pred.dtype)
+        p, t = pred * scale, target.to(pred.dtype) * scale
+        return {dof: F.huber_loss(p[:, i], t[:, i], delta=self.huber_delta) for i, dof in enumerate(self.dofs)}
+
+
+@HEADS.register("se3-local")
+class SE3LocalHead(nn.Module):
+    """Roll, pitch and z from the place image itself: a small CNN on the RGB-D window at the place.
+
+    A CPU-scale option, not the paper's head. The ``se3`` head reads correlations of 1x1-projected
+    stream features, and at 64 x 32 pixels a 30-degree tilt of a 6 cm bowl changes those little:
+    trained for 15 CPU minutes it predicts the mean tilt for every sample. This head reads the
+    raw heights (and colours) in a ``size`` x ``size`` window around the place pixel, unrotated,
+    and regresses the tool axis in the observation frame as ``(a, b, 1) / |(a, b, 1)|`` plus z.
+    Roll and pitch then follow exactly for the place bin's yaw (the frame ``tilt_at_yaw`` gives
+    the labels in), so the network never has to learn the yaw, only the surface's slope.
+
+    ``forward(image (B, 4, H, W) RGB in [0, 1] + height in metres, place_px (B, 2), place_bin (B,))
+    -> (B, 3)`` roll, pitch, z. The class attribute ``reads = "image"`` tells ``PlaceNet`` to pass
+    the place image instead of projected features.
+    """
+
+    role = "se3"
+    reads = "image"
+    dofs = ("roll", "pitch", "z")
+
+    def __init__(
+        self,
+        in_channels: int,
+        n_rotations: int = 36,
+        crop_size: int = 64,
+        size: int = 13,
+        widths: tuple[int, int] = (16, 32),
+        hidden: int = 64,
+        height_scale: float = 0.05,
+        huber_delta: float = 1.0,
+        target_scale: tuple[float, ...] = (1.0, 1.0, 10.0),
+    ) -> None:
+        super().__init__()
+        del in_channels, crop_size  # the head reads the image, not the stream features
+        if size % 2 == 0 or size < 3:
+            raise ValueError(f"se3-local size must be odd and >= 3 (centred on the place pixel), got {size}")
+        if len(target_scale) != len(self.dofs):
+            raise ValueError(f"se3-local target_scale needs one factor per dof {self.dofs}, got {tuple(target_scale)}")
+        self.n_rotations, self.size = int(n_rotations), int(size)
+        self.height_scale, self.huber_delta = float(height_scale), float(huber_delta)
+        self.register_buffer("target_scale", torch.tensor([float(s) for s in target_scale]), persistent=False)
+        w1, w2 = (int(w) for w in widths)
+        self.cnn = nn.Sequential(
+            nn.Conv2d(5, w1, 3, padding=1), nn.ReLU(inplace=True),
+            nn.Conv2d(w1, w2, 3, padding=1, stride=2), nn.ReLU(inplace=True),
+            nn.Conv2d(w2, w2, 3, padding=1), nn.ReLU(inplace=True),
+        )
+        n = (self.size + 1) // 2
+        self.mlp = nn.Sequential(
+            nn.Flatten(), nn.Linear(w2 * n * n, hidden), nn.ReLU(inplace=True), nn.Linear(hidden, 3)
+        )
+
+    def window(self, image: torch.Tensor, place_px: torch.Tensor) -> torch.Tensor:
+        """(B, 5, size, size) window of the image around ``place_px`` (zeros outside), normalised:
+        colour centred on 0.5, then heights relative to the place pixel's (the slope) and absolute
+        (the raise), both over ``height_scale`` metres."""
+        b, _, h, w = image.shape
+        r = self.size // 2
+        pad = F.pad(image, (r, r, r, r))
+        off = torch.arange(self.size, device=image.device)
+        rows = place_px[:, 0].long().clamp(0, h - 1)[:, None] + off  # (B, s) in padded coordinates
+        cols = place_px[:, 1].long().clamp(0, w - 1)[:, None] + off
+        bidx = torch.arange(b, device=image.device)[:, None, None]
+        win = pad.permute(0, 2, 3, 1)[bidx, rows[:, :, None], cols[:, None, :]].permute(0, 3, 1, 2)
+        centre = win[:, 3:4, r : r + 1, r : r + 1]
+        height = win[:, 3:4] / self.height_scale
+        return torch.cat([win[:, :3] - 0.5, height - centre / self.height_scale, height], dim=1)
+
+    def forward(self, image: torch.Tensor, place_px: torch.Tensor, place_bin: torch.Tensor) -> torch.Tensor:
+        win = self.window(image, place_px)
+        out = self.mlp(self.cnn(win.to(self.mlp[1].weight.dtype)))
+        a, b, z = out[:, 0], out[:, 1], out[:, 2]
+        # the tool axis (a, b, 1) turned into the bin's frame: Rz(-yaw) (a, b)
+        yaw = place_bin.to(out.dtype) * (2 * math.pi / self.n_rotations)
+        c, s = torch.cos(yaw), torch.sin(yaw)
+        ax, ay = c * a + s * b, -s * a + c * b
+        norm = torch.sqrt(1.0 + ax * ax + ay * ay)
+        roll = -torch.asin((ay / norm).clamp(-1.0, 1.0))
+        pitch = torch.atan2(ax, torch.ones_like(ax))
+        return torch.stack([roll, pitch, z / self.target_scale[2].to(out.dtype)], dim=1)
 
     def loss(self, pred: torch.Tensor, target: torch.Tensor) -> dict[str, torch.Tensor]:
         """Huber loss (δ = huber_delta) per degree of freedom: {dof: loss}."""

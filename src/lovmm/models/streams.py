@@ -246,12 +246,14 @@ class PlaceNet(nn.Module):
             else None
         )
         self.feature_dim = int(feature_dim)
+        # the paper's se3 head correlates projected features; se3-local reads the place image
+        self._se3_reads_features = self.se3 is not None and getattr(self.se3, "reads", "features") == "features"
 
     def _query_fn(self, trunk_cache: dict | None):
         def query_fn(image: torch.Tensor, lang: torch.Tensor) -> torch.Tensor:
             f = self.query(image, lang, trunk_cache)
             parts = [self.transport.project_query(f)]
-            if self.se3 is not None:
+            if self.se3 is not None and self._se3_reads_features:
                 parts.append(self.se3.project_query(f))
             return torch.cat(parts, dim=1)
 
@@ -281,8 +283,10 @@ class PlaceNet(nn.Module):
         if self.se3 is not None:
             if place_px is None or place_bin is None:
                 place_bin, place_px = unravel_place(logits)
-            key_s = self.se3.project_key(kf)
-            out["se3"] = self.se3(q[:, :, d:], key_s, place_px, place_bin)
+            if self._se3_reads_features:
+                out["se3"] = self.se3(q[:, :, d:], self.se3.project_key(kf), place_px, place_bin)
+            else:
+                out["se3"] = self.se3(place_image, place_px, place_bin)
             out["place_px"], out["place_bin"] = place_px, place_bin
         return out
 
