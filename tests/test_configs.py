@@ -254,3 +254,12 @@ def test_paper_scale_models_build_with_random_weights(override, tmp_path):
     assert model.n_rotations == 36 and model.place.crop_size == 64
     if override:
         assert trainable(model) < trainable(full)
+
+
+def test_se3_local_swaps_only_the_se3_heads(tiny):
+    model = instantiate([TINY, str(CONFIGS / "plugins/se3_local.yaml")]).model
+    assert type(model.place.se3).__name__ == "SE3LocalHead" and type(tiny.model.place.se3).__name__ == "SE3Head"
+    assert type(model.place.crop).__name__ == "FeatureCrop" and model.n_rotations == tiny.model.n_rotations
+    # the same streams; only the heads differ (the correlation heads' 1x1 projections and MLPs go)
+    streams = lambda m: sum(p.numel() for p in m.place.query.parameters()) + sum(p.numel() for p in m.pick.parameters())
+    assert streams(model) == streams(tiny.model)
