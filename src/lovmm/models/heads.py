@@ -11,6 +11,9 @@ features, with a class attribute ``role`` (``"pick"``, ``"place"`` or ``"se3"``)
   per degree of freedom) and ``forward(query (B, k, d', c, c), key (B, d', H, W), place_px (B, 2),
   place_bin (B,)) -> (B, n_dof)``: the per-channel correlations are evaluated only in a window
   around the chosen place (u, v, θ) and each group's values feed an MLP.
+* ``se3-local`` (role ``se3``, ``reads = "image"``): ``forward(place image (B, 4, H, W), place_px,
+  place_bin) -> (B, 3)``, a small CNN on the RGB-D window at the place; a CPU-scale option, not
+  the paper's head (see ``SE3LocalHead``).
 """
 
 from __future__ import annotations
