@@ -476,6 +476,14 @@ def household_vs_tabletop(seen: dict[str, Any] | None, tabletop: dict[str, Any] 
     return out
 
 
+def _above(out: dict[str, Any], prefix: str, diffs: dict[str, Any], skip: tuple[str, ...]) -> None:
+    """``<prefix>above_<b>`` and ``<prefix>difference_to_<b>_ci_excludes_0`` of each paired difference."""
+    for b, d in diffs.items():
+        if b not in skip and d:
+            out[f"{prefix}above_{b}"] = d["mean"] > 0
+            out[f"{prefix}difference_to_{b}_ci_excludes_0"] = d["ci95"][0] > 0
+
+
 def goals(report: dict[str, Any]) -> dict[str, Any]:
     """Issue 10's goals, checked on the numbers (None where a number is missing)."""
     seen = report.get("sets", {}).get("seen") or {}
@@ -485,18 +493,12 @@ def goals(report: dict[str, Any]) -> dict[str, Any]:
     if lov:
         out["lovmm_mean_tsr_at_least_50"] = lov["mean"] >= GOALS["lovmm_mean_tsr"]
         out["lovmm_ci_excludes_0"] = lov["ci95"][0] > 0
-        for b in diffs:
-            if b != UNTRAINED[0] and diffs.get(b):
-                out[f"above_{b}"] = diffs[b]["mean"] > 0
-                out[f"difference_to_{b}_ci_excludes_0"] = diffs[b]["ci95"][0] > 0
+        _above(out, "", diffs, (UNTRAINED[0],))
     for v, vd in (seen.get("variant_differences") or {}).items():
         ms = (seen.get("methods") or {}).get(v)
         if ms:
             out[f"{v}_mean_tsr_at_least_50"] = ms["mean"] >= GOALS["lovmm_mean_tsr"]
-            for b, d in vd.items():
-                if b not in (UNTRAINED[0], "lovmm") and d:
-                    out[f"{v}_above_{b}"] = d["mean"] > 0
-                    out[f"{v}_difference_to_{b}_ci_excludes_0"] = d["ci95"][0] > 0
+            _above(out, f"{v}_", vd, (UNTRAINED[0], "lovmm"))
     hvt = report.get("household_vs_tabletop", {}).get("lovmm")
     if hvt:
         ratios = {k: v["ratio"] for k, v in hvt.items()}
@@ -544,15 +546,13 @@ def report_markdown(report: dict[str, Any]) -> str:
             cells = [_num(ms["per_seed"].get(k, {}).get("mean")) for k in seeds]
             lines.append(f"| {label(m)} | " + " | ".join(cells)
                          + f" | **{ms['mean']:.1f}** | {ms['ci95'][0]:.1f} to {ms['ci95'][1]:.1f} |")
-        for b, d in (s.get("differences") or {}).items():
+        pairs = [("LOVMM", b, d) for b, d in (s.get("differences") or {}).items()]
+        pairs += [(label(v), b, d) for v, vd in (s.get("variant_differences") or {}).items()
+                  for b, d in vd.items() if b != UNTRAINED[0]]
+        for a, b, d in pairs:
             if d:
-                lines.append(f"| LOVMM - {label(b)} | " + " | ".join("" for _ in seeds)
+                lines.append(f"| {a} - {label(b)} | " + " | ".join("" for _ in seeds)
                              + f" | {d['mean']:+.1f} | {d['ci95'][0]:.1f} to {d['ci95'][1]:.1f} |")
-        for v, vd in (s.get("variant_differences") or {}).items():
-            for b, d in vd.items():
-                if d and b != UNTRAINED[0]:
-                    lines.append(f"| {label(v)} - {label(b)} | " + " | ".join("" for _ in seeds)
-                                 + f" | {d['mean']:+.1f} | {d['ci95'][0]:.1f} to {d['ci95'][1]:.1f} |")
         eps = {m: sorted({n for p in ms["per_seed"].values() for n in p["episodes"].values()}) for m, ms in
                s["methods"].items() if ms}
         lines += ["", (f"Mean TSR (%) over the tasks (each task weighs the same); test episodes per task: {eps}. "

@@ -26,6 +26,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from lovmm.models.conv import Conv2d
+from lovmm.models.crops import rotated_crops
 from lovmm.registry import HEADS
 
 CORRELATIONS = ("fft", "conv")
@@ -182,8 +183,22 @@ class TransportHead(nn.Module):
         return F.cross_entropy(logits.reshape(b, k * h * w), target)
 
 
+class _HuberPerDof:
+    """The SE(3) heads' loss: Huber (δ = ``huber_delta``) per degree of freedom on ``dof * target_scale``."""
+
+    dofs: tuple[str, ...]
+    huber_delta: float
+    target_scale: torch.Tensor
+
+    def loss(self, pred: torch.Tensor, target: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Huber loss (δ = huber_delta) per degree of freedom: {dof: loss}."""
+        scale = self.target_scale.to(pred.dtype)
+        p, t = pred * scale, target.to(pred.dtype) * scale
+        return {dof: F.huber_loss(p[:, i], t[:, i], delta=self.huber_delta) for i, dof in enumerate(self.dofs)}
+
+
 @HEADS.register("se3")
-class SE3Head(nn.Module):
+class SE3Head(_HuberPerDof, nn.Module):
     """Roll, pitch and z regression: d' = 24 channels in 3 groups, windowed correlations, one MLP each."""
 
     role = "se3"
@@ -242,15 +257,10 @@ class SE3Head(nn.Module):
             out.append(self.mlps[dof](x)[:, 0])
         return torch.stack(out, dim=1) / self.target_scale.to(query.dtype)
 
-    def loss(self, pred: torch.Tensor, target: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Huber loss (δ = huber_delta) per degree of freedom: {dof: loss}."""
-        scale = self.target_scale.to(pred.dtype)
-        p, t = pred * scale, target.to(pred.dtype) * scale
-        return {dof: F.huber_loss(p[:, i], t[:, i], delta=self.huber_delta) for i, dof in enumerate(self.dofs)}
 
 
 @HEADS.register("se3-local")
-class SE3LocalHead(nn.Module):
+class SE3LocalHead(_HuberPerDof, nn.Module):
     """Roll, pitch and z from the place image itself: a small CNN on the RGB-D window at the place.
 
     A CPU-scale option, not the paper's head. The ``se3`` head reads correlations of 1x1-projected
@@ -306,14 +316,8 @@ class SE3LocalHead(nn.Module):
         """(B, 5, size, size) window of the image around ``place_px`` (zeros outside), normalised:
         colour centred on 0.5, then heights relative to the place pixel's (the slope) and absolute
         (the raise), both over ``height_scale`` metres."""
-        b, _, h, w = image.shape
         r = self.size // 2
-        pad = F.pad(image, (r, r, r, r))
-        off = torch.arange(self.size, device=image.device)
-        rows = place_px[:, 0].long().clamp(0, h - 1)[:, None] + off  # (B, s) in padded coordinates
-        cols = place_px[:, 1].long().clamp(0, w - 1)[:, None] + off
-        bidx = torch.arange(b, device=image.device)[:, None, None]
-        win = pad.permute(0, 2, 3, 1)[bidx, rows[:, :, None], cols[:, None, :]].permute(0, 3, 1, 2)
+        win = rotated_crops(image, place_px, 1, self.size)[:, 0]  # bin 0: the pixels as they are
         centre = win[:, 3:4, r : r + 1, r : r + 1]
         height = win[:, 3:4] / self.height_scale
         return torch.cat([win[:, :3] - 0.5, height - centre / self.height_scale, height], dim=1)
@@ -331,8 +335,3 @@ class SE3LocalHead(nn.Module):
         pitch = torch.atan2(ax, torch.ones_like(ax))
         return torch.stack([roll, pitch, z / self.target_scale[2].to(out.dtype)], dim=1)
 
-    def loss(self, pred: torch.Tensor, target: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Huber loss (δ = huber_delta) per degree of freedom: {dof: loss}."""
-        scale = self.target_scale.to(pred.dtype)
-        p, t = pred * scale, target.to(pred.dtype) * scale
-        return {dof: F.huber_loss(p[:, i], t[:, i], delta=self.huber_delta) for i, dof in enumerate(self.dofs)}

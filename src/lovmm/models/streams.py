@@ -253,7 +253,7 @@ class PlaceNet(nn.Module):
         def query_fn(image: torch.Tensor, lang: torch.Tensor) -> torch.Tensor:
             f = self.query(image, lang, trunk_cache)
             parts = [self.transport.project_query(f)]
-            if self.se3 is not None and self._se3_reads_features:
+            if self._se3_reads_features:
                 parts.append(self.se3.project_query(f))
             return torch.cat(parts, dim=1)
 
