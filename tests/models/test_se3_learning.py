@@ -40,30 +40,35 @@ def tilted_target_batch(n: int, rng: np.random.Generator) -> dict:
     }
 
 
-def test_se3_heads_learn_roll_pitch_z() -> None:
+STREAM = {"spatial": {"name": "transporter-resnet", "widths": [8, 8, 8, 8], "bottleneck": False, "mid_ratio": 1.0}}
+
+
+def error_ratio(make_batch, k: int, se3: dict, steps: int, test_bins=None) -> list[float]:
+    """Train an SE3Module for ``steps`` batches of 16 from ``make_batch(n, rng)``; its roll / pitch / z
+    error on 128 held-out samples over that of always predicting the mean."""
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
-    model = SE3Module(
-        stream={"spatial": {"name": "transporter-resnet", "widths": [8, 8, 8, 8], "bottleneck": False, "mid_ratio": 1.0}},
-        n_rotations=4, crop_size=8, se3={"window": 5, "hidden": 64}, image_shape=SHAPE, lr=3e-3,
-    )
-    model.log = lambda *a, **k: None  # plain loop, no trainer
+    model = SE3Module(stream=STREAM, n_rotations=k, crop_size=8, se3=se3, image_shape=SHAPE, lr=3e-3)
+    model.log = lambda *a, **kw: None  # plain loop, no trainer
     opt = model.configure_optimizers()
-    test = tilted_target_batch(128, np.random.default_rng(99))
+    test = make_batch(128, np.random.default_rng(99))
     target = torch.stack([test["place_roll"], test["place_pitch"], test["place_z"]], 1)
     baseline = (target - target.mean(0)).abs().mean(0)  # error of always predicting the mean
-    for step in range(400):
-        batch = tilted_target_batch(16, rng)
+    for step in range(steps):
+        batch = make_batch(16, rng)
         opt.zero_grad()
         model.training_step(batch, step).backward()
         opt.step()
     model.eval()
+    bins = torch.zeros(128, dtype=torch.long) if test_bins is None else test_bins(test)
     with torch.no_grad():
         lang = model.text(test["lang"])
-        out = model.place(test["pick_img"], test["place_img"], lang, test["pick_px"], test["place_px"],
-                          torch.zeros(128, dtype=torch.long))
-    err = (out["se3"] - target).abs().mean(0)
-    ratio = (err / baseline).tolist()
+        out = model.place(test["pick_img"], test["place_img"], lang, test["pick_px"], test["place_px"], bins)
+    return ((out["se3"] - target).abs().mean(0) / baseline).tolist()
+
+
+def test_se3_heads_learn_roll_pitch_z() -> None:
+    ratio = error_ratio(tilted_target_batch, 4, {"window": 5, "hidden": 64}, 400)
     assert all(r < 0.5 for r in ratio), f"roll/pitch/z error vs predict-the-mean baseline: {ratio}"
 
 
@@ -98,27 +103,7 @@ def tilted_plane_batch(n: int, rng: np.random.Generator, k: int) -> dict:
 
 def test_se3_local_head_learns_true_scale_tilt_in_every_bin() -> None:
     """se3-local reads the heights and turns its tool axis into the bin's frame: one network for all bins."""
-    torch.manual_seed(0)
-    rng = np.random.default_rng(0)
     k = 4
-    model = SE3Module(
-        stream={"spatial": {"name": "transporter-resnet", "widths": [8, 8, 8, 8], "bottleneck": False, "mid_ratio": 1.0}},
-        n_rotations=k, crop_size=8, se3={"name": "se3-local", "size": 9, "hidden": 32}, image_shape=SHAPE, lr=3e-3,
-    )
-    model.log = lambda *a, **kw: None
-    opt = model.configure_optimizers()
-    test = tilted_plane_batch(128, np.random.default_rng(99), k)
-    target = torch.stack([test["place_roll"], test["place_pitch"], test["place_z"]], 1)
-    baseline = (target - target.mean(0)).abs().mean(0)
-    for step in range(300):
-        batch = tilted_plane_batch(16, rng, k)
-        opt.zero_grad()
-        model.training_step(batch, step).backward()
-        opt.step()
-    model.eval()
-    bins = torch.round(test["place_yaw"] / (2 * np.pi / k)).long() % k
-    with torch.no_grad():
-        lang = model.text(test["lang"])
-        out = model.place(test["pick_img"], test["place_img"], lang, test["pick_px"], test["place_px"], bins)
-    ratio = ((out["se3"] - target).abs().mean(0) / baseline).tolist()
+    ratio = error_ratio(lambda n, rng: tilted_plane_batch(n, rng, k), k, {"name": "se3-local", "size": 9, "hidden": 32}, 300,
+                        test_bins=lambda t: torch.round(t["place_yaw"] / (2 * np.pi / k)).long() % k)
     assert all(r < 0.3 for r in ratio), f"roll/pitch/z error vs predict-the-mean baseline: {ratio}"
