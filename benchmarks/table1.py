@@ -60,13 +60,16 @@ METHODS: dict[str, list[str]] = {
     # LOVMM tiny whose SE(3) heads read the place image's heights (a CPU-scale option, not the
     # paper's correlation heads, which learn no roll or pitch in these budgets)
     "lovmm-se3local": [TINY, "configs/plugins/se3_local.yaml"],
+    # the same heads reading the place heights at 160 x 80 and averaged over the window's quarter
+    # turns and mirrorings; the rest of the model still at 64 x 32
+    "lovmm-se3fine": [TINY, "configs/plugins/se3_local_fine.yaml"],
     # the precision comparison (issue 12): the same model trained and acting in bfloat16
     "lovmm-bf16": [TINY, "configs/trainer/bf16_cpu.yaml"],
     "cliport-bf16": [TINY, "configs/baselines/cliport.yaml", "configs/trainer/bf16_cpu.yaml"],
 }
 UNTRAINED = ("untrained", f"untrained:{TINY}")
 # LOVMM variants compared with every other row as LOVMM is (their own paired differences and goals)
-VARIANTS = ("lovmm-se3local",)
+VARIANTS = ("lovmm-se3local", "lovmm-se3fine")
 DATA_CONFIG = "configs/data/demos_household.yaml"
 SEEN, UNSEEN = "ABCDEFGH", "IJKLMNOP"
 # evaluation sets: name -> (the paper's table it is in the Table I benchmark, or "", what it is)
@@ -507,7 +510,8 @@ def goals(report: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-LABELS = {"lovmm": "LOVMM (tiny)", "lovmm-se3local": "LOVMM (tiny, se3-local heads: CNN on the place heights)", "cliport": "CLIPort (tiny baseline config)", "lovmm-3dof": "LOVMM 3-DoF ablation (tiny)",
+LABELS = {"lovmm": "LOVMM (tiny)", "lovmm-se3local": "LOVMM (tiny, se3-local heads: CNN on the place heights)",
+          "lovmm-se3fine": "LOVMM (tiny, se3-local heads on the place heights at 160 x 80, symmetrized)", "cliport": "CLIPort (tiny baseline config)", "lovmm-3dof": "LOVMM 3-DoF ablation (tiny)",
           "lovmm-bf16": "LOVMM (tiny), bf16-mixed", "cliport-bf16": "CLIPort (tiny baseline config), bf16-mixed",
           "transporter6dof": "Transporter6DoF (baseline config: published widths, 29.5 M parameters)", "untrained": "Untrained (tiny)"}
 

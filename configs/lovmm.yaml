@@ -49,6 +49,7 @@ data:
   class_path: lovmm.data.datasets.DemoDataModule
   init_args:
     image_shape: ${oc.select:model.image_shape,null}  # demos block-reduced to the model's size as they load
+    place_fine_shape: ${oc.select:model.se3.fine_shape,null}  # the finer place image an se3-local head reads, if any
     root: data/demos
     tasks:
       - sofa-pack-boxes

@@ -6,6 +6,7 @@ data:
   init_args:
     # the model's resolution (demos are block-reduced as they are loaded; null: as rendered)
     image_shape: ${oc.select:model.image_shape,null}
+    place_fine_shape: ${oc.select:model.se3.fine_shape,null}  # the finer place image an se3-local head reads, if any
     root: data/demos
     tasks:
       - sofa-pack-boxes

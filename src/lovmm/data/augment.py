@@ -11,6 +11,8 @@ Registered:
 - ``se2``: a random rotation about the image centre plus a translation of the pick and place
   images, with ``pick_px``, ``place_px`` and the yaw labels transformed along; a transform that
   would push a label out of the image is rejected and another one drawn (Transporter's recipe).
+  A sample's ``place_fine`` (the place image at an SE(3) head's finer resolution) turns with
+  its place image; ``photometric`` leaves it as it is.
 - ``photometric``: lighting (per-channel gain), brightness, contrast, Gaussian noise and blur on
   the RGB channels; the height channel stays physical (metres).
 - ``compose``: several of the above in order; a list in a config builds one
@@ -139,6 +141,12 @@ def se2_transform(
     new_pick = warp_image(pick_img, a0, t0)
     out["pick_img"] = _like(new_pick, sample["pick_img"])
     out["place_img"] = out["pick_img"] if same else _like(warp_image(place_img, a1, t1), sample["place_img"])
+    if "place_fine" in sample:
+        # the place image at a finer resolution (an SE(3) head's): the same turn about the same centre,
+        # the shift scaled to its pixels, so the model pixel's centre stays over the same point
+        fine = _as_numpy(sample["place_fine"])
+        q = fine.shape[-2] / place_img.shape[-2]
+        out["place_fine"] = _like(warp_image(fine, a1, np.asarray(t1, dtype=np.float64) * q), sample["place_fine"])
     out["pick_px"] = _like(np.array(pick_px, dtype=np.int64), sample["pick_px"])
     out["place_px"] = _like(np.array(place_px, dtype=np.int64), sample["place_px"])
     if "pick_yaw" in sample:

@@ -53,7 +53,7 @@ from torch.utils.data import DataLoader, Dataset, IterableDataset, WeightedRando
 from lovmm import geometry
 from lovmm.data.augment import AugmentationSpec, build_augmentation
 from lovmm.data.episode import EpisodeFileError, Step, load_episode, observation_to_image, step_to_sample
-from lovmm.data.resolution import block_factor, reduce_episode, reduce_steps
+from lovmm.data.resolution import block_factor, fine_place_images, reduce_episode, reduce_steps
 
 log = logging.getLogger(__name__)
 
@@ -156,8 +156,12 @@ class DemoDataset(Dataset):
         image_shape: Sequence[int] | None = None,
         sources: Sequence[Any] | None = None,
         use_val_counts: bool = False,
+        place_fine_shape: Sequence[int] | None = None,
     ) -> None:
         """``n_demos`` per task (the first ones of each index; ``None`` = all); ``image_shape``: see the module docs.
+
+        ``place_fine_shape``: also give each sample ``place_fine``, the place image at this finer
+        resolution (for an SE(3) head that reads one, ``se3-local`` with ``fine_shape``).
 
         ``use_val_counts``: each source's ``n_val_demos`` instead of its ``n_demos`` (the val split).
         ``cache_episodes``: episodes kept in memory (default: all of them when ``image_shape``
@@ -171,6 +175,7 @@ class DemoDataset(Dataset):
             raise DemoConfigError("give DemoDataset either root and tasks or sources, not both")
         self.sources = check_sources(sources)
         self.image_shape = check_image_shape(image_shape)
+        self.place_fine_shape = check_image_shape(place_fine_shape)
         self.root = self.sources[0].root
         self.split = split
         self.seed = int(seed)
@@ -213,7 +218,7 @@ class DemoDataset(Dataset):
         if not self.items:
             where = ", ".join(str(s.root) for s in self.sources)
             raise DemoConfigError(f"no demonstration steps for tasks {self.tasks} in {where} ({split})")
-        if self.image_shape is not None:
+        if self.image_shape is not None or self.place_fine_shape is not None:
             self._episode(self.files[0])  # a size that does not reduce to image_shape fails here, not in a worker
 
     @property
@@ -250,6 +255,11 @@ class DemoDataset(Dataset):
         data = self._cache.get(path)
         if data is None:
             data = load_episode(path)
+            if self.place_fine_shape is not None:
+                try:
+                    data = {**data, **fine_place_images(data, self.place_fine_shape, f"demo file {path}")}
+                except ValueError as exc:
+                    raise DemoConfigError(f"{exc}; place_fine_shape must divide the rendered size") from None
             if self.image_shape is not None:
                 try:
                     data = reduce_episode(data, self.image_shape, f"demo file {path}")
@@ -270,6 +280,8 @@ class DemoDataset(Dataset):
                 f"demo file {self.files[fi]} has {len(data['lang'])} steps, its index.json says more"
             )
         sample = step_to_sample(data, t)
+        if self.place_fine_shape is not None:
+            sample["place_fine"] = observation_to_image(data["place_fine_color"][t], data["place_fine_height"][t])
         sample["task"] = self.tasks[self.item_task[index]]
         rng = np.random.default_rng([self.seed, int(torch.randint(0, 2**62, ()).item())])
         return self.augment(sample, rng)
@@ -419,6 +431,7 @@ class DemoDataModule(L.LightningDataModule):
         seed: int = 0,
         image_shape: tuple[int, int] | None = None,
         sources: list[dict[str, Any]] | None = None,
+        place_fine_shape: tuple[int, int] | None = None,
     ) -> None:
         """``root``: the demo folder (default ``data/demos``); ``tasks``: task names; ``n_demos``: demos
         per task (None = all).
@@ -429,6 +442,9 @@ class DemoDataModule(L.LightningDataModule):
 
         ``image_shape``: (rows, cols) the demos are block-reduced to as they are loaded (the
         model's ``image_shape``; an integer fraction of the demos' size), ``None``: as rendered.
+        ``place_fine_shape``: samples also carry ``place_fine``, the place image at this finer
+        size, for an SE(3) head that reads one (the demo data configs take it from
+        ``model.se3.fine_shape``; ``None``: not needed).
 
         ``samples_per_epoch`` defaults to the number of training samples. Validation reads the
         ``val`` folders (``n_val_demos`` per task) and is skipped when none exist; on the fly it
@@ -473,6 +489,12 @@ class DemoDataModule(L.LightningDataModule):
         self.episodes_per_epoch = int(episodes_per_epoch)
         self.seed = int(seed)
         self.image_shape = check_image_shape(image_shape)
+        self.place_fine_shape = check_image_shape(place_fine_shape)
+        if self.on_the_fly and self.place_fine_shape is not None:
+            raise DemoConfigError(
+                "place_fine_shape (an SE(3) head reading a finer place image) works with demo files, not on_the_fly; "
+                "write the demos with `lovmm demos` first"
+            )
         self.train_set: Dataset | None = None
         self.val_set: Dataset | None = None
         self.test_set: Dataset | None = None
@@ -487,6 +509,7 @@ class DemoDataModule(L.LightningDataModule):
             image_shape=self.image_shape,
             sources=self.sources,
             use_val_counts=split != "train",
+            place_fine_shape=self.place_fine_shape,
         )
 
     def _has_split(self, split: str) -> bool:

@@ -90,6 +90,15 @@ def reduce_steps(steps: Sequence[Step], shape: Sequence[int]) -> list[Step]:
     return out
 
 
+def fine_place_images(data: Mapping[str, np.ndarray], shape: Sequence[int], source: Any = "demo") -> dict[str, np.ndarray]:
+    """A loaded episode's place images at ``shape`` (an SE(3) head's ``fine_shape``), as
+    ``place_fine_color`` / ``place_fine_height``; block-reduced like the model's input."""
+    f = block_factor(data["place_color"].shape[1:3], shape, f"{source} (place images, for the SE(3) head's fine_shape)")
+    if f == 1:
+        return {"place_fine_color": data["place_color"], "place_fine_height": data["place_height"]}
+    return {"place_fine_color": _reduce_color(data["place_color"], f), "place_fine_height": _reduce_height(data["place_height"], f)}
+
+
 def reduce_episode(data: Mapping[str, np.ndarray], shape: Sequence[int], source: Any = "demo") -> dict[str, np.ndarray]:
     """A loaded episode (``lovmm.data.episode.load_episode``) at a model's ``image_shape``."""
     out = dict(data)
@@ -106,6 +115,7 @@ def reduce_episode(data: Mapping[str, np.ndarray], shape: Sequence[int], source:
 
 __all__ = [
     "block_factor",
+    "fine_place_images",
     "pixel_to_full",
     "pose_to_full_frame",
     "reduce_episode",

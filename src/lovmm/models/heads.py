@@ -271,9 +271,17 @@ class SE3LocalHead(_HuberPerDof, nn.Module):
     Roll and pitch then follow exactly for the place bin's yaw (the frame ``tilt_at_yaw`` gives
     the labels in), so the network never has to learn the yaw, only the surface's slope.
 
-    ``forward(image (B, 4, H, W) RGB in [0, 1] + height in metres, place_px (B, 2), place_bin (B,))
-    -> (B, 3)`` roll, pitch, z. The class attribute ``reads = "image"`` tells ``PlaceNet`` to pass
-    the place image instead of projected features.
+    ``forward(image (B, 4, H, W) RGB in [0, 1] + height in metres, place_px (B, 2), place_bin (B,),
+    fine=None) -> (B, 3)`` roll, pitch, z. The class attribute ``reads = "image"`` tells ``PlaceNet``
+    to pass the place image instead of projected features.
+
+    ``fine_shape`` (rows, cols), e.g. ``[160, 80]`` for a 64 x 32 model: the window is cut from the
+    place observation at this finer resolution (``fine``, block-reduced from the render the way
+    the model's own input is), centred on the place pixel's centre. At 64 x 32 a 6 cm bowl is 4
+    pixels wide; at 160 x 80 it is 10, and its tilt can be read from its rim. The streams, the
+    transport and the pick still run at the model's ``image_shape``. ``symmetrize``: average the
+    prediction over the 8 quarter turns and mirrorings of the window (each turned back), so the
+    head is equivariant to them by construction rather than only by augmentation.
     """
 
     role = "se3"
@@ -291,9 +299,15 @@ class SE3LocalHead(_HuberPerDof, nn.Module):
         height_scale: float = 0.05,
         huber_delta: float = 1.0,
         target_scale: tuple[float, ...] = (1.0, 1.0, 10.0),
+        fine_shape: tuple[int, int] | None = None,
+        symmetrize: bool = False,
     ) -> None:
         super().__init__()
         del in_channels, crop_size  # the head reads the image, not the stream features
+        if fine_shape is not None and (len(fine_shape) != 2 or min(int(v) for v in fine_shape) < 1):
+            raise ValueError(f"se3-local fine_shape must be [rows, cols] of the finer place image, got {fine_shape}")
+        self.fine_shape = None if fine_shape is None else (int(fine_shape[0]), int(fine_shape[1]))
+        self.symmetrize = bool(symmetrize)
         if size % 2 == 0 or size < 3:
             raise ValueError(f"se3-local size must be odd and >= 3 (centred on the place pixel), got {size}")
         if len(target_scale) != len(self.dofs):
@@ -322,16 +336,72 @@ class SE3LocalHead(_HuberPerDof, nn.Module):
         height = win[:, 3:4] / self.height_scale
         return torch.cat([win[:, :3] - 0.5, height - centre / self.height_scale, height], dim=1)
 
-    def forward(self, image: torch.Tensor, place_px: torch.Tensor, place_bin: torch.Tensor) -> torch.Tensor:
-        win = self.window(image, place_px)
-        out = self.mlp(self.cnn(win.to(self.mlp[1].weight.dtype)))
-        a, b, z = out[:, 0], out[:, 1], out[:, 2]
+    def fine_window(self, image: torch.Tensor, place_px: torch.Tensor, fine: torch.Tensor | None) -> torch.Tensor:
+        """The window the head reads: from ``image`` at ``place_px``, or with ``fine_shape`` from ``fine``
+        at the fine pixel under the centre of the model pixel ``place_px``."""
+        if self.fine_shape is None:
+            return self.window(image, place_px)
+        if fine is None:
+            raise ValueError(
+                f"se3-local with fine_shape {list(self.fine_shape)} needs the place image at that resolution "
+                "(place_fine); give the DemoDataModule place_fine_shape (the demo data configs take it from "
+                "model.se3.fine_shape)"
+            )
+        if tuple(fine.shape[-2:]) != self.fine_shape:
+            raise ValueError(
+                f"place_fine is {tuple(fine.shape[-2:])} pixels but this se3-local head reads {self.fine_shape}"
+            )
+        q = fine.shape[-2] / image.shape[-2]
+        if abs(fine.shape[-1] / image.shape[-1] - q) > 1e-9:
+            raise ValueError(
+                f"place_fine {tuple(fine.shape[-2:])} is not one scale of the place image {tuple(image.shape[-2:])}"
+            )
+        # centre of model pixel p at fine resolution: (p + 0.5) q - 0.5
+        centre = torch.floor((place_px.to(torch.float64) + 0.5) * q).to(torch.long)
+        return self.window(fine, centre)
+
+    @staticmethod
+    def _d4(win: torch.Tensor) -> torch.Tensor:
+        """(8 B, C, S, S): the window turned by k quarter turns (k = 0..3), then the same mirrored in columns."""
+        mirrored = torch.flip(win, dims=[3])
+        return torch.cat([torch.rot90(w, k, dims=(2, 3)) for w in (win, mirrored) for k in range(4)])
+
+    @staticmethod
+    def _undo_d4(a: torch.Tensor, b: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(8, B) axis components predicted on ``_d4``'s copies, each turned back to the window's frame.
+
+        ``rot90`` by k moves offset (row, col) to k times (-col, row); a slope turns with it, so the
+        copy's (a, b) goes back by k times (a, b) -> (b, -a), then a mirrored copy's b changes sign.
+        """
+        outs_a, outs_b = [], []
+        for g in range(8):
+            x, y = a[g], b[g]
+            for _ in range(g % 4):
+                x, y = y, -x
+            if g >= 4:
+                y = -y
+            outs_a.append(x)
+            outs_b.append(y)
+        return torch.stack(outs_a).mean(0), torch.stack(outs_b).mean(0)
+
+    def forward(
+        self, image: torch.Tensor, place_px: torch.Tensor, place_bin: torch.Tensor, fine: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        win = self.fine_window(image, place_px, fine).to(self.mlp[1].weight.dtype)
+        if self.symmetrize:
+            n = win.shape[0]
+            out = self.mlp(self.cnn(self._d4(win))).view(8, n, 3)
+            a, b = self._undo_d4(out[..., 0], out[..., 1])
+            z = out[..., 2].mean(0)
+        else:
+            out = self.mlp(self.cnn(win))
+            a, b, z = out[:, 0], out[:, 1], out[:, 2]
         # the tool axis (a, b, 1) turned into the bin's frame: Rz(-yaw) (a, b)
-        yaw = place_bin.to(out.dtype) * (2 * math.pi / self.n_rotations)
+        yaw = place_bin.to(a.dtype) * (2 * math.pi / self.n_rotations)
         c, s = torch.cos(yaw), torch.sin(yaw)
         ax, ay = c * a + s * b, -s * a + c * b
         norm = torch.sqrt(1.0 + ax * ax + ay * ay)
         roll = -torch.asin((ay / norm).clamp(-1.0, 1.0))
         pitch = torch.atan2(ax, torch.ones_like(ax))
-        return torch.stack([roll, pitch, z / self.target_scale[2].to(out.dtype)], dim=1)
+        return torch.stack([roll, pitch, z / self.target_scale[2].to(a.dtype)], dim=1)
 

@@ -114,6 +114,11 @@ def same_workspace_images(batch: Mapping[str, Any]) -> Mapping[str, Any]:
 
 def _check_batch(batch: Mapping[str, Any], keys: tuple[str, ...], image_shape: tuple[int, int]) -> None:
     missing = [k for k in keys if k not in batch]
+    if missing == ["place_fine"]:
+        raise KeyError(
+            "batch lacks place_fine, the finer place image this model's SE(3) head reads (model.se3.fine_shape); "
+            "train it on DemoDataModule with place_fine_shape set (the demo data configs take it from the model)"
+        )
     if missing:
         raise KeyError(f"batch lacks {', '.join(missing)}; a batch is the sample dict of lovmm.data.episode")
     for k in ("pick_img", "place_img"):
@@ -225,7 +230,8 @@ class _ManipulationModule(L.LightningModule):
         k = self.place.n_rotations
         place_bin = yaw_to_bin(batch["place_yaw"], k)
         out = self.place(
-            batch["pick_img"], batch["place_img"], lang, batch["pick_px"], batch["place_px"], place_bin, cache
+            batch["pick_img"], batch["place_img"], lang, batch["pick_px"], batch["place_px"], place_bin, cache,
+            place_fine=batch.get("place_fine") if se3 else None,
         )
         losses: dict[str, torch.Tensor] = {}
         if transport:
@@ -408,9 +414,16 @@ class LOVMMModule(_ManipulationModule):
     def n_rotations(self) -> int:
         return self.place.n_rotations
 
+    @property
+    def place_fine_shape(self) -> tuple[int, int] | None:
+        """(rows, cols) of the finer place image the SE(3) head reads (``place_fine``), None if none."""
+        return self.place.fine_shape
+
     def _keys(self) -> tuple[str, ...]:
         keys = ("pick_img", "place_img", "pick_px", "place_px", "place_yaw", "lang")
-        return keys + (("place_roll", "place_pitch", "place_z") if self.place.se3 is not None else ())
+        if self.place.se3 is not None:
+            keys += ("place_roll", "place_pitch", "place_z")
+        return keys + (("place_fine",) if self.place.fine_shape is not None else ())
 
     def _losses(self, batch: Mapping[str, Any], stage: str | None) -> dict[str, torch.Tensor]:
         _check_batch(batch, self._keys(), self.image_shape)
@@ -455,15 +468,18 @@ class LOVMMModule(_ManipulationModule):
         return {k: v for k, v in out.items() if not k.endswith("_logits")}
 
     @torch.no_grad()
-    def predict_batch(self, pick_img: torch.Tensor, place_img: torch.Tensor, lang: list[str]) -> dict[str, torch.Tensor]:
-        """Argmax pick and place (B,) of (B, 4, H, W) images; logits included."""
+    def predict_batch(
+        self, pick_img: torch.Tensor, place_img: torch.Tensor, lang: list[str], place_fine: torch.Tensor | None = None
+    ) -> dict[str, torch.Tensor]:
+        """Argmax pick and place (B,) of (B, 4, H, W) images; logits included. ``place_fine``: the
+        place image at ``place_fine_shape`` when the SE(3) head reads one."""
         check_image(pick_img, "pick image")
         check_image(place_img, "place image")
         emb = self.text(lang)
         cache: dict = {}
         pick_logits = self.pick(pick_img, emb, cache)
         pick_px = unravel_pick(pick_logits)
-        out = self.place(pick_img, place_img, emb, pick_px, trunk_cache=cache)
+        out = self.place(pick_img, place_img, emb, pick_px, trunk_cache=cache, place_fine=place_fine)
         rot, place_px = unravel_place(out["place_logits"])
         res = {
             "pick_logits": pick_logits,
@@ -500,6 +516,11 @@ class LOVMMModule(_ManipulationModule):
         """
         f_pick = block_factor(pick_obs.color.shape[:2], self.image_shape, "pick observation")
         f_place = f_pick if place_obs is None else block_factor(place_obs.color.shape[:2], self.image_shape, "place observation")
+        fine_obs = None
+        if self.place_fine_shape is not None:
+            full = pick_obs if place_obs is None else place_obs
+            f_fine = block_factor(full.color.shape[:2], self.place_fine_shape, "place observation (for the SE(3) head)")
+            fine_obs = reduce_observation(full, f_fine)
         pick_obs = reduce_observation(pick_obs, f_pick)
         place_obs = pick_obs if place_obs is None else reduce_observation(place_obs, f_place)
         was_training = self.training
@@ -516,8 +537,9 @@ class LOVMMModule(_ManipulationModule):
                 if precision == "bf16-mixed"
                 else contextlib.nullcontext()
             )
+            fine_img = None if fine_obs is None else torch.from_numpy(fine_obs.to_image()).to(dev, dtype)[None]
             with ctx:
-                out = self.predict_batch(pick_img, place_img, [lang])
+                out = self.predict_batch(pick_img, place_img, [lang], place_fine=fine_img)
         finally:
             self.train(was_training)
         k = self.place.n_rotations

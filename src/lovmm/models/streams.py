@@ -248,6 +248,8 @@ class PlaceNet(nn.Module):
         self.feature_dim = int(feature_dim)
         # the paper's se3 head correlates projected features; se3-local reads the place image
         self._se3_reads_features = self.se3 is not None and getattr(self.se3, "reads", "features") == "features"
+        # (rows, cols) of the finer place image the SE(3) head reads, None when it reads none
+        self.fine_shape = getattr(self.se3, "fine_shape", None) if self.se3 is not None else None
 
     def _query_fn(self, trunk_cache: dict | None):
         def query_fn(image: torch.Tensor, lang: torch.Tensor) -> torch.Tensor:
@@ -268,11 +270,14 @@ class PlaceNet(nn.Module):
         place_px: torch.Tensor | None = None,
         place_bin: torch.Tensor | None = None,
         trunk_cache: dict | None = None,
+        place_fine: torch.Tensor | None = None,
     ) -> dict[str, torch.Tensor]:
         """Place logits (B, k, H, W) and, with SE(3) heads, (B, 3) roll/pitch/z at the given or best place.
 
         ``place_px``/``place_bin`` (the expert's during training) choose where the SE(3)
-        correlations are read; when None, the argmax of the place logits is used.
+        correlations are read; when None, the argmax of the place logits is used. ``place_fine``:
+        the place image at the finer resolution an image-reading SE(3) head asks for
+        (``se3.fine_shape``); ignored otherwise.
         """
         d = self.feature_dim
         q = self.crop(self._query_fn(trunk_cache), pick_image, lang, pick_px, self.n_rotations, self.crop_size)
@@ -286,7 +291,8 @@ class PlaceNet(nn.Module):
             if self._se3_reads_features:
                 out["se3"] = self.se3(q[:, :, d:], self.se3.project_key(kf), place_px, place_bin)
             else:
-                out["se3"] = self.se3(place_image, place_px, place_bin)
+                fine = place_fine if self.fine_shape is not None else None
+                out["se3"] = self.se3(place_image, place_px, place_bin, fine)
             out["place_px"], out["place_bin"] = place_px, place_bin
         return out
 
