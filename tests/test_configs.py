@@ -263,3 +263,17 @@ def test_se3_local_swaps_only_the_se3_heads(tiny):
     # the same streams; only the heads differ (the correlation heads' 1x1 projections and MLPs go)
     streams = lambda m: sum(p.numel() for p in m.place.query.parameters()) + sum(p.numel() for p in m.pick.parameters())
     assert streams(model) == streams(tiny.model)
+
+
+def test_se3_local_fine_hands_its_fine_shape_to_the_demo_data(tiny, tmp_path):
+    """configs/plugins/se3_local_fine.yaml: the head reads the place image at 160 x 80, and the demo
+    data config passes that size to the DemoDataModule; with the paper heads it passes none."""
+    household = str(CONFIGS / "data/demos_household.yaml")
+    fine = merge_configs([TINY, household, str(CONFIGS / "plugins/se3_local_fine.yaml")])
+    assert fine["data"]["init_args"]["place_fine_shape"] == [160, 80]
+    assert fine["model"]["se3"]["fine_shape"] == [160, 80] and fine["model"]["se3"]["symmetrize"] is True
+    for other in ([], [str(CONFIGS / "baselines/cliport.yaml")]):
+        cfg = merge_configs([TINY, household, *other])
+        assert cfg["data"]["init_args"]["place_fine_shape"] is None
+    model = instantiate([TINY, str(CONFIGS / "plugins/se3_local_fine.yaml")]).model
+    assert model.place_fine_shape == (160, 80) and tiny.model.place_fine_shape is None

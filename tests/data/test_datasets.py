@@ -373,3 +373,22 @@ def test_the_household_and_mixed_data_configs_build_a_cliport_sampled_datamodule
     dm.setup("fit")
     assert dm.sampling == "cliport" and dm.val_set is None
     assert dm.train_set.tasks == [t for src in mixed["sources"] for t in src["tasks"]] and len(dm.train_set) == 40
+
+
+def test_place_fine_shape_adds_the_place_image_at_that_size(demo_root: Path) -> None:
+    """An se3-local head with fine_shape reads the place image at a finer size than the model's:
+    samples carry it as place_fine, block-reduced from the same render (so the maxima agree)."""
+    ds = DemoDataset(demo_root, ["task-a"], image_shape=(8, 4), place_fine_shape=(16, 8))
+    s = ds[0]
+    assert s["place_img"].shape == (4, 8, 4) and s["place_fine"].shape == (4, 16, 8)
+    assert float(s["place_fine"][3].max()) == pytest.approx(float(s["place_img"][3].max()))
+    assert "place_fine" not in DemoDataset(demo_root, ["task-a"], image_shape=(8, 4))[0]
+    dm = DemoDataModule(root=str(demo_root), tasks=["task-a", "task-b"], image_shape=(8, 4), place_fine_shape=(16, 8),
+                        augmentations=["se2"], batch_size=3)
+    dm.setup("fit")
+    batch = next(iter(dm.train_dataloader()))
+    assert tuple(batch["place_fine"].shape) == (3, 4, 16, 8)
+    with pytest.raises(DemoConfigError, match="place_fine_shape must divide"):
+        DemoDataset(demo_root, ["task-a"], image_shape=(8, 4), place_fine_shape=(12, 6))
+    with pytest.raises(DemoConfigError, match="not on_the_fly"):
+        DemoDataModule(tasks=["task-a"], on_the_fly=True, place_fine_shape=(16, 8))

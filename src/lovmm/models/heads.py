@@ -12,8 +12,9 @@ features, with a class attribute ``role`` (``"pick"``, ``"place"`` or ``"se3"``)
   place_bin (B,)) -> (B, n_dof)``: the per-channel correlations are evaluated only in a window
   around the chosen place (u, v, θ) and each group's values feed an MLP.
 * ``se3-local`` (role ``se3``, ``reads = "image"``): ``forward(place image (B, 4, H, W), place_px,
-  place_bin) -> (B, 3)``, a small CNN on the RGB-D window at the place; a CPU-scale option, not
-  the paper's head (see ``SE3LocalHead``).
+  place_bin, fine=None) -> (B, 3)``, a small CNN on the RGB-D window at the place, optionally cut
+  from the place image at a finer ``fine_shape`` and averaged over the window's quarter turns and
+  mirrorings; a CPU-scale option, not the paper's head (see ``SE3LocalHead``).
 """
 
 from __future__ import annotations
@@ -384,18 +385,23 @@ class SE3LocalHead(_HuberPerDof, nn.Module):
             outs_b.append(y)
         return torch.stack(outs_a).mean(0), torch.stack(outs_b).mean(0)
 
+    def axis(
+        self, image: torch.Tensor, place_px: torch.Tensor, fine: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(a, b, z') each (B,): the tool axis (a, b, 1) in the observation frame (a along rows, b along
+        columns) and z times ``target_scale[2]``, read from the window at ``place_px``."""
+        win = self.fine_window(image, place_px, fine).to(self.mlp[1].weight.dtype)
+        if not self.symmetrize:
+            out = self.mlp(self.cnn(win))
+            return out[:, 0], out[:, 1], out[:, 2]
+        out = self.mlp(self.cnn(self._d4(win))).view(8, win.shape[0], 3)
+        a, b = self._undo_d4(out[..., 0], out[..., 1])
+        return a, b, out[..., 2].mean(0)
+
     def forward(
         self, image: torch.Tensor, place_px: torch.Tensor, place_bin: torch.Tensor, fine: torch.Tensor | None = None
     ) -> torch.Tensor:
-        win = self.fine_window(image, place_px, fine).to(self.mlp[1].weight.dtype)
-        if self.symmetrize:
-            n = win.shape[0]
-            out = self.mlp(self.cnn(self._d4(win))).view(8, n, 3)
-            a, b = self._undo_d4(out[..., 0], out[..., 1])
-            z = out[..., 2].mean(0)
-        else:
-            out = self.mlp(self.cnn(win))
-            a, b, z = out[:, 0], out[:, 1], out[:, 2]
+        a, b, z = self.axis(image, place_px, fine)
         # the tool axis (a, b, 1) turned into the bin's frame: Rz(-yaw) (a, b)
         yaw = place_bin.to(a.dtype) * (2 * math.pi / self.n_rotations)
         c, s = torch.cos(yaw), torch.sin(yaw)
