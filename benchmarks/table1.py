@@ -344,6 +344,11 @@ def eval_sets(args: argparse.Namespace) -> dict[str, str]:
             "unseen-fnr": ",".join(args.unseen)}
 
 
+def set_episodes(args: argparse.Namespace, name: str) -> int:
+    """Test episodes per task of an evaluation set (``--set-episodes`` or ``--episodes``)."""
+    return int(getattr(args, "set_episodes", {}).get(name, args.episodes))
+
+
 def test_jobs(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
     """``lovmm eval`` of every model on every evaluation set (``lovmm eval`` resumes finished episodes)."""
     jobs = []
@@ -352,7 +357,7 @@ def test_jobs(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
             continue
         for method, spec, seed, n in models(args):
             label = method if seed is None else f"{method}-seed{seed}"
-            cmd = lovmm_cmd("eval", "--checkpoint", spec, "--tasks", tasks, "--episodes", str(args.episodes),
+            cmd = lovmm_cmd("eval", "--checkpoint", spec, "--tasks", tasks, "--episodes", str(set_episodes(args, name)),
                             "--split", "test", "--method", label, "--n", str(n), "--threads", "1",
                             "--out", str(eval_folder(args, name, method, seed)), "--no-progress", *_protocol(args),
                             *(["--nav", "fnr"] if name == "unseen-fnr" else []))
@@ -610,6 +615,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--demos", type=int, default=10, help="household training demos per seen task (default 10)")
     ap.add_argument("--val-demos", type=int, default=2, help="validation demos per seen task (val loss; default 2)")
     ap.add_argument("--episodes", type=int, default=50, help="test episodes per task (default 50)")
+    ap.add_argument("--set-episodes", default="",
+                    help="test episodes per task of some evaluation sets instead, e.g. unseen=10,tabletop=10")
     ap.add_argument("--select-episodes", type=int, default=5, help="validation episodes per task for selection (5)")
     ap.add_argument("--ckpt-every", type=int, default=1000, help="keep a checkpoint every N steps for selection")
     ap.add_argument("--expected-steps", type=int, default=6000, help="training steps expected in the budget (estimate)")
@@ -630,6 +637,17 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def parse_set_episodes(text: str) -> dict[str, int]:
+    """``unseen=10,tabletop=10`` -> {set: episodes}; a SystemExit line on a set or count that is not one."""
+    out: dict[str, int] = {}
+    for part in (p.strip() for p in str(text).split(",") if p.strip()):
+        name, sep, n = part.partition("=")
+        if not sep or name not in EVAL_SETS or not n.isdigit() or int(n) < 1:
+            raise SystemExit(f"table1: --set-episodes takes SET=N with SET one of {', '.join(EVAL_SETS)} and N >= 1, got {part!r}")
+        out[name] = int(n)
+    return out
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = build_parser().parse_args(argv)
     if args.tiny:
@@ -640,6 +658,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args.seeds = [int(s) for s in str(args.seeds).split(",") if s.strip()]
     args.methods = [m.strip() for m in str(args.methods).split(",") if m.strip()]
     args.skip_sets = {s.strip() for s in str(args.skip_sets).split(",") if s.strip()}
+    args.set_episodes = parse_set_episodes(args.set_episodes)
     if not all(c.isalnum() or c in "-_" for c in args.name) or not args.name:
         raise SystemExit(f"table1: --name is a file name of letters, digits, '-' and '_', got {args.name!r}")
     bad = [m for m in args.methods if m not in METHODS]
@@ -724,7 +743,8 @@ def write_report(args: argparse.Namespace, seconds: dict[str, float], ran: list[
     report: dict[str, Any] = {
         "name": args.name, "budget_minutes": args.budget_minutes, "seeds": args.seeds, "methods": {m: METHODS[m] for m in args.methods},
         "untrained": UNTRAINED[1] if args.untrained else None, "demos": args.demos, "val_demos": args.val_demos,
-        "episodes": args.episodes, "select_episodes": args.select_episodes, "ckpt_every": args.ckpt_every,
+        "episodes": args.episodes, "set_episodes": args.set_episodes, "select_episodes": args.select_episodes,
+        "ckpt_every": args.ckpt_every,
         "embedder": args.embedder, "extra_step": args.extra_step, "parallel": args.parallel, "cores": cores,
         "cpu_model": cpu_model(), "training": training_summary(args),
         "sets": sets, "household_vs_tabletop": household_vs_tabletop(sets.get("seen"), sets.get("tabletop-seen")),

@@ -539,7 +539,8 @@ class LOVMMModule(_ManipulationModule):
             )
             fine_img = None if fine_obs is None else torch.from_numpy(fine_obs.to_image()).to(dev, dtype)[None]
             with ctx:
-                out = self.predict_batch(pick_img, place_img, [lang], place_fine=fine_img)
+                fine_kw = {} if fine_img is None else {"place_fine": fine_img}  # predict_batch overrides may not take it
+                out = self.predict_batch(pick_img, place_img, [lang], **fine_kw)
         finally:
             self.train(was_training)
         k = self.place.n_rotations
