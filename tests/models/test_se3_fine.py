@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+
 import numpy as np
 import pytest
 import torch
@@ -30,7 +31,7 @@ def test_symmetrized_head_turns_its_axis_with_the_window() -> None:
         with torch.no_grad():
             a, b, z = h.axis(img, px)
             a1, b1, z1 = h.axis(torch.rot90(img, 1, dims=(2, 3)), px)
-            a2, b2, z2 = h.axis(torch.flip(img, dims=[3]), px)
+            a2, b2, _ = h.axis(torch.flip(img, dims=[3]), px)
         turned = torch.allclose(a1, -b, atol=1e-5) and torch.allclose(b1, a, atol=1e-5) and torch.allclose(z1, z, atol=1e-5)
         mirrored = torch.allclose(a2, a, atol=1e-5) and torch.allclose(b2, -b, atol=1e-5)
         # by construction with symmetrize; an untrained plain CNN is not equivariant
