@@ -19,9 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -94,13 +92,12 @@ def main(argv: list[str] | None = None) -> int:
     report = {"command": "python benchmarks/se3_tilt.py " + " ".join(argv if argv is not None else sys.argv[1:]),
               "demos": args.demos, "split": args.split, "what": "tilt error of the SE(3) head at the demo's place "
               "pixel and yaw bin (the head alone; the transport's errors left out)", "results": results}
-    text = json.dumps(report, indent=2, sort_keys=True)
     if args.out:
-        tmp = Path(args.out).with_suffix(".tmp")
-        tmp.write_text(text + "\n")
-        os.replace(tmp, args.out)
+        from lovmm.data.episode import atomic_write_json
+
+        atomic_write_json(args.out, report)
     else:
-        print(text)
+        print(json.dumps(report, indent=2, sort_keys=True))
     return 0
 
 

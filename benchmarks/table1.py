@@ -346,7 +346,7 @@ def eval_sets(args: argparse.Namespace) -> dict[str, str]:
 
 def set_episodes(args: argparse.Namespace, name: str) -> int:
     """Test episodes per task of an evaluation set (``--set-episodes`` or ``--episodes``)."""
-    return int(getattr(args, "set_episodes", {}).get(name, args.episodes))
+    return int(args.set_episodes.get(name, args.episodes))
 
 
 def test_jobs(args: argparse.Namespace) -> list[tuple[str, list[str]]]:

@@ -357,7 +357,7 @@ class SE3LocalHead(_HuberPerDof, nn.Module):
             raise ValueError(
                 f"place_fine {tuple(fine.shape[-2:])} is not one scale of the place image {tuple(image.shape[-2:])}"
             )
-        # centre of model pixel p at fine resolution: (p + 0.5) q - 0.5
+        # the centre of model pixel p lies at fine coordinate (p + 0.5) q - 0.5; rounded, floor((p + 0.5) q)
         centre = torch.floor((place_px.to(torch.float64) + 0.5) * q).to(torch.long)
         return self.window(fine, centre)
 

@@ -231,7 +231,7 @@ class _ManipulationModule(L.LightningModule):
         place_bin = yaw_to_bin(batch["place_yaw"], k)
         out = self.place(
             batch["pick_img"], batch["place_img"], lang, batch["pick_px"], batch["place_px"], place_bin, cache,
-            place_fine=batch.get("place_fine") if se3 else None,
+            place_fine=batch.get("place_fine"),
         )
         losses: dict[str, torch.Tensor] = {}
         if transport:

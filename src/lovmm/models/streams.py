@@ -277,7 +277,7 @@ class PlaceNet(nn.Module):
         ``place_px``/``place_bin`` (the expert's during training) choose where the SE(3)
         correlations are read; when None, the argmax of the place logits is used. ``place_fine``:
         the place image at the finer resolution an image-reading SE(3) head asks for
-        (``se3.fine_shape``); ignored otherwise.
+        (``se3.fine_shape``); the head ignores it otherwise.
         """
         d = self.feature_dim
         q = self.crop(self._query_fn(trunk_cache), pick_image, lang, pick_px, self.n_rotations, self.crop_size)
@@ -291,8 +291,7 @@ class PlaceNet(nn.Module):
             if self._se3_reads_features:
                 out["se3"] = self.se3(q[:, :, d:], self.se3.project_key(kf), place_px, place_bin)
             else:
-                fine = place_fine if self.fine_shape is not None else None
-                out["se3"] = self.se3(place_image, place_px, place_bin, fine)
+                out["se3"] = self.se3(place_image, place_px, place_bin, place_fine)
             out["place_px"], out["place_bin"] = place_px, place_bin
         return out
 
