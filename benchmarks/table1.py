@@ -238,7 +238,7 @@ def fit_jobs(args: argparse.Namespace, everything: bool = False) -> list[tuple[s
     hms = time.strftime("%H:%M:%S", time.gmtime(int(args.budget_minutes * 60 * args.wall_cap)))
     jobs = []
     for method in args.methods:
-        for seed in args.seeds:
+        for seed in seeds_of(args, method):
             d = run_dir(args, method, seed)
             if (d / "done.json").is_file() and not everything:
                 continue
@@ -288,7 +288,7 @@ def mark_fits_done(args: argparse.Namespace) -> list[str]:
     """
     short = []
     for method in args.methods:
-        for seed in args.seeds:
+        for seed in seeds_of(args, method):
             d = run_dir(args, method, seed)
             last = last_checkpoint(d)
             if last is not None and not (d / "done.json").is_file():
@@ -313,7 +313,7 @@ def select_jobs(args: argparse.Namespace, everything: bool = False) -> list[tupl
     everything = everything or args.dry_run
     jobs = []
     for method in args.methods:
-        for seed in args.seeds:
+        for seed in seeds_of(args, method):
             sel = args.out / "select" / method / f"seed-{seed}"
             if (sel / "selection.json").is_file() and not everything:
                 continue
@@ -324,10 +324,15 @@ def select_jobs(args: argparse.Namespace, everything: bool = False) -> list[tupl
     return jobs
 
 
+def seeds_of(args: argparse.Namespace, method: str) -> list[int]:
+    """The training seeds of ``method``: its ``--method-seeds`` entry, else ``--seeds``."""
+    return args.method_seeds.get(method, args.seeds)
+
+
 def models(args: argparse.Namespace) -> list[tuple[str, str, int | None, int]]:
     """(method, checkpoint spec, training seed or None, n) of every model tested."""
     out = [(m, str(args.out / "select" / m / f"seed-{s}" / "best.ckpt"), s, args.demos)
-           for m in args.methods for s in args.seeds]
+           for m in args.methods for s in seeds_of(args, m)]
     if args.untrained:
         out.append((UNTRAINED[0], UNTRAINED[1], None, 0))
     return out
@@ -532,6 +537,12 @@ def _num(v: float | None) -> str:
     return "–" if v is None else f"{v:.1f}"
 
 
+def _seed_counts(seeds: Any) -> str:
+    """"3" for one seed count per method, "3-5" when methods differ; old reports kept one list for all."""
+    counts = sorted({len(v) for v in seeds.values()}) if isinstance(seeds, dict) else [len(seeds)]
+    return str(counts[0]) if len(counts) == 1 else f"{counts[0]}-{counts[-1]}"
+
+
 def report_markdown(report: dict[str, Any]) -> str:
     """The Markdown of ``table1.json``: one table per evaluation set, differences, household vs tabletop, goals."""
     from lovmm.eval.labels import caption_line
@@ -540,7 +551,7 @@ def report_markdown(report: dict[str, Any]) -> str:
     heading = {"table1": "Table I with learned models",
                "table3": "Table III at CPU scale: LOVMM tiny against its 3-DoF ablation"}.get(name, name)
     lines = [(f"# {heading} ({report['budget_minutes']:g} CPU min of training per run, "
-              f"{len(report['seeds'])} training seeds, n = {report['demos']} household demos per seen task)"), ""]
+              f"{_seed_counts(report['seeds'])} training seeds, n = {report['demos']} household demos per seen task)"), ""]
     for s in report["sets"].values():
         if not s:
             continue
@@ -592,9 +603,9 @@ def report_markdown(report: dict[str, Any]) -> str:
 def estimate_hours(args: argparse.Namespace, cores: int) -> float:
     """A rough wall-time estimate of the whole run (hours), from ``EST_SECONDS``."""
     n_seen, n_unseen = len(args.seen), len(args.unseen)
-    n_models = len(args.methods) * len(args.seeds) + int(args.untrained)
+    n_models = sum(len(seeds_of(args, m)) for m in args.methods) + int(args.untrained)
     demos = n_seen * (args.demos + args.val_demos) * EST_SECONDS["household_demo"] / cores
-    fits = len(args.methods) * len(args.seeds)
+    fits = sum(len(seeds_of(args, m)) for m in args.methods)
     train = -(-fits // min(cores, args.parallel)) * (args.budget_minutes * 60 + EST_SECONDS["fit_start"])
     n_ckpts = max(1, args.expected_steps // args.ckpt_every) + 1
     select = fits * n_ckpts * n_seen * args.select_episodes * EST_SECONDS["household_episode"] / cores
@@ -609,6 +620,8 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--wall-cap", type=float, default=3.0,
                     help="wall-clock cap of a training run, in multiples of its CPU budget (default 3)")
     ap.add_argument("--seeds", default="0,1", help="training seeds per method (default 0,1)")
+    ap.add_argument("--method-seeds", action="append", default=[], metavar="METHOD:SEEDS",
+                    help="training seeds of one method instead of --seeds, e.g. cliport:0,1,2,3,4 (repeatable)")
     ap.add_argument("--methods", default="lovmm,cliport,transporter6dof",
                     help="trained methods (default: Table I's three; lovmm-3dof is Table III's ablation)")
     ap.add_argument("--no-untrained", dest="untrained", action="store_false", help="leave out the untrained model")
@@ -648,6 +661,20 @@ def parse_set_episodes(text: str) -> dict[str, int]:
     return out
 
 
+def parse_method_seeds(items: list[str], methods: list[str]) -> dict[str, list[int]]:
+    """``["cliport:0,1,2,3,4", ...]`` -> {method: seeds}; a SystemExit line on an entry that is not one."""
+    out: dict[str, list[int]] = {}
+    for item in items:
+        method, sep, seeds = str(item).partition(":")
+        method = method.strip()
+        parts = [p.strip() for p in seeds.split(",") if p.strip()]
+        if not sep or method not in methods or not parts or not all(p.isdigit() for p in parts):
+            raise SystemExit(f"table1: --method-seeds takes METHOD:SEED,SEED,... with METHOD one of --methods "
+                             f"({', '.join(methods)}), got {item!r}")
+        out[method] = [int(p) for p in parts]
+    return out
+
+
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args = build_parser().parse_args(argv)
     if args.tiny:
@@ -657,6 +684,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         args.budget_minutes = min(args.budget_minutes, 5.0)
     args.seeds = [int(s) for s in str(args.seeds).split(",") if s.strip()]
     args.methods = [m.strip() for m in str(args.methods).split(",") if m.strip()]
+    args.method_seeds = parse_method_seeds(args.method_seeds, args.methods)
     args.skip_sets = {s.strip() for s in str(args.skip_sets).split(",") if s.strip()}
     args.set_episodes = parse_set_episodes(args.set_episodes)
     if not all(c.isalnum() or c in "-_" for c in args.name) or not args.name:
@@ -683,7 +711,8 @@ def main(argv: list[str] | None = None) -> int:
     cores = os.cpu_count() or 1
     runner = Runner(args.out, args.parallel, args.dry_run, in_process=args.in_process)
     t0 = time.time()
-    print(f"table1: {len(args.methods)} method(s) x {len(args.seeds)} seed(s), {args.budget_minutes:g} min each, "
+    print(f"table1: {len(args.methods)} method(s), {sum(len(seeds_of(args, m)) for m in args.methods)} training run(s), "
+          f"{args.budget_minutes:g} min each, "
           f"{args.parallel} job(s) at once, one torch thread each; out {args.out}", flush=True)
     print(f"table1: estimated wall time on {cores} core(s): {estimate_hours(args, cores):.1f} h "
           f"(rough: {EST_SECONDS} s per unit, quiet machine)", flush=True)
@@ -708,7 +737,7 @@ def training_summary(args: argparse.Namespace) -> dict[str, Any]:
     """Per trained run: the steps its last checkpoint reached and the CPU minutes it used (``CpuTimeBudget``)."""
     out: dict[str, Any] = {}
     for method in args.methods:
-        for seed in args.seeds:
+        for seed in seeds_of(args, method):
             last = last_checkpoint(run_dir(args, method, seed))
             if last is not None:
                 used, steps = budget_used(last)
@@ -741,7 +770,7 @@ def write_report(args: argparse.Namespace, seconds: dict[str, float], ran: list[
     sets = {name: summarise_set(args, name) for name in EVAL_SETS}
     sets["table6"] = summarise_table6(args)
     report: dict[str, Any] = {
-        "name": args.name, "budget_minutes": args.budget_minutes, "seeds": args.seeds, "methods": {m: METHODS[m] for m in args.methods},
+        "name": args.name, "budget_minutes": args.budget_minutes, "seeds": {m: seeds_of(args, m) for m in args.methods}, "methods": {m: METHODS[m] for m in args.methods},
         "untrained": UNTRAINED[1] if args.untrained else None, "demos": args.demos, "val_demos": args.val_demos,
         "episodes": args.episodes, "set_episodes": args.set_episodes, "select_episodes": args.select_episodes,
         "ckpt_every": args.ckpt_every,
