@@ -63,13 +63,17 @@ METHODS: dict[str, list[str]] = {
     # the same heads reading the place heights at 160 x 80 and averaged over the window's quarter
     # turns and mirrorings; the rest of the model still at 64 x 32
     "lovmm-se3fine": [TINY, "configs/plugins/se3_local_fine.yaml"],
+    # the same with the head's window centre jittered in training (up to 3 fine pixels)
+    "lovmm-se3fine-jitter": [TINY, "configs/plugins/se3_local_fine_jitter.yaml"],
+    # the fine heads with the input crop (the paper's Table III ablation, CLIPort's crop)
+    "lovmm-se3fine-inputcrop": [TINY, "configs/plugins/se3_local_fine.yaml", "configs/ablations/input_crop.yaml"],
     # the precision comparison (issue 12): the same model trained and acting in bfloat16
     "lovmm-bf16": [TINY, "configs/trainer/bf16_cpu.yaml"],
     "cliport-bf16": [TINY, "configs/baselines/cliport.yaml", "configs/trainer/bf16_cpu.yaml"],
 }
 UNTRAINED = ("untrained", f"untrained:{TINY}")
 # LOVMM variants compared with every other row as LOVMM is (their own paired differences and goals)
-VARIANTS = ("lovmm-se3local", "lovmm-se3fine")
+VARIANTS = ("lovmm-se3local", "lovmm-se3fine", "lovmm-se3fine-jitter", "lovmm-se3fine-inputcrop")
 DATA_CONFIG = "configs/data/demos_household.yaml"
 SEEN, UNSEEN = "ABCDEFGH", "IJKLMNOP"
 # evaluation sets: name -> (the paper's table it is in the Table I benchmark, or "", what it is)

@@ -277,3 +277,15 @@ def test_se3_local_fine_hands_its_fine_shape_to_the_demo_data(tiny, tmp_path):
         assert cfg["data"]["init_args"]["place_fine_shape"] is None
     model = instantiate([TINY, str(CONFIGS / "plugins/se3_local_fine.yaml")]).model
     assert model.place_fine_shape == (160, 80) and tiny.model.place_fine_shape is None
+
+
+def test_se3_local_fine_jitter_is_the_fine_heads_with_a_jittered_window(tiny):
+    """configs/plugins/se3_local_fine_jitter.yaml changes only the head's training jitter; merged with
+    the input-crop ablation, only the crop changes on top of that."""
+    fine = merge_configs([TINY, str(CONFIGS / "plugins/se3_local_fine.yaml")])
+    jit = merge_configs([TINY, str(CONFIGS / "plugins/se3_local_fine_jitter.yaml")])
+    assert jit["model"]["se3"] == {**fine["model"]["se3"], "jitter": 3}
+    model = instantiate([TINY, str(CONFIGS / "plugins/se3_local_fine_jitter.yaml")]).model
+    assert model.place.se3.jitter == 3 and model.place_fine_shape == (160, 80)
+    crop = instantiate([TINY, str(CONFIGS / "plugins/se3_local_fine.yaml"), str(CONFIGS / "ablations/input_crop.yaml")]).model
+    assert type(crop.place.crop).__name__ == "InputCrop" and crop.place.se3.fine_shape == (160, 80)

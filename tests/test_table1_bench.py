@@ -58,6 +58,18 @@ def test_a_stopped_run_resumes_from_its_last_checkpoint_and_a_done_one_is_skippe
     assert not any("--ckpt_path" in " ".join(c) for _, c in t1.fit_jobs(args, everything=True))
 
 
+def test_method_seeds_give_one_method_more_training_seeds(t1, tmp_path):
+    args = t1.parse_args(["--out", str(tmp_path), "--methods", "lovmm,cliport", "--seeds", "0,1",
+                          "--method-seeds", "cliport:0,1,2,3"])
+    assert [n for n, _ in t1.fit_jobs(args)] == ["lovmm-seed0", "lovmm-seed1", *(f"cliport-seed{k}" for k in range(4))]
+    assert [n for n, _ in t1.select_jobs(args)][-1] == "cliport-seed3"
+    assert [(m, s) for m, _, s, _ in t1.models(args)] == [("lovmm", 0), ("lovmm", 1), *(("cliport", k) for k in range(4)),
+                                                          ("untrained", None)]
+    for bad in ("cliport", "cliport:", "gpt:0,1", "cliport:0,x"):
+        with pytest.raises(SystemExit, match="--method-seeds takes METHOD:SEED,SEED"):
+            t1.parse_args(["--out", str(tmp_path), "--methods", "lovmm,cliport", "--method-seeds", bad])
+
+
 def _rec(method, seed, task, test_seed, tsr):
     return {"method": method, "train_seed": seed, "task": task, "seed": test_seed, "tsr": tsr}
 

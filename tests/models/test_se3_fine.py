@@ -125,3 +125,27 @@ def test_training_without_the_fine_place_image_names_the_fix() -> None:
     loss = m.training_step(batch, 0)
     loss.backward()
     assert m.place.se3.cnn[0].weight.grad.abs().sum() > 0
+
+
+def test_jitter_moves_the_training_window_within_its_range_and_never_at_test() -> None:
+    """With ``jitter`` the training window is cut up to that many pixels off the place pixel along each
+    axis (each sample its own draw); in eval mode it sits exactly on it, as with no jitter."""
+    h = head(fine_shape=(40, 20), jitter=2)
+    image = torch.zeros(64, 4, 16, 8)
+    fine = torch.zeros(64, 4, 40, 20)
+    fine[:, 3, 13, 8] = 0.05  # a bump under model pixel (5, 3)
+    px = torch.tensor([[5, 3]] * 64)
+    seen = set()
+    h.train()
+    torch.manual_seed(1)
+    win = h.fine_window(image, px, fine)
+    for w in win[:, 4]:  # absolute height / 0.05 m: 1 where the bump is
+        (r, c), = torch.nonzero(w == w.max()).tolist()
+        seen.add((r - 3, c - 3))
+    assert seen and all(abs(dr) <= 2 and abs(dc) <= 2 for dr, dc in seen)
+    assert len(seen) > 5  # the samples drew different shifts
+    h.eval()
+    win = h.fine_window(image, px, fine)
+    assert torch.all(win[:, 4, 3, 3] == 1.0) and float(win[:, 4].sum()) == pytest.approx(64.0)
+    with pytest.raises(ValueError, match="jitter must be a whole number of pixels >= 0"):
+        head(jitter=-1)

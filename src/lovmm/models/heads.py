@@ -282,7 +282,12 @@ class SE3LocalHead(_HuberPerDof, nn.Module):
     pixels wide; at 160 x 80 it is 10, and its tilt can be read from its rim. The streams, the
     transport and the pick still run at the model's ``image_shape``. ``symmetrize``: average the
     prediction over the 8 quarter turns and mirrorings of the window (each turned back), so the
-    head is equivariant to them by construction rather than only by augmentation.
+    head is equivariant to them by construction rather than only by augmentation. ``jitter``: in
+    training only, move each sample's window centre by a random whole number of pixels in
+    [-jitter, jitter] along each axis (pixels of the image the window is cut from; the labels stay
+    those of the true place). At test the window sits under the pixel the transport chose, which
+    may be a model pixel (2.5 fine pixels at 160 x 80) or more off the true place, so the head
+    should not rely on the exact centring it saw in training.
     """
 
     role = "se3"
@@ -302,9 +307,13 @@ class SE3LocalHead(_HuberPerDof, nn.Module):
         target_scale: tuple[float, ...] = (1.0, 1.0, 10.0),
         fine_shape: tuple[int, int] | None = None,
         symmetrize: bool = False,
+        jitter: int = 0,
     ) -> None:
         super().__init__()
         del in_channels, crop_size  # the head reads the image, not the stream features
+        if isinstance(jitter, bool) or not isinstance(jitter, int) or jitter < 0:
+            raise ValueError(f"se3-local jitter must be a whole number of pixels >= 0, got {jitter!r}")
+        self.jitter = int(jitter)
         if fine_shape is not None and (len(fine_shape) != 2 or min(int(v) for v in fine_shape) < 1):
             raise ValueError(f"se3-local fine_shape must be [rows, cols] of the finer place image, got {fine_shape}")
         self.fine_shape = None if fine_shape is None else (int(fine_shape[0]), int(fine_shape[1]))
@@ -332,6 +341,9 @@ class SE3LocalHead(_HuberPerDof, nn.Module):
         colour centred on 0.5, then heights relative to the place pixel's (the slope) and absolute
         (the raise), both over ``height_scale`` metres."""
         r = self.size // 2
+        if self.training and self.jitter > 0:
+            shift = torch.randint(-self.jitter, self.jitter + 1, place_px.shape, device=place_px.device)
+            place_px = place_px + shift.to(place_px.dtype)
         win = rotated_crops(image, place_px, 1, self.size)[:, 0]  # bin 0: the pixels as they are
         centre = win[:, 3:4, r : r + 1, r : r + 1]
         height = win[:, 3:4] / self.height_scale
