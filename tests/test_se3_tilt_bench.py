@@ -63,8 +63,8 @@ def _samples(n):
 def tilt(load_benchmark, monkeypatch):
     mod = load_benchmark("se3_tilt")
     samples = _samples(4)
-    import lovmm.data.datasets as datasets
-    import lovmm.models.loading as loading
+    from lovmm.data import datasets
+    from lovmm.models import loading
 
     monkeypatch.setattr(loading, "load_agent", lambda ckpt: _Model(samples))
     monkeypatch.setattr(datasets, "DemoDataset", lambda *a, **k: samples)
