@@ -80,6 +80,16 @@ def test_breakdown_counts_the_share_past_each_phase():
     assert tab["share"]["parse"] is None and tab["share"]["success"] == 1.0
 
 
+def test_in_a_mix_of_household_and_tabletop_episodes_navigation_phases_count_the_household_ones():
+    """A tabletop episode has no parse, localise or navigate: those shares are over the household
+    episodes only, while pick, place and success are over all."""
+    tab = {"task": "x", "kind": "tabletop", "tsr": 0.0, "steps": [{"ok": False, "reason": "nothing attached"}]}
+    b = breakdown([ovmm(tsr=1.0, steps=[PICKED_PLACED]), ovmm(parse=False, navigation=[]), tab, tab])
+    assert b["episodes"] == 4
+    assert b["share"]["parse"] == pytest.approx(1 / 2) and b["share"]["navigate"] == pytest.approx(1 / 2)
+    assert b["share"]["pick"] == pytest.approx(1 / 4) and b["share"]["success"] == pytest.approx(1 / 4)
+
+
 def _write(run, method, records, nav_mode="map"):
     atomic_write_json(run / "run.json", {"method": method, "n": 10, "nav": nav_mode, "split": "test", "checkpoint": method})
     for seed, rec in enumerate(records):

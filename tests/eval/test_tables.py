@@ -46,6 +46,12 @@ def test_table_vi_fnr_rows_and_bold_best(tmp_path, make_result_run):
     assert "FNR" not in md2 and "| LOVMM | 40.0 |" in md2
 
 
+def test_without_an_fnr_run_there_is_no_table_vi(tmp_path, make_result_run):
+    lov = make_result_run(tmp_path, "lov", "lovmm", 100, "map", {"guestroom-bed-table-organize-bottles": [0.5, 0.3]})
+    tables = _tables([lov])
+    assert "table2_unseen_ovmm" in tables and "table6_fnr" not in tables
+
+
 def test_table_iv_tabletop_and_iii_ablations(tmp_path, make_result_run):
     runs = [
         make_result_run(tmp_path, "t6", "transporter6dof", 10, "map", {"basket-pack-shoes": [0.0]}),

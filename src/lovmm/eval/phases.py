@@ -96,19 +96,23 @@ def episode_phases(record: dict[str, Any]) -> dict[str, Any]:
 def breakdown(records: Iterable[dict[str, Any]]) -> dict[str, Any]:
     """``{"episodes": n, "passed": {phase: count or None}, "share": {phase: share or None},
     "failed_at": {phase: count}}`` over the records (a phase that is not applicable to, or not
-    recorded by, any of them has ``None``)."""
+    recorded by, any of them has ``None``). A phase's share is over the episodes it applies to: in
+    a mix of household and tabletop episodes, parse, localise and navigate are shares of the
+    household ones (a tabletop episode has none of them), not of all."""
     records = list(records)
     passed: dict[str, int | None] = {p: None for p in PHASES}
+    applies = {p: 0 for p in PHASES}
     failed_at = {p: 0 for p in PHASES}
     for rec in records:
         ph = episode_phases(rec)
         for p in PHASES:
             if ph[p] is not None:
                 passed[p] = (passed[p] or 0) + int(bool(ph[p]))
+                applies[p] += 1
         if ph["failed_phase"]:
             failed_at[ph["failed_phase"]] += 1
     n = len(records)
-    share = {p: (None if passed[p] is None or not n else passed[p] / n) for p in PHASES}
+    share = {p: (None if passed[p] is None or not applies[p] else passed[p] / applies[p]) for p in PHASES}
     return {"episodes": n, "passed": passed, "share": share, "failed_at": failed_at}
 
 
