@@ -35,6 +35,8 @@ def tilt_errors(ckpt: str, demos: str, split: str, tasks: tuple[str, ...], at: s
     scored only on the steps where that pixel is within one model pixel of the demo's (so it is on the
     same receptacle and the demo's tilt is the right answer); ``near_demo`` is the share of such steps.
     """
+    if at not in ("demo", "transport"):
+        raise SystemExit(f"se3_tilt: --at is 'demo' or 'transport', got {at!r}")
     import torch
 
     from lovmm import geometry
@@ -48,8 +50,6 @@ def tilt_errors(ckpt: str, demos: str, split: str, tasks: tuple[str, ...], at: s
     ds = DemoDataset(demos, list(tasks), split=split, image_shape=model.image_shape,
                      place_fine_shape=model.place_fine_shape)
     k = model.place.n_rotations
-    if at not in ("demo", "transport"):
-        raise SystemExit(f"se3_tilt: --at is 'demo' or 'transport', got {at!r}")
     tilt: dict[str, list[float]] = {t: [] for t in tasks}
     zerr: dict[str, list[float]] = {t: [] for t in tasks}
     steps: dict[str, int] = {t: 0 for t in tasks}
@@ -66,7 +66,7 @@ def tilt_errors(ckpt: str, demos: str, split: str, tasks: tuple[str, ...], at: s
                                   batch["pick_px"], batch["place_px"], place_bin, {}, place_fine=fine)
             else:
                 out = model.predict_batch(batch["pick_img"].float(), batch["place_img"].float(), [s["lang"]],
-                                          **({} if fine is None else {"place_fine": fine}))
+                                          place_fine=fine)
                 place_bin = out["place_rot"]
                 if float((out["place_px"][0] - batch["place_px"][0]).abs().max()) > 1:
                     continue
@@ -86,7 +86,7 @@ def tilt_errors(ckpt: str, demos: str, split: str, tasks: tuple[str, ...], at: s
         out[t] = {"steps": int(e.size), "tilt_deg_median": round(float(np.median(e)), 2),
                   "tilt_deg_mean": round(float(e.mean()), 2),
                   "within_3deg": round(float((e <= 3).mean()), 3), "within_6deg": round(float((e <= 6).mean()), 3),
-                  "z_cm_median": round(float(np.median(zerr[t])), 2) if zerr[t] else None}
+                  "z_cm_median": round(float(np.median(zerr[t])), 2)}
         if at == "transport":
             out[t]["near_demo"] = round(e.size / max(steps[t], 1), 3)
     return out

@@ -333,6 +333,11 @@ def seeds_of(args: argparse.Namespace, method: str) -> list[int]:
     return args.method_seeds.get(method, args.seeds)
 
 
+def n_training_runs(args: argparse.Namespace) -> int:
+    """How many training runs the methods and their seeds make."""
+    return sum(len(seeds_of(args, m)) for m in args.methods)
+
+
 def models(args: argparse.Namespace) -> list[tuple[str, str, int | None, int]]:
     """(method, checkpoint spec, training seed or None, n) of every model tested."""
     out = [(m, str(args.out / "select" / m / f"seed-{s}" / "best.ckpt"), s, args.demos)
@@ -607,9 +612,9 @@ def report_markdown(report: dict[str, Any]) -> str:
 def estimate_hours(args: argparse.Namespace, cores: int) -> float:
     """A rough wall-time estimate of the whole run (hours), from ``EST_SECONDS``."""
     n_seen, n_unseen = len(args.seen), len(args.unseen)
-    n_models = sum(len(seeds_of(args, m)) for m in args.methods) + int(args.untrained)
+    fits = n_training_runs(args)
+    n_models = fits + int(args.untrained)
     demos = n_seen * (args.demos + args.val_demos) * EST_SECONDS["household_demo"] / cores
-    fits = sum(len(seeds_of(args, m)) for m in args.methods)
     train = -(-fits // min(cores, args.parallel)) * (args.budget_minutes * 60 + EST_SECONDS["fit_start"])
     n_ckpts = max(1, args.expected_steps // args.ckpt_every) + 1
     select = fits * n_ckpts * n_seen * args.select_episodes * EST_SECONDS["household_episode"] / cores
@@ -715,7 +720,7 @@ def main(argv: list[str] | None = None) -> int:
     cores = os.cpu_count() or 1
     runner = Runner(args.out, args.parallel, args.dry_run, in_process=args.in_process)
     t0 = time.time()
-    print(f"table1: {len(args.methods)} method(s), {sum(len(seeds_of(args, m)) for m in args.methods)} training run(s), "
+    print(f"table1: {len(args.methods)} method(s), {n_training_runs(args)} training run(s), "
           f"{args.budget_minutes:g} min each, "
           f"{args.parallel} job(s) at once, one torch thread each; out {args.out}", flush=True)
     print(f"table1: estimated wall time on {cores} core(s): {estimate_hours(args, cores):.1f} h "

@@ -29,6 +29,7 @@ def coverage(folders: list[str]) -> dict[str, Any]:
     """Per (scene, workspace): the map's goals (counted), their offset from the canonical standing pose
     (cm along and across the robot's heading, degrees of yaw) and the view's coverage of the region."""
     from lovmm.eval.tables import collect_all
+    from lovmm.geometry import wrap_angle
     from lovmm.sim.household_env import OvmmEnv
 
     goals: dict[tuple[str, str], dict[tuple[float, ...], int]] = defaultdict(lambda: defaultdict(int))
@@ -53,7 +54,7 @@ def coverage(folders: list[str]) -> dict[str, Any]:
         for goal, count in sorted(seen.items(), key=lambda kv: -kv[1]):
             g = np.asarray(goal, dtype=np.float64)
             d = g[:2] - canon[:2]
-            yaw = math.degrees(math.atan2(math.sin(g[2] - canon[2]), math.cos(g[2] - canon[2])))
+            yaw = math.degrees(float(wrap_angle(g[2] - canon[2])))
             rows.append({"goal": list(goal), "navigations": count, "along_cm": round(100 * float(d @ (c, s)), 1),
                          "across_cm": round(100 * float(d @ (-s, c)), 1), "yaw_deg": round(yaw, 1),
                          "coverage": round(float(ws.view_coverage(g)), 3)})
@@ -78,7 +79,6 @@ def main(argv: list[str] | None = None) -> int:
               "what": ("share of each workspace's region inside the robot's calibrated view from the standing poses the "
                        "map query gave (1.0 at the canonical pose), and their offset from it"),
               "workspaces": coverage(args.folders)}
-    text = json.dumps(report, indent=2, sort_keys=True)
     if args.out:
         from lovmm.data.episode import atomic_write_json
 
@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     for name, row in report["workspaces"].items():
         print(f"{name}: coverage {row['mean_coverage']:.3f} over {row['navigations']} navigations", file=sys.stderr)
     if not args.out:
-        print(text)
+        print(json.dumps(report, indent=2, sort_keys=True))
     return 0
 
 

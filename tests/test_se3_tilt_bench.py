@@ -33,7 +33,7 @@ class _Model:
     def _index(self, img):
         return int(img[0, 0, 0, 0])
 
-    def predict_batch(self, pick_img, place_img, lang):
+    def predict_batch(self, pick_img, place_img, lang, place_fine=None):
         i = self._index(pick_img)
         px = np.array(self.samples[i]["place_px"]) + (0 if i % 2 == 0 else np.array([2, 0]))
         return {"place_px": torch.as_tensor(np.array([px])), "place_rot": torch.tensor([0]), "se3": self._answer(i, px)}

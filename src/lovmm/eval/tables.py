@@ -418,10 +418,11 @@ def table_tabletop_seen(summary: Summary) -> Table:
 def table_vi(summary: Summary) -> Table:
     """Table VI: FNR + baselines against LOVMM (with the map) on the unseen OVMM tasks I-P; no table
     without an FNR run (the map rows alone are Table II)."""
+    title = "Table VI: unseen OVMM tasks, FNR baselines vs LOVMM (TSR %)"
     if not any(r.nav == "fnr" for r in summary.runs("ovmm", UNSEEN_LETTERS)):
-        return Table("table6_fnr", "Table VI: unseen OVMM tasks, FNR baselines vs LOVMM (TSR %)", [])
+        return Table("table6_fnr", title, [])
     return _task_table(
-        summary, "table6_fnr", "Table VI: unseen OVMM tasks, FNR baselines vs LOVMM (TSR %)", "ovmm",
+        summary, "table6_fnr", title, "ovmm",
         UNSEEN_LETTERS, [f"Task-{x}" for x in UNSEEN_LETTERS], 4,
         "FNR = fixed, annotated navigation routes (the scene's ground-truth standing poses in the task's "
         "order) instead of the vision-language map.", ("fnr", "map"),
