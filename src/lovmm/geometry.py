@@ -31,6 +31,9 @@ HEIGHT_RANGE: float = 0.28
 # ``VIEW_NEAR`` = 0.55 m ahead of the base centre, the far one 1.05 m.
 VIEW_OFFSET: tuple[float, float, float] = (0.80, 0.0, -math.pi / 2)
 VIEW_NEAR: float = VIEW_OFFSET[0] - WORKSPACE_SIZE[1] / 2
+# The observed region of a piece of furniture starts this far inside the front edge of its surface
+# (the scenes' convention, and what a map query's standing pose aims the view at).
+REGION_INSET: float = 0.03
 # The orthographic camera of the robot's view looks down from this height above the floor.
 VIEW_CAMERA_HEIGHT: float = 1.25
 

@@ -21,6 +21,7 @@ def test_build_then_show_with_a_query(tmp_path, capsys):
     shown = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert shown["referent"] == "sofa" and abs(shown["center"][0] - 0.35) < 0.15
+    assert isinstance(shown["aimed"], bool) and len(shown["standing_pose"]) == 3
     plain = tmp_path / "plain.png"
     assert main(["map", "show", str(out), "--out", str(plain)]) == 0 and plain.stat().st_size > 1000
     labels = tmp_path / "labels.png"

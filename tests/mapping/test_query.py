@@ -233,3 +233,95 @@ def test_a_place_whose_anchor_the_map_lacks_is_the_place_alone(two_rooms):
     np.testing.assert_allclose(q.center[:2], _center_of(5), atol=0.08)  # the bathroom's floor patch
     with pytest.raises(QueryError, match="fridge"):  # a relation and nothing else: nothing to fall back on
         localize(two_rooms, "beside the fridge")
+
+
+# -- the standing pose aims the robot's calibrated view at the region -------------------------------
+
+def _furniture_map(sofa_yaw_deg: float, wall_gap: float | None = None) -> tuple[GridMap, np.ndarray, np.ndarray]:
+    """A 5 m x 5 m room with a 1.5 m x 0.9 m sofa at its centre, turned by ``sofa_yaw_deg``; with
+    ``wall_gap`` its back is to a wall and its front (local -y) faces another that far away. Returns the map, the sofa's
+    front-edge midpoint and its outward front normal."""
+    shape = (100, 100)
+    xs = (np.arange(shape[0]) + 0.5) * CELL
+    X, Y = np.meshgrid(xs, xs, indexing="ij")
+    yaw = math.radians(sofa_yaw_deg)
+    c, s = math.cos(yaw), math.sin(yaw)
+    u, v = (X - 2.5) * c + (Y - 2.5) * s, -(X - 2.5) * s + (Y - 2.5) * c  # sofa frame
+    # a cell is labelled sofa when any of the sofa lies in it: grow the footprint by the cell's half-diagonal
+    # projected on each axis (exact for the axis-aligned case)
+    grow_u = CELL / 2 * (abs(c) + abs(s))
+    sofa = (np.abs(u) < 0.75 + grow_u) & (np.abs(v) < 0.45 + grow_u)
+    wall = (X < 0.1) | (X > 4.9) | (Y < 0.1) | (Y > 4.9)
+    normal = np.array([s, -c])  # the front's outward normal (local -y) in the world
+    if wall_gap is not None:
+        wall |= (-(v + 0.45) > wall_gap) | (v > 0.5)  # a wall wall_gap in front of it, its back to another
+    names = ["floor", "wall", "sofa"]
+    label = np.zeros(shape, dtype=np.int64)
+    label[sofa], label[wall] = 2, 1
+    text = encode_texts(names).astype(np.float16)
+    grid = GridMap(origin=np.zeros(2), cell_size=CELL, shape=shape, observed=np.arange(label.size),
+                   embeddings=text[label.reshape(-1)], obstacle=label > 0, floor=label == 0,
+                   color=np.zeros((*shape, 3), dtype=np.uint8),
+                   height=np.where(sofa, 0.45, np.where(wall, 2.0, 0.0)).astype(np.float32),
+                   meta={"embedder": {"name": "semantic"}, "rooms": [{"name": "bedroom", "extent": [[0, 5], [0, 5]]}]})
+    front = np.array([2.5, 2.5]) + 0.45 * normal
+    return grid, front, normal
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 30.0, -65.0])
+def test_the_standing_pose_puts_the_view_on_the_front_of_the_region(yaw_deg):
+    from lovmm.geometry import REGION_INSET, VIEW_NEAR, view_frame
+
+    grid, _, _ = _furniture_map(yaw_deg)
+    q = localize(grid, "the sofa", start_xy=(0.6, 0.6))
+    assert q.aimed
+    x, y, yaw = q.standing_xy_yaw
+    assert not grid.blocked(0.36)[grid.world_to_cell((x, y))]
+    # the robot faces one of the long sides squarely (within 2 degrees)...
+    long_axis = math.radians(yaw_deg)
+    assert abs(math.remainder(yaw - long_axis - math.pi / 2, math.pi)) < math.radians(2.0)
+    # ...standing where the calibrated view's near edge lies REGION_INSET inside that side's edge
+    heading = np.array([math.cos(yaw), math.sin(yaw)])
+    edge_to_base = float((np.array([2.5, 2.5]) - (x, y)) @ heading) - 0.45  # base to the facing long edge
+    # the edge is read off the outermost cell centres: within half a cell along the grid's axes, within
+    # half a cell's diagonal on a turned piece (its jagged edge reaches out to the cells' corners)
+    tol = CELL / 2 if yaw_deg == 0.0 else CELL / math.sqrt(2)
+    assert abs(edge_to_base - (VIEW_NEAR - REGION_INSET)) <= tol + 1e-9
+    # ...centred along the side: the view frame's centre lies on the sofa's short axis
+    vx, vy, vyaw = view_frame((x, y, yaw))
+    along = np.array([math.cos(long_axis), math.sin(long_axis)])
+    assert abs(float((np.array([vx, vy]) - (2.5, 2.5)) @ along)) <= tol + 1e-9
+    assert abs(math.remainder(vyaw - long_axis, math.pi)) < math.radians(2.0)  # image rows along the sofa
+
+
+def test_without_aim_the_standing_pose_is_the_best_free_cell_facing_the_centre():
+    grid, _, _ = _furniture_map(30.0)
+    q = localize(grid, "the sofa", aim=False)
+    assert not q.aimed
+    x, y, yaw = q.standing_xy_yaw
+    np.testing.assert_allclose(grid.cell_to_world(grid.world_to_cell((x, y))), (x, y))  # a cell centre
+    assert abs(math.remainder(math.atan2(q.center[1] - y, q.center[0] - x) - yaw, 2 * math.pi)) < 1e-6
+
+
+def test_an_aimed_pose_the_robot_cannot_stand_at_falls_back_to_the_best_free_cell():
+    # the sofa's back is to a wall and its front faces another 0.8 m away: the aimed base (0.52 m from
+    # the front, radius 0.36 m) would touch it, a cell 0.4 m from the front does not
+    grid, front, normal = _furniture_map(0.0, wall_gap=0.8)
+    q = localize(grid, "the sofa")
+    x, y, _ = q.standing_xy_yaw
+    assert not q.aimed
+    assert not grid.blocked(0.36)[grid.world_to_cell((x, y))]
+    assert 0.3 < float(((x, y) - front) @ normal) < 0.5
+
+
+def test_region_rectangle_recovers_a_turned_footprint():
+    from lovmm.mapping.query import region_rectangle
+
+    grid, _, _ = _furniture_map(30.0)
+    sofa = grid.obstacle & (grid.height < 1.0)
+    center, axes, half = region_rectangle(grid, sofa)
+    np.testing.assert_allclose(center, [2.5, 2.5], atol=CELL / 2)
+    assert abs(math.remainder(math.atan2(axes[0, 1], axes[0, 0]) - math.radians(30.0), math.pi)) < math.radians(2.0)
+    np.testing.assert_allclose(half, [0.75, 0.45], atol=CELL)
+    with pytest.raises(QueryError, match="no cells"):
+        region_rectangle(grid, np.zeros(grid.shape, dtype=bool))

@@ -122,7 +122,7 @@ def _show(args: argparse.Namespace) -> int:
         info.update({
             "query": result.phrase, "referent": result.referent, "score": round(result.score, 4),
             "cells": result.n_cells, "center": [round(float(v), 3) for v in result.center],
-            "standing_pose": [round(float(v), 3) for v in result.standing_xy_yaw],
+            "standing_pose": [round(float(v), 3) for v in result.standing_xy_yaw], "aimed": result.aimed,
         })
     print(json.dumps(info))
     return 0

@@ -24,8 +24,9 @@ reachable standing pose facing it:
    most likely one. A relation picks the walkable region next to its anchor ("beside the drawer
    dresser"); so does a phrase naming a fixture (a sink, a dresser: ``kind`` "fixture" in the
    vocabulary) when the map shows such a region next to it.
-4. The most likely region (largest probability mass) wins; ``standing_pose`` picks a free base
-   pose facing it.
+4. The most likely region (largest probability mass) wins; ``standing_pose`` picks the free side
+   to stand at and aims the robot's calibrated view at the region's rectangle from there (the
+   view's near edge just inside the furniture's front edge, as the scenes place a workspace).
 5. Objects and anchors the map has no region of. An object ("the box in the guest room") is
    often too small or too novel to win any cell: the region is then the surface (sofa, bed,
    table, ...) in the room with the highest probability of the object on its cells, leaving out
@@ -52,7 +53,7 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
-from lovmm.geometry import quat_from_euler
+from lovmm.geometry import REGION_INSET, VIEW_OFFSET, WORKSPACE_SIZE, base_for_view, quat_from_euler
 from lovmm.mapping.embedders import PixelEmbedder
 from lovmm.mapping.grid import GridMap
 from lovmm.mapping.vocabulary import Vocabulary, load_vocabulary
@@ -91,7 +92,7 @@ class QueryResult:
     center: np.ndarray  # (3,) world x, y and the region's mean top height
     score: float  # mean softmax probability of the label over the region
     n_cells: int
-    standing_pose: np.ndarray  # (7,) base pose (x, y, 0) + yaw quaternion facing the centre
+    standing_pose: np.ndarray  # (7,) base pose (x, y, 0) + yaw quaternion whose view holds the region
     standing_xy_yaw: np.ndarray  # (3,) x, y, yaw of the same pose
     candidates: list[dict[str, Any]] = field(default_factory=list)  # every region: cells, score, centre
     room: str | None = None  # the room the phrase names (None: any)
@@ -100,6 +101,7 @@ class QueryResult:
     anchor_not_found: str | None = None  # a relation's anchor the map shows no region of: the thing was found alone
     relation_relaxed: bool = False  # nothing was within ADJACENT of the anchor: the nearest candidate (<= NEARBY) won
     walkable: bool = False  # the region is walkable (a rug or floor patch), not furniture
+    aimed: bool = False  # the standing pose aims the calibrated view at the region (False: the best free cell)
 
 
 @dataclass(frozen=True)
@@ -309,6 +311,7 @@ def localize(
     merge_distance: float = 0.8,
     synonym_similarity: float = 0.6,
     exclude: Sequence[np.ndarray] = (),
+    aim: bool = True,
 ) -> QueryResult:
     """Find ``phrase``'s region on the map and a free standing pose facing it (see the module docstring).
 
@@ -319,7 +322,9 @@ def localize(
     Regions closer than ``merge_distance`` count as one instance (a desk whose top is split by
     the clutter standing on it); ``standoff`` is (preferred, min, max) metres between the base
     centre and the region (for furniture) -- for walkable regions (carpets, floor patches) the
-    base stands ``WALKABLE_REACH`` from the region centre instead.
+    base stands ``WALKABLE_REACH`` from the region centre instead. ``aim`` (default) returns the
+    continuous pose whose calibrated view lies on the region from that side (``aimed_views``);
+    without it, the best free cell facing the region's centre.
     """
     phrase = " ".join(str(phrase).split())
     if not phrase:
@@ -439,7 +444,8 @@ def localize(
     top = float(np.nanmean(heights)) if np.isfinite(heights).any() else 0.0
     center = np.array([best["center"][0], best["center"][1], top])
     walkable = float(grid.obstacle[mask].mean()) < 0.5  # a carpet or floor patch, not furniture
-    x, y, yaw = standing_pose(grid, mask, center[:2], robot_radius, standoff, start_xy, walkable)
+    (x, y, yaw), aimed = standing_pose_info(grid, mask, center[:2], robot_radius, standoff, start_xy, walkable,
+                                            aim=aim)
     return QueryResult(
         phrase=phrase,
         labels=labels,
@@ -458,6 +464,7 @@ def localize(
         room=parts.room,
         anchor=anchor_name,
         walkable=walkable,
+        aimed=aimed,
     )
 
 
@@ -556,15 +563,36 @@ def standing_pose(
     start_xy: Sequence[float] | None = None,
     walkable: bool = False,
     walkable_reach: tuple[float, float, float] = WALKABLE_REACH,
+    aim: bool = True,
 ) -> tuple[float, float, float]:
-    """A free base position near ``mask`` (x, y) with the yaw that faces ``center_xy``.
+    """A free base pose (x, y, yaw) from which the robot's calibrated view holds the region ``mask``.
 
     Candidates are free cells (obstacles inflated by ``robot_radius``); with ``start_xy`` only
     those connected to the start count. Beside furniture, a candidate's distance to the region
     must lie in ``standoff[1:]`` and the best is closest to ``standoff[0]``, then to the centre.
     For a walkable region the distance to its centre must lie in ``walkable_reach[1:]`` and the
     best is closest to ``walkable_reach[0]`` on a long side (across the region's major axis).
+
+    With ``aim`` (the default) that cell only says from which side to come: the pose returned is
+    the continuous one whose view (``geometry.base_for_view``) lies on the region's rectangle
+    (``aimed_views``), when its base is free and reachable; else the best cell, facing ``center_xy``.
     """
+    return standing_pose_info(grid, mask, center_xy, robot_radius, standoff, start_xy, walkable, walkable_reach,
+                              aim)[0]
+
+
+def standing_pose_info(
+    grid: GridMap,
+    mask: np.ndarray,
+    center_xy: np.ndarray,
+    robot_radius: float = DEFAULT_ROBOT_RADIUS,
+    standoff: tuple[float, float, float] = DEFAULT_STANDOFF,
+    start_xy: Sequence[float] | None = None,
+    walkable: bool = False,
+    walkable_reach: tuple[float, float, float] = WALKABLE_REACH,
+    aim: bool = True,
+) -> tuple[tuple[float, float, float], bool]:
+    """``standing_pose`` and whether the pose is the aimed one (False: the best free cell)."""
     free = ~grid.blocked(robot_radius)
     if start_xy is not None:
         comp, _ = ndimage.label(free, structure=np.ones((3, 3), dtype=bool))
@@ -606,4 +634,65 @@ def standing_pose(
     cost = np.where(ok, cost, np.inf)
     best = int(np.argmin(cost))
     x, y = float(xy[best, 0]), float(xy[best, 1])
-    return x, y, math.atan2(center_xy[1] - y, center_xy[0] - x)
+    if aim:
+        for pose in aimed_views(grid, mask, (x, y), walkable):
+            cell = grid.world_to_cell(pose[:2])
+            if grid.in_grid(cell) and free[cell]:
+                return (float(pose[0]), float(pose[1]), float(pose[2])), True
+    return (x, y, math.atan2(center_xy[1] - y, center_xy[0] - x)), False
+
+
+def region_rectangle(grid: GridMap, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The smallest rectangle around a region's cell centres: centre (2,), unit axes (2, 2) as rows
+    (the long one first) and half-sizes (2,) in metres.
+
+    A cell is labelled with a piece of furniture when any of it lies in the cell, so the piece's
+    edge lies somewhere inside the outermost cells: their centres are the unbiased guess of it along
+    the grid's axes (within half a cell); a turned piece's jagged edge reaches out to the cells'
+    corners, so there the guess lies up to half a cell's diagonal outside.
+    """
+    rr, cc = np.nonzero(mask)
+    if not len(rr):
+        raise QueryError("the region has no cells")
+    pts = grid.cell_to_world(np.stack([rr, cc], axis=1))
+
+    def fit(theta: float) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        axes = np.array([[math.cos(theta), math.sin(theta)], [-math.sin(theta), math.cos(theta)]])
+        proj = pts @ axes.T
+        lo, hi = proj.min(axis=0), proj.max(axis=0)
+        # area of the rectangle grown by one cell: a single row of cells still has a width
+        return float(np.prod(hi - lo + grid.cell_size)), axes, (lo + hi) / 2, (hi - lo) / 2
+
+    coarse = min(np.radians(np.arange(0.0, 90.0, 1.0)), key=lambda t: fit(float(t))[0])
+    theta = min(coarse + np.radians(np.arange(-1.0, 1.01, 0.1)), key=lambda t: fit(float(t))[0])
+    _, axes, mid, half = fit(float(theta))
+    center = mid @ axes
+    if half[1] > half[0]:
+        axes, half = axes[::-1].copy(), half[::-1].copy()
+    return center, axes, half
+
+
+def aimed_views(grid: GridMap, mask: np.ndarray, approach_xy: Sequence[float], walkable: bool = False,
+                square: float = 1.2) -> list[np.ndarray]:
+    """Base poses (x, y, yaw) whose calibrated view lies on the region, best first.
+
+    The region's rectangle (``region_rectangle``) gives the sides the robot can stand at: its long
+    sides, and its short ones too when it is nearly square (long / short below ``square``). Beside
+    furniture the view's near long edge lies ``geometry.REGION_INSET`` inside that side's edge,
+    centred along it (where the scenes put a workspace: the front of the seat, the mattress, the
+    table top); on a walkable region (a rug, a floor patch) the view is centred on the rectangle.
+    The view's x axis (image rows) runs along the side. Sides are ranked by how squarely they face
+    ``approach_xy`` (a free standing cell beside the region, which says where the robot can be).
+    """
+    center, axes, half = region_rectangle(grid, mask)
+    sides = [(axes[1], half[1]), (-axes[1], half[1])]  # (outward normal, half-depth across the side)
+    if half[0] < square * half[1]:
+        sides += [(axes[0], half[0]), (-axes[0], half[0])]
+    away = np.asarray(approach_xy[:2], dtype=np.float64) - center
+    away /= max(float(np.linalg.norm(away)), 1e-9)
+    out = []
+    for normal, depth in sorted(sides, key=lambda side: -float(side[0] @ away)):
+        view_center = center if walkable else center + normal * (depth - REGION_INSET - WORKSPACE_SIZE[1] / 2)
+        view_yaw = math.atan2(-normal[1], -normal[0]) + VIEW_OFFSET[2]
+        out.append(base_for_view(view_center, view_yaw))
+    return out

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from lovmm import geometry
 from lovmm.sim.scenes.base import SceneBuilder, SceneWorkspace
 
 Rgba = tuple[float, float, float, float]
@@ -23,7 +24,7 @@ REGION_X, REGION_Y = 1.0, 0.5
 # The observed region's near long edge lies this far inside the front edge of the furniture that
 # carries it, on every piece; the canonical standing pose (the calibrated view on the region) thus
 # puts the base centre ``geometry.VIEW_NEAR - REGION_INSET`` = 0.52 m from that front edge.
-REGION_INSET = 0.03
+REGION_INSET = geometry.REGION_INSET
 
 
 def _front_region_center(origin: tuple[float, float], yaw: float, local_y: float) -> tuple[float, float]:
