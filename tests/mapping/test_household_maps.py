@@ -4,7 +4,8 @@ The ``semantic`` (ground-truth segmentation) embedder, so this checks the free-t
 (generic labels, the vocabulary, rooms, places and fixtures), not perception; the learned
 embedder's rates are ``benchmarks/localisation.py``'s. One scene runs by default; all of them
 with ``-m slow``. The check is the scene's own ``observed_from`` (all region corners within
-reach, the centre in the field of view).
+reach, the centre in the field of view), and that the standing pose aims the robot's calibrated
+view at the region, so that view holds at least 85 % of it (a 5 cm map cell off costs 5-10 %).
 """
 
 from __future__ import annotations
@@ -34,5 +35,8 @@ def test_every_workspace_is_localised(scene_name):
         for ws in layout.workspaces.values():
             q = localize(grid, ws.name)
             assert ws.observed_from(q.standing_xy_yaw), (ws.name, q.standing_xy_yaw, ws.standing_pose)
+            # the pose aims the calibrated view at the region: within a map cell or so of the canonical view
+            assert q.aimed, ws.name
+            assert ws.view_coverage(q.standing_xy_yaw) >= 0.85, (ws.name, q.standing_xy_yaw, ws.standing_pose)
     finally:
         p.disconnect(client)
