@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from lovmm.data.episode import atomic_write_json
@@ -34,3 +36,20 @@ def test_the_canonical_pose_sees_all_and_an_offset_one_less(load_benchmark, tmp_
     assert out["mean_coverage"] == pytest.approx((2 * 1.0 + second["coverage"]) / 3, abs=1e-3)
     with pytest.raises(SystemExit, match="no such folder"):
         mod.main([str(tmp_path / "missing")])
+
+
+def test_queries_report_the_aimed_and_the_cell_pose_of_every_workspace(load_benchmark, tmp_path):
+    mod = load_benchmark("view_coverage")
+    out = tmp_path / "q.json"
+    assert mod.main(["--queries", "--scenes", "bedroom-a", "--embedder", "semantic", "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    rows = report["workspaces"]
+    assert set(rows) == {"bedroom-a: bedroom sofa", "bedroom-a: bedroom chair"}
+    for row in rows.values():
+        assert row["aimed"]["aimed"] and not row["cell"]["aimed"]
+        assert 0.85 <= row["aimed"]["coverage"] <= 1.0 and 0.0 < row["cell"]["coverage"] <= 1.0
+    assert report["summary"]["aimed"]["min"] == min(r["aimed"]["coverage"] for r in rows.values())
+    with pytest.raises(SystemExit, match="unknown scene nowhere"):
+        mod.main(["--queries", "--scenes", "nowhere"])
+    with pytest.raises(SystemExit, match="not both"):
+        mod.main(["--queries", str(tmp_path)])
