@@ -521,11 +521,11 @@ def goals(report: dict[str, Any]) -> dict[str, Any]:
         if ms:
             out[f"{v}_mean_tsr_at_least_50"] = ms["mean"] >= GOALS["lovmm_mean_tsr"]
             _above(out, f"{v}_", vd, (UNTRAINED[0], "lovmm"))
-    hvt = report.get("household_vs_tabletop", {}).get("lovmm")
-    if hvt:
-        ratios = {k: v["ratio"] for k, v in hvt.items()}
-        out["household_at_least_80pct_of_tabletop"] = {k: (None if r is None else r >= GOALS["household_over_tabletop"])
-                                                      for k, r in ratios.items()}
+    for method, hvt in (report.get("household_vs_tabletop") or {}).items():
+        if method != "lovmm" and method not in VARIANTS:
+            continue
+        key = "household_at_least_80pct_of_tabletop" if method == "lovmm" else f"{method}_household_at_least_80pct_of_tabletop"
+        out[key] = {k: (None if v["ratio"] is None else v["ratio"] >= GOALS["household_over_tabletop"]) for k, v in hvt.items()}
     return out
 
 

@@ -134,6 +134,7 @@ def test_the_report_reads_the_evaluation_folders(t1, tmp_path):
     goals = report["goals"]
     assert goals["lovmm_mean_tsr_at_least_50"] and goals["above_cliport"] and goals["difference_to_cliport_ci_excludes_0"]
     assert goals["household_at_least_80pct_of_tabletop"] == {"A": True, "F": False}
+    assert not any(k.startswith("cliport_household") for k in goals)  # the goal is LOVMM's (and its variants')
     md = (tmp_path / "table1.md").read_text()
     assert "| LOVMM (tiny) | 45.0 | 60.0 | – | **52.5** |" in md and "| Untrained (tiny) | – | – | 0.0 | **0.0** |" in md and "| LOVMM - CLIPort (tiny baseline config) |" in md
     assert "Labels (what was oracle or ground truth): observation = the robot's own view" in md
@@ -221,3 +222,21 @@ def test_table6_pairs_the_fnr_runs_with_lovmm_on_the_map(t1, tmp_path):
     assert "## Table VI: unseen OVMM tasks I, J, FNR" in md
     assert "| FNR + CLIPort (tiny baseline config) | 0.0 | 0.0 | **0.0** |" in md
     assert "| LOVMM - FNR + LOVMM (tiny) |  |  | +25.0 |" in md
+
+
+def test_a_report_without_the_paper_head_row_checks_the_goals_on_the_variant(t1, tmp_path):
+    args = t1.parse_args(["--out", str(tmp_path), "--seen", "AF", "--unseen", "I", "--methods", "lovmm-se3fine,cliport",
+                          "--no-untrained"])
+    house = {"observation": "robot", "embedder": "lseg-tiny", "navigation": "map", "manipulation": "checkpoint"}
+    table = {"observation": "robot", "embedder": "none", "navigation": "none", "manipulation": "checkpoint"}
+    for (method, seed), v in {("lovmm-se3fine", 0): 0.6, ("lovmm-se3fine", 1): 0.8, ("cliport", 0): 0.3,
+                              ("cliport", 1): 0.4}.items():
+        label = f"{method}-seed{seed}"
+        _fake_eval(t1.eval_folder(args, "seen", method, seed), label,
+                   {"bedroom-sofa-pack-boxes": v, "livingroom-carpet-bed-put-block-in-bowl": v / 2}, house)
+        _fake_eval(t1.eval_folder(args, "tabletop-seen", method, seed), label,
+                   {"sofa-pack-boxes": v, "carpet-bed-put-block-in-bowl": v}, table)
+    goals = t1.write_report(args, {"total": 1.0}, [], "python benchmarks/table1.py")["goals"]
+    assert goals["lovmm-se3fine_mean_tsr_at_least_50"] and goals["lovmm-se3fine_above_cliport"]
+    assert goals["lovmm-se3fine_household_at_least_80pct_of_tabletop"] == {"A": True, "F": False}
+    assert "household_at_least_80pct_of_tabletop" not in goals and "lovmm_mean_tsr_at_least_50" not in goals
