@@ -86,7 +86,7 @@ def markdown(doc: dict[str, Any]) -> str:
     """The table as Markdown, with its labels in the caption."""
     lab = "; ".join(f"{k}: {v}" for k, v in doc["labels"].items())
     lines = [f"### OVMM oracle with map navigation and the robot's own view ({doc['seeds']} test seeds per task)", "",
-             f"Labels: {lab}.", "", f"Command: `{doc['command']}`", "",
+             f"Labels: {lab}.", "", *_command_lines(doc), "",
              "| task | name | episodes | solved % | mean TSR % | localised % | unbuildable | first failure |",
              "|---|---|---:|---:|---:|---:|---:|---|"]
     for row in sorted(doc["tasks"].values(), key=lambda r: r["letter"]):
@@ -101,6 +101,18 @@ def markdown(doc: dict[str, Any]) -> str:
     if doc.get("note"):
         lines += ["", doc["note"]]
     return "\n".join(lines) + "\n"
+
+
+def _command_lines(doc: dict[str, Any]) -> list[str]:
+    """Which command produced which rows: a resumed table can hold rows of several runs."""
+    by_cmd: dict[str, list[str]] = {}
+    for row in sorted(doc["tasks"].values(), key=lambda r: r["letter"]):
+        by_cmd.setdefault(row.get("command") or "", []).append(row["letter"])
+    if len(by_cmd) <= 1:
+        return [f"Command: `{next(iter(by_cmd), '') or doc['command']}`"]
+    return ["Commands (the table was resumed; each run kept the rows before it):"] + [
+        f"- {','.join(ls)}: " + (f"`{cmd}`" if cmd else "an earlier run of this script, command not recorded")
+        for cmd, ls in by_cmd.items()]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -136,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     pool = ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) if args.workers > 1 else None
     try:
         for row in (pool.map(run_task, jobs) if pool else map(run_task, jobs)):
-            doc["tasks"][row["letter"]] = row
+            doc["tasks"][row["letter"]] = {**row, "command": doc["command"]}
             atomic_write_json(json_path, doc)
             atomic_write_bytes(md_path, markdown(doc).encode())
             print(f"{row['letter']} {row['task']}: solved {row['solved']}/{row['episodes']}, "

@@ -22,5 +22,13 @@ def test_writes_the_labelled_table_and_resumes(load_benchmark, tmp_path, capsys)
     assert mod.main(["--tasks", "M", "--seeds", "1", "--embedder", "semantic", "--out", str(out)]) == 0  # kept
     assert json.loads(out.with_suffix(".json").read_text())["tasks"]["M"] == row
     assert out.with_suffix(".json").stat().st_mtime_ns >= before
+    assert f"Command: `python benchmarks/oracle_household.py --tasks M" in md
+    doc = json.loads(out.with_suffix(".json").read_text())  # a row of an earlier run of another command
+    doc["tasks"]["A"] = {**row, "letter": "A", "command": "python benchmarks/oracle_household.py --tasks A"}
+    lines = mod.markdown(doc)
+    assert "- A: `python benchmarks/oracle_household.py --tasks A`" in lines
+    assert "- M: `python benchmarks/oracle_household.py --tasks M --seeds 1" in lines
+    del doc["tasks"]["A"]["command"]
+    assert "- A: an earlier run of this script, command not recorded" in mod.markdown(doc)
     assert mod.main(["--tasks", "Z", "--out", str(out)]) == 2
     assert "tasks must be letters A-P" in capsys.readouterr().err
