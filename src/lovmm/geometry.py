@@ -45,6 +45,14 @@ def default_bounds(center_xy: tuple[float, float] = (0.5, 0.0), z0: float = 0.0)
     return np.array([[cx - hx, cx + hx], [cy - hy, cy + hy], [z0, z0 + HEIGHT_RANGE]], dtype=np.float64)
 
 
+def rect_corners(x: float, y: float, yaw: float, hx: float, hy: float) -> np.ndarray:
+    """The four corners (4, 2), in order around it, of a rectangle centred at (x, y), turned by
+    ``yaw``, with half-sizes ``hx`` along its turned x axis and ``hy`` across."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
+    return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+
+
 def view_frame(base: np.ndarray | tuple[float, float, float]) -> tuple[float, float, float]:
     """(x, y, yaw) in the world of the robot's view frame for a base pose (x, y, yaw)."""
     x, y, yaw = (float(v) for v in base[:3])

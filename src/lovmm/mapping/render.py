@@ -65,13 +65,11 @@ def save_map_png(
         ax.plot([sy], [sx], "o", color="yellow", markeredgecolor="black", markersize=9, label="standing pose")
         ax.arrow(sy, sx, 0.3 * np.sin(yaw), 0.3 * np.cos(yaw), width=0.02, color="yellow", length_includes_head=True)
         ax.plot([query.center[1]], [query.center[0]], "x", color="white", markersize=10, mew=2, label="region centre")
-        from lovmm.geometry import WORKSPACE_SIZE, view_frame
+        from lovmm.geometry import WORKSPACE_SIZE, rect_corners, view_frame
 
-        vx, vy, vyaw = view_frame((sx, sy, yaw))  # the robot's calibrated 1.0 x 0.5 m view from there
-        hx, hy = WORKSPACE_SIZE[0] / 2, WORKSPACE_SIZE[1] / 2
-        c, s = np.cos(vyaw), np.sin(vyaw)
-        corners = np.array([(vx + c * u - s * v, vy + s * u + c * v) for u, v in
-                            ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy), (-hx, -hy))])
+        # the robot's calibrated 1.0 x 0.5 m view from there, as a closed outline
+        corners = rect_corners(*view_frame((sx, sy, yaw)), WORKSPACE_SIZE[0] / 2, WORKSPACE_SIZE[1] / 2)
+        corners = np.vstack([corners, corners[:1]])
         ax.plot(corners[:, 1], corners[:, 0], "--", color="yellow", lw=1.2,
                 label="robot's view" + (" (aimed)" if query.aimed else " (best cell)"))
         ax.legend(loc="upper right", fontsize=7)

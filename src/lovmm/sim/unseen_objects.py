@@ -782,10 +782,7 @@ def object_in_container(world: World, obj: SimObject, container: SimObject, z_ma
 # --------------------------------------------------------------------------------------------
 
 
-def _rect_corners(x: float, y: float, yaw: float, hx: float, hy: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    local = np.array([[hx, hy], [-hx, hy], [-hx, -hy], [hx, -hy]])
-    return local @ np.array([[c, s], [-s, c]]) + np.array([x, y])
+_rect_corners = geometry.rect_corners  # the name the layout helpers and their tests use
 
 
 def rects_overlap(a: np.ndarray, b: np.ndarray) -> bool:
