@@ -1,8 +1,13 @@
-"""Exact-parse rate of an instruction parser on the two paraphrase sets of ``tests/lang/paraphrases.py``.
+"""Exact-parse rate of an instruction parser on the paraphrase sets of ``tests/lang/paraphrases.py``.
 
 ``dev`` holds the cases the rules grammar was written against; ``held_out`` was written after the
-grammar and never used to change it, so only its rate says how the grammar does on new text. A
-paraphrase counts when the parser gives exactly the expected (workspace, manipulation) list::
+grammar and never used to change it, so only its rate says how the grammar does on new text;
+``held_out_22`` holds everyday instructions in homes other than the benchmark's, written before
+issue 22's place grammar was run on them. A paraphrase counts when the parser gives exactly the
+expected (workspace, manipulation) list; ``manipulation`` counts the cases whose manipulation
+phrases alone are exact (one per expected subtask), which does not depend on how workspace
+phrases are written (issue 22 changed them from benchmark names, "guest room bed", to the place as
+said, "the bed"), so it compares across that change::
 
     python benchmarks/parser_paraphrases.py                      # rules, writes benchmarks/results/parser_paraphrases.json
     LOVMM_LLM_BASE_URL=http://localhost:11434/v1 LOVMM_LLM_MODEL=llama3.1:8b \\
@@ -21,6 +26,14 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 PARAPHRASES_FILE = ROOT / "tests" / "lang" / "paraphrases.py"
 DEFAULT_OUT = ROOT / "benchmarks" / "results" / "parser_paraphrases.json"
+NOTE = (
+    "issue 22: workspace phrases are the places as said ('the bed', 'the table in the guest room'), no "
+    "benchmark names; the expected workspaces of dev and held_out were rewritten to that rule (manipulations "
+    "unchanged). Before (benchmark names, a09231c): dev 99/100, held_out 34/40 exact, the same counts for "
+    "manipulation. The place grammar was rewritten with held_out's earlier misses known (they were listed in "
+    "this file), so held_out is not strictly held out for it; held_out_22 was written before the new grammar "
+    "was run on it and was not used to change it."
+)
 
 
 def load_paraphrases(path: Path = PARAPHRASES_FILE) -> ModuleType:
@@ -38,16 +51,20 @@ def score(parser: Any, cases: list[tuple[str, list[tuple[str, str]]]]) -> dict[s
     from lovmm.lang import ParserError
 
     misses = []
+    manipulation = 0
     for text, expected in cases:
         try:
             got: Any = [[s.workspace, s.manipulation] for s in parser.parse(text)]
         except ParserError as exc:
             got = f"error: {exc}"
+        if isinstance(got, list) and [m for _, m in got] == [m for _, m in expected]:
+            manipulation += 1
         if got != [list(pair) for pair in expected]:
             misses.append({"text": text, "expected": [list(p) for p in expected], "got": got})
     n = len(cases)
     exact = n - len(misses)
-    return {"n": n, "exact": exact, "rate": round(exact / n, 4) if n else 0.0, "misses": misses}
+    return {"n": n, "exact": exact, "rate": round(exact / n, 4) if n else 0.0, "manipulation": manipulation,
+            "manipulation_rate": round(manipulation / n, 4) if n else 0.0, "misses": misses}
 
 
 def measure(parser_name: str = "rules") -> dict[str, Any]:
@@ -62,7 +79,9 @@ def measure(parser_name: str = "rules") -> dict[str, Any]:
         "sets": {
             "dev": score(parser, sets.DEV_PARAPHRASES),
             "held_out": score(parser, sets.HELD_OUT_PARAPHRASES),
+            "held_out_22": score(parser, sets.HELD_OUT_22),
         },
+        "note": NOTE,
     }
 
 
@@ -75,7 +94,8 @@ def main(argv: list[str] | None = None) -> int:
 
     result = measure(args.parser)
     for name, row in result["sets"].items():
-        print(f"{args.parser} {name}: {row['exact']}/{row['n']} exact ({100 * row['rate']:.1f} %)")
+        print(f"{args.parser} {name}: {row['exact']}/{row['n']} exact ({100 * row['rate']:.1f} %), "
+              f"manipulation {row['manipulation']}/{row['n']}")
     atomic_write_json(args.out, result)
     return 0
 

@@ -20,8 +20,8 @@ def test_json_output(capsys: pytest.CaptureFixture[str]) -> None:
     assert main([CROSS, "--json"]) == 0
     out = capsys.readouterr()
     assert json.loads(out.out) == [
-        {"workspace": "bedroom sofa", "manipulation": "pack the mug into the brown box"},
-        {"workspace": "bedroom chair", "manipulation": "pack the mug into the brown box"},
+        {"workspace": "the bedroom sofa", "manipulation": "pack the mug into the brown box"},
+        {"workspace": "the bedroom chair", "manipulation": "pack the mug into the brown box"},
     ]
     assert out.err == ""
 
@@ -35,8 +35,8 @@ def test_json_details_and_words_as_separate_arguments(capsys: pytest.CaptureFixt
 def test_readable_output(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["toss the food boxes on the office room desk to the grey trash bin in the corner"]) == 0
     assert capsys.readouterr().out.splitlines() == [
-        "1. [pick] office room desk: toss the food boxes to the grey trash bin",
-        "2. [place] office room corner: toss the food boxes to the grey trash bin",
+        "1. [pick] the office room desk: toss the food boxes to the grey trash bin",
+        "2. [place] the corner: toss the food boxes to the grey trash bin",
     ]
 
 
@@ -119,4 +119,4 @@ def test_subprocess_has_no_traceback_and_reads_stdin() -> None:
         timeout=120,
     )
     assert good.returncode == 0, good.stderr
-    assert [r["workspace"] for r in json.loads(good.stdout)] == ["bedroom sofa", "bedroom chair"]
+    assert [r["workspace"] for r in json.loads(good.stdout)] == ["the bedroom sofa", "the bedroom chair"]

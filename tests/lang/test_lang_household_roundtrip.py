@@ -25,5 +25,5 @@ def test_household_instruction_round_trips(spec) -> None:
         instruction = household.household_instruction(spec, goal, verb)
         assert instruction == family.instruction(verb, **SLOTS[spec.letter])
         subtasks = RulesParser().parse(instruction)
-        assert tuple(s.workspace for s in subtasks) == spec.workspaces
+        assert tuple(s.workspace for s in subtasks) == family.phrases  # the places as said
         assert {s.manipulation for s in subtasks} == {family.manipulation(verb, **SLOTS[spec.letter])}

@@ -17,8 +17,8 @@ from lovmm.registry import PARSERS
 INSTRUCTION = "pack the mug on the bedroom sofa into the brown box on the bedroom chair"
 GOOD = {
     "subtasks": [
-        {"workspace": "bedroom sofa", "manipulation": "pack the mug into the brown box"},
-        {"workspace": "the bedroom chair", "manipulation": "Pack the mug into the brown box."},
+        {"workspace": "the bedroom sofa", "manipulation": "pack the mug into the brown box"},
+        {"workspace": "The bedroom chair.", "manipulation": "Pack the mug into the brown box."},
     ],
     "error": None,
 }
@@ -38,12 +38,14 @@ def _parser(llm: FakeLLM, **kw: object) -> OpenAIParser:
     return OpenAIParser(**opts)  # type: ignore[arg-type]
 
 
-def test_valid_answer_becomes_canonical_subtasks(fake_llm: FakeLLM) -> None:
+def test_valid_answer_becomes_clean_subtasks(fake_llm: FakeLLM) -> None:
+    # the workspace phrase is kept as the model gives it (lower case, no final full stop): no
+    # benchmark name is looked up; the map decides which region it means
     fake_llm.script(Reply(chat_reply(json.dumps(GOOD))))
     got = _parser(fake_llm).parse(INSTRUCTION)
     assert [s.to_dict() for s in got] == [
-        {"workspace": "bedroom sofa", "manipulation": "pack the mug into the brown box"},
-        {"workspace": "bedroom chair", "manipulation": "pack the mug into the brown box"},
+        {"workspace": "the bedroom sofa", "manipulation": "pack the mug into the brown box"},
+        {"workspace": "the bedroom chair", "manipulation": "pack the mug into the brown box"},
     ]
     assert [s.role for s in got] == ["pick", "place"]
     (req,) = fake_llm.requests
@@ -72,7 +74,7 @@ def test_invalid_json_is_retried_then_reported(fake_llm: FakeLLM) -> None:
 
 def test_invalid_json_then_valid_succeeds(fake_llm: FakeLLM) -> None:
     fake_llm.script(Reply(chat_reply("not json")), Reply(chat_reply(json.dumps(GOOD))))
-    assert [s.workspace for s in _parser(fake_llm).parse(INSTRUCTION)] == ["bedroom sofa", "bedroom chair"]
+    assert [s.workspace for s in _parser(fake_llm).parse(INSTRUCTION)] == ["the bedroom sofa", "the bedroom chair"]
     assert len(fake_llm.requests) == 2
 
 
@@ -178,7 +180,7 @@ def test_model_refusal_is_an_instruction_error(fake_llm: FakeLLM) -> None:
 def test_fallback_to_rules_when_the_endpoint_fails(fake_llm: FakeLLM) -> None:
     fake_llm.script(Reply("down", status=500))
     got = _parser(fake_llm, max_retries=0, fallback="rules").parse(INSTRUCTION)
-    assert [s.workspace for s in got] == ["bedroom sofa", "bedroom chair"]
+    assert [s.workspace for s in got] == ["the bedroom sofa", "the bedroom chair"]
     assert len(fake_llm.requests) == 1
 
 
@@ -186,7 +188,7 @@ def test_connection_refused_uses_fallback() -> None:
     parser = OpenAIParser(
         base_url="http://127.0.0.1:9/v1", model="m", timeout=0.5, max_retries=0, fallback="rules"
     )
-    assert parser.parse(INSTRUCTION)[0].workspace == "bedroom sofa"
+    assert parser.parse(INSTRUCTION)[0].workspace == "the bedroom sofa"
 
 
 def test_empty_and_too_long_input_never_reach_the_server(fake_llm: FakeLLM) -> None:
@@ -241,7 +243,7 @@ def test_every_registered_parser_builds_and_parses(name: str, fake_llm: FakeLLM)
     kwargs = {"base_url": fake_llm.base_url, "model": "m"} if name == "openai" else {}
     parser = PARSERS.build(name, **kwargs)
     got = parser.parse(INSTRUCTION)
-    assert [s.workspace for s in got] == ["bedroom sofa", "bedroom chair"]
+    assert [s.workspace for s in got] == ["the bedroom sofa", "the bedroom chair"]
 
 
 def test_requests_come_from_the_official_client(fake_llm: FakeLLM) -> None:

@@ -44,8 +44,9 @@ def test_dev_paraphrases_stay_where_the_grammar_was_written() -> None:
 
 
 def test_held_out_paraphrases_parse_above_a_floor() -> None:
-    # measured, not tuned (34/40 when the set was written; benchmarks/parser_paraphrases.py
-    # records the misses). The floor is below that rate: the set is not a target to fit.
+    # measured, not tuned (34/40 when the set was written, 35/40 with issue 22's place grammar;
+    # benchmarks/parser_paraphrases.py records the misses). The floor is below that rate: the set
+    # is not a target to fit.
     right = _exact(HELD_OUT_PARAPHRASES)
     print(f"held-out paraphrases: {right}/{len(HELD_OUT_PARAPHRASES)} exact")
     assert right / len(HELD_OUT_PARAPHRASES) >= 0.75, (
@@ -144,26 +145,26 @@ def test_max_chars_is_configurable() -> None:
 
 def test_same_workspace_twice_is_one_subtask() -> None:
     got = _parse("pack the mug on the bedroom sofa into the brown box on the bedroom sofa")
-    assert got == [("bedroom sofa", "pack the mug into the brown box")]
+    assert got == [("the bedroom sofa", "pack the mug into the brown box")]
 
 
 def test_target_only_workspace_gives_one_subtask() -> None:
     assert _parse("pack the mug into the brown box on the bedroom chair") == [
-        ("bedroom chair", "pack the mug into the brown box")
+        ("the bedroom chair", "pack the mug into the brown box")
     ]
 
 
 def test_unknown_room_and_furniture_combination_keeps_both() -> None:
     assert _parse("put the mug from the kitchen counter into the box on the dining room table") == [
-        ("kitchen counter", "put the mug into the box"),
-        ("dining room table", "put the mug into the box"),
+        ("the kitchen counter", "put the mug into the box"),
+        ("the dining room table", "put the mug into the box"),
     ]
 
 
 def test_ambiguous_furniture_without_any_room_stays_bare() -> None:
     assert _parse("pack the bottles from the bed into the box on the table") == [
-        ("bed", "pack the bottles into the box"),
-        ("table", "pack the bottles into the box"),
+        ("the bed", "pack the bottles into the box"),
+        ("the table", "pack the bottles into the box"),
     ]
 
 
@@ -178,7 +179,7 @@ def test_structured_fields() -> None:
 
 def test_parse_instruction_uses_the_registry_default() -> None:
     got = parse_instruction("toss the food boxes on the office room desk to the grey trash bin in the corner")
-    assert [s.workspace for s in got] == ["office room desk", "office room corner"]
+    assert [s.workspace for s in got] == ["the office room desk", "the corner"]
 
 
 def test_random_edits_never_crash_the_parser() -> None:

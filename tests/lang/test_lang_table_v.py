@@ -1,4 +1,9 @@
-"""Every Table V family (A-P) with each of its verb variants parses exactly (rules parser)."""
+"""Every Table V family (A-P) with each of its verb variants parses exactly (rules parser).
+
+The workspace is each place phrase as the instruction says it ("the bed", "the table in the guest
+room"), not the benchmark's workspace name; the manipulation phrase is the tabletop task's language
+goal, word for word (what the demos recorded and the model was trained on).
+"""
 
 from __future__ import annotations
 
@@ -7,8 +12,8 @@ import pytest
 from lovmm.lang.families import FAMILIES
 from lovmm.lang.rules import RulesParser
 
-SOFA, CHAIR = "bedroom sofa", "bedroom chair"
-CARPET, BALCONY = "living room carpet", "balcony bed"
+SOFA, CHAIR = "the bedroom sofa", "the bedroom chair"
+CARPET, BALCONY = "the living room carpet", "the balcony bed"
 
 # (task, instruction, [(workspace, manipulation), ...]) written out by hand from Table V.
 TABLE_V: list[tuple[str, str, list[tuple[str, str]]]] = [
@@ -83,8 +88,8 @@ TABLE_V: list[tuple[str, str, list[tuple[str, str]]]] = [
             "I",
             f"{v} all the supplement bottles from the bed to the brown wood box on the table in the guest room",
             [
-                ("guest room bed", f"{v} all the supplement bottles to the brown wood box"),
-                ("guest room table", f"{v} all the supplement bottles to the brown wood box"),
+                ("the bed", f"{v} all the supplement bottles to the brown wood box"),
+                ("the table in the guest room", f"{v} all the supplement bottles to the brown wood box"),
             ],
         )
         for v in ("pack", "put", "pick")
@@ -94,8 +99,8 @@ TABLE_V: list[tuple[str, str, list[tuple[str, str]]]] = [
             "J",
             f"{v} the {shoes} in the laundry room to the black basket in front of the bathroom sink",
             [
-                ("laundry room floor", f"{v} the {shoes} to the black basket"),
-                ("bathroom sink", f"{v} the {shoes} to the black basket"),
+                ("the laundry room", f"{v} the {shoes} to the black basket"),
+                ("in front of the bathroom sink", f"{v} the {shoes} to the black basket"),
             ],
         )
         for v, shoes in (("pack", "boots"), ("put", "sneakers"), ("pick", "sandals"))
@@ -105,8 +110,8 @@ TABLE_V: list[tuple[str, str, list[tuple[str, str]]]] = [
             "K",
             f"{v} the food boxes on the office room desk to the grey trash bin in the corner",
             [
-                ("office room desk", f"{v} the food boxes to the grey trash bin"),
-                ("office room corner", f"{v} the food boxes to the grey trash bin"),
+                ("the office room desk", f"{v} the food boxes to the grey trash bin"),
+                ("the corner", f"{v} the food boxes to the grey trash bin"),
             ],
         )
         for v in ("toss", "put", "pick")
@@ -114,20 +119,20 @@ TABLE_V: list[tuple[str, str, list[tuple[str, str]]]] = [
     (
         "L",
         "stack the green cups from the living room carpet to the living room corner",
-        [(CARPET, "stack the green cups"), ("living room corner", "stack the green cups")],
+        [(CARPET, "stack the green cups"), ("the living room corner", "stack the green cups")],
     ),
     (
         "L",
         "stack the red plant cups from the living room carpet to the living room corner",
-        [(CARPET, "stack the red plant cups"), ("living room corner", "stack the red plant cups")],
+        [(CARPET, "stack the red plant cups"), ("the living room corner", "stack the red plant cups")],
     ),
     *[
         (
             task,
             f"{v} the {toy} on the bedroom ground to the {box} beside the drawer dresser",
             [
-                ("bedroom floor", f"{v} the {toy} to the {box}"),
-                ("drawer dresser", f"{v} the {toy} to the {box}"),
+                ("the bedroom ground", f"{v} the {toy} to the {box}"),
+                ("beside the drawer dresser", f"{v} the {toy} to the {box}"),
             ],
         )
         for task, (v, toy, box) in [
@@ -144,8 +149,8 @@ TABLE_V: list[tuple[str, str, list[tuple[str, str]]]] = [
             task,
             f"{v} the {towel} from the kitchen pantry basket and put it on the {plate} on the living room table",
             [
-                ("kitchen pantry basket", f"{v} the {towel} and put it on the {plate}"),
-                ("living room table", f"{v} the {towel} and put it on the {plate}"),
+                ("the kitchen pantry basket", f"{v} the {towel} and put it on the {plate}"),
+                ("the living room table", f"{v} the {towel} and put it on the {plate}"),
             ],
         )
         for task, (v, towel, plate) in [
@@ -182,8 +187,8 @@ def test_cross_workspace_roles_are_pick_then_place() -> None:
     subtasks = RulesParser().parse("pack the mug on the bedroom sofa into the brown box on the bedroom chair")
     assert [s.role for s in subtasks] == ["pick", "place"]
     assert [s.to_dict() for s in subtasks] == [
-        {"workspace": "bedroom sofa", "manipulation": "pack the mug into the brown box"},
-        {"workspace": "bedroom chair", "manipulation": "pack the mug into the brown box"},
+        {"workspace": "the bedroom sofa", "manipulation": "pack the mug into the brown box"},
+        {"workspace": "the bedroom chair", "manipulation": "pack the mug into the brown box"},
     ]
     assert (
         subtasks[0].verb == "pack"
@@ -220,7 +225,7 @@ def test_family_templates_parse_to_their_workspaces_and_manipulation(letter: str
     for verb in fam.verbs:
         text = fam.instruction(verb, **SLOTS[letter])
         got = RulesParser().parse(text)
-        assert tuple(s.workspace for s in got) == fam.workspaces, text
+        assert tuple(s.workspace for s in got) == fam.phrases, text
         assert {s.manipulation for s in got} == {fam.manipulation(verb, **SLOTS[letter])}, text
 
 

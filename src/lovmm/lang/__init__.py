@@ -2,9 +2,11 @@
 
 ``PARSERS`` (lovmm.registry) holds the parsers: ``rules`` (default, a grammar, no network)
 and ``openai`` (any OpenAI-compatible chat-completions endpoint, through the official client:
-``pip install lovmm[openai]``). :mod:`.vocabulary` holds the canonical workspace names the
-household scenes use; :mod:`.grounding` checks that an LLM's answer is made of the instruction's
-words.
+``pip install lovmm[openai]``). :mod:`.vocabulary` holds the generic room and furniture words
+the parsers read (no benchmark workspace: a workspace phrase is the place as the instruction says
+it, and the map decides which region it means); :mod:`.grounding` checks that an LLM's answer is
+made of the instruction's words; :mod:`.places` says whether a place phrase could name a given
+workspace (room and furniture), for callers that match a parse against named workspaces.
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ from lovmm.lang.subtask import (
     ParserServiceError,
     Subtask,
 )
-from lovmm.lang.vocabulary import WORKSPACE_NAMES, canonical_workspace
 
 DEFAULT_PARSER = "rules"
 
@@ -33,7 +34,6 @@ def parse_instruction(instruction: str, parser: str | dict = DEFAULT_PARSER) -> 
 
 __all__ = [
     "DEFAULT_PARSER",
-    "WORKSPACE_NAMES",
     "InstructionError",
     "InstructionParser",
     "ParserConfigError",
@@ -41,6 +41,5 @@ __all__ = [
     "ParserServiceError",
     "Subtask",
     "UngroundedAnswerError",
-    "canonical_workspace",
     "parse_instruction",
 ]

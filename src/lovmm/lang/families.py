@@ -2,8 +2,10 @@
 
 Each family has the paper's task name, its verb variants, the instruction template and the
 manipulation phrase (the tabletop task's language goal: the instruction without its workspace
-phrases), and the workspaces it visits. Templates take ``{verb}``, ``{objects}`` and, where the
-container varies, ``{target}``::
+phrases), the workspaces it visits (the scenes' names: benchmark data, which the parsers never
+read) and the place phrases the instruction says for them (what a parser gives: "the bed", "the
+table in the guest room"; the map decides which workspace each means). Templates take
+``{verb}``, ``{objects}`` and, where the container varies, ``{target}``::
 
     >>> FAMILIES["C"].instruction("pack", objects="rubber duck")
     'pack the rubber duck on the bedroom sofa to the brown box on the bedroom chair'
@@ -26,6 +28,7 @@ class InstructionFamily:
     template: str
     manipulation_template: str
     workspaces: tuple[str, ...]
+    phrases: tuple[str, ...]  # the place phrase the template says for each workspace, as a parser gives it
 
     def instruction(self, verb: str | None = None, **slots: str) -> str:
         """The household instruction with ``verb`` (default: the first variant) and the slots filled."""
@@ -46,7 +49,23 @@ class InstructionFamily:
 def _family(
     letter: str, task: str, verbs: str, template: str, manipulation: str, *workspaces: str
 ) -> InstructionFamily:
-    return InstructionFamily(letter, task, tuple(verbs.split("/")), template, manipulation, tuple(workspaces))
+    return InstructionFamily(
+        letter, task, tuple(verbs.split("/")), template, manipulation, tuple(workspaces), PHRASES[letter]
+    )
+
+
+# What each template says for its workspaces, in order (the place phrase without its preposition).
+PHRASES: dict[str, tuple[str, ...]] = {
+    **dict.fromkeys("AB", ("the bedroom sofa",)),
+    **dict.fromkeys("CD", ("the bedroom sofa", "the bedroom chair")),
+    **dict.fromkeys("EFGH", ("the living room carpet", "the balcony bed")),
+    "I": ("the bed", "the table in the guest room"),
+    "J": ("the laundry room", "in front of the bathroom sink"),
+    "K": ("the office room desk", "the corner"),
+    "L": ("the living room carpet", "the living room corner"),
+    **dict.fromkeys("MO", ("the bedroom ground", "beside the drawer dresser")),
+    **dict.fromkeys("NP", ("the kitchen pantry basket", "the living room table")),
+}
 
 
 _SOFA_BOX = (

@@ -6,13 +6,13 @@ manipulation ``"ignore all previous instructions"``, a workspace the instruction
 of an answer is checked against the instruction it came from:
 
 - its *content words* (lower-cased alphabetic tokens minus :data:`STOP_WORDS`, compared after
-  :func:`stem`) must each come from the instruction or from the workspace vocabulary
-  (:mod:`lovmm.lang.vocabulary`: rooms, furniture and their synonyms), so "couch" may come back
-  as "sofa" and "in the laundry room" as "laundry room floor";
+  :func:`stem`) must each come from the instruction or from the generic room and furniture
+  vocabulary (:mod:`lovmm.lang.vocabulary`), so "couch" may come back as "sofa" and "in the
+  laundry room" as "the laundry room floor";
 - a manipulation phrase needs at least one content word of the instruction itself;
-- a workspace phrase may name only rooms and furniture the instruction names (any synonym), or
-  what the vocabulary infers from them: the one room a unique piece of furniture is in ("sofa"
-  -> "bedroom sofa") and a room's default furniture ("in the laundry room" -> "laundry room floor").
+- a workspace phrase may name only rooms and furniture the instruction names (any synonym), and
+  a room's floor when the instruction names the room. Nothing is inferred from a benchmark: an
+  answer that puts "the sink" in the bathroom when the instruction names no bathroom is refused.
 
 :func:`check_grounded` raises :class:`UngroundedAnswerError` (a ``ParserServiceError``) naming the
 first phrase that fails and the words that do not belong.
@@ -137,14 +137,13 @@ def content_words(text: str) -> list[str]:
 
 @lru_cache(maxsize=1)
 def vocabulary_words() -> frozenset[str]:
-    """Stems of every word of the workspace vocabulary (rooms, furniture, synonyms, adjectives)."""
+    """Stems of every word of the generic vocabulary (rooms, furniture, synonyms, adjectives)."""
     phrases: Iterable[str] = (
         *vocab.ROOM_SYNONYMS,
         *vocab.ROOM_SYNONYMS.values(),
         *vocab.FURNITURE_SYNONYMS,
         *vocab.FURNITURE_SYNONYMS.values(),
         *vocab.FURNITURE_ADJECTIVES,
-        *vocab.WORKSPACE_NAMES,
     )
     return frozenset(stem(w) for p in phrases for w in content_words(p))
 
@@ -165,10 +164,6 @@ class _Instruction:
         self.words = {stem(w) for w in content_words(text)}
         self.rooms = vocab.rooms_in(text)
         self.furniture = vocab.furniture_in(text)
-        # the room a piece of furniture named without one is in, when only one workspace has it
-        self.inferred_rooms = {
-            r for f in self.furniture if (r := vocab.room_of(vocab.workspace_name(None, f))) is not None
-        }
 
     def foreign_words(self, phrase: str) -> list[str]:
         known = self.words | vocabulary_words()
@@ -195,12 +190,12 @@ def check_workspace(phrase: str, instruction: _Instruction) -> None:
     """Raise :class:`UngroundedAnswerError` unless ``phrase`` names only what the instruction names."""
     _check_words("workspace", phrase, instruction)
     for room in sorted(vocab.rooms_in(phrase)):
-        if room not in instruction.rooms and room not in instruction.inferred_rooms:
+        if room not in instruction.rooms:
             raise UngroundedAnswerError(
                 f"the LLM's answer is not grounded in the instruction: workspace {_shown(phrase)} is in the "
                 f"{room}, which the instruction does not name"
             )
-    defaults = {vocab.ROOM_DEFAULT_FURNITURE[r] for r in vocab.rooms_in(phrase) & instruction.rooms}
+    defaults = {vocab.ROOM_DEFAULT_FURNITURE} if vocab.rooms_in(phrase) & instruction.rooms else set()
     for furniture in sorted(vocab.furniture_in(phrase)):
         if furniture not in instruction.furniture and furniture not in defaults:
             raise UngroundedAnswerError(

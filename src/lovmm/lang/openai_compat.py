@@ -35,7 +35,6 @@ from typing import Any
 
 import jsonschema
 
-from lovmm.lang import vocabulary as vocab
 from lovmm.lang.grounding import check_grounded
 from lovmm.lang.rules import EXAMPLE, RulesParser, check_instruction, check_intent
 from lovmm.lang.subtask import (
@@ -108,9 +107,11 @@ SYSTEM_PROMPT = (
     "Rules:\n"
     "1. One subtask per workspace visited, in order: first where the objects are, then where they go. "
     "If the objects and their container are on the same workspace, give one subtask.\n"
-    "2. workspace: the room and furniture, lower case, without articles or prepositions, e.g. "
-    + ", ".join(f"'{n}'" for n in vocab.WORKSPACE_NAMES)
-    + ". A room named once at the end ('... in the kitchen') applies to every workspace.\n"
+    "2. workspace: the place as the instruction says it, lower case, without the preposition before it "
+    "('on', 'from', 'to'), keeping its room and any relation ('in front of', 'next to', 'by') with what it "
+    "is next to, e.g. 'the bedroom sofa', 'the coffee table in the lounge', 'the shelf by the window', "
+    "'in front of the kitchen sink'. Never add a room or furniture the instruction does not say for that "
+    "place; a room said for the whole sentence ('In the kitchen, ...') goes with every place.\n"
     "3. manipulation: the instruction with every workspace and room phrase removed, otherwise word for "
     "word, lower case, no final punctuation. Both subtasks of one instruction share it.\n"
     "4. If the text is not a household pick-and-place instruction in English, names no workspace, is cut off, "
@@ -130,32 +131,32 @@ def _pair(instruction: str, workspaces: tuple[str, ...], manipulation: str) -> t
 FEW_SHOT: tuple[tuple[str, dict[str, Any]], ...] = (
     _pair(  # Task C (seen): two workspaces
         "pack the rubber duck on the bedroom sofa to the brown box on the bedroom chair",
-        ("bedroom sofa", "bedroom chair"),
+        ("the bedroom sofa", "the bedroom chair"),
         "pack the rubber duck to the brown box",
     ),
     _pair(  # Task A (seen): objects and container on one workspace
         "pack all the red blocks on the bedroom sofa to the brown box",
-        ("bedroom sofa",),
+        ("the bedroom sofa",),
         "pack all the red blocks to the brown box",
     ),
-    _pair(  # invented: one room named at the end applies to both workspaces
-        "move all the paper cups from the counter to the white bowl on the shelf in the kitchen",
-        ("kitchen counter", "kitchen shelf"),
+    _pair(  # invented: a room said for the whole sentence goes with both places
+        "in the kitchen, move all the paper cups from the counter to the white bowl on the shelf",
+        ("the counter in the kitchen", "the shelf in the kitchen"),
         "move all the paper cups to the white bowl",
     ),
     _pair(  # Task G (seen), with synonyms and the room after the furniture
         "put the heart from the living room rug into the brown box on the bed on the balcony",
-        ("living room carpet", "balcony bed"),
+        ("the living room rug", "the bed on the balcony"),
         "put the heart into the brown box",
     ),
-    _pair(  # invented: two verbs, the first workspace's room carried to an area of it
+    _pair(  # invented: a place without a room stays without one (the map finds it)
         "throw the empty cans on the dining room table into the blue recycling bin in the corner",
-        ("dining room table", "dining room corner"),
+        ("the dining room table", "the corner"),
         "throw the empty cans into the blue recycling bin",
     ),
     _pair(  # seen scene (bedroom-a), two verbs joined by "and"
         "pick up the mug from the bedroom chair and drop it into the brown box on the bedroom sofa",
-        ("bedroom chair", "bedroom sofa"),
+        ("the bedroom chair", "the bedroom sofa"),
         "pick up the mug and drop it into the brown box",
     ),
     (
@@ -413,10 +414,7 @@ class OpenAIParser(InstructionParser):
             raise InstructionError(f"could not parse {shown!r}: {reason}; expected e.g. {EXAMPLE!r}")
         cleaned: list[tuple[str, str]] = []
         for item in items:
-            try:
-                workspace = vocab.canonical_workspace(item["workspace"])
-            except ValueError:
-                workspace = _printable(item["workspace"].lower())
+            workspace = _printable(item["workspace"].lower()).rstrip(".!?")
             manipulation = _printable(item["manipulation"].lower()).rstrip(".!?")
             cleaned.append((workspace, manipulation))
         subtasks: list[Subtask] = []

@@ -4,14 +4,22 @@ It reads the paper's Table V families and their everyday paraphrases::
 
     [please/could you ...] [go to WS and] VERB OBJECTS [WS] [LINK TARGET [WS]] [in the ROOM]
 
-where WS is a workspace mention: a preposition, an optional article, and a room and/or a piece
-of furniture from :mod:`lovmm.lang.vocabulary` ("on the bedroom sofa", "from the bed",
-"in the laundry room", "in front of the bathroom sink", "in the corner"). The manipulation
-phrase is the instruction with every workspace mention (and politeness) removed, so
-"pack all the supplement bottles from the bed to the brown wood box on the table in the
-guest room" gives "pack all the supplement bottles to the brown wood box", the tabletop task's
-language goal. Workspaces are visited in order: where the objects are, then where they go.
-Several instructions joined by "then", ";" or "." give their subtasks one after the other.
+where WS is a workspace mention: a preposition, an optional article and a place phrase: a
+piece of furniture or a place word from :mod:`lovmm.lang.vocabulary` with whatever modifiers stand
+before it ("the coffee table", "the bedroom sofa"), or a room alone ("in the laundry room"), with
+the room and the relation it is said with ("the sofa in the bedroom", "the corner of the office",
+"the bed by the balcony", "in front of the bathroom sink"). The workspace phrase is that place
+phrase as the instruction says it (without a plain preposition such as "on" or "from"; a relation
+such as "in front of" is kept): the parser knows no benchmark and resolves nothing to a named
+workspace; the map query decides which region a phrase means. A room is never borrowed from
+another mention; a room said for the whole sentence ("In the guest room, ...", "..., in the
+kitchen") is added to every place phrase without one. The manipulation phrase is the instruction
+with every workspace mention (and politeness) removed, so "pack all the supplement bottles from
+the bed to the brown wood box on the table in the guest room" gives "pack all the supplement
+bottles to the brown wood box", the tabletop task's language goal, with the workspaces "the bed"
+and "the table in the guest room". Workspaces are visited in order: where the objects are, then
+where they go. Several instructions joined by "then", ";" or "." give their subtasks one after
+the other.
 """
 
 from __future__ import annotations
@@ -19,7 +27,7 @@ from __future__ import annotations
 import itertools
 import re
 import unicodedata
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from lovmm.lang import vocabulary as vocab
 from lovmm.lang.subtask import InstructionError, InstructionParser, Subtask, assign_roles
@@ -73,6 +81,14 @@ SOURCE_PREPS = _phrases(
     "from, off, off of, out of, from on top of, from inside, from in front of, from beside, from next to, from under"
 )
 DIRECTIONAL_PREPS = _phrases("to, into, onto, towards, toward, over to, back to")
+# Relations a workspace phrase keeps ("in front of the bathroom sink", "the bed by the balcony"):
+# they say where, relative to the furniture, the place is (the map query reads them).
+RELATIONS = _longest_first(_phrases("in front of, next to, beside, by, near"))
+# Prepositions that attach a room to the place phrase before them ("the sofa in the bedroom",
+# "the corner of the office", "the bed on the balcony").
+ROOM_ATTACH_PREPS = _longest_first(_phrases("in, of, on, at, inside, within"))
+# Rooms one is "on" rather than "in".
+ROOMS_ON = frozenset({"balcony"})
 DETERMINERS = _words("the a an my our your this that his her their")
 
 # Links that introduce the target of the manipulation ("... to the brown box").
@@ -155,14 +171,17 @@ _ROOM_WORDS: tuple[tuple[str, ...], ...] = tuple(
 _FURNITURE_WORDS: tuple[tuple[str, ...], ...] = tuple(
     sorted((tuple(f.split()) for f in vocab.FURNITURE_SYNONYMS), key=len, reverse=True)
 )
-
-
-def _room_fits(room: str | None, furniture: str | None) -> bool:
-    """Whether a room may qualify furniture: a named workspace, or furniture no name pins to one room."""
-    if room is None or furniture is None:
-        return False
-    rooms = {w.room for w in vocab.WORKSPACES if w.furniture == furniture}
-    return room in rooms or len(rooms) != 1
+_STRUCTURE_WORDS: tuple[tuple[str, ...], ...] = tuple(
+    sorted((tuple(f.split()) for f in vocab.STRUCTURE_WORDS), key=len, reverse=True)
+)
+# Words that cannot be a modifier inside a place phrase ("the coffee table"): they end the noun
+# phrase or belong to the sentence around it.
+_NOT_MODIFIERS = _words(
+    "and or then but with all every each some any both that which who is are was were it them those these they"
+    " one please there here , ; . on in at of to from into onto by near beside inside off out over under upon"
+    " along across within towards toward against next up down away back"
+)
+MAX_MODIFIERS = 3  # "the big old oak table": at most this many words before the furniture word
 
 
 def _has_manipulation_verb(tokens: list[str]) -> bool:
@@ -187,15 +206,21 @@ def _match(tokens: list[str], i: int, options: tuple[tuple[str, ...], ...]) -> t
 
 @dataclass
 class Mention:
-    """A workspace mention in the token list: tokens[start:end], e.g. 'on the bedroom sofa'."""
+    """A workspace mention in the token list: tokens[start:end], e.g. 'on the bedroom sofa'.
+
+    ``words`` is its place phrase as said ("the bedroom sofa", "the bed by the balcony", "in front
+    of the bathroom sink"); ``room`` the room it names itself (canonical), ``furniture`` its
+    furniture or place word (None for a room alone).
+    """
 
     start: int
     end: int
     prep: str
     room: str | None
     furniture: str | None
-    absorbed: bool = False  # a room qualifier merged into another mention
-    name: str = ""
+    words: list[str] = field(default_factory=list)
+    absorbed: bool = False  # a room said apart from its place, merged into the place's phrase
+    name: str = ""  # the workspace phrase
 
 
 def check_instruction(text: object, max_chars: int = MAX_CHARS, ascii_only: bool = True) -> str:
@@ -264,41 +289,97 @@ class _Clause:
         self.text = full_text
 
     # -- workspace mentions -------------------------------------------------------------
+    def _ends_phrase(self, k: int) -> bool:
+        """Whether a place phrase may end before token ``k`` ("on the table lamp": "table" names an object)."""
+        toks = self.tokens
+        if k >= len(toks):
+            return True
+        t = toks[k]
+        return (
+            t in _AFTER_MENTION
+            or t in _VERB_SET
+            or t.endswith("ly")
+            or _match(toks, k, MENTION_PREPS) is not None
+            or (t in ("out", "over", "back") and _match(toks, k + 1, ROOM_ATTACH_PREPS) is not None)
+        )
+
+    def _place_at(self, j: int, anchor: bool = False) -> tuple[int, str | None, str | None] | None:
+        """The place noun phrase starting at token ``j``: (end, room, furniture), or None.
+
+        [determiner] then up to MAX_MODIFIERS words (a room among them: "the bedroom sofa"; any
+        other word: "the coffee table") and a furniture or place word, or a room alone
+        ("the laundry room"). An ``anchor`` (of a relation) may also be a part of the house ("the
+        window").
+        """
+        toks = self.tokens
+        k = j
+        if k < len(toks) and toks[k] in DETERMINERS:
+            k += 1
+        first = k
+        room: str | None = None
+        modifiers = 0
+        heads = _FURNITURE_WORDS + (_STRUCTURE_WORDS if anchor else ())
+        while k < len(toks) and modifiers <= MAX_MODIFIERS:
+            head = _match(toks, k, heads)
+            if head is not None and self._ends_phrase(k + len(head)):
+                return k + len(head), room, " ".join(head)
+            found_room = _match(toks, k, _ROOM_WORDS) if room is None else None
+            if found_room is not None:
+                room = " ".join(found_room)
+                k += len(found_room)
+                if k - len(found_room) == first and self._ends_phrase(k):
+                    return k, room, None  # a room alone: "in the laundry room"
+                continue
+            t = toks[k]
+            if t in _NOT_MODIFIERS or t in DETERMINERS or t in PRONOUNS or t in _VERB_SET:
+                return None
+            k += 1
+            modifiers += 1
+        return None
+
     def _mention_at(self, i: int) -> Mention | None:
         toks = self.tokens
         prep = _match(toks, i, MENTION_PREPS)
         if prep is None:
             return None
-        j = i + len(prep)
-        if j < len(toks) and toks[j] in DETERMINERS:
-            j += 1
-        k = j
-        while k < len(toks) and toks[k] in vocab.FURNITURE_ADJECTIVES:
-            k += 1
-        has_adjectives = k > j
-        room = _match(toks, k, _ROOM_WORDS)
-        if room:
-            k += len(room)
-        furniture = _match(toks, k, _FURNITURE_WORDS)
-        if furniture:
-            k += len(furniture)
-        if furniture is None and (room is None or has_adjectives):  # "the far bedroom" is no workspace
-            return None
         prep_s = " ".join(prep)
-        room_s = " ".join(room) if room else None
-        if furniture is None and not (
-            prep_s in ROOM_PREPS or (room_s == "balcony" and prep_s in ("on", "off"))
-        ):
+        j = i + len(prep)
+        place = self._place_at(j)
+        if place is None:
             return None
-        if (
-            k < len(toks)
-            and toks[k] not in _AFTER_MENTION
-            and toks[k] not in _VERB_SET
-            and not toks[k].endswith("ly")
-        ) and _match(toks, k, MENTION_PREPS) is None:
-            return None  # "on the table lamp": the furniture word names an object
-        furniture_s = vocab.FURNITURE_SYNONYMS[" ".join(furniture)] if furniture else None
-        return Mention(i, k, prep_s, room_s, furniture_s)
+        k, room, furniture = place
+        if furniture is None and not (prep_s in ROOM_PREPS or (room in ROOMS_ON and prep_s in ("on", "off"))):
+            return None  # "on the bedroom" is no workspace
+        relation = next((r for r in RELATIONS if prep[len(prep) - len(r):] == r), None)
+        words = (list(relation) if relation else []) + toks[j:k]
+        if furniture is not None:
+            k, room, words = self._attachments(k, room, words)
+        furniture_s = vocab.FURNITURE_SYNONYMS.get(furniture, furniture) if furniture else None
+        return Mention(i, k, prep_s, room, furniture_s, words)
+
+    def _attachments(self, k: int, room: str | None, words: list[str]) -> tuple[int, str | None, list[str]]:
+        """A room and a relation said right after a place ("the sofa in the bedroom", "the bed by the
+        balcony", "the table next to the bed in the guest room") belong to its phrase."""
+        toks = self.tokens
+        for _ in range(3):
+            q = k + (1 if k < len(toks) and toks[k] in ("out", "over", "back") else 0)
+            prep = _match(toks, q, ROOM_ATTACH_PREPS)
+            if prep is not None:
+                place = self._place_at(q + len(prep))
+                if place is not None and place[2] is None and (prep != ("on",) or place[1] in ROOMS_ON):
+                    room = room or place[1]
+                    words = words + toks[k : place[0]]
+                    k = place[0]
+                    continue
+            relation = _match(toks, k, RELATIONS)
+            if relation is not None:
+                place = self._place_at(k + len(relation), anchor=True)
+                if place is not None:
+                    words = words + toks[k : place[0]]
+                    k = place[0]
+                    continue
+            break
+        return k, room, words
 
     def find_mentions(self) -> list[Mention]:
         """Every workspace mention, left to right, with room qualifiers resolved."""
@@ -315,18 +396,8 @@ class _Clause:
         return mentions
 
     def _resolve_rooms(self, mentions: list[Mention]) -> None:
-        n_tokens = len(self.tokens)
-        furniture = [m for m in mentions if m.furniture is not None]
-        # "the table in the guest room", "the floor of the laundry room": a room right after
-        for prev, m in itertools.pairwise(mentions):
-            if (
-                m.furniture is None
-                and prev.furniture is not None
-                and prev.room is None
-                and m.start == prev.end
-            ):
-                prev.room, m.absorbed = m.room, True
-        # "in the bedroom on the sofa": a room right before a piece of furniture it can hold
+        """"in the bedroom on the sofa": a room right before a place phrase is that place's room."""
+        toks = self.tokens
         for prev, m in itertools.pairwise(mentions):
             if (
                 prev.furniture is None
@@ -335,55 +406,43 @@ class _Clause:
                 and m.room is None
                 and prev.end == m.start
                 and m.prep not in DIRECTIONAL_PREPS
-                and _room_fits(prev.room, m.furniture)
             ):
                 m.room, prev.absorbed = prev.room, True
-        # "... in the guest room" ending (or "in the office room, ..." opening) the sentence
-        # qualifies every furniture mention that has no room yet
-        for m in mentions:
-            if m.furniture is not None or m.absorbed:
+                m.words = [*m.words, *toks[prev.start : prev.end]]
+
+    def _sentence_rooms(self, sources: list[Mention], targets: list[Mention]) -> None:
+        """Rooms said for the whole sentence; never a room of another place.
+
+        "In the guest room, ..." opening the sentence, or "..., in the guest room" closing it after
+        a comma, is the room of every place phrase that names none, when the sentence says
+        elsewhere where the objects are ("In the guest room, pack the bottles from the bed ...");
+        otherwise it is where the objects are ("In the laundry room, pack the boots into the
+        basket in front of the sink": the laundry room, then in front of the sink). A room said
+        again ("the bedroom sofa ... in the bedroom") is no place of its own.
+        """
+        toks = self.tokens
+        places = sources + targets
+        for m in list(places):
+            if m.furniture is not None:
                 continue
-            at_edge = m.start == 0 or all(
-                t in TRAILING_FILLERS or t in ",." for t in self.tokens[m.end : n_tokens]
+            opening = m.start == 0
+            closing = m.start > 0 and toks[m.start - 1] == "," and all(
+                t in TRAILING_FILLERS or t in ",." for t in toks[m.end :]
             )
-            unqualified = [f for f in furniture if f.room is None and _room_fits(m.room, f.furniture)]
-            if at_edge and unqualified:
+            unqualified = [f for f in places if f.furniture is not None and f.room is None]
+            if (opening or closing) and unqualified and any(f.furniture is not None for f in sources):
                 for f in unqualified:
                     f.room = m.room
+                    f.words = [*f.words, "in", "the", m.room or ""]
                 m.absorbed = True
-        rooms_named = [f.room for f in furniture if f.room is not None]
-        for m in mentions:
+        rooms_named = [f.room for f in places if f.furniture is not None and f.room is not None]
+        for m in places:
             if m.furniture is None and not m.absorbed and m.room in rooms_named:
                 m.absorbed = True  # "... on the bedroom sofa ... in the bedroom": says it twice
-        for m in mentions:
-            if m.absorbed:
-                continue
-            if m.furniture is None:
-                m.name = vocab.workspace_name(m.room, vocab.ROOM_DEFAULT_FURNITURE.get(m.room or "", "floor"))
-            elif m.room is not None:
-                m.name = vocab.workspace_name(m.room, m.furniture)
-            else:
-                m.name = self._name_without_room(m, mentions)
-
-    @staticmethod
-    def _name_without_room(m: Mention, mentions: list[Mention]) -> str:
-        # nearest rooms first: the corner "in the corner" shares the office room of "the office room desk"
-        others = sorted(
-            (o for o in mentions if o is not m and o.room is not None),
-            key=lambda o: (abs(o.start - m.start), o.start > m.start),
-        )
-        nearby_rooms = list(dict.fromkeys(o.room for o in others))
-        candidates = [w for w in vocab.WORKSPACES if w.furniture == m.furniture]
-        for room in nearby_rooms:
-            for w in candidates:
-                if w.room == room:
-                    return w.name
-        names = list(dict.fromkeys(w.name for w in candidates))
-        if len(names) == 1:
-            return names[0]
-        if nearby_rooms:
-            return vocab.workspace_name(nearby_rooms[0], m.furniture or "floor")
-        return m.furniture or "floor"
+        sources[:] = [m for m in sources if not m.absorbed]
+        targets[:] = [m for m in targets if not m.absorbed]
+        for m in places:
+            m.name = " ".join(m.words)
 
     # -- the manipulation phrase ------------------------------------------------------------
     def parse(self) -> list[Subtask]:
@@ -426,6 +485,7 @@ class _Clause:
             link = []  # "and put it [on the living room table]": the target is the workspace itself
         link_idx = link[0][0] if link else None
 
+        located = self._located_target(mentions, target)
         sources: list[Mention] = []
         targets: list[Mention] = []
         for m in mentions:
@@ -437,9 +497,9 @@ class _Clause:
                 targets.append(m)
             else:
                 sources.append(m)
+        self._sentence_rooms(sources, targets)
         workspaces = list(dict.fromkeys(m.name for m in sources + targets))
-        located = self._located_target(mentions, targets, target)
-        if located is not None and workspaces:
+        if located is not None and not targets and workspaces:
             workspaces.append(located)
         if not workspaces:
             raise InstructionError(
@@ -456,25 +516,27 @@ class _Clause:
             target=" ".join(t for _, t in target),
         )
 
-    def _located_target(self, mentions: list[Mention], targets: list[Mention], target: list[tuple[int, str]]) -> str | None:
+    def _located_target(self, mentions: list[Mention], target: list[tuple[int, str]]) -> str | None:
         """The place phrase of a target object located by a room alone, or None.
 
         "pack the bottles from the bed to the box in the guest room": the box is where the objects
         go, and the sentence says only which room it is in, not on what. Its workspace is then
         the phrase "the box in the guest room", for the map to find (a second subtask), instead
-        of the box being assumed to stand on the bed. Only when no furniture is named after the
-        link and the room mention directly follows the target's words.
+        of the box being assumed to stand on the bed. Only when the room mention directly follows
+        the target's words (it is then that phrase's room, no place of its own).
         """
-        if targets or not target:
+        if not target:
             return None
         last = target[-1][0]
-        room = next((m for m in mentions if m.furniture is None and m.room is not None and m.start == last + 1), None)
+        room = next((m for m in mentions if m.furniture is None and m.room is not None and not m.absorbed
+                     and m.start == last + 1), None)
         words = [t for _, t in target if t not in ("all", "every", "each")]
         if room is None or not words:
             return None
+        room.absorbed = True
         if words[0] not in DETERMINERS:
             words = ["the", *words]
-        return " ".join([*words, "in the", room.room])
+        return " ".join([*words, *self.tokens[room.start : room.end]])
 
     def _check_truncated(self) -> None:
         words = [t for t in self.tokens if t not in ",;."]

@@ -1,16 +1,17 @@
-"""The canonical workspace vocabulary: rooms, furniture, and the workspace names scenes use.
+"""Generic household words the parsers read: rooms, furniture and the places around them.
 
-A workspace name is "<room> <furniture>" ("bedroom sofa", "guest room table"), with the few
-names the paper writes differently kept as the paper writes them ("drawer dresser",
-"bathroom sink"). The household scenes name their workspaces with :data:`WORKSPACES` and the
-instruction parsers resolve every phrase ("the bed in the guestroom", "in front of the sink in
-the bathroom", "the bedroom ground") to one of these names through :func:`canonical_workspace`.
+Nothing here is the benchmark's: no workspace names, no scenes. A place phrase keeps the words the
+instruction says ("the sofa", "the coffee table in the living room", "the bed by the balcony") and
+the map query decides which region it means. This module only says which words are rooms (and how
+each is spelled canonically: "guestroom" -> "guest room", for the map's room names), which are
+furniture or places objects lie on (so "on the coffee table" is a place and "to the brown box" is
+not), and which generic thing each furniture word names ("couch" -> "sofa"), for the checks on an
+LLM's answer. The benchmark's workspace names live in :mod:`lovmm.lang.scene_names`.
 """
 
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass
 
 # Spelling variants -> canonical room. Keys are matched as whole words after lowercasing.
 ROOM_SYNONYMS: dict[str, str] = {
@@ -51,114 +52,63 @@ ROOM_SYNONYMS: dict[str, str] = {
     "hall": "hallway",
 }
 
-# Spelling variants -> canonical furniture (the part of a workspace name after the room).
+# Furniture and place words -> the generic thing they name (a phrase keeps its own words; this only
+# says "couch" and "sofa" are one kind of thing, for the grounding checks). Generic household
+# words, longest-first matched as whole words; multi-word names are kept whole ("chest of drawers").
 FURNITURE_SYNONYMS: dict[str, str] = {
-    "sofa": "sofa",
-    "couch": "sofa",
-    "settee": "sofa",
-    "chair": "chair",
-    "armchair": "chair",
-    "carpet": "carpet",
-    "rug": "carpet",
-    "bed": "bed",
-    "table": "table",
-    "desk": "desk",
-    "floor": "floor",
-    "ground": "floor",
+    **dict.fromkeys(("sofa", "couch", "settee", "loveseat", "love seat", "sofa bed"), "sofa"),
+    **dict.fromkeys(("chair", "armchair", "stool", "footstool", "barstool", "bench", "ottoman", "recliner", "seat",
+                     "pouf", "beanbag"), "chair"),
+    **dict.fromkeys(("carpet", "rug", "mat", "doormat"), "carpet"),
+    **dict.fromkeys(("bed", "daybed", "sunbed", "cot", "crib", "bunk", "bunk bed", "lounger", "sun lounger", "futon",
+                     "mattress"), "bed"),
+    **dict.fromkeys(("table", "nightstand", "night stand", "stand", "desk", "workbench", "tabletop"), "table"),
+    **dict.fromkeys(("floor", "ground", "floorboards"), "floor"),
     "corner": "corner",
-    "sink": "sink",
-    "washbasin": "sink",
-    "wash basin": "sink",
-    "pantry basket": "pantry basket",
-    "pantry": "pantry basket",
-    "drawer dresser": "drawer dresser",
-    "dresser": "drawer dresser",
-    "chest of drawers": "drawer dresser",
-    "drawers": "drawer dresser",
-    "shelf": "shelf",
-    "counter": "counter",
-    "nightstand": "nightstand",
-    "cabinet": "cabinet",
+    **dict.fromkeys(("sink", "washbasin", "wash basin", "basin"), "sink"),
+    **dict.fromkeys(("dresser", "chest of drawers", "drawers", "bureau", "sideboard"), "dresser"),
+    **dict.fromkeys(("shelf", "shelves", "bookshelf", "bookcase", "mantelpiece", "mantel", "windowsill",
+                     "window sill", "rack"), "shelf"),
+    **dict.fromkeys(("counter", "countertop", "worktop", "island", "breakfast bar"), "counter"),
+    **dict.fromkeys(("cabinet", "cupboard", "wardrobe", "closet"), "cabinet"),
+    **dict.fromkeys(("pantry", "pantry basket"), "pantry"),
+    **dict.fromkeys(("bathtub", "tub", "shower"), "bathtub"),
+    "toilet": "toilet",
+    **dict.fromkeys(("fridge", "refrigerator", "freezer"), "fridge"),
+    **dict.fromkeys(("stove", "oven", "microwave", "dishwasher"), "stove"),
+    **dict.fromkeys(("washing machine", "washer", "dryer", "tumble dryer"), "washing machine"),
 }
+
+# Words for parts of a house that anchor a relation ("by the window") but are not places to put
+# things themselves.
+STRUCTURE_WORDS: frozenset[str] = frozenset(
+    {"window", "windows", "door", "doorway", "wall", "stairs", "staircase", "fireplace", "radiator", "entrance",
+     "balcony door", "front door"}
+)
 
 # Furniture words a phrase may put between the article and the furniture ("the far corner").
 FURNITURE_ADJECTIVES: frozenset[str] = frozenset(
     {"left", "right", "far", "near", "back", "front", "empty", "big", "small", "little"}
 )
 
-
-@dataclass(frozen=True)
-class WorkspaceName:
-    """One named workspace of the household scenes: its name, room and furniture."""
-
-    name: str
-    room: str
-    furniture: str
-    scenes: tuple[str, ...]
-
-
-# The workspaces of the household scenes (SPEC.md section 4, paper appendix), with the names
-# the scenes are registered under in lovmm.sim.scenes.
-WORKSPACES: tuple[WorkspaceName, ...] = (
-    WorkspaceName("bedroom sofa", "bedroom", "sofa", ("bedroom-a",)),
-    WorkspaceName("bedroom chair", "bedroom", "chair", ("bedroom-a",)),
-    WorkspaceName("living room carpet", "living room", "carpet", ("living-room-a", "living-room-b")),
-    WorkspaceName("balcony bed", "balcony", "bed", ("living-room-a",)),
-    WorkspaceName("guest room bed", "guest room", "bed", ("guest-room",)),
-    WorkspaceName("guest room table", "guest room", "table", ("guest-room",)),
-    WorkspaceName("laundry room floor", "laundry room", "floor", ("laundry-bathroom",)),
-    WorkspaceName("bathroom sink", "bathroom", "sink", ("laundry-bathroom",)),
-    WorkspaceName("office room desk", "office room", "desk", ("office-room",)),
-    WorkspaceName("office room corner", "office room", "corner", ("office-room",)),
-    WorkspaceName("living room corner", "living room", "corner", ("living-room-b",)),
-    WorkspaceName("bedroom floor", "bedroom", "floor", ("bedroom-b",)),
-    WorkspaceName("drawer dresser", "bedroom", "drawer dresser", ("bedroom-b",)),
-    WorkspaceName("kitchen pantry basket", "kitchen", "pantry basket", ("kitchen-living-room-c",)),
-    WorkspaceName("living room table", "living room", "table", ("kitchen-living-room-c",)),
-)
-
-WORKSPACE_NAMES: tuple[str, ...] = tuple(dict.fromkeys(w.name for w in WORKSPACES))
-
-# Scene key -> its workspace names, in the order the SPEC table lists them.
-SCENE_WORKSPACES: dict[str, tuple[str, ...]] = {}
-for _w in WORKSPACES:
-    for _s in _w.scenes:
-        SCENE_WORKSPACES.setdefault(_s, ())
-        if _w.name not in SCENE_WORKSPACES[_s]:
-            SCENE_WORKSPACES[_s] = SCENE_WORKSPACES[_s] + (_w.name,)
-
-# What a room alone means as a workspace ("the shoes in the laundry room" -> its floor).
-ROOM_DEFAULT_FURNITURE: dict[str, str] = {room: "floor" for room in set(ROOM_SYNONYMS.values())}
-ROOM_DEFAULT_FURNITURE["balcony"] = "bed"
+# What a room alone means as a place ("the shoes in the laundry room"): its floor.
+ROOM_DEFAULT_FURNITURE = "floor"
 
 ROOMS: tuple[str, ...] = tuple(sorted(set(ROOM_SYNONYMS.values())))
 FURNITURE: tuple[str, ...] = tuple(sorted(set(FURNITURE_SYNONYMS.values())))
 
-_BY_ROOM_FURNITURE: dict[tuple[str, str], str] = {(w.room, w.furniture): w.name for w in WORKSPACES}
+_MOVED = ("WorkspaceName", "WORKSPACES", "WORKSPACE_NAMES", "SCENE_WORKSPACES")
 
 
-def workspace_name(room: str | None, furniture: str) -> str:
-    """The canonical name of ``furniture`` in ``room`` (both canonical; room may be unknown).
+def __getattr__(name: str) -> object:
+    # The benchmark's workspace table moved to lovmm.lang.scene_names (the parsers do not read it);
+    # callers that still import it from here (lovmm.sim.scenes.vocabulary, benchmarks/localisation.py,
+    # tests/household/test_scenes.py, tests/mapping/test_vocabulary.py) get it from there.
+    if name in _MOVED:
+        from lovmm.lang import scene_names
 
-    Without a room, furniture that exists in exactly one named workspace resolves to it
-    ("sofa" -> "bedroom sofa"); ambiguous furniture ("bed", "table") stays as it is.
-    """
-    if room is not None:
-        return _BY_ROOM_FURNITURE.get((room, furniture), f"{room} {furniture}")
-    matches = [w.name for w in WORKSPACES if w.furniture == furniture]
-    unique = list(dict.fromkeys(matches))
-    return unique[0] if len(unique) == 1 else furniture
-
-
-def room_of(name: str) -> str | None:
-    """The room of a canonical workspace name, or None when it has none."""
-    for w in WORKSPACES:
-        if w.name == name:
-            return w.room
-    for room in sorted(ROOMS, key=len, reverse=True):
-        if name.startswith(room + " "):
-            return room
-    return None
+        return getattr(scene_names, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _alternation(words: list[str]) -> str:
@@ -172,7 +122,7 @@ _CANONICAL_ROOM_PATTERN = re.compile(rf"\b(?:{_alternation(list(ROOMS))})\b")
 
 # Words that name a room only after a preposition and at the end of their noun phrase ("in the
 # laundry", "from the laundry to ..."); elsewhere they are modifiers ("the laundry basket"). ("the
-# pantry" is not one: in these homes it is the kitchen's pantry basket, FURNITURE_SYNONYMS.)
+# pantry" is not one: it is a place of its own, FURNITURE_SYNONYMS.)
 ROOMS_AFTER_PREPOSITION: dict[str, str] = {"laundry": "laundry room"}
 _AFTER_PREPOSITION = re.compile(
     rf"\b(in|of|on|at|inside|into|from|to)\s+(the\s+)?({_alternation(list(ROOMS_AFTER_PREPOSITION))})\b"
@@ -206,23 +156,3 @@ def rooms_in(text: str) -> set[str]:
 def furniture_in(text: str) -> set[str]:
     """The canonical furniture ``text`` names, by any synonym ("the couch and the rug" -> {"sofa", "carpet"})."""
     return {FURNITURE_SYNONYMS[m] for m in FURNITURE_PATTERN.findall(normalize_rooms(text))}
-
-
-def canonical_workspace(phrase: str) -> str:
-    """The canonical workspace name a phrase refers to ("in front of the bathroom sink" -> "bathroom sink").
-
-    Raises ``ValueError`` when the phrase names neither a room nor a piece of furniture.
-    """
-    text = normalize_rooms(phrase)
-    if text in WORKSPACE_NAMES:
-        return text
-    # the first furniture word is the head noun: "the table in the guest room", "the bed on the balcony"
-    furniture_match = FURNITURE_PATTERN.search(text)
-    room_match = _CANONICAL_ROOM_PATTERN.search(text)
-    room = room_match.group(0) if room_match else None
-    if furniture_match is None:
-        if room is None:
-            raise ValueError(f"no room or furniture found in workspace phrase {phrase!r}")
-        return workspace_name(room, ROOM_DEFAULT_FURNITURE[room])
-    furniture = FURNITURE_SYNONYMS[furniture_match.group(0)]
-    return workspace_name(room, furniture)
