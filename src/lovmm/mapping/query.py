@@ -172,6 +172,10 @@ def parse_phrase(phrase: str, rooms: Sequence[str] = (), vocabulary: Vocabulary 
             relation, anchor = rel, _content(text[m.end():], keep)
             text = text[: m.start()]
             break
+    if relation is not None and not anchor and room is not None:
+        # the room was the relation's anchor ("the bed by the balcony", "near the kitchen"): the
+        # thing is taken in that room (the query has no nearness to a room's extent)
+        relation = None
     thing = _content(text, keep)
     place = None
     words = thing.split()
