@@ -9,6 +9,12 @@ so the map can be queried with a phrase:
   be scored against it. It reads colour, depth and the camera pose -- never the segmentation.
   ``weights``: a .safetensors file or a ``lovmm fit`` .ckpt (default: the weights shipped in
   the package, ``lovmm/perception/weights/lseg_tiny.safetensors``).
+- ``lseg-tiny-withheld``: the same network and training with the fixtures and containers only
+  the unseen scenes have (sink, dresser, basket, washing machine, ...) withheld from its labels
+  (``lovmm.perception.data.WITHHELD_UNSEEN``): it can find them only through text similarity.
+  Default weights ``lovmm/perception/weights/lseg_tiny_withheld.safetensors``. Each shipped
+  file's training label categories are in the JSON card beside it
+  (``lovmm.perception.weights.shipped_card``) and in ``info()["trained_labels"]``.
 - ``semantic``: the ground-truth oracle. The simulator's segmentation gives each pixel its body,
   the scene's ``categories`` its simulator category, the vocabulary's label table
   (``lovmm.mapping.vocabulary``) its generic name ("bedroom sofa" -> "sofa"), and a text
@@ -44,7 +50,7 @@ log = logging.getLogger(__name__)
 OTHER = "other"
 SEG_UID_MASK = (1 << 24) - 1
 DEFAULT_EMBEDDER = "lseg-tiny"
-WEIGHTS_ARG = {"lseg-tiny": "weights", "clip-dense": "pretrained"}  # what NAME:PATH sets
+WEIGHTS_ARG = {"lseg-tiny": "weights", "lseg-tiny-withheld": "weights", "clip-dense": "pretrained"}  # what NAME:PATH sets
 
 
 def embedder_spec(value: str | Mapping[str, Any]) -> str | dict[str, Any]:
@@ -219,11 +225,13 @@ def _fuse_batchnorm(net: Any) -> Any:
 class LSegTinyEmbedder(PixelEmbedder):
     """The learned open-vocabulary pixel embedder (``lovmm.perception``), from its weights file."""
 
+    name = "lseg-tiny"  # the registry name; its shipped weights are the default
+
     def __init__(self, weights: str | None = None) -> None:
-        from lovmm.perception.weights import file_digest, load_weights
+        from lovmm.perception.weights import file_digest, load_weights, shipped_weights
 
         self.weights = weights
-        self.net, self.weights_info = load_weights(weights)
+        self.net, self.weights_info = load_weights(weights if weights is not None else shipped_weights(self.name))
         self._fast = _fuse_batchnorm(self.net)  # inference copy: each BatchNorm folded into its convolution
         self.digest = file_digest(self.weights_info["path"])
         self.text_encoder = str(self.weights_info.get("text_encoder", DEFAULT_TEXT_ENCODER))
@@ -251,12 +259,23 @@ class LSegTinyEmbedder(PixelEmbedder):
         return (encode_texts(list(texts), self.text_encoder) @ self._basis).astype(np.float32)
 
     def spec(self) -> dict[str, Any]:
-        return {"name": "lseg-tiny", "weights": self.weights}
+        return {"name": self.name, "weights": self.weights}
 
     def info(self) -> dict[str, Any]:
         w = self.weights_info
-        return {"oracle": False, "weights": w["path"], "sha256": self.digest, "trained_on": w.get("trained_on"),
-                "command": w.get("command"), "steps": w.get("steps"), "trained_labels": w.get("trained_labels")}
+        out = {"oracle": False, "weights": w["path"], "sha256": self.digest, "trained_on": w.get("trained_on"),
+               "command": w.get("command"), "steps": w.get("steps"), "trained_labels": w.get("trained_labels")}
+        if w.get("withheld_labels"):
+            out["withheld_labels"] = list(w["withheld_labels"])
+        return out
+
+
+@MAP_EMBEDDERS.register("lseg-tiny-withheld")
+class LSegTinyWithheldEmbedder(LSegTinyEmbedder):
+    """lseg-tiny trained with the unseen scenes' own fixtures and containers withheld from its labels
+    (their pixels ignored, no extra furniture of them): an open-vocabulary test of the same network."""
+
+    name = "lseg-tiny-withheld"
 
 
 @MAP_EMBEDDERS.register("clip-dense")

@@ -15,9 +15,16 @@ random size, colour and place on the seen rooms' free floor): tables, dressers, 
 on shelves, rugs... -- categories the two seen scenes do not have. No frame shows an unseen
 scene, its layout, its textured or uneven surfaces, or its clutter and distractor objects.
 
+Withheld categories (``withheld``, the ``lseg-tiny-withheld`` embedder): vocabulary names that are
+never a training label. The extra furniture then never builds a piece that would show one (a sink
+brings its mirror, a pantry basket its shelf: ``MAKER_LABELS``), and any pixel whose generic
+label is withheld is ignored (label -1, no loss; never relabelled "other", which would teach the
+network that a sink is "other"), so a withheld category can only be found later through text
+similarity. ``WITHHELD_UNSEEN`` are the fixtures and containers only the unseen scenes have.
+
 ``SeenFramesDataModule`` renders the train frames (split "train") and validation frames (split
 "val": other episodes of the same seen tasks) on ``setup``; its dataset adds photometric
-augmentation and horizontal flips to the train frames.
+augmentation and horizontal flips to the train frames. Its ``withheld`` names are passed on.
 """
 
 from __future__ import annotations
@@ -44,6 +51,21 @@ MAP_CAMERA_HEIGHT, MAP_PITCH_DEG = 1.0, 30.0  # what build_map uses; a third of 
 MIN_VIEW_DEPTH, MAX_TRIES = 1.0, 4  # a frame is kept when half its pixels are this far (else up to MAX_TRIES poses)
 
 
+# the generic labels each extra-furniture maker can put in a frame (its clutter included)
+MAKER_LABELS: dict[str, tuple[str, ...]] = {
+    "table": ("table", "books", "lamp"), "basket": ("basket", "shelf"), "dresser": ("dresser",),
+    "bookshelf": ("bookshelf",), "sink": ("sink", "mirror"), "rug": ("rug",), "counter": ("counter",),
+    "fridge": ("fridge",), "washing machine": ("washing machine",), "chair": ("chair",), "bed": ("bed",),
+    "plant": ("plant",),
+}
+# the fixtures and containers that only the unseen scenes (tasks I-P) have: laundry-bathroom's sink (with
+# its mirror), washing machine, dryer and toilet, bedroom-b's dresser, the kitchen's pantry basket on its
+# shelf. The other unseen-only categories (table, counter, bookshelf, fridge, lamp, books; monitor, mug,
+# pillow and toy are no training label anyway) stay training labels of lseg-tiny-withheld.
+WITHHELD_UNSEEN: tuple[str, ...] = ("sink", "dresser", "basket", "washing machine", "dryer", "toilet", "mirror",
+                                    "shelf")
+
+
 class PerceptionDataError(ValueError):
     """Bad arguments for the embedder's frames (one line saying what would be right)."""
 
@@ -66,6 +88,7 @@ class FrameSet:
     names: list[str]
     camera: PinholeCamera
     scenes: list[str] = field(default_factory=list)  # the scene of every frame
+    withheld: tuple[str, ...] = ()  # names never used as a label (their pixels are -1)
 
     def __len__(self) -> int:
         return len(self.rgb)
@@ -95,11 +118,22 @@ def _free_distance(env: Any, placed: np.ndarray) -> np.ndarray:
     return ndimage.distance_transform_edt(~blocked) * env.grid.cell_size
 
 
-def add_furniture(env: Any, rng: np.random.Generator, n: int) -> dict[int, str]:
+def check_withheld(withheld: Sequence[str], vocab: Vocabulary) -> tuple[str, ...]:
+    """``withheld`` as vocabulary names (one ``PerceptionDataError`` line for a name the vocabulary lacks)."""
+    out = tuple(dict.fromkeys(str(w).strip() for w in withheld))
+    bad = [w for w in out if w not in vocab.names or w == vocab.other]
+    if bad:
+        raise PerceptionDataError(f"withheld categories must be vocabulary names other than '{vocab.other}'; "
+                                  f"{', '.join(map(repr, bad))} is not (the names: {', '.join(vocab.names)})")
+    return out
+
+
+def add_furniture(env: Any, rng: np.random.Generator, n: int, withheld: Sequence[str] = ()) -> dict[int, str]:
     """Place ``n`` random flat-style pieces from the furniture library on the env's free floor.
 
     Returns the new bodies' simulator categories. Pieces go where a disk of their footprint's
-    half-diagonal is free (never on the workspaces' standing poses' disks either).
+    half-diagonal is free (never on the workspaces' standing poses' disks either). A maker that
+    would show a ``withheld`` generic label (``MAKER_LABELS``) is never used.
     """
     from lovmm.sim.scenes import furniture as f
     from lovmm.sim.scenes.base import SceneBuilder
@@ -134,6 +168,10 @@ def add_furniture(env: Any, rng: np.random.Generator, n: int) -> dict[int, str]:
         ("bed", lambda o, y: f.bed(b, "bed", o, y, wood(), size=(rng.uniform(1.7, 2.0), rng.uniform(0.9, 1.4))), 1.15),
         ("plant", lambda o, y: f.plant(b, o), 0.25),
     ]
+    assert [m[0] for m in makers] == list(MAKER_LABELS), "MAKER_LABELS must list every maker"
+    makers = [m for m in makers if not set(MAKER_LABELS[m[0]]) & set(withheld)]
+    if not makers:
+        return {}
     for _ in range(int(n)):
         _, make, radius = makers[int(rng.integers(len(makers)))]
         dist = _free_distance(env, placed)
@@ -194,8 +232,12 @@ def render_frames(
     camera: PinholeCamera | None = None,
     vocabulary: Vocabulary | None = None,
     allow_unseen: bool = False,
+    withheld: Sequence[str] = (),
 ) -> FrameSet:
-    """Frames of OVMM episodes of ``tasks`` (default: the seen tasks A-H), labelled with generic names."""
+    """Frames of OVMM episodes of ``tasks`` (default: the seen tasks A-H), labelled with generic names.
+
+    Pixels of a ``withheld`` category are labelled -1 (ignored), and the extra furniture builds none.
+    """
     from lovmm.sim import poses
     from lovmm.sim.household_env import OvmmEnv
     from lovmm.task_table import BY_NAME
@@ -218,7 +260,10 @@ def render_frames(
     camera = camera or PinholeCamera()
     vocab = vocabulary or load_vocabulary()
     names = vocab.names
+    withheld = check_withheld(withheld, vocab)
     index = {n: i for i, n in enumerate(names)}
+    for w in withheld:  # never supervised: ignored like a pixel that shows nothing
+        index[w] = -1
     other = index[vocab.other]
     rgbs, depths, poses_, labels, scenes = [], [], [], [], []
     for task in tasks:
@@ -229,7 +274,7 @@ def render_frames(
                 env.robot.move_base(poses.make_pose([env.base[0], env.base[1], -20.0]))
                 cats = {uid: vocab.generic_label(c) for uid, c in env.layout.categories.items()}
                 cats.update({uid: vocab.object_label(o.kind) for uid, o in env.world.objects.items()})
-                extra = add_furniture(env, rng, extra_furniture) if extra_furniture else {}
+                extra = add_furniture(env, rng, extra_furniture, withheld) if extra_furniture else {}
                 cats.update({uid: vocab.generic_label(c) for uid, c in extra.items()})
                 if recolor > 0:
                     import pybullet as p
@@ -255,7 +300,7 @@ def render_frames(
                     labels.append(lab)
                     scenes.append(env.layout.name)
     return FrameSet(np.stack(rgbs), np.stack(depths).astype(np.float32), np.stack(poses_), np.stack(labels), names,
-                    camera, scenes)
+                    camera, scenes, withheld)
 
 
 class FrameDataset(Dataset):
@@ -304,6 +349,7 @@ class SeenFramesDataModule(L.LightningDataModule):
         augment: bool = True,
         num_workers: int = 0,
         vocabulary: str | None = None,
+        withheld: list[str] | None = None,
     ) -> None:
         super().__init__()
         if train_seeds < 1 or val_seeds < 0 or batch_size < 1:
@@ -313,13 +359,14 @@ class SeenFramesDataModule(L.LightningDataModule):
         self.save_hyperparameters()
         self.tasks = list(tasks) if tasks is not None else list(seen_tasks())
         self.vocabulary = load_vocabulary(vocabulary)
+        self.withheld = check_withheld(withheld or (), self.vocabulary)
         self.train_frames: FrameSet | None = None
         self.val_frames: FrameSet | None = None
 
     def _render(self, split: str, n_seeds: int) -> FrameSet:
         hp = self.hparams
         return render_frames(self.tasks, split, range(n_seeds), hp.frames_per_episode, hp.seed, hp.recolor,
-                             hp.extra_furniture, vocabulary=self.vocabulary)
+                             hp.extra_furniture, vocabulary=self.vocabulary, withheld=self.withheld)
 
     def setup(self, stage: str | None = None) -> None:
         """Render the frames (once per process)."""

@@ -4,7 +4,8 @@ The frozen text encoder (MiniLM; the CLIP text tower where real weights exist) e
 vocabulary's names once; ``text_basis`` (an orthonormal basis of their span) is the feature space.
 Per pixel, logits = feature . label embedding / ``temperature`` over the labels that occur in the
 training frames, and the loss is cross-entropy against the generic segmentation label (weighted
-by ``count ** -class_balance``, so floor and walls do not drown the furniture). Only the image
+by ``count ** -class_balance``, so floor and walls do not drown the furniture). A category the
+DataModule withholds has no labelled pixel, so it is no training label: it never gets a logit. Only the image
 network trains. ``lovmm fit --config configs/perception/lseg_tiny.yaml`` trains it;
 ``lovmm map export-embedder`` turns its checkpoint into the safetensors file the ``lseg-tiny``
 map embedder reads.
@@ -68,6 +69,10 @@ class PixelEmbedderModule(L.LightningModule):
         if list(names) != list(self.label_names):
             raise ValueError("the DataModule's labels are not this model's vocabulary; give both the same vocabulary file")
         counts = torch.as_tensor(np.asarray(counts), dtype=torch.float64)
+        self.withheld = tuple(getattr(dm, "withheld", ()) or ())
+        leaked = [w for w in self.withheld if counts[self.label_names.index(w)] > 0]
+        if leaked:  # the data must never label a withheld category (their pixels are ignored)
+            raise ValueError(f"withheld categories {', '.join(leaked)} have labelled pixels in the training frames")
         present = counts > 0
         weight = torch.zeros_like(counts)
         weight[present] = (counts[present] / counts[present].sum()) ** -self.hparams.class_balance
@@ -132,6 +137,7 @@ class PixelEmbedderModule(L.LightningModule):
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         checkpoint["lovmm_labels"] = list(self.label_names)
         checkpoint["lovmm_trained_labels"] = [n for n, p in zip(self.label_names, self.class_present.tolist()) if p]
+        checkpoint["lovmm_withheld_labels"] = list(getattr(self, "withheld", ()))
 
 
 def confusion_stats(confusion: np.ndarray, names: list[str] | None = None) -> dict[str, Any]:
