@@ -145,7 +145,11 @@ def test_phrases_pick_the_region_they_name(two_rooms, phrase, thing):
 
 
 def test_a_room_the_map_lacks_and_an_anchor_it_lacks_are_one_line_errors(two_rooms):
-    with pytest.raises(QueryError, match="kitchen, which this map does not have; its rooms: bedroom, bathroom"):
+    # the map's own rooms are named by their furniture (the sofa and dresser room reads as a living room);
+    # a room type no room shows any furniture of is not on the map
+    with pytest.raises(QueryError, match="laundry room, which this map does not have; its rooms: living room, bathroom"):
+        localize(two_rooms, "the sofa in the laundry room")
+    with pytest.raises(QueryError, match="no map region in the kitchen matches 'sofa'"):  # a sink: the bathroom may be it
         localize(two_rooms, "the sofa in the kitchen")
     with pytest.raises(QueryError, match="no map region in the bathroom matches 'sofa'"):
         localize(two_rooms, "the sofa in the bathroom")

@@ -6,12 +6,20 @@ back-projects every pixel to the world and accumulates it into the grid with ``M
 a running mean of pixel embeddings per cell, the highest point's colour and height, a floor
 layer (points below ``obstacle_min_z``) and an obstacle layer (points between
 ``obstacle_min_z`` and ``robot_height``).
+
+The map then finds its own rooms (``lovmm.mapping.rooms``: its free space cut at doorways and
+narrow passages, each room named by the furniture its cells hold) and stores them in
+``meta["rooms"]`` with ``meta["rooms_source"] = "map"``. ``rooms="floor-plan"`` stores the
+scene's floor plan instead -- an oracle, ``meta["rooms_source"] = "floor-plan"`` and
+``meta["rooms_oracle"] = True`` -- for evaluations that name it; the environment variable
+``LOVMM_MAP_ROOMS`` sets the default for callers that do not pass ``rooms``.
 """
 
 from __future__ import annotations
 
 import logging
 import math
+import os
 from collections.abc import Iterable, Mapping
 from typing import Any
 
@@ -28,6 +36,7 @@ from lovmm.mapping.camera import (
 )
 from lovmm.mapping.embedders import PixelEmbedder, PixelEmbedding, embedder_spec
 from lovmm.mapping.grid import GridMap
+from lovmm.mapping.rooms import SOURCES, find_rooms, floor_plan_rooms, rooms_meta
 from lovmm.mapping.scene import MapScene, as_map_scene
 from lovmm.registry import MAP_EMBEDDERS
 
@@ -185,13 +194,21 @@ def build_map(
     robot_height: float = 1.5,
     scene_name: str = "",
     progress: bool = False,
+    rooms: str | None = None,
 ) -> GridMap:
     """Render frames through ``scene`` (a coverage pattern unless ``camera_poses`` is given) into a map.
 
     ``embedder``: a plugin, its spec, or ``NAME[:WEIGHTS]`` (``lseg-tiny:runs/x.ckpt``); the default
     is the ``semantic`` oracle (ground-truth segmentation); the agent and ``lovmm map build`` use
     ``lovmm.mapping.embedders.DEFAULT_EMBEDDER`` (the learned ``lseg-tiny``).
+
+    ``rooms``: ``"map"`` (the default) finds the rooms from the map itself (``rooms.find_rooms``);
+    ``"floor-plan"`` stores the scene's floor plan, labelled as the oracle it is
+    (``meta["rooms_source"]``, ``meta["rooms_oracle"]``). None: ``$LOVMM_MAP_ROOMS``, else ``"map"``.
     """
+    rooms = rooms or os.environ.get("LOVMM_MAP_ROOMS") or "map"
+    if rooms not in SOURCES:
+        raise MapBuildError(f"rooms {rooms!r}: choose {' or '.join(SOURCES)} (the scene's floor plan, an oracle)")
     ms: MapScene = as_map_scene(scene)
     camera = camera or PinholeCamera()
     if not isinstance(embedder, PixelEmbedder):
@@ -214,14 +231,16 @@ def build_map(
     for pose in tqdm(poses, desc="map frames", disable=not progress, leave=False):
         builder.add_frame(render_frame(ms.client, pose, camera, link_segmentation=link_seg))
     cats = sorted(set(ms.categories.values()))
-    return builder.finalize(
+    grid = builder.finalize(
         {
             "scene": scene_name,
             "categories": cats,
             "workspace_names": list(ms.workspace_names),
-            "rooms": [{"name": n, "extent": e.round(4).tolist()} for n, e in ms.rooms],
             "camera": {"width": camera.width, "height": camera.height, "fov_y_deg": camera.fov_y_deg,
                        "height_m": camera_height, "pitch_down_deg": pitch_down_deg},
             "camera_positions": [[round(float(v), 4) for v in q[:2]] for q in poses[::max(1, n_yaws if camera_poses is None else 1)]],
         }
     )
+    found = find_rooms(grid, embedder) if rooms == "map" else floor_plan_rooms(ms.rooms, grid)
+    grid.meta.update(rooms_meta(grid, found, rooms))
+    return grid

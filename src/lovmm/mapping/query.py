@@ -18,9 +18,15 @@ reachable standing pose facing it:
    compound it is ("footstool" -> "stool" -> "chair"), or as its nearest name by text similarity
    when that is at least ``synonym_similarity``. A phrase close to no category competes with its
    own text embedding against all of them (the open-vocabulary case).
-3. A room in the phrase keeps the regions in that room (room extents from the map's ``rooms``,
-   which the scene's floor plan gives the builder). A place is a walkable region (a rug, mat or
-   marked floor patch) in the room: "corner" the one nearest a corner of the room, "floor" the
+3. A room in the phrase keeps the regions in the map rooms of the type it names
+   (``rooms.room_type``: "guest room" -> bedroom, "study" -> office). The map found those rooms
+   itself (``lovmm.mapping.rooms``: free space cut at doorways, each room named by its furniture);
+   when no room has that type, the rooms holding any furniture that indicates it are taken
+   ("the balcony" on a map that called its balcony, which holds a daybed, a bedroom: the room with
+   the plant). A map built with ``rooms="floor-plan"`` holds the scene's floor plan instead (an
+   oracle, ``meta["rooms_source"]``). A place is a walkable region (a rug, mat or
+   marked floor patch) in the room: "corner" the one nearest a corner of the room (its extent's
+   corners, each moved to the room's nearest cell), "floor" the
    most likely one. A relation picks the walkable region next to its anchor ("beside the drawer
    dresser"); so does a phrase naming a fixture (a sink, a dresser: ``kind`` "fixture" in the
    vocabulary) when the map shows such a region next to it.
@@ -56,6 +62,7 @@ from scipy import ndimage
 from lovmm.geometry import REGION_INSET, VIEW_OFFSET, WORKSPACE_SIZE, base_for_view, quat_from_euler
 from lovmm.mapping.embedders import PixelEmbedder
 from lovmm.mapping.grid import GridMap
+from lovmm.mapping.rooms import MapRoom, room_type, rooms_of_map
 from lovmm.mapping.vocabulary import Vocabulary, load_vocabulary
 from lovmm.registry import MAP_EMBEDDERS
 
@@ -96,6 +103,7 @@ class QueryResult:
     standing_xy_yaw: np.ndarray  # (3,) x, y, yaw of the same pose
     candidates: list[dict[str, Any]] = field(default_factory=list)  # every region: cells, score, centre
     room: str | None = None  # the room the phrase names (None: any)
+    room_matches: list[str] = field(default_factory=list)  # the map rooms the phrase's room was taken to mean
     anchor: str | None = None  # the anchor of a relation or fixture the region lies next to
     support_of: str | None = None  # an object the map shows no region of: the region is the surface most likely holding it
     anchor_not_found: str | None = None  # a relation's anchor the map shows no region of: the thing was found alone
@@ -239,12 +247,32 @@ def embedder_from_map(grid: GridMap) -> PixelEmbedder:
     return embedder
 
 
-def map_rooms(grid: GridMap) -> dict[str, np.ndarray]:
-    """Room name -> (2, 2) extent [[x0, x1], [y0, y1]] from the map's metadata (empty when it has none)."""
-    out = {}
-    for r in grid.meta.get("rooms") or []:
-        out[str(r["name"]).lower()] = np.asarray(r["extent"], dtype=np.float64)
-    return out
+def map_rooms(grid: GridMap, embedder: PixelEmbedder | None = None) -> dict[str, MapRoom]:
+    """Room name -> room of the map (``rooms.rooms_of_map``): the rooms the map found itself (its
+    cells, type and bounding ``extent``), or the floor plan of a map built with
+    ``rooms="floor-plan"`` (the oracle). Empty when the map finds none."""
+    return {r.name: r for r in rooms_of_map(grid, embedder)}
+
+
+def _rooms_named(rooms: dict[str, MapRoom], room: str, phrase: str) -> list[MapRoom]:
+    """The map rooms a phrase's room word means: a numbered room by its name ("bedroom 2"); else
+    those of the word's type ("guest room" -> every bedroom); else, when no room has that type, the
+    map rooms holding any furniture that indicates it (their score for it above zero); else a room
+    whose name is the word (a floor plan's own names)."""
+    if room in rooms and re.search(r"\d$", room):
+        return [rooms[room]]
+    kind = room_type(room)
+    if kind is not None:
+        typed = [r for r in rooms.values() if r.type == kind]
+        if typed:
+            return typed
+        held = [r for r in rooms.values() if r.scores.get(kind, 0.0) > 0.0]
+        if held:
+            return held
+    if room in rooms:
+        return [rooms[room]]
+    kinds = ", ".join(f"{n} ({r.type or 'unnamed'})" if r.type and r.type != n else n for n, r in rooms.items())
+    raise QueryError(f"'{phrase}' names the {room}, which this map does not have; its rooms: {kinds}")
 
 
 class _Scorer:
@@ -273,8 +301,9 @@ class _Scorer:
 
 
 def _regions(grid: GridMap, cells: np.ndarray, prob: np.ndarray, merge_distance: float, min_cells: int,
-             room: np.ndarray | None) -> tuple[np.ndarray, list[dict[str, Any]]]:
-    """Instances of a cell mask (parts closer than ``merge_distance`` merged), largest mass first."""
+             room: Sequence[MapRoom] | None) -> tuple[np.ndarray, list[dict[str, Any]]]:
+    """Instances of a cell mask (parts closer than ``merge_distance`` merged), largest mass first;
+    with ``room``, those whose centre lies in one of its rooms."""
     if merge_distance > 0:
         r = round(merge_distance / 2 / grid.cell_size)
         grown = ndimage.binary_dilation(cells, structure=np.ones((2 * r + 1, 2 * r + 1), dtype=bool))
@@ -294,7 +323,7 @@ def _regions(grid: GridMap, cells: np.ndarray, prob: np.ndarray, merge_distance:
         rr, cc = np.nonzero(regions == i)
         # the bounding-box centre: clutter on a surface hides cells unevenly, the box does not move
         xy = grid.cell_to_world(np.stack([(rr.min() + rr.max()) / 2, (cc.min() + cc.max()) / 2]))
-        if room is not None and not (room[0, 0] - 0.1 <= xy[0] <= room[0, 1] + 0.1 and room[1, 0] - 0.1 <= xy[1] <= room[1, 1] + 0.1):
+        if room is not None and not any(r.contains(grid, xy) for r in room):
             continue
         out.append({"region": i, "cells": int(size), "mass": float(m), "score": float(m / size),
                     "center": [float(xy[0]), float(xy[1])]})
@@ -337,15 +366,14 @@ def localize(
         raise QueryError("the map has no observed cells; rebuild it with `lovmm map build`")
     vocab = vocabulary or load_vocabulary()
     embedder = embedder or embedder_from_map(grid)
-    rooms = map_rooms(grid)
-    parts = parse_phrase(phrase, list(rooms), vocab)
+    rooms = map_rooms(grid, embedder)
+    # the map's own room names parse too (a floor plan's; a map room's type), unnamed map rooms not
+    parts = parse_phrase(phrase, [n for n, r in rooms.items() if r.source == "floor-plan" or r.type], vocab)
     if not (parts.thing or parts.place or parts.anchor):
         raise QueryError(f"'{phrase}' names no furniture, place or room; give e.g. 'the sofa' or 'the bedroom floor'")
-    room_extent = None
+    room_extent: list[MapRoom] | None = None  # the map rooms the phrase's room means (None: anywhere)
     if parts.room is not None and rooms:
-        if parts.room not in rooms:
-            raise QueryError(f"'{phrase}' names the {parts.room}, which this map does not have; its rooms: {', '.join(rooms)}")
-        room_extent = rooms[parts.room]
+        room_extent = _rooms_named(rooms, parts.room, phrase)
     scorer = _Scorer(grid, embedder, temperature)
     walkable_cats = vocab.of_kind("walkable")
     # a learned embedder competes only with the categories it was trained on: an untrained name's
@@ -466,6 +494,7 @@ def localize(
         anchor_not_found=anchor_not_found,
         relation_relaxed=bool(best.get("relaxed")),
         room=parts.room,
+        room_matches=[r.name for r in room_extent or []],
         anchor=anchor_name,
         walkable=walkable,
         aimed=aimed,
@@ -473,7 +502,7 @@ def localize(
 
 
 def _support(grid: GridMap, scorer: _Scorer, vocab: Vocabulary, competing: list[str], obj: str, merge_distance: float,
-             min_cells: int, room: np.ndarray | None, exclude: Sequence[np.ndarray]) -> tuple[list[str], np.ndarray, np.ndarray, list[dict[str, Any]]]:
+             min_cells: int, room: Sequence[MapRoom] | None, exclude: Sequence[np.ndarray]) -> tuple[list[str], np.ndarray, np.ndarray, list[dict[str, Any]]]:
     """Labels, label map, regions and candidates of the surfaces that may hold ``obj``: every region
     of a surface category (in the room), most likely holder first (the highest probability of
     ``obj`` on its cells), those overlapping an ``exclude`` mask by half or more left out."""
@@ -547,15 +576,16 @@ def _next_to_any(grid: GridMap, cands: list[dict[str, Any]], regions: np.ndarray
     return _near(grid, cands, regions, np.isin(a_regions, [c["region"] for c in a_cands]), NEARBY)
 
 
-def _room_corners(grid: GridMap, rooms: dict[str, np.ndarray], room: np.ndarray | None) -> np.ndarray:
-    """(n, 2) corners of the room (every room's, or the map's observed extent, when none is named)."""
-    extents = [room] if room is not None else list(rooms.values())
-    if not extents:
-        rr, cc = np.nonzero(grid.floor | grid.obstacle)
-        lo = grid.cell_to_world(np.array([rr.min(), cc.min()]))
-        hi = grid.cell_to_world(np.array([rr.max(), cc.max()]))
-        extents = [np.array([[lo[0], hi[0]], [lo[1], hi[1]]])]
-    return np.array([(e[0, i], e[1, j]) for e in extents for i in (0, 1) for j in (0, 1)])
+def _room_corners(grid: GridMap, rooms: dict[str, MapRoom], room: Sequence[MapRoom] | None) -> np.ndarray:
+    """(n, 2) corners of the named rooms (``MapRoom.corners``; every room's when none is named, the
+    map's observed extent's when it has no rooms)."""
+    chosen = list(room) if room is not None else list(rooms.values())
+    if chosen:
+        return np.concatenate([r.corners(grid) for r in chosen])
+    rr, cc = np.nonzero(grid.floor | grid.obstacle)
+    lo = grid.cell_to_world(np.array([rr.min(), cc.min()]))
+    hi = grid.cell_to_world(np.array([rr.max(), cc.max()]))
+    return np.array([(x, y) for x in (lo[0], hi[0]) for y in (lo[1], hi[1])])
 
 
 def standing_pose(

@@ -12,8 +12,10 @@ The builder talks to a scene through ``MapScene``, a narrow interface any scene 
 - ``floor_ids``: the bodies the robot drives on (excluded from obstacles and collision checks);
 - ``workspace_names``: the workspace phrases of the scene (optional, for listings);
 - ``rooms``: the floor plan (optional): objects with ``name`` and ``extent`` ``[[x0, x1], [y0, y1]]``
-  (or ``(name, extent)`` pairs). The map stores them, and a query naming a room ("the rug in the
-  living room") keeps the regions inside it. They are the scene's annotation, not perceived.
+  (or ``(name, extent)`` pairs). They are the scene's annotation, not perceived: the map finds
+  its own rooms (``lovmm.mapping.rooms``), and stores the floor plan only when it is built with
+  ``rooms="floor-plan"`` (an oracle, labelled so in ``meta["rooms_source"]``) -- and for
+  evaluations that score the map's rooms against it.
 
 ``as_map_scene`` adapts any object with those attributes (an object with a ``map_scene()``
 method may return the interface instead).
@@ -42,7 +44,7 @@ class MapScene:
     floor_bounds: np.ndarray
     floor_ids: tuple[int, ...] = ()
     workspace_names: tuple[str, ...] = ()
-    rooms: tuple[tuple[str, np.ndarray], ...] = ()  # the floor plan: (name, [[x0, x1], [y0, y1]])
+    rooms: tuple[tuple[str, np.ndarray], ...] = ()  # the floor plan (an oracle): (name, [[x0, x1], [y0, y1]])
     extra: dict[str, Any] = field(default_factory=dict)
 
     def category_names(self) -> list[str]:
