@@ -1,36 +1,41 @@
 """The end-to-end OVMM agent: parse, localise, navigate, observe, act, repeat.
 
-``OvmmAgent`` runs one instruction in a reset ``OvmmEnv``:
+``OvmmAgent`` runs one episode in a reset ``OvmmEnv``, deciding on what a robot has only: it
+holds the env's ``RobotInterface`` (``lovmm.sim.interface``: its view, odometry, drive, arm,
+the instruction issued now, the episode's end and budget); in a learned run anything else
+raises ``GroundTruthAccess``. The evaluator's ``GroundTruthObserver`` records beside it what
+the ground truth says and never changes what it does. Per step:
 
-1. the instruction parser (``rules`` by default) gives ordered subtasks (workspace phrase,
-   manipulation phrase);
-2. the scene's vision-language map (built from RGB-D frames in the current scene; the learned
-   ``lseg-tiny`` embedder by default, ``semantic`` is the ground-truth oracle) is queried with
-   each workspace phrase, whatever the parser gave ("the couch", "the rug in the living room"),
-   giving a region and a standing pose (paper §3.2, ``lovmm.mapping.query``); ``nav="gt"``
-   uses the scene's ground-truth standing poses instead (the oracle demonstrations and the
-   fixed-route baseline);
-3. the base plans on the map's obstacle grid and drives there (collisions checked against the
-   simulator's ground truth);
-4. at the workspace the robot observes top-down and acts: ``model.act(pick_obs, place_obs,
+1. it reads the instruction the environment issues now (a new one after each step on some
+   tasks: C, D, N, P) and parses it (``rules`` by default) into ordered subtasks (workspace
+   phrase, manipulation phrase); the model hears that step's manipulation phrase, as the
+   demonstrations record it;
+2. the scene's vision-language map (the learned ``lseg-tiny`` embedder by default; ``semantic``
+   is the ground-truth oracle) is queried with each workspace phrase, whatever the parser gave
+   ("the couch", "the rug in the living room"), giving a region and a standing pose (paper
+   §3.2, ``lovmm.mapping.query``); ``nav="gt"`` drives the annotated fixed routes instead (the
+   FNR baseline and the oracle demonstrations with ground-truth navigation: labelled oracle);
+3. the base plans on the map's obstacle grid, kept off the map's own walkable regions (rugs),
+   and drives there; arrival is the drive's own outcome (it ended at the planned pose). Whether
+   the view then held the true workspace is the evaluator's record (localise/navigate phases);
+4. at the workspace the robot observes and acts: ``model.act(pick_obs, place_obs,
    manipulation)`` with a checkpoint, the simulator's oracle without one; for a cross-workspace
    task it picks, carries the object to the place workspace, observes there and places;
-5. for a cross-workspace task, after each place the robot takes the paper's *additional
-   pick-and-place step* (appendix: "we add an additional pick-and-place action step after the
-   robot places the object from the previous workspace for more robust manipulation"): still at
-   the place workspace it observes again and runs one pick-and-place on that one image
-   (``model.act(obs, None, manipulation)``, as for a single-workspace task), so an object that
-   landed off its target can be put right. It belongs to the step it follows (it does not use up
-   the task's step budget), is skipped once the task is done, and is recorded as a frame of
-   kind ``extra`` (``extra_step=False`` leaves it out). The oracle takes it only where the env's
-   ``oracle_act`` has a move on the place workspace (otherwise it is recorded as skipped);
-6. it repeats until the task is done or the step budget is spent.
+5. after each cross-workspace place the robot takes the paper's *additional pick-and-place
+   step* (appendix: "we add an additional pick-and-place action step after the robot places the
+   object from the previous workspace for more robust manipulation"): still at the place
+   workspace it observes again and runs one pick-and-place on that one image
+   (``model.act(obs, None, manipulation)``). It is the agent's own decision: always taken unless
+   the episode has ended, never on the TSR. It belongs to the step it follows (it does not use up
+   the budget) and is recorded as a frame of kind ``extra`` (``extra_step=False`` leaves it out).
+   The oracle's extra step (``OvmmEnv.oracle_extra``) picks the object it just placed where it
+   lies and places it at the pose it meant: the demonstrations hold the step too;
+6. it repeats until the episode ends or the step budget is spent.
 
-What happened is recorded for the phase breakdown (``lovmm.eval.phases``): whether the parse
-gave one subtask per workspace of the task, per navigation the goal, whether the goal's view
-holds the subtask's true workspace (localisation, checked on the scene's ground truth), whether
-the drive arrived and what the robot then observed; per step its kind (``pick-place``, ``cross``
-or ``extra``) and whether its pick and its place succeeded.
+What happened is recorded for the phase breakdown (``lovmm.eval.phases``): whether each parse
+gave one subtask per workspace of the task, per navigation the goal, the drive's outcome and the
+evaluator's view of it; per step its kind (``pick-place``, ``cross`` or ``extra``) and whether its
+pick and its place succeeded.
 
 ``task_for_instruction`` picks the OVMM task of a scene that a parsed instruction names.
 ``lovmm run`` (``lovmm.run``) drives the agent from the command line and draws its pictures.
@@ -89,6 +94,7 @@ class AgentEpisode:
     parse_ok: bool = True  # one subtask per workspace of the task
     navigation: list[dict[str, Any]] = field(default_factory=list)  # one entry per drive (see ``OvmmAgent._go``)
     extra: list[dict[str, Any]] = field(default_factory=list)  # one entry per extra step, taken or skipped
+    instructions: list[str] = field(default_factory=list)  # the instruction each step was taken on (per-step language)
 
 
 def _keep_out_map_class() -> type:
@@ -157,16 +163,8 @@ class OvmmAgent:
         return self._parser.parse(instruction)
 
     def build_map(self, env: Any) -> Any:
-        """The vision-language map of the env's current scene (robot moved out of view while it is built)."""
-        from lovmm.mapping.builder import build_map
-        from lovmm.sim import poses
-
-        hidden = poses.make_pose([env.base[0], env.base[1], -20.0])
-        env.robot.move_base(hidden)
-        try:
-            return build_map(env.layout, cell_size=self.cell_size, embedder=self.embedder, scene_name=env.layout.name)
-        finally:
-            env._set_base(env.base)
+        """The vision-language map of the env's current scene (the robot's mapping tour; it is out of the frames)."""
+        return _robot_side(env, oracle_hands=self.model is None)[0].build_map(self.cell_size, self.embedder)
 
     def _act(self, pick_obs: Observation, place_obs: Observation | None, lang: str) -> dict[str, Any]:
         import torch
@@ -177,104 +175,130 @@ class OvmmAgent:
     # -- the loop -------------------------------------------------------------------------
     def run(self, env: Any, instruction: str | None = None, max_steps: int | None = None,
             grid: Any = None, subtasks: list[Any] | None = None) -> AgentEpisode:
-        """Execute ``instruction`` (default: the env's own) in the reset ``env``.
+        """Execute the episode in the reset ``env`` (an ``OvmmEnv``, or a bare ``RobotInterface``).
 
+        The agent decides on the ``RobotInterface`` of the env only (``lovmm.sim.interface``): in a
+        learned run anything else raises. An ``OvmmEnv`` also gives the evaluator's
+        ``GroundTruthObserver``, which records beside each drive and parse what the ground truth
+        says (localised, observes, parse ok) and never changes what the agent does.
+
+        Language is per step: before each step the agent reads the instruction the environment
+        issues now, parses it (when it changed) and hands the model that step's manipulation
+        phrase, as the demonstrations record it. ``instruction``: the caller's words for the
+        environment's first instruction (``lovmm run "..."``); they stand until the environment
+        issues a new one. ``subtasks``: their parse, when the caller has it already.
         ``grid`` is a map of the scene built earlier (``lovmm map build``, or ``build_map``);
-        without one the map is built now from the scene as it is (task objects included).
-        ``subtasks``: the instruction's parse when the caller has it already (not parsed again).
+        without one the robot's mapping tour builds it now (task objects included).
         """
-        instruction = instruction if instruction is not None else env.instruction
-        subtasks = list(subtasks) if subtasks is not None else self.parse(instruction)
-        # whatever workspace phrases the parser gave are localised on the map (no exact-name check)
+        from lovmm.lang.subtask import ParserError
         from lovmm.sim.tasks.base import TaskResetError
 
-        episode = AgentEpisode(instruction, subtasks, env.tsr)
-        truths = _true_workspaces(env, subtasks)
-        episode.parse_ok = truths is not None
-        truths = truths or [None] * len(subtasks)
+        robot, judge = _robot_side(env, oracle_hands=self.model is None, annotated_routes=self.nav == "gt")
+        issued_first = robot.instruction
+        given = instruction
+        text = given if given is not None else issued_first
+        subtasks = list(subtasks) if subtasks is not None else self.parse(text)
+        episode = AgentEpisode(text, subtasks, judge.tsr)
+        episode.parse_ok = judge.parse_ok(subtasks)
         for i, sub in enumerate(subtasks, 1):
             self.log(f"subtask {i}/{len(subtasks)}: go to the '{sub.workspace}', then '{sub.manipulation}' ({sub.role})")
         if self.nav == "map" and grid is not None:
             scene = grid.meta.get("scene")
-            if scene and scene != env.layout.name:
-                raise RunError(f"the map is of scene '{scene}', not '{env.layout.name}'; build one with "
-                               f"`lovmm map build --scene {env.layout.name}`")
+            if scene and scene != robot.scene:
+                raise RunError(f"the map is of scene '{scene}', not '{robot.scene}'; build one with "
+                               f"`lovmm map build --scene {robot.scene}`")
             episode.grid = grid
         elif self.nav == "map":
-            self.log(f"building the map of '{env.layout.name}' ({self.embedder if isinstance(self.embedder, str) else 'custom'} embedder)...")
-            episode.grid = self.build_map(env)
-        budget = env.max_steps if max_steps is None else min(max_steps, env.max_steps)
-        pick_sub, place_sub = subtasks[0], (subtasks[-1] if len(subtasks) > 1 else None)
-        pick_truth, place_truth = truths[0], truths[-1]
+            self.log(f"building the map of '{robot.scene}' ({self.embedder if isinstance(self.embedder, str) else 'custom'} embedder)...")
+            episode.grid = robot.build_map(self.cell_size, self.embedder)
+        budget = robot.max_steps if max_steps is None else min(max_steps, robot.max_steps)
         if self.model is None:
             self.log("no --checkpoint given: using the simulator's oracle for manipulation, so the pipeline can be seen working")
-        while not env.done and episode.n_steps < budget:
-            if not self._go(env, pick_sub.workspace, episode, truth=pick_truth):
+        parsed_text = text
+        while not robot.done and episode.n_steps < budget:
+            # the instruction of this step: the environment issues a new one per step on some tasks
+            issued = robot.instruction
+            step_text = given if given is not None and issued == issued_first else issued
+            if step_text != parsed_text:
+                try:
+                    subtasks = self.parse(step_text)
+                except ParserError as exc:
+                    episode.failures.append(f"parse of step {episode.n_steps + 1}'s instruction failed: {_first_line(exc)}")
+                    episode.parse_ok = False
+                    break
+                parsed_text = step_text
+                episode.parse_ok = episode.parse_ok and judge.parse_ok(subtasks)
+                self.log(f"step {episode.n_steps + 1}: the instruction is now '{step_text}'")
+            episode.instructions.append(step_text)
+            pick_sub, place_sub = subtasks[0], (subtasks[-1] if len(subtasks) > 1 else None)
+            if not self._go(robot, pick_sub.workspace, episode, judge, 0):
                 break
-            pick_obs = env.observe()
+            pick_obs = robot.observe()
             lang = pick_sub.manipulation
             try:
-                pick_pose, place_pose = self._choose(env, pick_obs, None, lang)
+                pick_pose, place_pose = self._choose(robot, pick_obs, None, lang)
             except TaskResetError as exc:  # the oracle sees nothing left to move
                 episode.failures.append(str(exc))
                 break
             arrived = True
             if place_sub is None:
-                res = env.step(pick_pose, place_pose)
+                res = robot.step(pick_pose, place_pose)
                 pick_ok, place_ok = _step_outcome(res)
                 episode.frames.append(StepFrame(pick_obs, pick_obs, pick_pose, place_pose, res.ok, res.reason, lang,
                                                 "pick-place", pick_ok, place_ok))
             else:
-                res = env.pick(pick_pose)
+                res = robot.pick(pick_pose)
                 place_obs, place_ok = pick_obs, None
                 if res.ok:
-                    arrived = self._go(env, place_sub.workspace, episode, truth=place_truth)
+                    arrived = self._go(robot, place_sub.workspace, episode, judge, -1)
                     if not arrived:
-                        dropped = env.place(place_pose)  # drop it where the robot stopped
+                        dropped = robot.place(place_pose)  # drop it where the robot stopped
                         res = type(dropped)(False, f"navigation to the place workspace failed; {dropped.reason}",
-                                            dropped.tsr, dropped.done)
+                                            dropped.done)
                     else:
-                        place_obs = env.observe()
+                        place_obs = robot.observe()
                         if self.model is not None:  # the place is found on the place workspace's image
-                            place_pose = self._choose(env, pick_obs, place_obs, place_sub.manipulation)[1]
+                            place_pose = self._choose(robot, pick_obs, place_obs, place_sub.manipulation)[1]
                         else:  # the oracle's place, in the frame of the view the robot has now
-                            place_pose = env.oracle_place()
-                        res = env.place(place_pose)
+                            place_pose = robot.oracle_place()
+                        res = robot.place(place_pose)
                     place_ok = bool(res.ok) if arrived else False
                 episode.frames.append(StepFrame(pick_obs, place_obs, pick_pose, place_pose, res.ok, res.reason, lang,
                                                 "cross", place_ok is not None, place_ok))
             episode.n_steps += 1
             if not res.ok:
                 episode.failures.append(res.reason)
-            self.log(f"step {episode.n_steps}: {'ok' if res.ok else 'failed'} ({res.reason}); TSR {env.tsr:.3f}")
+            self.log(f"step {episode.n_steps}: {'ok' if res.ok else 'failed'} ({res.reason})"
+                     + (f"; TSR {judge.tsr:.3f} (evaluator)" if judge.tsr is not None else ""))
             if not arrived:
                 break
             if place_sub is not None and place_ok is not None and self.extra_step:
-                self._extra_step(env, place_sub.manipulation, episode)
-        episode.tsr = env.tsr
-        episode.path = np.array(env.driven)
+                self._extra_step(robot, lang, episode, judge)
+        episode.tsr = judge.tsr
+        episode.path = np.array(robot.driven)
         return episode
 
-    def _extra_step(self, env: Any, lang: str, episode: AgentEpisode) -> None:
+    def _extra_step(self, robot: Any, lang: str, episode: AgentEpisode, judge: Any) -> None:
         """The paper's additional pick-and-place step at the place workspace (see the module docstring).
 
-        The robot stands where it placed; it observes again and picks and places on that one
-        image. The step is not counted against the task's budget: ``env.n_steps`` is the same
-        after it as before (an env whose ``step`` takes ``counted=False`` is asked so).
+        Taken after every cross-workspace place that went through, by the agent's own decision and
+        never on the task's success: only the episode's end (the benchmark's) stops it. The robot
+        stands where it placed; it observes again and picks and places on that one image, with the
+        phrase of the step it follows. It does not use up a step of the budget.
         """
         from lovmm.sim.tasks.base import TaskResetError
 
         entry: dict[str, Any] = {"after_step": episode.n_steps, "taken": False, "reason": "", "ok": None,
-                                 "tsr_before": float(env.tsr), "tsr_after": float(env.tsr)}
+                                 "tsr_before": judge.tsr, "tsr_after": judge.tsr}
         episode.extra.append(entry)
-        if env.tsr >= 1.0 - 1e-6:
-            entry["reason"] = "the task is done"
+        if robot.done:
+            entry["reason"] = "the episode is over"
             return
-        obs = env.observe()
+        obs = robot.observe()
         if self.model is None:
             try:
-                pick_pose, place_pose = env.oracle_act()
-            except (TaskResetError, ValueError) as exc:  # ValueError: OvmmError (the oracle acts on the pick workspace)
+                pick_pose, place_pose = robot.oracle_extra()
+            except (TaskResetError, ValueError) as exc:  # ValueError: OvmmError (no oracle place to follow)
                 entry["reason"] = f"the oracle has no move on the place workspace ({_first_line(exc)})"
                 self.log(f"  extra step skipped: {entry['reason']}")
                 return
@@ -282,42 +306,37 @@ class OvmmAgent:
             out = self._act(obs, None, lang)
             pick_pose = np.asarray(out["pick_pose"], dtype=np.float64)
             place_pose = np.asarray(out["place_pose"], dtype=np.float64)
-        res = _uncounted_step(env, pick_pose, place_pose)
+        res = robot.step(pick_pose, place_pose, counted=False)
         pick_ok, place_ok = _step_outcome(res)
-        entry.update(taken=True, ok=bool(res.ok), reason=str(res.reason or ""), tsr_after=float(env.tsr))
+        entry.update(taken=True, ok=bool(res.ok), reason=str(res.reason or ""), tsr_after=judge.tsr)
         episode.frames.append(StepFrame(obs, obs, pick_pose, place_pose, res.ok, res.reason, lang, "extra",
                                         pick_ok, place_ok))
-        self.log(f"  extra pick-and-place at the place workspace: {'ok' if res.ok else 'failed'} ({res.reason}); "
-                 f"TSR {env.tsr:.3f}")
+        self.log(f"  extra pick-and-place at the place workspace: {'ok' if res.ok else 'failed'} ({res.reason})")
 
-    def _choose(self, env: Any, pick_obs: Observation, place_obs: Observation | None, lang: str) -> tuple[np.ndarray, np.ndarray]:
+    def _choose(self, robot: Any, pick_obs: Observation, place_obs: Observation | None, lang: str) -> tuple[np.ndarray, np.ndarray]:
         if self.model is None:
-            return env.oracle_act()
+            return robot.oracle_act()
         out = self._act(pick_obs, place_obs, lang)
         return np.asarray(out["pick_pose"], dtype=np.float64), np.asarray(out["place_pose"], dtype=np.float64)
 
-    def _planning_grid(self, episode: AgentEpisode, env: Any) -> Any:
-        """The map whose planning grid also keeps the base's centre off every floor-level workspace.
+    def _planning_grid(self, episode: AgentEpisode) -> Any:
+        """The map whose planning grid also keeps the base's centre off every floor-level region of the map.
 
-        Furniture workspaces are obstacles already; a carpet or a floor patch is walkable, and a
-        map may not show the objects lying on it (built before they were put down, or too flat to
-        count as obstacles), so the planner would route the robot over them. The agent knows the
-        observed region's size (``geometry.WORKSPACE_SIZE``): it keeps out of that rectangle,
-        grown by ``KEEP_OUT`` and laid along the patch's major axis at its centre.
+        Furniture is an obstacle already; a rug is walkable, and a map may not show the objects
+        lying on it (built before they were put down, or too flat to count as obstacles), so the
+        planner would route the robot over them. The regions are the map's own: its cells labelled
+        with a walkable category of the generic vocabulary (``map_floor_regions``), never the
+        scene's workspace list. The agent knows the observed region's size
+        (``geometry.WORKSPACE_SIZE``): it keeps out of that rectangle, grown by ``KEEP_OUT`` and
+        laid along each region's major axis at its centre.
         """
-        from lovmm.mapping.query import QueryError, localize
-
         grid = episode.grid
         if episode.keep_out is None:
             keep = np.zeros(grid.shape, dtype=bool)
             rows, cols = np.indices(grid.shape)
             cells = grid.cell_to_world(np.stack([rows.ravel(), cols.ravel()], axis=1))
             half = np.array(geometry.WORKSPACE_SIZE) / 2 + KEEP_OUT
-            for name in grid.meta.get("workspace_names") or list(env.layout.workspaces):
-                try:
-                    mask = localize(grid, name).mask
-                except QueryError:
-                    continue
+            for mask in map_floor_regions(grid):
                 if float(grid.obstacle[mask].mean()) >= 0.5:  # furniture: an obstacle already
                     continue
                 rr, cc = np.nonzero(mask)
@@ -330,21 +349,22 @@ class OvmmAgent:
             episode.keep_out = keep
         return _KeepOutMap(**{f.name: getattr(grid, f.name) for f in fields(grid)}, keep_out=episode.keep_out)
 
-    def _go(self, env: Any, phrase: str, episode: AgentEpisode, truth: str | None = None) -> bool:
-        """Localise ``phrase`` and drive there; whether the robot now observes that workspace.
+    def _go(self, robot: Any, phrase: str, episode: AgentEpisode, judge: Any, role_index: int) -> bool:
+        """Localise ``phrase`` and drive there; whether the drive ended at the planned pose.
 
-        ``truth`` is the scene's name of the workspace the subtask means (the task's); with
-        ``nav="gt"`` its ground-truth standing pose is the goal. Each call appends to
-        ``episode.navigation`` ``{"workspace": phrase, "truth", "goal": [x, y, yaw] or None,
-        "localised": the goal's view holds ``truth`` (ground truth of the scene; None without a
-        truth), "arrived": the drive reached the goal, "observes": the workspace the robot then
-        observes, "reason"}``.
+        Arrival is the agent's own: the drive's outcome. Each call appends to
+        ``episode.navigation`` ``{"workspace": phrase, "goal": [x, y, yaw] or None, "arrived",
+        "reason"}`` and what the evaluator's observer adds beside it (``truth``: the task's
+        workspace the subtask means, ``localised``: the goal's view holds it, ``observes``: the
+        workspace the robot then observes, ``observes_truth``), which the agent never reads.
+        With ``nav="gt"`` the goal is the annotated route's standing pose of the task's
+        ``role_index``-th workspace (the FNR baseline, oracle navigation).
         """
-        entry: dict[str, Any] = {"workspace": phrase, "truth": truth, "goal": None, "localised": False,
-                                 "arrived": False, "observes": None, "reason": ""}
+        truth = judge.truth(role_index) if episode.parse_ok else None
+        entry: dict[str, Any] = {"workspace": phrase, "goal": None, "arrived": False, "reason": ""}
         episode.navigation.append(entry)
         if self.nav == "gt":
-            goal, grid = env.standing_pose(truth or phrase), None
+            goal, grid = robot.route_pose(role_index), None
         else:
             from lovmm.mapping.query import QueryError, localize
 
@@ -352,11 +372,13 @@ class OvmmAgent:
                 try:
                     # the other workspaces' regions: an object the map has no region of is not on them
                     others = [q.mask for p, q in episode.queries.items() if p != phrase]
-                    episode.queries[phrase] = localize(episode.grid, phrase, start_xy=env.base[:2], exclude=others)
+                    episode.queries[phrase] = localize(episode.grid, phrase, start_xy=robot.base[:2], exclude=others)
                 except QueryError as exc:
                     episode.failures.append(f"localisation of '{phrase}' failed: {exc}")
                     episode.localized[phrase] = False
                     entry["reason"] = f"localisation failed: {_first_line(exc)}"
+                    judge.after_drive(entry, None, truth)
+                    entry["localised"] = False if truth is not None else None
                     self.log(f"  could not localise '{phrase}': {exc}")
                     return False
                 query = episode.queries[phrase]
@@ -368,48 +390,73 @@ class OvmmAgent:
                 if query.relation_relaxed:
                     self.log(f"  '{phrase}': nothing lies right next to the {query.anchor}; took the nearest one")
             query = episode.queries[phrase]
-            goal, grid = query.standing_xy_yaw, self._planning_grid(episode, env)
+            goal, grid = query.standing_xy_yaw, self._planning_grid(episode)
             for key in ("support_of", "anchor_not_found", "relation_relaxed"):
                 if getattr(query, key):
                     entry[key] = getattr(query, key)
         entry["goal"] = [round(float(v), 4) for v in np.asarray(goal)[:3]]
-        entry["localised"] = None if truth is None else _view_holds(env, goal, truth)
-        nav = env.navigate(goal, grid=grid)
-        ws = env.observed_workspace()
-        entry.update(arrived=bool(nav.ok), observes=ws.name if ws is not None else None, reason=str(nav.reason))
-        seen = ws is not None and ws.name == (truth or phrase)
-        episode.localized[phrase] = episode.localized.get(phrase, True) and seen
+        nav = robot.navigate(goal, grid=grid)
+        entry.update(arrived=bool(nav.ok), reason=str(nav.reason))
+        judge.after_drive(entry, goal, truth)  # the evaluator's record; the agent does not read it
+        if entry.get("observes_truth") is not None:
+            episode.localized[phrase] = episode.localized.get(phrase, True) and bool(entry["observes_truth"])
         self.log(
             f"  navigated to '{phrase}' at ({goal[0]:.2f}, {goal[1]:.2f}, yaw {np.degrees(goal[2]):.0f} deg): "
-            f"{nav.reason}, {nav.length:.2f} m; observes {ws.name if ws else 'nothing'!r}"
+            f"{nav.reason}, {nav.length:.2f} m"
+            + (f"; (evaluator) observes {entry['observes']!r}" if entry.get("truth") else "")
         )
-        if not nav.ok or not seen:
-            episode.failures.append(f"navigation to '{phrase}': {nav.reason}; observes {ws.name if ws else 'nothing'}")
-        return seen
+        if not nav.ok:
+            episode.failures.append(f"navigation to '{phrase}': {nav.reason}")
+        return bool(nav.ok)
+
+
+def _robot_side(env: Any, oracle_hands: bool = False, annotated_routes: bool = False) -> tuple[Any, Any]:
+    """The agent's ``RobotInterface`` of ``env`` and the evaluator's observer beside it.
+
+    A bare ``RobotInterface`` comes with no observer (nothing of the ground truth is recorded).
+    """
+    from lovmm.sim.interface import GroundTruthObserver, NoObserver, RobotInterface
+
+    if isinstance(env, RobotInterface):
+        return env, NoObserver()
+    return RobotInterface(env, oracle_hands=oracle_hands, annotated_routes=annotated_routes), GroundTruthObserver(env)
+
+
+def map_floor_regions(grid: Any, min_cells: int = 4, merge_distance: float = 0.8,
+                      temperature: float = 0.05) -> list[np.ndarray]:
+    """(rows, cols) masks of the map's walkable regions (rugs, mats): the cells whose best label over the
+    generic vocabulary (the map embedder's trained labels, as ``localize`` scores them) is a walkable
+    category, parts closer than ``merge_distance`` taken as one, at least ``min_cells`` cells each."""
+    from scipy import ndimage
+
+    from lovmm.mapping.query import _Scorer, embedder_from_map
+    from lovmm.mapping.vocabulary import load_vocabulary
+
+    if not len(grid.observed):
+        return []
+    vocab = load_vocabulary()
+    embedder = embedder_from_map(grid)
+    trained = embedder.info().get("trained_labels")
+    labels = [c for c in vocab.names if not trained or c in trained or c == vocab.other]
+    walk = [labels.index(c) for c in vocab.of_kind("walkable") if c in labels]
+    if not walk:
+        return []
+    label_map, _ = _Scorer(grid, embedder, temperature).label_map(labels)
+    cells = np.isin(label_map, walk)
+    r = max(0, round(merge_distance / 2 / grid.cell_size))
+    grown = ndimage.binary_dilation(cells, structure=np.ones((2 * r + 1, 2 * r + 1), dtype=bool)) if r else cells
+    parts, n = ndimage.label(grown, structure=np.ones((3, 3), dtype=bool))
+    out = []
+    for i in range(1, n + 1):
+        mask = cells & (parts == i)
+        if int(mask.sum()) >= min_cells:
+            out.append(mask)
+    return out
 
 
 def _first_line(exc: BaseException) -> str:
     text = str(exc).strip()
     return text.splitlines()[0] if text else type(exc).__name__
-
-
-def _true_workspaces(env: Any, subtasks: list[Any]) -> list[str] | None:
-    """The scene's workspace each subtask means (the task's, in order), or None when the parse does
-    not give one subtask per workspace of the task (a failed parse)."""
-    spec = getattr(env, "spec", None)
-    names = list(getattr(spec, "workspaces", ()) or ())
-    if not names or len(subtasks) != len(names):
-        return None
-    return names
-
-
-def _view_holds(env: Any, goal: Any, truth: str) -> bool:
-    """Whether a robot standing at ``goal`` would observe the workspace ``truth`` (the scene's ground truth)."""
-    try:
-        ws = env.layout.observed_workspace(np.asarray(goal, dtype=np.float64))
-    except Exception:  # noqa: BLE001 - a pose off the scene observes nothing
-        return False
-    return ws is not None and ws.name == truth
 
 
 def _step_outcome(res: Any) -> tuple[bool, bool | None]:
@@ -419,20 +466,6 @@ def _step_outcome(res: Any) -> tuple[bool, bool | None]:
 
     pick_ok, place_ok = step_outcome({"ok": bool(res.ok), "reason": str(res.reason or "")})
     return bool(pick_ok), place_ok
-
-
-def _uncounted_step(env: Any, pick_pose: np.ndarray, place_pose: np.ndarray) -> Any:
-    """``env.step`` without using up a step of the budget (the extra step belongs to the step before)."""
-    import inspect
-
-    if "counted" in inspect.signature(env.step).parameters:
-        return env.step(pick_pose, place_pose, counted=False)
-    n = env.n_steps
-    env.n_steps = max(0, n - 1)  # the step before stands aside while this one runs ...
-    try:
-        return env.step(pick_pose, place_pose)
-    finally:
-        env.n_steps = n  # ... and the count is what it was
 
 
 # -- choosing the task from an instruction ------------------------------------------------

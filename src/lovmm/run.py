@@ -51,7 +51,7 @@ from lovmm.eval.labels import VIEWS, add_protocol_arguments
 SPLITS = ("train", "val", "test")
 # the keys of every run.json (``argv`` and ``command`` are added when it came from a command line)
 RUN_JSON_KEYS = ("instruction", "scene", "task", "seed", "split", "checkpoint", "nav", "parser", "max_steps", "tsr",
-                 "n_steps", "subtasks", "localized", "failures", "path", "pictures", "labels", "embedder",
+                 "n_steps", "subtasks", "instructions", "localized", "failures", "path", "pictures", "labels", "embedder",
                  "extra_step", "view", "steps", "navigation", "extra_steps", "phases")
 DEFAULT_OUT = "runs/ovmm-run"
 
@@ -212,7 +212,7 @@ def run_instruction(
     without a model).
     """
     from lovmm.data.episode import atomic_write_json
-    from lovmm.eval.labels import make_labels
+    from lovmm.eval.labels import make_labels, rooms_label
     from lovmm.eval.ovmm import agent_fields, make_env
     from lovmm.eval.phases import episode_phases
 
@@ -246,7 +246,8 @@ def run_instruction(
         written = save_episode_pictures(episode, out, env)
         observation = str(getattr(env, "view", "workspace-gt"))
     used_embedder = agent.embedder if grid is None else grid.meta.get("embedder", agent.embedder)
-    labels = make_labels(observation, used_embedder, nav, "oracle" if model is None else (manipulation or "checkpoint"))
+    labels = make_labels(observation, used_embedder, nav, "oracle" if model is None else (manipulation or "checkpoint"),
+                         rooms=rooms_label(episode.grid))
     fields = agent_fields(episode)
     summary: dict[str, Any] = {
         "instruction": instruction, "scene": scene, "task": task, "seed": int(seed), "split": split,
@@ -255,6 +256,7 @@ def run_instruction(
         "max_steps": None if max_steps is None else int(max_steps),
         "tsr": float(episode.tsr), "n_steps": int(episode.n_steps),
         "subtasks": [s.to_dict() for s in episode.subtasks],
+        "instructions": list(episode.instructions),
         "localized": {k: bool(v) for k, v in episode.localized.items()},
         "failures": list(episode.failures),
         "path": np.round(episode.path, 3).tolist(),

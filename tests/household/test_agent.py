@@ -198,7 +198,7 @@ def test_the_extra_pick_and_place_follows_a_cross_workspace_place_without_using_
         (entry,) = episode.extra
         assert entry["after_step"] == 1
         if env.tsr >= 1.0 - 1e-6 and not entry["taken"]:
-            assert entry["reason"] == "the task is done"
+            assert entry["reason"] == "the episode is over"
             return
         assert entry["taken"] is True and [f.kind for f in episode.frames] == ["cross", "extra"]
         # the extra step is chosen on one image of the place workspace, with the place subtask's phrase
@@ -217,7 +217,7 @@ def test_an_ovmm_eval_record_says_what_was_oracle_and_where_it_failed(tmp_path) 
     rec, _ = run_ovmm_episode("livingroom-carpet-bed-put-block-in-bowl", "test", 2, OraclePolicy(), nav="fnr",
                               max_steps=1)
     assert rec["labels"] == {"observation": rec["labels"]["observation"], "embedder": "none", "navigation": "fnr",
-                             "manipulation": "oracle"}
+                             "manipulation": "oracle", "rooms": "none", "episode_end": "benchmark"}
     assert rec["labels"]["observation"] in ("robot", "workspace-gt")
     assert rec["parse"]["ok"] is True and rec["parse"]["expected"] == 2 and len(rec["parse"]["subtasks"]) == 2
     assert [n["truth"] for n in rec["navigation"]][:2] == ["living room carpet", "balcony bed"]
@@ -236,7 +236,7 @@ def test_lovmm_run_takes_a_task_letter_and_records_the_oracle_options(tmp_path) 
                               view="workspace-gt", extra_step=False)
     assert summary["task"] == "livingroom-carpet-bed-put-block-in-bowl" and summary["view"] == "workspace-gt"
     assert summary["labels"] == {"observation": "workspace-gt", "embedder": "none", "navigation": "gt",
-                                 "manipulation": "oracle"}
+                                 "manipulation": "oracle", "rooms": "none", "episode_end": "benchmark"}
     assert summary["extra_step"] is False and summary["extra_steps"] == [] and summary["steps"][0]["kind"] == "cross"
     assert summary["phases"]["navigate"] is True and summary["navigation"][0]["truth"] == "living room carpet"
     with pytest.raises(RunError, match="unknown view"):

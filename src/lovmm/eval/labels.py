@@ -1,7 +1,7 @@
 """Honest labels: which parts of an episode were the simulator's oracle or ground truth.
 
 Every episode record (``lovmm eval``), every ``run.json`` (``lovmm eval``, ``lovmm run``) and
-every table caption carries ``labels``, a dict with four keys:
+every table caption carries ``labels``, a dict with six keys:
 
 - ``observation``: the frame the observation was rendered in. ``robot`` = the robot's own view
   (the calibrated area in front of wherever it stopped, paper §3.1); ``workspace-gt`` = the
@@ -13,7 +13,13 @@ every table caption carries ``labels``, a dict with four keys:
   (ground-truth standing poses, ``lovmm run --nav gt``) or ``none`` (tabletop: the robot is
   placed at the workspace's canonical standing pose);
 - ``manipulation``: ``checkpoint`` (a trained model; the path is the record's ``checkpoint``),
-  ``untrained`` (a randomly initialised model) or ``oracle`` (the simulator's expert).
+  ``untrained`` (a randomly initialised model) or ``oracle`` (the simulator's expert);
+- ``rooms``: where the map's rooms came from: ``map`` (segmented from the map's own occupancy and
+  named by its embedder), ``floor-plan`` (the scene's annotation: an oracle option; maps built
+  before rooms were segmented carry it) or ``none`` (no map);
+- ``episode_end``: ``benchmark``: the episode ends when the benchmark's success check says its
+  goals are met or its step budget is spent (CLIPort's convention); the agent stops on that signal
+  and never reads the TSR. Ground truth, and labelled as such.
 
 ``GROUND_TRUTH`` says which values are oracle or ground truth; ``caption_line`` writes the
 labels of a table's rows as one sentence.
@@ -24,7 +30,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-LABEL_KEYS = ("observation", "embedder", "navigation", "manipulation")
+LABEL_KEYS = ("observation", "embedder", "navigation", "manipulation", "rooms", "episode_end")
 VIEWS = ("robot", "workspace-gt")  # the observation frames (``OvmmEnv(view=...)``)
 
 # (key, value) -> how a caption says it; values not listed are shown as they are
@@ -40,12 +46,16 @@ DESCRIPTIONS: dict[tuple[str, str], str] = {
     ("manipulation", "checkpoint"): "model checkpoint",
     ("manipulation", "untrained"): "untrained model",
     ("manipulation", "oracle"): "the simulator's oracle (ground truth)",
+    ("rooms", "map"): "segmented and named on the map",
+    ("rooms", "floor-plan"): "the scene's floor plan (oracle)",
+    ("rooms", "none"): "none (no map)",
+    ("episode_end", "benchmark"): "the benchmark's (its success check and step budget)",
 }
 
 # the values that are the simulator's oracle or ground truth
 GROUND_TRUTH: set[tuple[str, str]] = {
     ("observation", "workspace-gt"), ("embedder", "semantic"), ("navigation", "fnr"), ("navigation", "gt"),
-    ("manipulation", "oracle"),
+    ("manipulation", "oracle"), ("rooms", "floor-plan"), ("episode_end", "benchmark"),
 }
 
 
@@ -69,10 +79,21 @@ def manipulation_label(policy_name: str | None, model: Any) -> str:
     return policy_name if policy_name in ("checkpoint", "untrained") else "checkpoint"
 
 
-def make_labels(observation: str, embedder: Any, navigation: str, manipulation: str) -> dict[str, str]:
-    """The four labels of an episode or run (see the module docstring)."""
-    return {"observation": str(observation), "embedder": embedder_name(embedder) if navigation == "map" else "none",
-            "navigation": str(navigation), "manipulation": str(manipulation)}
+def make_labels(observation: str, embedder: Any, navigation: str, manipulation: str, rooms: str | None = None,
+                episode_end: str = "benchmark") -> dict[str, str]:
+    """The labels of an episode or run (see the module docstring); ``rooms`` defaults to ``none``
+    without a map."""
+    on_map = navigation == "map"
+    return {"observation": str(observation), "embedder": embedder_name(embedder) if on_map else "none",
+            "navigation": str(navigation), "manipulation": str(manipulation),
+            "rooms": str(rooms or "floor-plan") if on_map else "none", "episode_end": str(episode_end)}
+
+
+def rooms_label(grid: Any) -> str | None:
+    """Where a map's rooms came from (``grid.meta["rooms_source"]``; a map without it carries the floor plan)."""
+    if grid is None:
+        return None
+    return str(grid.meta.get("rooms_source") or "floor-plan")
 
 
 def describe(key: str, value: str) -> str:

@@ -32,7 +32,7 @@ from lovmm.eval.episodes import (
     reset_or_reason,
     unbuildable_record,
 )
-from lovmm.eval.labels import make_labels, manipulation_label
+from lovmm.eval.labels import make_labels, manipulation_label, rooms_label
 from lovmm.eval.phases import episode_phases, step_failed_phase
 from lovmm.eval.tasks import task_letter
 
@@ -106,7 +106,7 @@ def run_ovmm_episode(task: str, split: str, seed: int, policy: Policy, nav: str 
         if grid is None and nav != "fnr":
             grid = cached_scene_map(env.spec.scene, agent.embedder)
         labels = make_labels(observation, agent.embedder if grid is None else grid.meta.get("embedder", agent.embedder),
-                             nav, manipulation_label(getattr(policy, "name", None), policy.model))
+                             nav, manipulation_label(getattr(policy, "name", None), policy.model), rooms=rooms_label(grid))
         budget = int(env.max_steps if max_steps is None else min(max_steps, env.max_steps))
         scene = env.spec.scene
         expected = len(env.spec.workspaces)
@@ -148,6 +148,7 @@ def run_ovmm_episode(task: str, split: str, seed: int, policy: Policy, nav: str 
         "tsr": tsr, "solved": tsr >= 1.0 - 1e-6, "done": done, "n_steps": n_steps, "max_steps": budget,
         "steps": steps, "extra_step": bool(extra_step), "extra_steps": fields["extra_steps"],
         "parse": parse, "navigation": fields["navigation"],
+        "instructions": list(episode.instructions) if episode is not None else [],
         "failure_reasons": reasons, "localized": dict(episode.localized) if episode else {},
         "path_length_m": round(length, 3), "map": None if nav == "fnr" else map_source,
         "wall_s": round(time.perf_counter() - t0, 3),

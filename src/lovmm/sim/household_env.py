@@ -95,6 +95,7 @@ class OvmmEnv(EpisodeStatus):
     def _clear_caches(self) -> None:
         self._obs_cache: dict[str, tuple[Observation, np.ndarray, Workspace]] = {}
         self._oracle_place_world: np.ndarray | None = None
+        self._last_place: tuple[int, np.ndarray, np.ndarray] | None = None  # body, tool pose, body pose after the last place
 
     # -- setup ------------------------------------------------------------------------
     def reset(self, start_pose: np.ndarray | None = None) -> None:
@@ -390,7 +391,31 @@ class OvmmEnv(EpisodeStatus):
         if isinstance(frame, PrimitiveResult):
             self.robot.drop()
             return self._result(PrimitiveResult(False, f"{frame.reason}; the object was dropped"))
-        return self._result(self.robot.place(frame, place_pose, approach))
+        body = self.held
+        res = self.robot.place(frame, place_pose, approach)
+        self._last_place = None
+        if res.ok and body is not None:
+            self._last_place = (body, frame.to_world(np.asarray(place_pose, dtype=np.float64)), self.world.pose(body))
+        return self._result(res)
+
+    def oracle_extra(self) -> tuple[np.ndarray, np.ndarray]:
+        """The expert's additional pick-and-place at the place workspace, after a cross-workspace place.
+
+        The paper's demonstrations take one more pick-and-place where the robot placed ("for more
+        robust manipulation"): the expert picks the object it just put down where that object
+        lies now (the tool where it let go, moved with the object since) and places it at the
+        pose it meant to place it at (``oracle_act``'s). Both poses are in the frame of the
+        current observation. ``OvmmError`` when there was no oracle place to follow.
+        """
+        self._require()
+        if self._last_place is None or self._oracle_place_world is None:
+            raise OvmmError("oracle_extra follows a place of an object picked with the oracle's pick "
+                            "(oracle_act, pick, oracle_place, place)")
+        body, tool_world, obj_then = self._last_place
+        grasp = poses.multiply(poses.invert(obj_then), tool_world)  # the tool in the object's frame
+        pick_world = poses.multiply(self.world.pose(body), grasp)
+        frame = self.view_frame
+        return frame.to_local(pick_world), frame.to_local(self._oracle_place_world)
 
     @property
     def held(self) -> int | None:

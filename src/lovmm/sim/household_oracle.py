@@ -100,7 +100,10 @@ def run_oracle_with_map(env: OvmmEnv, grid: Any, embedder: Any = None, parser: s
     the map of the scene (``lovmm.sim.household_demos.scene_map``); ``embedder`` is the map's
     embedder spec (the agent's default when None). The steps record the parsed manipulation
     phrase (the paper's l_m), the observations the robot took where it stopped and the poses
-    in their frames; D_i's ``target`` is the standing pose the map query gave.
+    in their frames; D_i's ``target`` is the standing pose the map query gave. After each
+    cross-workspace place the agent takes the paper's additional pick-and-place at the place
+    workspace (``OvmmEnv.oracle_extra``), so the demonstrations hold it as the evaluation does
+    (a step of kind ``extra``, with the phrase of the step it follows).
     """
     from lovmm.agent import OvmmAgent
 
@@ -122,7 +125,7 @@ def run_oracle_with_map(env: OvmmEnv, grid: Any, embedder: Any = None, parser: s
                 record.append({
                     "instruction": instruction, "workspace": sub.workspace, "role": sub.role,
                     "target": None if query is None else [float(v) for v in query.standing_xy_yaw],
-                    "step": len(steps) - 1, "lang": sub.manipulation, "ok": bool(f.ok), "reason": f.reason,
+                    "step": len(steps) - 1, "kind": f.kind, "lang": f.lang, "ok": bool(f.ok), "reason": f.reason,
                     "localized": bool(ep.localized.get(sub.workspace, False)), "path_length": round(length, 3),
                 })
         if env.n_steps == n_before or not localized or any(not f.ok for f in ep.frames):
