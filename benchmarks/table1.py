@@ -338,12 +338,56 @@ def n_training_runs(args: argparse.Namespace) -> int:
     return sum(len(seeds_of(args, m)) for m in args.methods)
 
 
-def models(args: argparse.Namespace) -> list[tuple[str, str, int | None, int]]:
-    """(method, checkpoint spec, training seed or None, n) of every model tested."""
+LAST = "@last"  # the suffix of a method's row tested with each run's last.ckpt (``--test-last``)
+
+
+def selection_of(args: argparse.Namespace, method: str, seed: int) -> dict[str, Any] | None:
+    """The run's ``selection.json`` (None before its selection ran)."""
+    path = args.out / "select" / method / f"seed-{seed}" / "selection.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def last_of(selection: dict[str, Any]) -> dict[str, Any] | None:
+    """The ``last.ckpt`` entry of a selection's scores."""
+    return next((s for s in selection["scores"] if Path(s["checkpoint"]).name.startswith("last")), None)
+
+
+def models(args: argparse.Namespace, with_last: bool = False) -> list[tuple[str, str, int | None, int]]:
+    """(method, checkpoint spec, training seed or None, n) of every model tested.
+
+    ``with_last``: also each run's ``last.ckpt`` as the row ``METHOD@last``, where the selection
+    chose another checkpoint (where it chose ``last`` the row's episodes are the selected one's).
+    """
     out = [(m, str(args.out / "select" / m / f"seed-{s}" / "best.ckpt"), s, args.demos)
            for m in args.methods for s in seeds_of(args, m)]
+    if with_last:
+        for m in args.methods:
+            for s in seeds_of(args, m):
+                sel = selection_of(args, m, s)
+                last = None if sel is None else last_of(sel)
+                if last is not None:
+                    out.append((m + LAST, last["checkpoint"], s, args.demos))
     if args.untrained:
         out.append((UNTRAINED[0], UNTRAINED[1], None, 0))
+    return out
+
+
+def selection_summary(args: argparse.Namespace) -> dict[str, Any]:
+    """Per method and training seed: the chosen checkpoint, every checkpoint's validation score and
+    ``last.ckpt``'s beside it (what the selection decided, so a report can show it did not decide the result)."""
+    out: dict[str, Any] = {}
+    for m in args.methods:
+        for s in seeds_of(args, m):
+            sel = selection_of(args, m, s)
+            if sel is None:
+                continue
+            last = last_of(sel)
+            out.setdefault(m, {})[str(s)] = {
+                "chosen": Path(sel["best"]["checkpoint"]).name, "chosen_val_tsr": round(100 * sel["best"]["mean_tsr"], 2),
+                "last_val_tsr": None if last is None else round(100 * last["mean_tsr"], 2),
+                "scores": {Path(x["checkpoint"]).name: round(100 * x["mean_tsr"], 2) for x in sel["scores"]},
+                "episodes_per_task": sel.get("episodes"),
+            }
     return out
 
 
@@ -369,7 +413,7 @@ def test_jobs(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
     for name, tasks in eval_sets(args).items():
         if not tasks or name in args.skip_sets:
             continue
-        for method, spec, seed, n in models(args):
+        for method, spec, seed, n in models(args, with_last=args.test_last and name == "seen"):
             label = method if seed is None else f"{method}-seed{seed}"
             cmd = lovmm_cmd("eval", "--checkpoint", spec, "--tasks", tasks, "--episodes", str(set_episodes(args, name)),
                             "--split", "test", "--method", label, "--n", str(n), "--threads", "1",
@@ -387,7 +431,7 @@ def load_records(args: argparse.Namespace, name: str) -> list[dict[str, Any]]:
     from lovmm.eval.tables import collect_episodes
 
     out = []
-    for method, _, seed, _ in models(args):
+    for method, _, seed, _ in models(args, with_last=args.test_last and name == "seen"):
         folder = eval_folder(args, name, method, seed)
         if not folder.is_dir():
             continue
@@ -460,7 +504,8 @@ def summarise_set(args: argparse.Namespace, name: str) -> dict[str, Any] | None:
     records = common_episodes(load_records(args, name))
     if not records:
         return None
-    return _summarise(records, [*args.methods, UNTRAINED[0]], _set_title(args, *EVAL_SETS[name]))
+    lasts = [m + LAST for m in args.methods] if args.test_last and name == "seen" else []
+    return _summarise(records, [*args.methods, *lasts, UNTRAINED[0]], _set_title(args, *EVAL_SETS[name]))
 
 
 def summarise_table6(args: argparse.Namespace) -> dict[str, Any] | None:
@@ -539,6 +584,8 @@ def label(method: str) -> str:
     """The display name of a method of the report (``fnr+cliport``: the CLIPort row with fixed routes)."""
     if method.startswith(FNR):
         return "FNR + " + LABELS.get(method[len(FNR):], method[len(FNR):])
+    if method.endswith(LAST):
+        return label(method[:-len(LAST)]) + ", last.ckpt"
     return LABELS.get(method, method)
 
 
@@ -602,6 +649,18 @@ def report_markdown(report: dict[str, Any]) -> str:
         lines += [f"## Training runs (CPU: {report.get('cpu_model', '?')})", "", "| Run | steps | CPU minutes |", "|:---|---:|---:|"]
         lines += [f"| {k} | {v['steps']} | {v['cpu_minutes']:.1f} |" for k, v in train.items()]
         lines.append("")
+    sel = report.get("selection") or {}
+    if sel:
+        lines += [("## Checkpoint selection (validation TSR %, "
+                   f"{report.get('select_episodes')} validation episodes per seen task)"), "",
+                  "| Run | chosen | chosen val | last.ckpt val | every checkpoint |", "|:---|:---|---:|---:|:---|"]
+        for m, runs in sel.items():
+            for seed, r in runs.items():
+                every = ", ".join(f"{k} {v:.1f}" for k, v in r["scores"].items())
+                lines.append(f"| {label(m)} seed {seed} | {r['chosen']} | {_num(r['chosen_val_tsr'])} | "
+                             f"{_num(r['last_val_tsr'])} | {every} |")
+        lines += ["", (f"Rows `{LAST}` of the seen table test each run's last.ckpt on the same test episodes "
+                       "(where the selection chose last.ckpt, the same checkpoint)."), ""]
     lines += ["## Goals (issue 10)" if name == "table1" else "## Checks", "", "```json", json.dumps(report.get("goals", {}), indent=1), "```", "",
               "## Seconds per phase (shared machine unless said otherwise)", "", "```json",
               json.dumps(report.get("seconds", {}), indent=1), "```", "", "## Commands", "", "```bash",
@@ -641,6 +700,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="test episodes per task of some evaluation sets instead, e.g. unseen=10,tabletop=10")
     ap.add_argument("--select-episodes", type=int, default=5, help="validation episodes per task for selection (5)")
     ap.add_argument("--ckpt-every", type=int, default=1000, help="keep a checkpoint every N steps for selection")
+    ap.add_argument("--test-last", action="store_true",
+                    help="also test each run's last.ckpt on the seen tasks (rows METHOD@last) beside the selected one")
     ap.add_argument("--expected-steps", type=int, default=6000, help="training steps expected in the budget (estimate)")
     ap.add_argument("--max-steps", type=int, default=1_000_000, help="training step cap (time is the real limit)")
     ap.add_argument("--batch-size", type=int, default=8)
@@ -784,7 +845,7 @@ def write_report(args: argparse.Namespace, seconds: dict[str, float], ran: list[
         "episodes": args.episodes, "set_episodes": args.set_episodes, "select_episodes": args.select_episodes,
         "ckpt_every": args.ckpt_every,
         "embedder": args.embedder, "extra_step": args.extra_step, "parallel": args.parallel, "cores": cores,
-        "cpu_model": cpu_model(), "training": training_summary(args),
+        "cpu_model": cpu_model(), "training": training_summary(args), "selection": selection_summary(args),
         "sets": sets, "household_vs_tabletop": household_vs_tabletop(sets.get("seen"), sets.get("tabletop-seen")),
         "seconds": seconds, "commands": plan(args), "ran_now": ran, "command": command,
     }

@@ -240,3 +240,26 @@ def test_a_report_without_the_paper_head_row_checks_the_goals_on_the_variant(t1,
     assert goals["lovmm-se3fine_mean_tsr_at_least_50"] and goals["lovmm-se3fine_above_cliport"]
     assert goals["lovmm-se3fine_household_at_least_80pct_of_tabletop"] == {"A": True, "F": False}
     assert "household_at_least_80pct_of_tabletop" not in goals and "lovmm_mean_tsr_at_least_50" not in goals
+
+
+def test_the_selection_and_the_last_checkpoint_are_reported_beside_the_chosen_one(t1, tmp_path):
+    args = t1.parse_args(["--out", str(tmp_path), "--seen", "A", "--unseen", "I", "--methods", "lovmm", "--seeds", "0,1",
+                          "--test-last", "--select-episodes", "10"])
+    ck = tmp_path / "train" / "ckpts"
+    for seed, best in ((0, "step-1000.ckpt"), (1, "last.ckpt")):
+        scores = [{"checkpoint": str(ck / "step-1000.ckpt"), "mean_tsr": 0.5 if seed == 0 else 0.4},
+                  {"checkpoint": str(ck / "last.ckpt"), "mean_tsr": 0.45}]
+        atomic_write_json(tmp_path / "select" / "lovmm" / f"seed-{seed}" / "selection.json",
+                          {"best": next(s for s in scores if s["checkpoint"].endswith(best)), "scores": scores,
+                           "episodes": 10})
+    rows = [(m, spec, s) for m, spec, s, _ in t1.models(args, with_last=True)]
+    assert ("lovmm@last", str(ck / "last.ckpt"), 0) in rows and ("lovmm@last", str(ck / "last.ckpt"), 1) in rows
+    assert not any(m.endswith("@last") for m, *_ in t1.models(args))  # the other sets test the chosen one only
+    seen_jobs = [name for name, _ in t1.test_jobs(args) if name.startswith("seen-")]
+    assert "seen-lovmm@last-seed0" in seen_jobs and "seen-lovmm-seed0" in seen_jobs
+    sel = t1.selection_summary(args)
+    assert sel["lovmm"]["0"]["chosen"] == "step-1000.ckpt" and sel["lovmm"]["0"]["last_val_tsr"] == 45.0
+    assert sel["lovmm"]["1"]["chosen"] == "last.ckpt" and sel["lovmm"]["1"]["scores"]["step-1000.ckpt"] == 40.0
+    md = t1.report_markdown({"name": "table1", "budget_minutes": 10, "seeds": {"lovmm": [0, 1]}, "demos": 10,
+                             "sets": {}, "selection": sel, "select_episodes": 10})
+    assert "| LOVMM (tiny) seed 0 | step-1000.ckpt | 50.0 | 45.0 |" in md and t1.label("lovmm@last").endswith("last.ckpt")
