@@ -84,6 +84,8 @@ EVAL_SETS: dict[str, tuple[str, str]] = {
     "tabletop-seen": ("", "tabletop versions of the seen tasks A-H"),
     "unseen-fnr": ("", ("unseen OVMM tasks I-P with fixed navigation routes (FNR: the scene's annotated standing "
                         "poses in the task's order) instead of the map, the robot's own view")),
+    "seen-no-extra": ("", ("seen OVMM tasks A-H without the extra pick-and-place step (the same checkpoints and test "
+                           "episodes; the demonstrations hold the step)")),
 }
 # Table VI (paper): the FNR runs of every model against LOVMM with the map, on the unseen tasks
 # (the map row is the "unseen" set's LOVMM run; both sets run the same test seeds, so the
@@ -399,7 +401,7 @@ def eval_sets(args: argparse.Namespace) -> dict[str, str]:
     """Evaluation set -> ``--tasks`` (letters or tabletop names), for the tasks this run covers."""
     return {"seen": ",".join(args.seen), "unseen": ",".join(args.unseen),
             "tabletop": ",".join(tabletop_names(args.unseen)), "tabletop-seen": ",".join(tabletop_names(args.seen)),
-            "unseen-fnr": ",".join(args.unseen)}
+            "unseen-fnr": ",".join(args.unseen), "seen-no-extra": ",".join(args.seen)}
 
 
 def set_episodes(args: argparse.Namespace, name: str) -> int:
@@ -418,7 +420,8 @@ def test_jobs(args: argparse.Namespace) -> list[tuple[str, list[str]]]:
             cmd = lovmm_cmd("eval", "--checkpoint", spec, "--tasks", tasks, "--episodes", str(set_episodes(args, name)),
                             "--split", "test", "--method", label, "--n", str(n), "--threads", "1",
                             "--out", str(eval_folder(args, name, method, seed)), "--no-progress", *_protocol(args),
-                            *(["--nav", "fnr"] if name == "unseen-fnr" else []))
+                            *(["--nav", "fnr"] if name == "unseen-fnr" else []),
+                            *(["--no-extra-step"] if name == "seen-no-extra" and args.extra_step else []))
             jobs.append((f"{name}-{label}", cmd))
     return jobs
 
@@ -700,6 +703,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="test episodes per task of some evaluation sets instead, e.g. unseen=10,tabletop=10")
     ap.add_argument("--select-episodes", type=int, default=5, help="validation episodes per task for selection (5)")
     ap.add_argument("--ckpt-every", type=int, default=1000, help="keep a checkpoint every N steps for selection")
+    ap.add_argument("--also-no-extra", action="store_true",
+                    help="also test the seen tasks without the extra step (set seen-no-extra), the same checkpoints")
     ap.add_argument("--test-last", action="store_true",
                     help="also test each run's last.ckpt on the seen tasks (rows METHOD@last) beside the selected one")
     ap.add_argument("--expected-steps", type=int, default=6000, help="training steps expected in the budget (estimate)")
@@ -756,6 +761,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     args.methods = [m.strip() for m in str(args.methods).split(",") if m.strip()]
     args.method_seeds = parse_method_seeds(args.method_seeds, args.methods)
     args.skip_sets = {s.strip() for s in str(args.skip_sets).split(",") if s.strip()}
+    if not args.also_no_extra:
+        args.skip_sets.add("seen-no-extra")
     args.set_episodes = parse_set_episodes(args.set_episodes)
     if not all(c.isalnum() or c in "-_" for c in args.name) or not args.name:
         raise SystemExit(f"table1: --name is a file name of letters, digits, '-' and '_', got {args.name!r}")

@@ -263,3 +263,10 @@ def test_the_selection_and_the_last_checkpoint_are_reported_beside_the_chosen_on
     md = t1.report_markdown({"name": "table1", "budget_minutes": 10, "seeds": {"lovmm": [0, 1]}, "demos": 10,
                              "sets": {}, "selection": sel, "select_episodes": 10})
     assert "| LOVMM (tiny) seed 0 | step-1000.ckpt | 50.0 | 45.0 |" in md and t1.label("lovmm@last").endswith("last.ckpt")
+
+
+def test_the_seen_tasks_without_the_extra_step_are_an_opt_in_set(t1, tmp_path):
+    base = ["--out", str(tmp_path), "--seen", "A", "--unseen", "I", "--methods", "lovmm", "--seeds", "0"]
+    assert not [n for n, _ in t1.test_jobs(t1.parse_args(base)) if n.startswith("seen-no-extra")]
+    jobs = dict(t1.test_jobs(t1.parse_args([*base, "--also-no-extra"])))
+    assert "--no-extra-step" in jobs["seen-no-extra-lovmm-seed0"] and "--no-extra-step" not in jobs["seen-lovmm-seed0"]
