@@ -137,3 +137,15 @@ def test_could_name_all_needs_one_phrase_per_name_in_order() -> None:
     assert not could_name_all(phrases, ["guest room table", "guest room bed"])
     assert not could_name_all(phrases[:1], ["guest room bed", "guest room table"])
     assert place_words("the floor next to the bed").kinds == {"floor"}
+
+
+def test_no_container_of_the_tasks_is_taken_for_a_place() -> None:
+    """A target container named like furniture would leave the manipulation phrase ("the orange tub"
+    was a bathtub word once: the localisation benchmark's parser phrasing caught it on Task-O)."""
+    uo = pytest.importorskip("lovmm.sim.unseen_objects")
+    for name, _, _ in uo.STORAGE_CONTAINERS:
+        got = _parse(f"pick the toy car on the bedroom ground to the {name} beside the drawer dresser")
+        assert got == [
+            ("the bedroom ground", f"pick the toy car to the {name}"),
+            ("beside the drawer dresser", f"pick the toy car to the {name}"),
+        ], name

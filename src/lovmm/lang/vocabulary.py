@@ -72,7 +72,7 @@ FURNITURE_SYNONYMS: dict[str, str] = {
     **dict.fromkeys(("counter", "countertop", "worktop", "island", "breakfast bar"), "counter"),
     **dict.fromkeys(("cabinet", "cupboard", "wardrobe", "closet"), "cabinet"),
     **dict.fromkeys(("pantry", "pantry basket"), "pantry"),
-    **dict.fromkeys(("bathtub", "tub", "shower"), "bathtub"),
+    **dict.fromkeys(("bathtub", "shower"), "bathtub"),  # not "tub": a tub is as often a container
     "toilet": "toilet",
     **dict.fromkeys(("fridge", "refrigerator", "freezer"), "fridge"),
     **dict.fromkeys(("stove", "oven", "microwave", "dishwasher"), "stove"),
