@@ -149,3 +149,14 @@ def test_no_container_of_the_tasks_is_taken_for_a_place() -> None:
             ("the bedroom ground", f"pick the toy car to the {name}"),
             ("beside the drawer dresser", f"pick the toy car to the {name}"),
         ], name
+
+
+def test_the_llm_is_shown_the_rules_parsers_own_answers() -> None:
+    """The openai parser's few-shot answers are what the rules grammar gives for the same text (one
+    convention for place phrases, whichever parser runs)."""
+    from lovmm.lang.openai_compat import FEW_SHOT
+
+    shown = [(text, answer) for text, answer in FEW_SHOT if answer["subtasks"]]
+    assert len(shown) >= 4
+    for text, answer in shown:
+        assert _parse(text) == [(s["workspace"], s["manipulation"]) for s in answer["subtasks"]], text
