@@ -478,12 +478,19 @@ _TASK_HINTS: dict[str, tuple[str, ...]] = {
 
 
 def task_for_instruction(scene: str, subtasks: list[Any]) -> str:
-    """The OVMM task of ``scene`` whose workspaces (and objects) the parsed instruction names."""
+    """The OVMM task of ``scene`` whose workspaces (and objects) the parsed instruction names.
+
+    This picks which benchmark episode ``lovmm run "..." --scene S`` sets up (the evaluator's side,
+    before the agent runs): a parse's place phrases are as said ("the sofa", "the bed by the
+    balcony"), so a task matches when each phrase may mean its workspace, in order
+    (``lovmm.lang.places.could_name_all``).
+    """
+    from lovmm.lang.places import could_name_all
     from lovmm.task_table import TASK_TABLE
 
     visited = tuple(dict.fromkeys(s.workspace for s in subtasks))
     in_scene = [s for s in TASK_TABLE if s.scene == scene]
-    same = [s for s in in_scene if s.workspaces == visited]
+    same = [s for s in in_scene if could_name_all(visited, s.workspaces)]
     if not same:
         options = "; ".join(f"{s.name} ({' -> '.join(s.workspaces)})" for s in in_scene)
         raise RunError(

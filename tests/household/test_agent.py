@@ -25,8 +25,8 @@ def test_lovmm_run_with_the_oracle_writes_strip_map_and_tsr(tmp_path, capsys) ->
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "no --checkpoint given" in text and "oracle" in text
-    assert "subtask 1/1: go to the 'bedroom sofa'" in text
-    assert "observes 'bedroom sofa'" in text
+    assert "subtask 1/1: go to the 'the bedroom sofa'" in text  # the place phrase as said
+    assert "(evaluator) observes 'bedroom sofa'" in text  # the scene's workspace, recorded beside it
     tsr_line = [ln for ln in text.splitlines() if ln.startswith("TSR: ")]
     assert tsr_line and float(tsr_line[-1].split()[1]) == pytest.approx(1.0)
     import imageio.v2 as imageio
@@ -35,9 +35,9 @@ def test_lovmm_run_with_the_oracle_writes_strip_map_and_tsr(tmp_path, capsys) ->
     assert strip.shape[0] == 320 and strip.shape[1] > 160 and mp.ndim == 3
     summary = json.loads((out / "run.json").read_text())
     assert set(summary) == {*run_mod.RUN_JSON_KEYS, "argv", "command"}
-    assert summary["task"] == "bedroom-sofa-pack-boxes" and summary["localized"] == {"bedroom sofa": True}
+    assert summary["task"] == "bedroom-sofa-pack-boxes" and summary["localized"] == {"the bedroom sofa": True}
     assert summary["checkpoint"] is None and summary["seed"] == 2 and summary["split"] == "test"
-    assert summary["subtasks"][0]["workspace"] == "bedroom sofa" and summary["tsr"] == pytest.approx(1.0)
+    assert summary["subtasks"][0]["workspace"] == "the bedroom sofa" and summary["tsr"] == pytest.approx(1.0)
     assert summary["command"].startswith("lovmm run 'pack all the red blocks") and "--seed 2" in summary["command"]
     assert summary["pictures"] == {"strip": str(out / "strip.png"), "map": str(out / "map.png")}
     assert len(summary["path"]) > 2
@@ -51,7 +51,7 @@ def test_lovmm_run_of_a_task_runs_its_own_instruction(tmp_path, capsys) -> None:
                               max_steps=1, log=None)
     assert summary["scene"] == "living-room-a" and summary["n_steps"] == 1 and "argv" not in summary
     assert summary["instruction"].startswith("put the ") and "living room carpet" in summary["instruction"]
-    assert [s["workspace"] for s in summary["subtasks"]] == ["living room carpet", "balcony bed"]
+    assert [s["workspace"] for s in summary["subtasks"]] == ["the living room carpet", "the balcony bed"]
     assert json.loads((out / "run.json").read_text()) == summary
 
 
@@ -119,7 +119,7 @@ def test_agent_model_path_picks_then_places_on_the_second_image() -> None:
         env.reset()
         episode = OvmmAgent(model=model, nav="gt").run(env, max_steps=2)
         assert episode.n_steps == 2 and len(episode.frames) == 2
-        assert episode.localized == {"living room carpet": True} or episode.localized["living room carpet"]
+        assert episode.localized["the living room carpet"] is True
         # a failed pick (nothing at the centre) never reaches the place workspace; a success asks again with its image
         assert model.calls and all(lang == "put the " + env.lang.split("put the ", 1)[1] for _, lang in model.calls)
         assert strip_image(episode.frames).shape[0] == 320
@@ -253,8 +253,8 @@ def test_the_abstracts_example_finds_the_boxs_workspace_on_the_map(tmp_path, cap
     text = capsys.readouterr().out
     assert rc == 0, text
     summary = json.loads((out / "run.json").read_text())
-    assert [s["workspace"] for s in summary["subtasks"]] == ["guest room bed", "the box in the guest room"]
+    assert [s["workspace"] for s in summary["subtasks"]] == ["the bed", "the box in the guest room"]
     place = [n for n in summary["navigation"] if n["workspace"] == "the box in the guest room"]
     assert place and place[0]["observes"] == "guest room table" and place[0]["support_of"] == "box"
-    assert summary["localized"] == {"guest room bed": True, "the box in the guest room": True}
+    assert summary["localized"] == {"the bed": True, "the box in the guest room": True}
     assert summary["tsr"] > 0
