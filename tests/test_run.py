@@ -73,8 +73,8 @@ def test_lovmm_run_acts_with_every_checkpoint_fit_writes(fitted, shape, tmp_path
         assert run["argv"] == argv and run["command"].startswith("lovmm run 'put the brown blocks")
         assert run["checkpoint"] == str(ckpt) and run["task"] == "livingroom-carpet-bed-put-block-in-bowl"
         assert run["scene"] == SCENE and run["nav"] == ("gt" if i else "map") and run["max_steps"] == 1
-        assert [s["workspace"] for s in run["subtasks"]] == ["living room carpet", "balcony bed"]
-        assert run["localized"]["living room carpet"] is True
+        assert [s["workspace"] for s in run["subtasks"]] == ["the living room carpet", "the balcony bed"]
+        assert run["localized"]["the living room carpet"] is True
         # the model acted once on the simulator's 320x160 images, whatever its own image_shape
         assert run["n_steps"] == 1 and 0.0 <= run["tsr"] <= 1.0
         import imageio.v2 as imageio
