@@ -7,10 +7,11 @@ import pytest
 
 from lovmm.data.episode import load_episode, save_episode, step_to_sample
 from lovmm.lang import parse_instruction
+from lovmm.lang.places import could_name, could_name_all
 from lovmm.registry import SCENES, TASKS
 from lovmm.sim import poses
-from lovmm.sim.household_env import OvmmEnv
 from lovmm.sim.household_demos import generate_ovmm_episode
+from lovmm.sim.household_env import OvmmEnv
 from lovmm.sim.household_oracle import run_oracle
 from lovmm.sim.ovmm_tasks import OvmmError, household_instruction, is_ovmm_task
 from lovmm.task_table import TASK_TABLE
@@ -54,7 +55,9 @@ def test_table_v_instruction_parses_back(spec) -> None:
         text = household_instruction(spec, phrase, verb)
         assert text.split()[0] == verb
         subtasks = parse_instruction(text)
-        assert tuple(s.workspace for s in subtasks) == spec.workspaces, text
+        # the place phrases as said ("the bedroom sofa"), one per workspace, each able to mean its workspace
+        phrases = tuple(s.workspace for s in subtasks)
+        assert could_name_all(phrases, spec.workspaces), (text, phrases)
         if verb == spec.verbs[0]:  # the model hears in the house what it heard on the tabletop
             assert all(s.manipulation == phrase for s in subtasks), (text, subtasks)
 
@@ -226,9 +229,10 @@ def test_household_demos_navigate_with_the_map(tmp_path) -> None:
     stands = {w.name: w.standing_pose for w in _layout_workspaces("guest-room")}
     for entry in record["ovmm"]:
         target = np.array(entry["target"])
-        assert entry["localized"] and entry["workspace"] in stands
+        # the phrase as said ("the bed"); the scene's workspace it meant is the oracle's record beside it
+        assert entry["localized"] and entry["truth"] in stands and could_name(entry["workspace"], entry["truth"])
         # the map's standing pose, not the scene's: near it, but not the same numbers
-        assert np.hypot(*(target[:2] - stands[entry["workspace"]][:2])) < 0.3
+        assert np.hypot(*(target[:2] - stands[entry["truth"]][:2])) < 0.3
     assert record["path_length_m"] > 1.0 and record["tsr"] == pytest.approx(1.0)
     data = load_episode(folder / doc["episodes"][0]["file"])
     assert data["pick_color"].shape[1:] == (320, 160, 3) and len(data["lang"]) == doc["episodes"][0]["n_steps"]

@@ -122,8 +122,9 @@ def run_oracle_with_map(env: OvmmEnv, grid: Any, embedder: Any = None, parser: s
             steps.append(Step(f.pick_obs, f.place_obs, np.asarray(f.pick_pose), np.asarray(f.place_pose), f.lang))
             for sub in ep.subtasks:
                 query = ep.queries.get(sub.workspace)
+                truth = next((n.get("truth") for n in ep.navigation if n["workspace"] == sub.workspace), None)
                 record.append({
-                    "instruction": instruction, "workspace": sub.workspace, "role": sub.role,
+                    "instruction": instruction, "workspace": sub.workspace, "truth": truth, "role": sub.role,
                     "target": None if query is None else [float(v) for v in query.standing_xy_yaw],
                     "step": len(steps) - 1, "kind": f.kind, "lang": f.lang, "ok": bool(f.ok), "reason": f.reason,
                     "localized": bool(ep.localized.get(sub.workspace, False)), "path_length": round(length, 3),
