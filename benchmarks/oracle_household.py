@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import sys
@@ -40,7 +41,11 @@ def labels(embedder: str) -> dict[str, str]:
     return {"observation frame": "robot view (camera-to-robot calibration)",
             "map embedder": embedder + (" (ground-truth semantic labels: an oracle)" if semantic else " (learned)"),
             "navigation": "map (the map query's standing poses, base controller)",
-            "manipulation": "oracle (simulator expert)", "parser": "rules"}
+            "manipulation": "oracle (simulator expert)", "parser": "rules (no benchmark workspace list)",
+            "rooms": ("the scene's floor plan (oracle)" if os.environ.get("LOVMM_MAP_ROOMS") == "floor-plan"
+                      else "the map's own (segmented and named on the map)"),
+            "extra step": "on (the oracle's extra pick-and-place after each cross-workspace place)",
+            "episode end": "the benchmark's (success check and step budget)"}
 
 
 def run_task(args: tuple[str, int, str]) -> dict[str, Any]:
