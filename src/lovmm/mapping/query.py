@@ -17,7 +17,11 @@ reachable standing pose facing it:
    stop words go), by its head noun ("pantry basket" -> "basket"), by the head of the closed
    compound it is ("footstool" -> "stool" -> "chair"), or as its nearest name by text similarity
    when that is at least ``synonym_similarity``. A phrase close to no category competes with its
-   own text embedding against all of them (the open-vocabulary case).
+   own text embedding against all of them (the open-vocabulary case). A furniture category
+   (kind surface or fixture) the learned embedder was not trained on rarely wins a cell against
+   the trained labels (a dresser's cells read "counter"): its cells are those where its margin
+   over the trained labels stands ``OPEN_SPREAD`` standard deviations above its mean margin over
+   the map's furniture (``_Scorer.open_label_map``).
 3. A room in the phrase keeps the regions in the map rooms of the type it names
    (``rooms.room_type``: "guest room" -> bedroom, "study" -> office). The map found those rooms
    itself (``lovmm.mapping.rooms``: free space cut at doorways, each room named by its furniture);
@@ -71,6 +75,9 @@ DEFAULT_STANDOFF = (0.45, 0.35, 0.9)  # preferred, min, max distance (m) from th
 WALKABLE_REACH = (0.8, 0.5, 1.1)  # preferred, min, max distance (m) from the base centre to a floor region's centre
 ADJACENT = 0.6  # metres: a walkable region this close to an anchor's region is "beside" / "in front of" it
 NEARBY = 2.5  # metres: when nothing is ADJACENT, the candidate nearest any region of the anchor, up to this far
+# standard deviations above its mean margin over the map's furniture at which an untrained name wins a cell
+OPEN_SPREAD = 1.5
+FURNITURE_KINDS = ("surface", "fixture")  # vocabulary kinds an untrained name is found by its calibrated similarity
 
 RELATIONS = ("in front of", "next to", "beside", "near", "by")
 # the words before a room name that are not its modifiers ("in the bedroom", "of the office")
@@ -299,6 +306,48 @@ class _Scorer:
         prob_map[self.grid.observed] = prob[self.codes]
         return label_map.reshape(self.grid.shape), prob_map.reshape(self.grid.shape)
 
+    def open_label_map(self, labels: list[str], target: int, allowed: Sequence[int],
+                       spread: float = OPEN_SPREAD) -> tuple[np.ndarray, np.ndarray]:
+        """``label_map`` for a target name the embedder was never trained on, its similarity calibrated
+        on the map itself.
+
+        An untrained name's text direction was never fitted to the pixel features: on its own thing's
+        cells it is nearer than on others', yet still behind some trained label of similar look (a
+        dresser's cells read "counter"). Its margin on a cell (its similarity minus the best trained
+        label's) is compared with the margins it has over the map's furniture -- the obstacle cells
+        whose argmax over the other labels is one of ``allowed`` -- and the target's logit is raised by
+        the margin that lies ``spread`` standard deviations above their mean: the target wins a
+        furniture cell when its margin there stands that far out, and the probability of the target
+        is the softmax with the raised logit. Cells other than furniture keep their trained argmax.
+        """
+        text = self.embedder.embed_text(labels)
+        sims = self.emb @ text.T  # (U, L)
+        others = np.delete(np.arange(len(labels)), target)
+        best_other = others[np.argmax(sims[:, others], axis=1)]
+        margin = sims[:, target] - sims[np.arange(len(sims)), best_other]
+        observed_obstacle = self.grid.obstacle.reshape(-1)[self.grid.observed]
+        furniture_cells = observed_obstacle & np.isin(best_other[self.codes], allowed)  # per observed cell
+        n = self.grid.shape[0] * self.grid.shape[1]
+        label_map = np.full(n, -1, dtype=np.int32)
+        label_map[self.grid.observed] = best_other[self.codes]
+        prob_map = np.zeros(n, dtype=np.float64)
+        if not furniture_cells.any():
+            return label_map.reshape(self.grid.shape), prob_map.reshape(self.grid.shape)
+        m = margin[self.codes][furniture_cells]
+        shift = -(float(m.mean()) + spread * float(m.std()))
+        logits = sims / self.temperature
+        logits[:, target] += shift / self.temperature
+        logits -= logits.max(axis=1, keepdims=True)
+        prob = np.exp(logits)
+        prob = prob[:, target] / prob.sum(axis=1)
+        cell_prob = np.where(furniture_cells, prob[self.codes], 0.0)
+        wins = furniture_cells & (margin[self.codes] + shift > 0)
+        observed_labels = label_map[self.grid.observed]
+        observed_labels[wins] = target
+        label_map[self.grid.observed] = observed_labels
+        prob_map[self.grid.observed] = cell_prob
+        return label_map.reshape(self.grid.shape), prob_map.reshape(self.grid.shape)
+
 
 def _regions(grid: GridMap, cells: np.ndarray, prob: np.ndarray, merge_distance: float, min_cells: int,
              room: Sequence[MapRoom] | None) -> tuple[np.ndarray, list[dict[str, Any]]]:
@@ -400,7 +449,13 @@ def localize(
         else:
             # nothing in the vocabulary is close: the phrase's own text competes with every category
             labels, target = [thing] + competing, 0
-        label_map, prob = scorer.label_map(labels, target)
+        if trained and referent is not None and referent not in trained and vocab.kind(referent) in FURNITURE_KINDS:
+            # a piece of furniture the embedder was never trained on: its text similarity calibrated on
+            # the map's furniture (``_Scorer.open_label_map``), not the argmax against the trained labels
+            allowed = [i for i, c in enumerate(labels) if i != target and vocab.kind(c) in (*FURNITURE_KINDS, "object", None)]
+            label_map, prob = scorer.open_label_map(labels, target, allowed)
+        else:
+            label_map, prob = scorer.label_map(labels, target)
         regions, cands = _regions(grid, label_map == target, prob, merge_distance, min_cells, room_extent)
         labels, label_map = _label_first(labels, label_map, target)
         return referent, labels, label_map, regions, cands
