@@ -378,7 +378,6 @@ class OvmmAgent:
                     episode.localized[phrase] = False
                     entry["reason"] = f"localisation failed: {_first_line(exc)}"
                     judge.after_drive(entry, None, truth)
-                    entry["localised"] = False if truth is not None else None
                     self.log(f"  could not localise '{phrase}': {exc}")
                     return False
                 query = episode.queries[phrase]

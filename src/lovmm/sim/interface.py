@@ -224,9 +224,9 @@ class GroundTruthObserver:
         return bool(names) and len(subtasks) == len(names)
 
     def after_drive(self, entry: dict[str, Any], goal: Any, truth: str | None) -> None:
-        """Record whether ``goal``'s view held ``truth`` and what the robot observes now."""
+        """Record whether ``goal``'s view held ``truth`` (no goal: it did not) and what the robot observes now."""
         entry["truth"] = truth
-        entry["localised"] = None if truth is None else _view_holds(self._env, goal, truth)
+        entry["localised"] = None if truth is None else goal is not None and _view_holds(self._env, goal, truth)
         ws = self._env.observed_workspace()
         entry["observes"] = ws.name if ws is not None else None
         entry["observes_truth"] = None if truth is None else (ws is not None and ws.name == truth)
@@ -238,9 +238,6 @@ class GroundTruthObserver:
 
 class NoObserver:
     """The observer of an agent handed a bare ``RobotInterface``: no ground truth to record."""
-
-    def workspaces(self) -> list[str]:
-        return []
 
     def truth(self, role_index: int) -> None:
         return None
