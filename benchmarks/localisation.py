@@ -510,6 +510,18 @@ def bench_quality(embedder: Any, seeds: int, frames: int) -> dict[str, Any]:
     return out
 
 
+
+def emit(result: dict[str, Any], out: str | None, stdout: bool = True) -> None:
+    """Write ``result`` to ``out`` (atomically), else to stdout when ``stdout``; its summary to stderr."""
+    from lovmm.data.episode import atomic_write_json
+
+    if out:
+        atomic_write_json(out, result)
+    elif stdout:
+        json.dump(result, sys.stdout, indent=1)
+    print(json.dumps(result["summary"], indent=1), file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark and write its JSON files."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -583,18 +595,11 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     if args.text_only:
         meta["text_only"] = "no maps: what the text side (parse_phrase, referent_category) resolves each phrase to"
-        result = {"meta": meta, **text_check(letters, args.seeds, embedders, phrasings)}
-        if args.out:
-            atomic_write_json(args.out, result)
-        print(json.dumps(result["summary"], indent=1), file=sys.stderr)
+        emit({"meta": meta, **text_check(letters, args.seeds, embedders, phrasings)}, args.out, stdout=False)
         return 0
     result = {"meta": meta, **bench_localisation(letters, args.seeds, embedders, phrasings)}
     result["meta"]["seconds"] = round(time.perf_counter() - t0, 1)
-    if args.out:
-        atomic_write_json(args.out, result)
-    else:
-        json.dump(result, sys.stdout, indent=1)
-    print(json.dumps(result["summary"], indent=1), file=sys.stderr)
+    emit(result, args.out)
     if args.quality_out and "lseg-tiny" in embedders:
         q = {"meta": {**meta, "frames_per_episode": args.quality_frames, "seeds": args.quality_seeds,
                       "labels": "generic vocabulary names of the segmentation (ground truth), as in training"},

@@ -35,7 +35,6 @@ categories), and the Table V and parser phrasings of every task A-P with both em
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import subprocess
 import sys
@@ -46,7 +45,7 @@ from typing import Any
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import localisation as loc  # noqa: E402 - the benchmark next to this one (phrasings, episode maps)
+import localisation as loc
 
 WITHHELD_EMBEDDER = "lseg-tiny-withheld"
 # plain phrases per workspace, as the issue names them (written before any map was built)
@@ -295,7 +294,6 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(args.threads)
-    from lovmm.data.episode import atomic_write_json
     from lovmm.perception.data import WITHHELD_UNSEEN
     from lovmm.registry import MAP_EMBEDDERS
     from lovmm.task_table import TASK_TABLE
@@ -327,11 +325,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.quality_seeds:
         result["quality"] = {n: loc.bench_quality(e, args.quality_seeds, 12) for n, e in embedders.items()}
     result["meta"]["seconds"] = round(time.perf_counter() - t0, 1)
-    if args.out:
-        atomic_write_json(args.out, result)
-    else:
-        json.dump(result, sys.stdout, indent=1)
-    print(json.dumps(result["summary"], indent=1), file=sys.stderr)
+    loc.emit(result, args.out)
     return 0
 
 
