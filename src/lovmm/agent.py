@@ -51,12 +51,13 @@ import numpy as np
 
 from lovmm import geometry
 from lovmm.data.episode import Observation
+from lovmm.errors import LovmmError
 
 NAV_MODES = ("map", "gt")
 KEEP_OUT = 0.32  # metres around a floor-level workspace region the base's centre stays out of
 
 
-class RunError(ValueError):
+class RunError(LovmmError, ValueError):
     """Bad input to ``lovmm run`` or the agent (one line saying what was wrong and what would be right)."""
 
 

@@ -29,11 +29,13 @@ from typing import Any
 
 import yaml
 
+from lovmm.errors import LovmmError
+
 # keys whose change makes a mapping a different object (its other keys are arguments of the old one)
 IDENTITY_KEYS = ("class_path", "name")
 
 
-class ConfigError(ValueError):
+class ConfigError(LovmmError, ValueError):
     """A config or command line that cannot be run as given."""
 
 

@@ -31,6 +31,8 @@ from collections.abc import Callable, Iterator, Mapping
 from importlib import metadata
 from typing import Any, Generic, TypeVar
 
+from lovmm.errors import LovmmError
+
 log = logging.getLogger(__name__)
 
 T = TypeVar("T")
@@ -38,7 +40,7 @@ T = TypeVar("T")
 ENTRY_POINT_GROUP = "lovmm.plugins"
 
 
-class RegistryError(KeyError):
+class RegistryError(LovmmError, KeyError):
     """An unknown plugin name, a duplicate registration or a bad plugin argument."""
 
     def __str__(self) -> str:  # KeyError quotes its message; we want the plain line

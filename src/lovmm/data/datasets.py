@@ -54,13 +54,14 @@ from lovmm import geometry
 from lovmm.data.augment import AugmentationSpec, build_augmentation
 from lovmm.data.episode import EpisodeFileError, Step, load_episode, observation_to_image, step_to_sample
 from lovmm.data.resolution import block_factor, fine_place_images, reduce_episode, reduce_steps
+from lovmm.errors import LovmmError
 
 log = logging.getLogger(__name__)
 
 SAMPLING_MODES = ("cliport", "uniform", "task-balanced")
 
 
-class DemoConfigError(ValueError):
+class DemoConfigError(LovmmError, ValueError):
     """A DemoDataModule setting that cannot work (unknown sampling mode, no demos, ...)."""
 
 

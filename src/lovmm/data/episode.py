@@ -53,6 +53,7 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from lovmm import geometry
+from lovmm.errors import LovmmError
 
 EPISODE_KEYS = (
     "pick_color",
@@ -68,7 +69,7 @@ EPISODE_KEYS = (
 )
 
 
-class EpisodeFileError(ValueError):
+class EpisodeFileError(LovmmError, ValueError):
     """A demo file that is missing, truncated, corrupt or of the wrong layout."""
 
 

@@ -31,12 +31,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from lovmm.data.episode import Observation, atomic_write_json
+from lovmm.errors import LovmmError
 from lovmm.eval.labels import make_labels, manipulation_label
 from lovmm.eval.phases import episode_phases, step_failed_phase, step_outcome
 from lovmm.eval.tasks import task_letter
 
 
-class EvalError(ValueError):
+class EvalError(LovmmError, ValueError):
     """Bad evaluation input (missing checkpoint, wrong architecture, unknown mode): one clear line."""
 
 

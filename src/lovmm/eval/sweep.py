@@ -36,12 +36,13 @@ from pathlib import Path
 from typing import Any
 
 from lovmm.data.episode import atomic_write_json
+from lovmm.errors import LovmmError
 from lovmm.eval.episodes import EvalError
 from lovmm.eval.tables import ResultsError
 from lovmm.eval.tasks import UnknownTaskError, resolve_tasks
 
 
-class SweepConfigError(ValueError):
+class SweepConfigError(LovmmError, ValueError):
     """A sweep config that is missing, malformed or names something that does not exist."""
 
 

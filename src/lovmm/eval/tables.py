@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+from lovmm.errors import LovmmError
 from lovmm.eval.episodes import scored
 from lovmm.eval.labels import caption_line, run_labels
 from lovmm.eval.phases import breakdown, phases_markdown
@@ -63,7 +64,7 @@ ABLATION_LABELS: dict[str, str] = {
 PAPER_NS = (1, 10, 100)
 
 
-class ResultsError(ValueError):
+class ResultsError(LovmmError, ValueError):
     """A result folder that holds no episode results or a malformed result file."""
 
 

@@ -9,13 +9,14 @@ column.
 
 from __future__ import annotations
 
+from lovmm.errors import LovmmError
 from lovmm.task_table import BY_LETTER, SEEN_LETTERS, TASK_TABLE, UNSEEN_LETTERS, OvmmTaskSpec
 
 __all__ = ["BY_LETTER", "NAME_INDEX", "SEEN_LETTERS", "TASK_SETS", "UNSEEN_LETTERS", "UnknownTaskError",
            "resolve_tasks", "task_kind", "task_letter"]
 
 
-class UnknownTaskError(ValueError):
+class UnknownTaskError(LovmmError, ValueError):
     """A task name or task-set name that is not one of the paper's tasks or the registry's."""
 
 

@@ -18,6 +18,8 @@ import json
 import sys
 from typing import Any, NoReturn
 
+from lovmm.errors import LovmmError
+
 PROG = "lovmm parse"
 _EXAMPLES = """examples:
   lovmm parse "pack the mug on the bedroom sofa into the brown box on the bedroom chair" --json
@@ -28,7 +30,7 @@ _EXAMPLES = """examples:
 exit status: 0 parsed, 1 the instruction cannot be parsed (one line on stderr says why), 2 bad options"""
 
 
-class _UsageError(Exception):
+class _UsageError(LovmmError):
     """A bad command line (argparse would otherwise print usage and exit)."""
 
 

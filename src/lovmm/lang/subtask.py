@@ -13,10 +13,12 @@ from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from lovmm.errors import LovmmError
+
 ROLES = ("pick", "place", "pick-place")
 
 
-class ParserError(Exception):
+class ParserError(LovmmError):
     """Anything that stops a parser from producing subtasks (one line, no secrets)."""
 
 

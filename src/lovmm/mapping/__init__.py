@@ -30,9 +30,9 @@ the oracle, ``--embedder lseg-tiny:FILE`` for other weights) and
 from lovmm.mapping.builder import MapBuilder, MapBuildError, build_map
 from lovmm.mapping.grid import GridMap, MapFileError
 from lovmm.mapping.query import QueryError, QueryResult, localize
-from lovmm.mapping.scene import MapScene, SceneError, as_map_scene, build_test_room, open_scene
+from lovmm.mapping.scene import MapScene, MapSceneError, as_map_scene, build_test_room, open_scene
 
 __all__ = [
-    "GridMap", "MapBuildError", "MapBuilder", "MapFileError", "MapScene", "QueryError", "QueryResult",
-    "SceneError", "as_map_scene", "build_map", "build_test_room", "localize", "open_scene",
+    "GridMap", "MapBuildError", "MapBuilder", "MapFileError", "MapScene", "MapSceneError", "QueryError",
+    "QueryResult", "as_map_scene", "build_map", "build_test_room", "localize", "open_scene",
 ]

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from lovmm.errors import LovmmError
 from lovmm.mapping.camera import (
     Frame,
     PinholeCamera,
@@ -43,7 +44,7 @@ from lovmm.registry import MAP_EMBEDDERS
 log = logging.getLogger(__name__)
 
 
-class MapBuildError(ValueError):
+class MapBuildError(LovmmError, ValueError):
     """Bad map-building parameters, or a scene the camera could not observe."""
 
 

@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from lovmm.errors import LovmmError
 from lovmm.mapping.camera import Frame
 from lovmm.mapping.text import DEFAULT_TEXT_ENCODER, encode_texts
 from lovmm.registry import MAP_EMBEDDERS
@@ -74,7 +75,7 @@ def embedder_spec(value: str | Mapping[str, Any]) -> str | dict[str, Any]:
     return {"name": name, WEIGHTS_ARG[name]: path.strip()}
 
 
-class EmbedderError(ValueError):
+class EmbedderError(LovmmError, ValueError):
     """An embedder used before it knows the scene, or given input it cannot embed."""
 
 

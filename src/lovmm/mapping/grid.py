@@ -32,10 +32,12 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
+from lovmm.errors import LovmmError
+
 FORMAT_VERSION = 1
 
 
-class MapFileError(ValueError):
+class MapFileError(LovmmError, ValueError):
     """A map file that is missing, unreadable or not a lovmm map."""
 
 

@@ -63,6 +63,7 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
+from lovmm.errors import LovmmError
 from lovmm.geometry import REGION_INSET, VIEW_OFFSET, WORKSPACE_SIZE, base_for_view, quat_from_euler
 from lovmm.mapping.embedders import PixelEmbedder
 from lovmm.mapping.grid import GridMap
@@ -90,7 +91,7 @@ _STOP = {"the", "a", "an", "on", "in", "at", "to", "from", "into", "onto", "of",
          "my", "our", "your", "his", "her", "their", "out", "outside", "there", "here"}
 
 
-class QueryError(ValueError):
+class QueryError(LovmmError, ValueError):
     """A phrase that matches nothing in the map, or no free place to stand near it."""
 
 

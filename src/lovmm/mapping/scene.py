@@ -30,8 +30,10 @@ from typing import Any
 import numpy as np
 import pybullet as p
 
+from lovmm.errors import LovmmError
 
-class SceneError(ValueError):
+
+class MapSceneError(LovmmError, ValueError):
     """A scene that does not provide what the map builder needs."""
 
 
@@ -64,7 +66,7 @@ def as_map_scene(scene: Any) -> MapScene:
         return as_map_scene(scene.map_scene())
     missing = [a for a in ("client", "categories", "floor_bounds") if not hasattr(scene, a)]
     if missing:
-        raise SceneError(
+        raise MapSceneError(
             f"{type(scene).__name__} lacks {', '.join(missing)}; a mappable scene needs client, "
             "categories ({body: name}), floor_bounds ([[x0, x1], [y0, y1]]) and optionally floor_ids"
         )
@@ -72,7 +74,7 @@ def as_map_scene(scene: Any) -> MapScene:
     floor_ids = tuple(getattr(scene, "floor_ids", ()) or (k for k, v in categories.items() if v == "floor"))
     bounds = np.asarray(scene.floor_bounds, dtype=np.float64)
     if bounds.shape != (2, 2) or not np.all(bounds[:, 1] > bounds[:, 0]):
-        raise SceneError(f"floor_bounds must be [[x0, x1], [y0, y1]] with x1 > x0 and y1 > y0, got {bounds.tolist()}")
+        raise MapSceneError(f"floor_bounds must be [[x0, x1], [y0, y1]] with x1 > x0 and y1 > y0, got {bounds.tolist()}")
     return MapScene(
         client=int(scene.client),
         categories=categories,
@@ -89,7 +91,7 @@ def _rooms(rooms: Any) -> tuple[tuple[str, np.ndarray], ...]:
         name, extent = (r.name, r.extent) if hasattr(r, "name") else r
         extent = np.asarray(extent, dtype=np.float64)
         if extent.shape != (2, 2) or not np.all(extent[:, 1] > extent[:, 0]):
-            raise SceneError(f"room '{name}': its extent must be [[x0, x1], [y0, y1]] with x1 > x0 and y1 > y0, "
+            raise MapSceneError(f"room '{name}': its extent must be [[x0, x1], [y0, y1]] with x1 > x0 and y1 > y0, "
                              f"got {extent.tolist()}")
         out.append((str(name), extent))
     return tuple(out)
@@ -153,9 +155,9 @@ def open_scene(name: str, seed: int = 0) -> MapScene:
     try:
         builder = SCENES.get(name)
     except RegistryError as exc:
-        raise SceneError(f"{exc}; or the mapping test scene: {', '.join(TEST_SCENES)}") from None
+        raise MapSceneError(f"{exc}; or the mapping test scene: {', '.join(TEST_SCENES)}") from None
     except ImportError as exc:
-        raise SceneError(f"the scene registry could not be loaded ({exc}); known here: {', '.join(TEST_SCENES)}") from None
+        raise MapSceneError(f"the scene registry could not be loaded ({exc}); known here: {', '.join(TEST_SCENES)}") from None
     try:
         takes_seed = "seed" in inspect.signature(builder).parameters
     except (TypeError, ValueError):  # a builder without an introspectable signature

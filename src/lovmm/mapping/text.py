@@ -14,12 +14,14 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from lovmm.errors import LovmmError
+
 log = logging.getLogger(__name__)
 
 DEFAULT_TEXT_ENCODER = "minilm"
 
 
-class TextEncoderError(RuntimeError):
+class TextEncoderError(LovmmError, RuntimeError):
     """A text encoder that cannot be built or used."""
 
 

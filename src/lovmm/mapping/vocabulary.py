@@ -22,11 +22,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from lovmm.errors import LovmmError
+
 KINDS = ("surface", "walkable", "fixture", "floor", "structure", "object")
 DEFAULT_FILE = "household_vocabulary.json"
 
 
-class VocabularyError(ValueError):
+class VocabularyError(LovmmError, ValueError):
     """A vocabulary file that is missing or malformed (one line saying what is wrong)."""
 
 

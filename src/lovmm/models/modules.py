@@ -45,6 +45,7 @@ from torchmetrics import MeanMetric
 
 from lovmm import geometry
 from lovmm.data.resolution import block_factor, pixel_to_full, pose_to_full_frame, reduce_observation
+from lovmm.errors import LovmmError
 from lovmm.models.optim import adam, step_in_backward, step_in_backward_allowed
 from lovmm.models.precision import check_precision, resolve_precision
 from lovmm.models.preprocess import check_image
@@ -62,7 +63,7 @@ from lovmm.models.streams import (
 log = logging.getLogger(__name__)
 
 
-class CheckpointMismatchError(ValueError):
+class CheckpointMismatchError(LovmmError, ValueError):
     """A checkpoint whose weights belong to another architecture than the model's."""
 
 

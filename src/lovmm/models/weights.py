@@ -26,6 +26,8 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from lovmm.errors import LovmmError
+
 log = logging.getLogger(__name__)
 
 CHECKPOINT_SUFFIXES = (".safetensors", ".pt", ".pth", ".bin", ".ckpt")
@@ -42,7 +44,7 @@ def weights_from_checkpoint() -> Iterator[None]:
         _FROM_CHECKPOINT.pop()
 
 
-class PretrainedWeightsError(RuntimeError):
+class PretrainedWeightsError(LovmmError, RuntimeError):
     """Asked-for pretrained weights that are missing, unreadable or of the wrong model."""
 
 

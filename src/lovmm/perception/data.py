@@ -41,6 +41,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset
 
+from lovmm.errors import LovmmError
 from lovmm.mapping.camera import PinholeCamera, camera_pose, render_frame
 from lovmm.mapping.vocabulary import Vocabulary, load_vocabulary
 from lovmm.perception.model import RGB_MEAN, RGB_STD, frame_inputs, reduce_labels
@@ -66,7 +67,7 @@ WITHHELD_UNSEEN: tuple[str, ...] = ("sink", "dresser", "basket", "washing machin
                                     "shelf")
 
 
-class PerceptionDataError(ValueError):
+class PerceptionDataError(LovmmError, ValueError):
     """Bad arguments for the embedder's frames (one line saying what would be right)."""
 
 

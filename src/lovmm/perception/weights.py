@@ -24,6 +24,7 @@ from typing import Any
 
 import torch
 
+from lovmm.errors import LovmmError
 from lovmm.perception.model import PixelEmbedderNet
 
 SHIPPED_NAME = "lseg_tiny.safetensors"
@@ -32,7 +33,7 @@ SHIPPED: dict[str, str] = {"lseg-tiny": SHIPPED_NAME, "lseg-tiny-withheld": "lse
 FORMAT = "lovmm-pixel-embedder"
 
 
-class EmbedderWeightsError(ValueError):
+class EmbedderWeightsError(LovmmError, ValueError):
     """A weights file that is missing, unreadable or not a pixel embedder's."""
 
 

@@ -42,6 +42,7 @@ from lovmm.data.episode import (
     load_episode,
     save_episode,
 )
+from lovmm.errors import LovmmError
 
 SPLITS = ("train", "val", "test")
 KINDS = ("tabletop", "household")
@@ -50,7 +51,7 @@ _SPLIT_OFFSET = {"train": 0, "val": 1, "test": 2}
 SUCCESS_TSR = 1.0 - 1e-6
 
 
-class DemoError(ValueError):
+class DemoError(LovmmError, ValueError):
     """Bad arguments or an unusable demo folder."""
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from lovmm import geometry
 from lovmm.data.episode import Observation
+from lovmm.errors import LovmmError
 from lovmm.registry import TASKS
 from lovmm.sim import poses
 from lovmm.sim.robot import MobileSuctionRobot
@@ -56,7 +57,7 @@ def task_class(name: str) -> type[Task]:
     return obj
 
 
-class TaskNameError(ValueError):
+class TaskNameError(LovmmError, ValueError):
     """A task name that is not a registered tabletop task."""
 
 

@@ -15,12 +15,13 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+from lovmm.errors import LovmmError
 from lovmm.registry import TASKS, RegistryError
 from lovmm.sim.tasks.base import Task
 from lovmm.task_table import BY_NAME, TASK_TABLE, OvmmTaskSpec
 
 
-class OvmmError(ValueError):
+class OvmmError(LovmmError, ValueError):
     """An OVMM task, scene or action that cannot be used (one line saying what was wrong)."""
 
 

@@ -24,6 +24,7 @@ import pybullet as p
 
 from lovmm import geometry
 from lovmm.data.episode import Observation
+from lovmm.errors import LovmmError
 from lovmm.sim import poses
 from lovmm.sim._stdio import quiet_stdio as _quiet_stdout
 from lovmm.sim.workspace import Workspace
@@ -32,7 +33,7 @@ TIME_STEP = 1.0 / 240.0
 _CAMERA_CLEARANCE = 0.02  # camera plane above the top of the workspace box (m)
 
 
-class SimError(RuntimeError):
+class SimError(LovmmError, RuntimeError):
     """The simulator could not do what was asked (bad asset, failed connection...)."""
 
 

@@ -29,6 +29,7 @@ import numpy as np
 import pybullet as p
 
 from lovmm import geometry
+from lovmm.errors import LovmmError
 from lovmm.sim.workspace import Workspace
 
 WALL_HEIGHT = 2.4
@@ -44,7 +45,7 @@ OBSERVE_COVERAGE = 0.5
 GROUND_CATEGORIES = ("floor", "doorway")
 
 
-class SceneError(ValueError):
+class SceneError(LovmmError, ValueError):
     """A scene that cannot be built or a workspace it does not have."""
 
 
