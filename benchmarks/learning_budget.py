@@ -331,7 +331,7 @@ def main(argv: list[str] | None = None) -> int:
         "demos_per_task": args.demos, "episodes_per_task": args.episodes, "checkpoints": ckpts,
         "results": results, "paired_differences": paired, "seconds": phases, "commands": commands,
     }
-    from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+    from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
 
     atomic_write_json(out / "learning_budget.json", report)
     md = table.to_markdown() + "\n" + "\n".join(

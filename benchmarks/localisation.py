@@ -513,7 +513,7 @@ def bench_quality(embedder: Any, seeds: int, frames: int) -> dict[str, Any]:
 
 def emit(result: dict[str, Any], out: str | None, stdout: bool = True) -> None:
     """Write ``result`` to ``out`` (atomically), else to stdout when ``stdout``; its summary to stderr."""
-    from lovmm.data.episode import atomic_write_json
+    from lovmm.core.atomic import atomic_write_json
 
     if out:
         atomic_write_json(out, result)
@@ -544,7 +544,7 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(args.threads)
-    from lovmm.data.episode import atomic_write_json
+    from lovmm.core.atomic import atomic_write_json
     from lovmm.registry import MAP_EMBEDDERS
     from lovmm.task_table import TASK_TABLE
 

@@ -122,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
         "scenes": rows,
     }
     if args.out:
-        from lovmm.data.episode import atomic_write_json
+        from lovmm.core.atomic import atomic_write_json
 
         atomic_write_json(args.out, summary)
     json.dump(summary, sys.stdout, indent=1)

@@ -236,7 +236,7 @@ def worker(config: str, batch: int, repeats: int, act_repeats: int, threads: int
 
     logging.getLogger("lovmm").setLevel(logging.ERROR)  # the random-init warning is expected here
     torch.set_num_threads(threads)
-    from lovmm.data.episode import Observation
+    from lovmm.core.observation import Observation
     from lovmm.geometry import IMAGE_SHAPE, default_bounds
     from lovmm.models.modules import LOVMMModule
 
@@ -504,7 +504,7 @@ def main(argv: list[str] | None = None) -> int:
     text = json.dumps(result, indent=2)
     print(text)
     if args.out:
-        from lovmm.data.episode import atomic_write_json
+        from lovmm.core.atomic import atomic_write_json
 
         atomic_write_json(args.out, result)
     return 0

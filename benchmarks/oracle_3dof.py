@@ -285,7 +285,7 @@ def main(argv: list[str] | None = None) -> int:
 def _emit(report: dict[str, Any], out: str | None) -> int:
     """Write the report to ``out`` (atomically) when given, print it; exit status 0."""
     if out:
-        from lovmm.data.episode import atomic_write_json
+        from lovmm.core.atomic import atomic_write_json
 
         atomic_write_json(Path(out), report)
     print(json.dumps(report, indent=2))

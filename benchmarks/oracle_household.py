@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1, help="tasks run side by side (one process each)")
     ap.add_argument("--out", default="benchmarks/results/oracle_household_20seeds", help="output path without suffix")
     args = ap.parse_args(argv)
-    from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+    from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
     from lovmm.sim.household_demos import default_embedder, embedder_label
     from lovmm.task_table import BY_LETTER
 

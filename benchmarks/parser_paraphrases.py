@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--parser", default="rules", help="a parser of the PARSERS registry (default rules)")
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT, help=f"JSON to write (default {DEFAULT_OUT})")
     args = ap.parse_args(argv)
-    from lovmm.data.episode import atomic_write_json
+    from lovmm.core.atomic import atomic_write_json
 
     result = measure(args.parser)
     for name, row in result["sets"].items():

@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(args.threads)
-    from lovmm.data.episode import atomic_write_json
+    from lovmm.core.atomic import atomic_write_json
     from lovmm.registry import SCENES
     from lovmm.sim.household_demos import default_embedder, embedder_label, scene_map
 

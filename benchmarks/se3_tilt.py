@@ -122,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
                        "pixel is within one model pixel of the demo's (near_demo: their share)"),
               "results": results}
     if args.out:
-        from lovmm.data.episode import atomic_write_json
+        from lovmm.core.atomic import atomic_write_json
 
         atomic_write_json(args.out, report)
     else:

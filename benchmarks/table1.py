@@ -298,7 +298,7 @@ def mark_fits_done(args: argparse.Namespace) -> list[str]:
             d = run_dir(args, method, seed)
             last = last_checkpoint(d)
             if last is not None and not (d / "done.json").is_file():
-                from lovmm.data.episode import atomic_write_json
+                from lovmm.core.atomic import atomic_write_json
 
                 used, steps = budget_used(last)
                 if used < 0.99 * args.budget_minutes and steps < args.max_steps:
@@ -840,7 +840,7 @@ def write_report(args: argparse.Namespace, seconds: dict[str, float], ran: list[
     ``ran``: the commands this invocation ran (a resumed one skips what was done); ``commands``
     in the report is the whole plan.
     """
-    from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+    from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
     from lovmm.eval.cli import write_tables_and_chart
 
     cores = os.cpu_count() or 1

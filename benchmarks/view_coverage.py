@@ -147,7 +147,7 @@ def main(argv: list[str] | None = None) -> int:
         lines = [f"{name}: coverage {row['mean_coverage']:.3f} over {row['navigations']} navigations"
                  for name, row in report["workspaces"].items()]
     if args.out:
-        from lovmm.data.episode import atomic_write_json
+        from lovmm.core.atomic import atomic_write_json
 
         atomic_write_json(args.out, report)
     for line in lines:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from lovmm.data.episode import atomic_write_json
+from lovmm.core.atomic import atomic_write_json
 
 
 @pytest.fixture

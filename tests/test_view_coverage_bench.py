@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from lovmm.data.episode import atomic_write_json
+from lovmm.core.atomic import atomic_write_json
 
 TASK = "livingroom-carpet-bed-put-block-in-bowl"
 

@@ -50,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from lovmm import geometry
-from lovmm.data.episode import Observation
+from lovmm.core.observation import Observation
 from lovmm.errors import LovmmError
 
 NAV_MODES = ("map", "gt")
@@ -99,7 +99,7 @@ class AgentEpisode:
 
 
 def _keep_out_map_class() -> type:
-    from lovmm.mapping.grid import GridMap
+    from lovmm.core.grid import GridMap
 
     @dataclass
     class KeepOutMap(GridMap):
@@ -461,11 +461,8 @@ def _first_line(exc: BaseException) -> str:
 
 def _step_outcome(res: Any) -> tuple[bool, bool | None]:
     """(pick succeeded, place succeeded or None when not tried) of a one-call pick-and-place step
-    (from its failure reason: ``lovmm.eval.phases.step_outcome``)."""
-    from lovmm.eval.phases import step_outcome
-
-    pick_ok, place_ok = step_outcome({"ok": bool(res.ok), "reason": str(res.reason or "")})
-    return bool(pick_ok), place_ok
+    (the step result's own ``pick_ok`` and ``place_ok``)."""
+    return bool(res.pick_ok), res.place_ok
 
 
 # -- choosing the task from an instruction ------------------------------------------------

@@ -88,7 +88,7 @@ def strip_image(frames: list[StepFrame]) -> np.ndarray:
 def _write_png(path: Path, img: np.ndarray) -> None:
     import imageio.v2 as imageio
 
-    from lovmm.data.episode import atomic_write_bytes
+    from lovmm.core.atomic import atomic_write_bytes
 
     buf = io.BytesIO()
     imageio.imwrite(buf, img, format="png")
@@ -211,7 +211,7 @@ def run_instruction(
     module docstring; ``manipulation`` labels the model (default ``checkpoint``; ``oracle``
     without a model).
     """
-    from lovmm.data.episode import atomic_write_json
+    from lovmm.core.atomic import atomic_write_json
     from lovmm.eval.labels import make_labels, rooms_label
     from lovmm.eval.ovmm import agent_fields, make_env
     from lovmm.eval.phases import episode_phases
@@ -323,7 +323,7 @@ def run_argv(argv: list[str], log: Callable[[str], None] | None = print) -> dict
         model = load_agent(args.checkpoint)
     grid = None
     if args.map and args.nav == "map":
-        from lovmm.mapping.grid import GridMap
+        from lovmm.core.grid import GridMap
 
         grid = GridMap.load(args.map)
         (log or print)(f"map: {args.map}")

@@ -12,6 +12,8 @@ import pytest
 import torch
 
 from lovmm import geometry as g
+from lovmm.core.atomic import atomic_write_json
+from lovmm.core.observation import Observation, Step
 from lovmm.data.datasets import (
     DemoConfigError,
     DemoDataModule,
@@ -20,7 +22,7 @@ from lovmm.data.datasets import (
     OnTheFlyDemoDataset,
     expected_task_shares,
 )
-from lovmm.data.episode import EpisodeFileError, Observation, Step, atomic_write_json, save_episode
+from lovmm.data.episode import EpisodeFileError, save_episode
 
 SHAPE = (32, 16)  # small images: the module does not care about the size
 

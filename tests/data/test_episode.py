@@ -8,14 +8,8 @@ import numpy as np
 import pytest
 
 from lovmm import geometry as g
-from lovmm.data.episode import (
-    EpisodeFileError,
-    Observation,
-    Step,
-    load_episode,
-    save_episode,
-    step_to_sample,
-)
+from lovmm.core.observation import Observation, Step
+from lovmm.data.episode import EpisodeFileError, load_episode, save_episode, step_to_sample
 
 
 def make_steps(n: int = 2, seed: int = 0) -> list[Step]:

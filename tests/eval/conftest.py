@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from lovmm.data.episode import atomic_write_json
+from lovmm.core.atomic import atomic_write_json
 
 
 def make_run(root: Path, name: str, method: str, n: int | None, nav: str, tsrs: dict[str, list[float]]) -> Path:

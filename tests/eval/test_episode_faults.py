@@ -108,7 +108,7 @@ class _FakeEnv:
         pass
 
     def observe(self, role: str):
-        from lovmm.data.episode import Observation
+        from lovmm.core.observation import Observation
 
         return Observation(np.zeros((4, 2, 3), np.uint8), np.zeros((4, 2), np.float32), np.zeros((3, 2)))
 

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from lovmm.data.episode import atomic_write_json
+from lovmm.core.atomic import atomic_write_json
 from lovmm.eval.labels import caption_line, make_labels, run_labels
 from lovmm.eval.phases import PHASES, breakdown, episode_phases, step_failed_phase, step_outcome
 from lovmm.eval.tables import build_tables, write_tables

@@ -143,7 +143,7 @@ def test_wrap_command_breaks_before_options_and_keeps_the_words():
                                   "put the $5 brown blocks on the living room carpet to the green bowl $ " * 3])
 def test_affordance_title_clears_the_rotation_labels(tmp_path, monkeypatch, lang):
     """The instruction above the figure does not overprint any panel's title (the θ labels)."""
-    from lovmm.data.episode import Observation
+    from lovmm.core.observation import Observation
 
     seen = {}
     save = plots._save

@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from lovmm.data.episode import atomic_write_json
+from lovmm.core.atomic import atomic_write_json
 from lovmm.eval import cli
 from lovmm.eval.runner import eval_seeds, in_shard, parse_shard
 from lovmm.eval.tables import ResultsError, build_tables

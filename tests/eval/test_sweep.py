@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from lovmm.data.episode import atomic_write_json
+from lovmm.core.atomic import atomic_write_json
 from lovmm.eval import sweep
 
 ROOT = Path(__file__).resolve().parents[2]

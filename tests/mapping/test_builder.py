@@ -108,7 +108,7 @@ def test_map_from_a_given_path(room):
 
 def test_clip_dense_map_builds_and_round_trips(room, tmp_path):
     """The dense-feature path end to end with the clip-dense embedder (random weights, tiny input)."""
-    from lovmm.mapping.grid import GridMap
+    from lovmm.core.grid import GridMap
     from lovmm.mapping.query import embedder_from_map
 
     spec = {"name": "clip-dense", "pretrained": None, "input_size": (64, 64)}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from lovmm.cli import main
-from lovmm.mapping.grid import GridMap
+from lovmm.core.grid import GridMap
 
 
 def test_build_then_show_with_a_query(tmp_path, capsys):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lovmm.mapping.grid import GridMap, MapFileError
+from lovmm.core.grid import GridMap, MapFileError
 
 
 def test_round_trip_is_exact(room_map, tmp_path):

@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 import pytest
 
+from lovmm.core.grid import GridMap
 from lovmm.mapping.embedders import SemanticEmbedder
-from lovmm.mapping.grid import GridMap
 from lovmm.mapping.query import QueryError, _Scorer, localize
 from lovmm.mapping.text import encode_texts
 

@@ -8,7 +8,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from lovmm.mapping.grid import GridMap
+from lovmm.core.grid import GridMap
 from lovmm.mapping.query import QueryError, localize, parse_phrase, referent_category
 from lovmm.mapping.text import encode_texts
 from lovmm.mapping.vocabulary import load_vocabulary

@@ -7,9 +7,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from lovmm.core.grid import GridMap
 from lovmm.mapping import build_map
 from lovmm.mapping.builder import MapBuildError
-from lovmm.mapping.grid import GridMap
 from lovmm.mapping.query import localize, map_rooms
 from lovmm.mapping.rooms import (
     doorways,

@@ -1,7 +1,7 @@
 """The vocabulary's synonyms, closed compounds and names with a stop word resolve a query's words to a category.
 
 The first three cases are the held-out phrasings that failed for every embedder before the
-vocabulary listed synonyms (benchmarks/results/localisation_lseg_tiny.json): 'daybed',
+vocabulary listed synonyms (benchmarks/results/archive/localisation_lseg_tiny.json): 'daybed',
 'washbasin' and 'chest of drawers' (its 'of' used to be dropped as a stop word).
 """
 

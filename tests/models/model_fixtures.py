@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from lovmm.data.episode import Observation
+from lovmm.core.observation import Observation
 from lovmm.geometry import HEIGHT_RANGE, PIXEL_SIZE
 
 TINY_SHAPE = (64, 32)

@@ -8,7 +8,8 @@ import torch
 from model_fixtures import TINY_MODEL, TINY_SE3, TINY_STREAM
 
 from lovmm import geometry
-from lovmm.data.episode import Observation, Step, load_episode, save_episode, step_to_sample
+from lovmm.core.observation import Observation, Step
+from lovmm.data.episode import load_episode, save_episode, step_to_sample
 from lovmm.data.resolution import block_factor, reduce_episode, reduce_observation, reduce_steps
 from lovmm.models import LOVMMModule
 

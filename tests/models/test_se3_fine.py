@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import torch
 
+from lovmm.core.observation import Observation
 from lovmm.data.augment import se2_transform
-from lovmm.data.episode import Observation
 from lovmm.models import LOVMMModule
 from lovmm.models.heads import SE3LocalHead
 

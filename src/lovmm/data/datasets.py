@@ -51,8 +51,9 @@ import torch
 from torch.utils.data import DataLoader, Dataset, IterableDataset, WeightedRandomSampler, get_worker_info
 
 from lovmm import geometry
+from lovmm.core.observation import Step, observation_to_image
 from lovmm.data.augment import AugmentationSpec, build_augmentation
-from lovmm.data.episode import EpisodeFileError, Step, load_episode, observation_to_image, step_to_sample
+from lovmm.data.episode import EpisodeFileError, load_episode, step_to_sample
 from lovmm.data.resolution import block_factor, fine_place_images, reduce_episode, reduce_steps
 from lovmm.errors import LovmmError
 

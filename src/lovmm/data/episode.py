@@ -40,19 +40,17 @@ task           str
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import tempfile
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
-from collections.abc import Iterator
-from typing import Any, BinaryIO
+from typing import Any
 
 import numpy as np
 
 from lovmm import geometry
+from lovmm.core.atomic import atomic_open
+from lovmm.core.observation import Step, observation_to_image
 from lovmm.errors import LovmmError
 
 EPISODE_KEYS = (
@@ -71,66 +69,6 @@ EPISODE_KEYS = (
 
 class EpisodeFileError(LovmmError, ValueError):
     """A demo file that is missing, truncated, corrupt or of the wrong layout."""
-
-
-@dataclass
-class Observation:
-    """A top-down orthographic RGB-D heightmap of one workspace."""
-
-    color: np.ndarray  # uint8 (H, W, 3)
-    height: np.ndarray  # float32 (H, W), metres above the surface
-    bounds: np.ndarray  # (3, 2) workspace-frame bounds
-
-    def to_image(self) -> np.ndarray:
-        """(4, H, W) float32: RGB in [0, 1] and height in metres."""
-        return observation_to_image(self.color, self.height)
-
-
-def observation_to_image(color: np.ndarray, height: np.ndarray) -> np.ndarray:
-    """Stack a colour image and a heightmap into the model's (4, H, W) float32 input."""
-    rgb = np.asarray(color, dtype=np.float32).transpose(2, 0, 1) / 255.0
-    h = np.asarray(height, dtype=np.float32)[None]
-    return np.concatenate([rgb, h], axis=0)
-
-
-@dataclass
-class Step:
-    """One pick-and-place step of a demonstration."""
-
-    pick_obs: Observation
-    place_obs: Observation
-    pick_pose: np.ndarray  # (7,)
-    place_pose: np.ndarray  # (7,)
-    lang: str
-
-
-@contextlib.contextmanager
-def atomic_open(path: str | os.PathLike) -> Iterator[BinaryIO]:
-    """A binary file that appears at ``path`` only once fully written (temporary file + rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            yield f
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename (never half-written)."""
-    with atomic_open(path) as f:
-        f.write(data)
-
-
-def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
-    """Write JSON atomically (sorted keys, so equal content gives equal bytes)."""
-    atomic_write_bytes(path, (json.dumps(obj, indent=2, sort_keys=True) + "\n").encode())
 
 
 def save_episode(path: str | os.PathLike, steps: list[Step], meta: dict[str, Any]) -> None:

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from lovmm.data.episode import Observation, Step
+from lovmm.core.observation import Observation, Step
 
 
 def block_factor(src: Sequence[int], dst: Sequence[int], what: str = "observation") -> int:

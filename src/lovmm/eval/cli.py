@@ -28,7 +28,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
 from lovmm.eval.episodes import EvalError, is_unbuildable
 from lovmm.eval.labels import add_protocol_arguments
 from lovmm.eval.runner import NAV_MODES, SPLITS, evaluate, mean_tsr, parse_shard

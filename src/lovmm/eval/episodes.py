@@ -30,7 +30,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from lovmm.data.episode import Observation, atomic_write_json
+from lovmm.core.atomic import atomic_write_json
+from lovmm.core.observation import Observation
 from lovmm.errors import LovmmError
 from lovmm.eval.labels import make_labels, manipulation_label
 from lovmm.eval.phases import episode_phases, step_failed_phase, step_outcome

@@ -31,6 +31,8 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
+from lovmm.core.step import pick_place_outcome
+
 PHASES = ("parse", "localise", "navigate", "pick", "place", "success")
 NAV_PHASES = PHASES[:3]
 SOLVED = 1.0 - 1e-6
@@ -43,10 +45,7 @@ def step_outcome(step: dict[str, Any]) -> tuple[bool | None, bool | None]:
     ok = step.get("ok")
     if ok is None:
         return None, None
-    if ok:
-        return True, True
-    reason = str(step.get("reason") or "").strip().lower()
-    return (True, False) if reason.startswith("place") else (False, None)
+    return pick_place_outcome(bool(ok), str(step.get("reason") or ""))
 
 
 def step_failed_phase(step: dict[str, Any]) -> str | None:

@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from lovmm.data.episode import Observation, atomic_write_bytes
+from lovmm.core.atomic import atomic_write_bytes
+from lovmm.core.observation import Observation
 
 
 def _plt():

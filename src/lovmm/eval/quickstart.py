@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
 from lovmm.eval.episodes import EvalError
 
 REPO = Path(__file__).resolve().parents[3]

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lovmm.data.episode import atomic_write_json
+from lovmm.core.atomic import atomic_write_json
 from lovmm.errors import LovmmError
 from lovmm.eval.episodes import EvalError
 from lovmm.eval.tables import ResultsError

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
 from lovmm.errors import LovmmError
 from lovmm.eval.episodes import scored
 from lovmm.eval.labels import caption_line, run_labels

@@ -27,8 +27,8 @@ the oracle, ``--embedder lseg-tiny:FILE`` for other weights) and
 ``semantic`` oracle (tests and the test room); the agent and the CLIs use ``DEFAULT_EMBEDDER``.
 """
 
+from lovmm.core.grid import GridMap, MapFileError
 from lovmm.mapping.builder import MapBuilder, MapBuildError, build_map
-from lovmm.mapping.grid import GridMap, MapFileError
 from lovmm.mapping.query import QueryError, QueryResult, localize
 from lovmm.mapping.scene import MapScene, MapSceneError, as_map_scene, build_test_room, open_scene
 

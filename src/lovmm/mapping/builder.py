@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from lovmm.core.grid import GridMap
 from lovmm.errors import LovmmError
 from lovmm.mapping.camera import (
     Frame,
@@ -36,7 +37,6 @@ from lovmm.mapping.camera import (
     render_frame,
 )
 from lovmm.mapping.embedders import PixelEmbedder, PixelEmbedding, embedder_spec
-from lovmm.mapping.grid import GridMap
 from lovmm.mapping.rooms import SOURCES, find_rooms, floor_plan_rooms, rooms_meta
 from lovmm.mapping.scene import MapScene, as_map_scene
 from lovmm.registry import MAP_EMBEDDERS

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lovmm.sim._stdio import quiet_stdio
+from lovmm.core.stdio import quiet_stdio
 
 with quiet_stdio():  # PyBullet prints a build banner on import
     import pybullet as p

@@ -103,7 +103,7 @@ def _export(args: argparse.Namespace) -> int:
 
 
 def _show(args: argparse.Namespace) -> int:
-    from lovmm.mapping.grid import GridMap
+    from lovmm.core.grid import GridMap
     from lovmm.mapping.query import localize
     from lovmm.mapping.render import save_labels_png, save_map_png
 

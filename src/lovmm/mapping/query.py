@@ -63,10 +63,10 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
+from lovmm.core.grid import GridMap
 from lovmm.errors import LovmmError
 from lovmm.geometry import REGION_INSET, VIEW_OFFSET, WORKSPACE_SIZE, base_for_view, quat_from_euler
 from lovmm.mapping.embedders import PixelEmbedder
-from lovmm.mapping.grid import GridMap
 from lovmm.mapping.rooms import MapRoom, room_type, rooms_of_map
 from lovmm.mapping.vocabulary import Vocabulary, load_vocabulary
 from lovmm.registry import MAP_EMBEDDERS

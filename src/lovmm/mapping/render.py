@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lovmm.mapping.grid import GridMap
+from lovmm.core.grid import GridMap
 from lovmm.mapping.query import QueryResult
 
 

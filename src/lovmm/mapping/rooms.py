@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 from scipy import ndimage
 
-from lovmm.mapping.grid import GridMap
+from lovmm.core.grid import GridMap
 
 ROOM_VOCABULARY_FILE = "room_vocabulary.json"
 SOURCES = ("map", "floor-plan")

@@ -78,7 +78,7 @@ def save_weights(net: PixelEmbedderNet, path: str | os.PathLike, info: dict[str,
     """Write ``net``'s tensors (float32) and ``info`` to a safetensors file, atomically."""
     from safetensors.torch import save
 
-    from lovmm.data.episode import atomic_write_bytes
+    from lovmm.core.atomic import atomic_write_bytes
 
     meta = {"format": FORMAT, "dim": net.dim, "widths": list(net.widths), "text_dim": net.text_dim, **info}
     tensors = {k: (v.detach().float() if v.is_floating_point() else v.detach()).contiguous().cpu()

@@ -18,7 +18,7 @@
   ``poses``: (7,) pose algebra.
 """
 
-from lovmm.sim._stdio import quiet_stdio
+from lovmm.core.stdio import quiet_stdio
 
 with quiet_stdio():  # PyBullet prints a build banner on import; keep CLI output to our own lines
     import pybullet  # noqa: F401

@@ -34,14 +34,9 @@ from typing import Any
 import numpy as np
 
 from lovmm import geometry
-from lovmm.data.episode import (
-    EpisodeFileError,
-    Step,
-    atomic_write_bytes,
-    atomic_write_json,
-    load_episode,
-    save_episode,
-)
+from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
+from lovmm.core.observation import Step
+from lovmm.data.episode import EpisodeFileError, load_episode, save_episode
 from lovmm.errors import LovmmError
 
 SPLITS = ("train", "val", "test")
@@ -84,7 +79,7 @@ def resolve_task(name: str) -> tuple[str, str]:
 def run_episode(task: str, split: str, seed: int, renderer: str | None = None,
                 view: str = "robot") -> tuple[list[Step], dict[str, Any]]:
     """Roll out the oracle for (task, split, seed); returns the steps and meta whatever the outcome."""
-    from lovmm.data.episode import Observation
+    from lovmm.core.observation import Observation
     from lovmm.sim.env import TabletopEnv
     from lovmm.sim.tasks.base import TaskResetError
 
@@ -144,7 +139,7 @@ def _episode(kind: str, task: str, split: str, seed: int, opts: dict[str, Any]) 
 
     grid = None
     if opts["nav"] == "map":
-        from lovmm.mapping.grid import GridMap
+        from lovmm.core.grid import GridMap
 
         if opts["map"] not in _MAPS:
             _MAPS[opts["map"]] = GridMap.load(opts["map"])
@@ -376,8 +371,8 @@ def _terminate(signum: int, frame: Any) -> None:  # turn SIGTERM into an excepti
 
 def main(argv: list[str] | None = None) -> int:
     """The ``lovmm demos`` verb."""
+    from lovmm.core.grid import MapFileError
     from lovmm.mapping.builder import MapBuildError
-    from lovmm.mapping.grid import MapFileError
     from lovmm.registry import RegistryError
 
     args = _parser().parse_args(argv)

@@ -13,12 +13,12 @@ comes free with the observation. Poses given to ``step`` are in the frames of th
 from __future__ import annotations
 
 import zlib
-from dataclasses import dataclass
 
 import numpy as np
 
 from lovmm import geometry
-from lovmm.data.episode import Observation
+from lovmm.core.observation import Observation
+from lovmm.core.step import StepResult
 from lovmm.errors import LovmmError
 from lovmm.registry import TASKS
 from lovmm.sim import poses
@@ -29,16 +29,6 @@ from lovmm.sim.world import World
 
 VALID_SPLITS = ("train", "val", "test")
 VIEWS = ("robot", "workspace-gt")
-
-
-@dataclass
-class StepResult:
-    """Outcome of a step of either env: ``TabletopEnv.step``, ``OvmmEnv.step``/``pick``/``place``."""
-
-    ok: bool
-    reason: str
-    tsr: float
-    done: bool
 
 
 def tabletop_task_names() -> list[str]:
@@ -204,7 +194,7 @@ class TabletopEnv(EpisodeStatus):
         pick_pose = poses.check_pose(pick_pose, "pick pose")
         place_pose = poses.check_pose(place_pose, "place pose")
         if self.done:
-            return StepResult(False, "the episode is over", task.tsr(), True)
+            return StepResult.of_step(False, "the episode is over", task.tsr(), True)
         pick_frame, place_frame = self.view_frame("pick"), self.view_frame("place")
         graspable = self.world.graspable_bodies()
         if self.same_workspace:
@@ -219,7 +209,7 @@ class TabletopEnv(EpisodeStatus):
                 self.robot.move_base(geometry.planar_pose(*self.stands["pick"]))
         self.n_steps += 1
         self._obs_cache = {}
-        self.last_result = StepResult(res.ok, res.reason, task.tsr(), self.done)
+        self.last_result = StepResult.of_step(res.ok, res.reason, task.tsr(), self.done)
         return self.last_result
 
     def render_scene(self, width: int = 640, height: int = 480) -> np.ndarray:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from lovmm.data.episode import Step
+from lovmm.core.observation import Step
 from lovmm.sim.household_env import OvmmEnv
 from lovmm.sim.household_oracle import path_length, run_oracle, run_oracle_with_map
 from lovmm.sim.tasks.base import TaskResetError

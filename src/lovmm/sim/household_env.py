@@ -37,14 +37,15 @@ import numpy as np
 from scipy import ndimage
 
 from lovmm import geometry
-from lovmm.data.episode import Observation
-from lovmm.mapping.grid import GridMap
+from lovmm.core.grid import GridMap
+from lovmm.core.observation import Observation
+from lovmm.core.step import StepResult
 from lovmm.registry import SCENES, TASKS
 from lovmm.sim import poses
-from lovmm.sim.env import EpisodeStatus, StepResult, episode_rng
+from lovmm.sim.env import EpisodeStatus, episode_rng
+from lovmm.sim.env import same_plane_frame as _same_plane_frame
 from lovmm.sim.occupancy import occupancy_map
 from lovmm.sim.ovmm_tasks import OvmmError, OvmmTask, household_instruction, ovmm_spec
-from lovmm.sim.env import same_plane_frame as _same_plane_frame
 from lovmm.sim.robot import MobileSuctionRobot, PrimitiveResult, suction_contact
 from lovmm.sim.scenes.base import SceneLayout, SceneWorkspace
 from lovmm.sim.tasks.base import Task, TaskResetError
@@ -323,12 +324,14 @@ class OvmmEnv(EpisodeStatus):
             raise OvmmError("oracle_place needs an object picked with the oracle's pick (oracle_act, then pick)")
         return self.view_frame.to_local(self._oracle_place_world)
 
-    def _result(self, res: PrimitiveResult, counted: bool = True) -> StepResult:
-        """The step result of a primitive's outcome; ``counted`` steps use up the budget."""
+    def _result(self, res: PrimitiveResult, counted: bool = True, pick_and_place: bool = False) -> StepResult:
+        """The step result of a primitive's outcome; ``counted`` steps use up the budget; a
+        ``pick_and_place`` result says which half failed (``pick_ok``, ``place_ok``)."""
         self.n_steps += int(counted)
         self._obs_cache = {}
         self._grid = None  # objects moved: the occupancy follows them
-        return StepResult(res.ok, res.reason, self._require().tsr(), self.done)
+        make = StepResult.of_step if pick_and_place else StepResult
+        return make(res.ok, res.reason, self._require().tsr(), self.done)
 
     def _facing(self) -> Workspace | PrimitiveResult:
         """The frame poses are given in now, or (workspace-gt view) the failure of facing no workspace."""
@@ -349,12 +352,13 @@ class OvmmEnv(EpisodeStatus):
         poses.check_pose(pick_pose, "pick pose")
         poses.check_pose(place_pose, "place pose")
         if self.done:
-            return StepResult(False, "the episode is over", task.tsr(), True)
+            return StepResult.of_step(False, "the episode is over", task.tsr(), True)
         frame = self._facing()
         if isinstance(frame, PrimitiveResult):
-            return self._result(frame)
+            return self._result(frame, pick_and_place=True)
         graspable = self.world.graspable_bodies()
-        return self._result(self.robot.pick_and_place(frame, pick_pose, frame, place_pose, graspable), counted)
+        res = self.robot.pick_and_place(frame, pick_pose, frame, place_pose, graspable)
+        return self._result(res, counted, pick_and_place=True)
 
     def pick(self, pick_pose: np.ndarray, approach: float = 0.1) -> StepResult:
         """Suction an object at ``pick_pose`` (frame of the current observation) and hold it for carrying.

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from lovmm.data.episode import Step
+from lovmm.core.observation import Step
 from lovmm.sim.household_env import OvmmEnv
 from lovmm.sim.tasks.base import TaskResetError
 

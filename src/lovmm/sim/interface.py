@@ -54,6 +54,8 @@ class ActionOutcome:
     ok: bool
     reason: str
     done: bool
+    pick_ok: bool | None = None  # a one-call pick-and-place (``step``): the pick succeeded
+    place_ok: bool | None = None  # ... and the place (None: not tried)
 
 
 _ALLOWED = ("observe", "base", "driven", "navigate", "pick", "place", "step", "instruction", "done", "max_steps",
@@ -195,7 +197,8 @@ class RobotInterface:
 
 
 def _outcome(res: Any) -> ActionOutcome:
-    return ActionOutcome(bool(res.ok), str(res.reason or ""), bool(res.done))
+    return ActionOutcome(bool(res.ok), str(res.reason or ""), bool(res.done), getattr(res, "pick_ok", None),
+                         getattr(res, "place_ok", None))
 
 
 class GroundTruthObserver:

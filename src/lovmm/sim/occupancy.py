@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pybullet as p
 
-from lovmm.mapping.grid import GridMap
+from lovmm.core.grid import GridMap
 from lovmm.sim.scenes.base import SceneLayout
 from lovmm.sim.world import World
 

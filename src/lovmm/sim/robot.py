@@ -25,7 +25,7 @@ import numpy as np
 import pybullet as p
 
 from lovmm import geometry
-from lovmm.data.episode import atomic_write_bytes
+from lovmm.core.atomic import atomic_write_bytes
 from lovmm.sim import poses
 from lovmm.sim.workspace import Workspace
 from lovmm.sim.world import World

@@ -23,10 +23,10 @@ import numpy as np
 import pybullet as p
 
 from lovmm import geometry
-from lovmm.data.episode import Observation
+from lovmm.core.observation import Observation
+from lovmm.core.stdio import quiet_stdio as _quiet_stdout
 from lovmm.errors import LovmmError
 from lovmm.sim import poses
-from lovmm.sim._stdio import quiet_stdio as _quiet_stdout
 from lovmm.sim.workspace import Workspace
 
 TIME_STEP = 1.0 / 240.0

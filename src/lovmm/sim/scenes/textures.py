@@ -37,7 +37,7 @@ def texture_path(name: str) -> str:
     """The PNG of texture ``name`` in the cache directory (written once, atomically)."""
     import imageio.v3 as iio
 
-    from lovmm.data.episode import atomic_write_bytes
+    from lovmm.core.atomic import atomic_write_bytes
 
     if name not in TEXTURES:
         raise KeyError(f"unknown texture '{name}'; known textures: {', '.join(TEXTURES)}")

@@ -42,7 +42,7 @@ import pybullet as p
 from scipy import ndimage
 
 from lovmm import geometry
-from lovmm.data.episode import Observation
+from lovmm.core.observation import Observation
 from lovmm.sim import poses
 from lovmm.sim.robot import suction_contact
 from lovmm.sim.workspace import Workspace
