@@ -30,25 +30,25 @@ agent builds it. Every workspace of the task is then queried with four phrasings
   a room name) were then fixed too, so after that set 4 was used while fixing as well.
 - ``held_out_5``: held-out set 5 (``HELD_OUT_5``), written after set 4's fix was committed and
   before any check of it; not changed after. Measured held out in
-  ``results/localisation_lseg_tiny_heldout_5.json``; its one failure ("the armchair by the bedroom
+  ``results/archive/localisation_lseg_tiny_heldout_5.json``; its one failure ("the armchair by the bedroom
   window": a map without windows) then led to the anchor fallback of ``localize``, so after that
   set 5 was used while fixing too.
 - ``held_out_6``: held-out set 6 (``HELD_OUT_6``), written at the start of a later session, after set
   5's fix was committed and before any check of it; not changed after. Measured held out in
-  ``results/localisation_lseg_tiny_heldout_6.json``; its failures then led to the changes of that
+  ``results/archive/localisation_lseg_tiny_heldout_6.json``; its failures then led to the changes of that
   session, so after that set 6 was used while fixing too.
 - ``held_out_7``: held-out set 7 (``HELD_OUT_7``), written right after set 6 was measured and before
   any change for it, and before any check of this set; not changed after. Measured held out (with
-  set 6's fixes in) in ``results/localisation_lseg_tiny_heldout_7.json``; its one failure ("the
+  set 6's fixes in) in ``results/archive/localisation_lseg_tiny_heldout_7.json``; its one failure ("the
   floor next to the bedroom sofa" in scenes whose bedroom has no sofa) then led to the place-alone
   fallback, so after that set 7 was used while fixing too.
 - ``held_out_8``: held-out set 8 (``HELD_OUT_8``), written after set 7's fix was committed and before
   any check of it; each place named by itself; not changed after. Measured held out in
-  ``results/localisation_lseg_tiny_heldout_8.json``; its failures (filler words: "my", "out") then
+  ``results/archive/localisation_lseg_tiny_heldout_8.json``; its failures (filler words: "my", "out") then
   led to the possessive and adverb stop words, so after that set 8 was used while fixing too.
 - ``held_out_9``: held-out set 9 (``HELD_OUT_9``), written at the seventh session's start, before any
   check of it and before any text-side change that session; not changed after. Measured held out
-  in ``results/localisation_lseg_tiny_heldout_9.json``.
+  in ``results/archive/localisation_lseg_tiny_heldout_9.json``.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``
