@@ -1,0 +1,153 @@
+"""``lovmm experiment CONFIG``: run one of the paper's experiments from its config, resumably.
+
+    lovmm experiment configs/experiments/table1.yaml --dry-run      # every phase's commands, the time estimate
+    lovmm experiment configs/experiments/table1.yaml                # demos, fit, select, test, report
+    lovmm experiment configs/experiments/table1.yaml --tiny         # the config's tiny block (minutes; a test)
+    lovmm experiment configs/experiments/table3.yaml --set fit.budget_minutes=5
+    lovmm experiment configs/experiments/table1.yaml --backend ray  # the same jobs as Ray tasks
+    lovmm experiment CONFIG --phase test --shard 3/8               # one SLURM array task of one phase
+
+Phases: ``demos`` (``lovmm demos``), ``fit`` (``lovmm fit`` under a CPU time budget, checkpoints kept
+every ``fit.ckpt_every`` steps, logged to the configured Lightning logger, TensorBoard by default),
+``select`` (validation episodes, or the validation loss), ``test`` (``lovmm eval`` of the selected and
+the last checkpoints on each set) and ``report`` (``<out>/<name>.json`` and ``.md``, the paper tables
+and their phase breakdowns in ``<out>/tables``). Rerun the same command after an interruption: a
+finished job is never run again; a changed config makes new runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+
+from lovmm.eval.experiment import config as xcfg
+from lovmm.eval.experiment import protocol, report
+from lovmm.eval.jobs import BACKENDS, JobError, Pool, shard_of, shown
+
+PHASES = ("demos", "fit", "select", "test", "report")
+# rough seconds per unit on one core of a quiet machine, for the printed estimate only
+EST_SECONDS = {"household_demo": 3.0, "household_episode": 3.0, "tabletop_episode": 0.7, "fit_start": 20.0}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="lovmm experiment", description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                epilog="configs: configs/experiments/*.yaml; methods: configs/methods/*.yaml")
+    p.add_argument("config", help="experiment YAML, e.g. configs/experiments/table1.yaml")
+    p.add_argument("--tiny", action="store_true", help="apply the config's 'tiny' block (every phase at the smallest size)")
+    p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key, e.g. fit.budget_minutes=5 or methods.cliport.seeds=[0,1] (repeatable)")
+    p.add_argument("--out", default=None, help="output folder (default: the config's 'out')")
+    p.add_argument("--phase", default="all", choices=("all", *PHASES), help="run one phase only (default: all)")
+    p.add_argument("--shard", default=None, metavar="K/N", help="only the jobs i with i %% N == K-1 of each phase run")
+    p.add_argument("--backend", default=None, choices=BACKENDS, help="job backend (default: the config's, else local)")
+    p.add_argument("--ray-address", default=None, help="a running Ray cluster (default: a local one with --parallel CPUs)")
+    p.add_argument("--parallel", type=int, default=None, help="jobs at once (default: the config's, else the CPU cores)")
+    p.add_argument("--publish", action="store_true", help="also write <name>.json/.md into benchmarks/results/")
+    p.add_argument("--dry-run", action="store_true", help="print every phase's commands and the time estimate; run nothing")
+    return p
+
+
+def estimate_hours(exp: xcfg.Experiment, cores: int, parallel: int) -> float:
+    """A rough wall-time estimate of the whole experiment (hours), from ``EST_SECONDS``."""
+    n_runs = len(protocol.runs(exp))
+    seen = len(exp.seen)
+    demos = seen * (max(exp.demos) + exp.val_demos) * EST_SECONDS["household_demo"] / cores
+    train = -(-n_runs // max(1, min(cores, parallel))) * (exp.budget_minutes * 60 + EST_SECONDS["fit_start"])
+    n_ckpts = max(1, exp.expected_steps // exp.ckpt_every) + 1
+    select = (n_runs * n_ckpts * seen * exp.select_episodes * EST_SECONDS["household_episode"]
+              if exp.select_by == "episodes" else 0.0)
+    test = 0.0
+    for s in exp.sets.values():
+        tasks = [t for t in protocol.set_tasks(exp, s.tasks).split(",") if t]
+        n_models = len(protocol.models(exp, with_last=exp.test_last and s.name == "seen"))
+        per = EST_SECONDS["tabletop_episode" if s.tasks.startswith("tabletop") else "household_episode"]
+        test += n_models * len(tasks) * s.episodes * per
+    return (demos + train + (select + test) / cores) / 3600
+
+
+def plan(exp: xcfg.Experiment) -> list[str]:
+    """Every command of every phase, as run from scratch."""
+    jobs = protocol.demo_jobs(exp) + protocol.fit_jobs(exp, fresh=True) + protocol.select_jobs(exp) + protocol.test_jobs(exp)
+    return [shown(j.argv) for j in jobs]
+
+
+def write_outputs(exp: xcfg.Experiment, rep: dict, publish: bool) -> Path:
+    """``<out>/<name>.json/.md``, the tables of every evaluation folder, Fig. 5 for a demo-count grid."""
+    from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+    from lovmm.eval.cli import write_tables_and_chart
+
+    out = protocol._abs(exp)
+    folders = sorted(p for p in (out / "eval").glob("*/*/*") if p.is_dir() and (p / "run.json").is_file())
+    folders += sorted(p for p in (out / "eval").glob("*/untrained") if (p / "run.json").is_file())
+    if folders:
+        write_tables_and_chart(folders, out / "tables")
+        if len(exp.demos) > 1:
+            from lovmm.eval.plots import plot_tsr_vs_demos
+
+            seen = [p for p in folders if p.parts[-3] == "seen"]
+            if seen:
+                plot_tsr_vs_demos(seen, out / "fig5_tsr_vs_demos.png", title=f"{exp.title}: TSR against n")
+    md = report.markdown(rep)
+    atomic_write_json(out / f"{exp.name}.json", rep)
+    atomic_write_bytes(out / f"{exp.name}.md", md.encode())
+    if publish:
+        results = xcfg.REPO / "benchmarks" / "results"
+        atomic_write_json(results / f"{exp.name}.json", rep)
+        atomic_write_bytes(results / f"{exp.name}.md", md.encode())
+    return out / f"{exp.name}.md"
+
+
+def run(args: argparse.Namespace, argv: list[str]) -> int:
+    exp = xcfg.load_experiment(args.config, tiny=args.tiny, sets=args.sets, out=args.out)
+    cores = os.cpu_count() or 1
+    parallel = args.parallel or exp.parallel or cores
+    backend = args.backend or exp.backend
+    pool = Pool(backend, parallel=parallel, threads=exp.threads, cwd=xcfg.REPO, dry=args.dry_run,
+                ray_address=args.ray_address)
+    t0 = time.time()
+    n_runs = len(protocol.runs(exp))
+    print(f"experiment {exp.name}: {len(exp.methods)} method(s), {n_runs} training run(s) of "
+          f"{exp.budget_minutes:g} CPU min, {parallel} job(s) at once on {backend}; out {exp.out}", flush=True)
+    print(f"experiment {exp.name}: estimated wall time on {cores} core(s): "
+          f"{estimate_hours(exp, cores, parallel):.1f} h (rough: {EST_SECONDS} s per unit, quiet machine)", flush=True)
+    want = PHASES if args.phase == "all" else (args.phase,)
+    if "demos" in want:
+        pool.run("demos", shard_of(protocol.demo_jobs(exp), args.shard))
+    if "fit" in want:
+        pool.run("fit", shard_of(protocol.fit_jobs(exp), args.shard))
+        short = [] if args.dry_run else protocol.short_fits(exp)
+        if short:
+            raise JobError(f"the wall-clock cap stopped {', '.join(short)} before the CPU budget; rerun the same "
+                           "command (with a larger fit.wall_cap on a crowded machine) to top them up from last.ckpt")
+    if "select" in want:
+        if exp.select_by == "val_loss":
+            print("## select: by the validation loss each run's checkpoints recorded", flush=True)
+            if not args.dry_run:
+                protocol.select_by_val_loss(exp)
+        else:
+            pool.run("select", shard_of(protocol.select_jobs(exp), args.shard))
+    if "test" in want:
+        pool.run("test", shard_of(protocol.test_jobs(exp), args.shard))
+    if "report" not in want or args.dry_run or args.shard:
+        return 0
+    print("## report", flush=True)
+    rep = report.build_report(exp, pool.seconds | {"total": round(time.time() - t0, 1)}, plan(exp), pool.ran,
+                              "lovmm experiment " + shlex.join(argv))
+    md = write_outputs(exp, rep, args.publish)
+    print(md.read_text())
+    print(f"experiment {exp.name}: report {md}", flush=True)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``lovmm experiment`` (argv without the verb)."""
+    from lovmm.errors import exit_on_user_error
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = build_parser().parse_args(argv)
+    return exit_on_user_error(lambda a: run(args, a), argv, "lovmm experiment")

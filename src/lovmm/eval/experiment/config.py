@@ -1,0 +1,264 @@
+"""Experiment and method configs: reading, checking, ``--tiny`` and ``--set`` overrides.
+
+An experiment config (``configs/experiments/*.yaml``) says what to train, how long, how to choose
+each run's checkpoint, what to test it on and which goals to check. A method config
+(``configs/methods/*.yaml``) says what a method is: its training configs and its display name.
+Every error is one line naming the key and what would be right.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from lovmm.errors import LovmmError
+
+REPO = Path(__file__).resolve().parents[4]
+SEEN, UNSEEN = "ABCDEFGH", "IJKLMNOP"
+TOP_KEYS = {"name", "title", "out", "demos", "fit", "select", "methods", "untrained", "reference", "variants",
+            "test", "goals", "tiny", "unseen", "parallel", "backend", "threads"}
+
+# the evaluation sets a config may name, with the paper table each is in the Table I benchmark
+# (another experiment that reuses a set does not reuse its table number) and its title
+KNOWN_SETS: dict[str, dict[str, Any]] = {
+    "seen": {"table": "Table I", "title": "seen OVMM tasks A-H (household, map navigation, the robot's own view)",
+             "tasks": "seen"},
+    "unseen": {"table": "Table II", "title": "unseen OVMM tasks I-P (household, map navigation, the robot's own view)",
+               "tasks": "unseen"},
+    "tabletop": {"table": "Table IV", "title": "tabletop versions of the unseen tasks I-P", "tasks": "tabletop:unseen"},
+    "tabletop-seen": {"table": "", "title": "tabletop versions of the seen tasks A-H", "tasks": "tabletop:seen"},
+    "unseen-fnr": {"table": "", "title": ("unseen OVMM tasks I-P with fixed navigation routes (FNR: the scene's annotated "
+                                          "standing poses in the task's order) instead of the map, the robot's own view"),
+                   "tasks": "unseen", "nav": "fnr"},
+    "seen-no-extra": {"table": "", "title": ("seen OVMM tasks A-H without the extra pick-and-place step (the same "
+                                             "checkpoints and test episodes; the demonstrations hold the step)"),
+                      "tasks": "seen", "extra_step": False},
+}
+TABLE6_TITLE = ("Table VI", "unseen OVMM tasks I-P, FNR (fixed navigation routes) against LOVMM with the vision-language map")
+
+
+class ExperimentConfigError(LovmmError, ValueError):
+    """An experiment or method config that is missing, malformed or names something that does not exist."""
+
+
+@dataclass
+class Method:
+    name: str
+    label: str
+    configs: list[str]  # repository-relative training configs, merged in order
+    seeds: list[int]
+
+
+@dataclass
+class EvalSet:
+    name: str
+    tasks: str  # ``lovmm eval --tasks``
+    episodes: int
+    title: str
+    table: str = ""
+    nav: str = "map"
+    extra_step: bool = True
+
+
+@dataclass
+class Experiment:
+    name: str
+    title: str
+    out: Path
+    seen: str
+    unseen: str
+    demos: list[int]  # household training demos per seen task; several = the demo-count grid
+    val_demos: int
+    embedder: str | None
+    data_config: str
+    budget_minutes: float
+    wall_cap: float
+    ckpt_every: int
+    batch_size: int
+    max_steps: int
+    expected_steps: int
+    fit_args: list[str]
+    logger: str | None
+    select_episodes: int
+    select_by: str  # "episodes" (validation TSR) or "val_loss"
+    methods: dict[str, Method]
+    untrained: str | None  # the untrained model's spec (``untrained:CONFIG``), or None
+    reference: str
+    variants: list[str]
+    test_last: bool
+    extra_step: bool
+    sets: dict[str, EvalSet]
+    goals: list[dict[str, Any]]
+    parallel: int | None
+    backend: str
+    threads: int
+    source: Path
+    resolved: dict[str, Any] = field(default_factory=dict)
+
+    def digest(self) -> str:
+        return hashlib.sha256(json.dumps(self.resolved, sort_keys=True, default=str).encode()).hexdigest()[:12]
+
+
+def _yaml(path: Path, what: str) -> dict[str, Any]:
+    import yaml
+
+    if not path.is_file():
+        raise ExperimentConfigError(f"{what} {path} does not exist; see configs/experiments/ and configs/methods/")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ExperimentConfigError(f"{what} {path} is not valid YAML: {str(exc).splitlines()[0]}") from None
+    if not isinstance(data, dict):
+        raise ExperimentConfigError(f"{what} {path} must be a mapping, got {type(data).__name__}")
+    return data
+
+
+def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    """``over`` merged into ``base`` (mappings key by key, anything else replaced)."""
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def apply_sets(cfg: dict[str, Any], items: list[str]) -> dict[str, Any]:
+    """``--set fit.budget_minutes=5`` overrides (dotted keys, YAML values)."""
+    import yaml
+
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ExperimentConfigError(f"--set takes KEY=VALUE with a dotted key (e.g. fit.budget_minutes=5), got {item!r}")
+        node: Any = {}
+        parsed = yaml.safe_load(value) if value.strip() else None
+        parts = key.strip().split(".")
+        node = parsed
+        for part in reversed(parts):
+            node = {part: node}
+        cfg = merge(cfg, node)
+    return cfg
+
+
+def repo_path(p: str) -> str:
+    """A config path as given (relative to the repository, where the jobs run) after checking it exists."""
+    path = Path(p)
+    if not (path if path.is_absolute() else REPO / path).is_file():
+        raise ExperimentConfigError(f"config {p} does not exist (paths are relative to the repository {REPO})")
+    return p
+
+
+def load_method(name: str, spec: dict[str, Any], where: str) -> Method:
+    """A method from ``configs/methods/<name>.yaml`` (or ``spec['config']``), with ``spec``'s seeds."""
+    if not isinstance(spec, dict):
+        raise ExperimentConfigError(f"{where}: methods.{name} must be a mapping such as {{seeds: [0, 1]}}")
+    file = Path(spec.get("config", f"configs/methods/{name}.yaml"))
+    data = _yaml(file if file.is_absolute() else REPO / file, f"method config of {name!r}")
+    configs = data.get("configs")
+    if not isinstance(configs, list) or not configs:
+        raise ExperimentConfigError(f"method config {file} needs 'configs', a list of training configs")
+    seeds = spec.get("seeds", [0, 1])
+    if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
+        raise ExperimentConfigError(f"{where}: methods.{name}.seeds must be a list of training seeds >= 0, got {seeds!r}")
+    return Method(name=name, label=str(data.get("label", name)), configs=[repo_path(c) for c in configs],
+                  seeds=[int(s) for s in seeds])
+
+
+def _letters(value: Any, key: str, where: str) -> str:
+    letters = str(value or "").upper().replace(",", "").replace(" ", "")
+    if any(x not in SEEN + UNSEEN for x in letters):
+        raise ExperimentConfigError(f"{where}: {key} takes paper task letters A-P, got {value!r}")
+    return letters
+
+
+def load_experiment(path: str | Path, tiny: bool = False, sets: list[str] | None = None,
+                    out: str | None = None) -> Experiment:
+    """Read, override (``tiny``: the config's ``tiny`` block; ``sets``: ``--set`` items) and check a config."""
+    path = Path(path)
+    raw = _yaml(path, "experiment config")
+    unknown = set(raw) - TOP_KEYS
+    if unknown:
+        raise ExperimentConfigError(f"experiment config {path}: unknown key(s) {', '.join(sorted(unknown))}; "
+                                    f"known: {', '.join(sorted(TOP_KEYS))}")
+    cfg = {k: v for k, v in raw.items() if k != "tiny"}
+    if tiny:
+        if not isinstance(raw.get("tiny"), dict):
+            raise ExperimentConfigError(f"experiment config {path} has no 'tiny' block for --tiny")
+        cfg = merge(cfg, raw["tiny"])
+    cfg = apply_sets(cfg, sets or [])
+    where = f"experiment config {path}"
+    demos, fit, sel, test = (cfg.get(k) or {} for k in ("demos", "fit", "select", "test"))
+    for key, block in (("demos", demos), ("fit", fit), ("select", sel), ("test", test)):
+        if not isinstance(block, dict):
+            raise ExperimentConfigError(f"{where}: '{key}' must be a mapping")
+    n = demos.get("train", 10)
+    n_list = [int(x) for x in (n if isinstance(n, list) else [n])]
+    if not n_list or any(x < 1 for x in n_list):
+        raise ExperimentConfigError(f"{where}: demos.train is a number (or list) of demos per task >= 1, got {n!r}")
+    methods_raw = cfg.get("methods") or {}
+    if not isinstance(methods_raw, dict) or not methods_raw:
+        raise ExperimentConfigError(f"{where}: 'methods' must map method names to {{seeds: [...]}}")
+    # a method set to null by an override (``--tiny``, ``--set methods.X=null``) is left out
+    methods = {name: load_method(name, spec, where) for name, spec in methods_raw.items() if spec is not None}
+    if not methods:
+        raise ExperimentConfigError(f"{where}: every method is switched off")
+    reference = str(cfg.get("reference", next(iter(methods))))
+    variants = [str(v) for v in (cfg.get("variants") or [])]
+    for m in (reference, *variants):
+        if m not in methods:
+            raise ExperimentConfigError(f"{where}: reference/variants name {m!r}, not one of methods ({', '.join(methods)})")
+    budget = float(fit.get("budget_minutes", 10))
+    if not 0 < budget <= 60:
+        raise ExperimentConfigError(f"{where}: fit.budget_minutes must be in (0, 60], got {budget}")
+    select_by = str(sel.get("by", "episodes"))
+    if select_by not in ("episodes", "val_loss"):
+        raise ExperimentConfigError(f"{where}: select.by is 'episodes' (validation TSR) or 'val_loss', got {select_by!r}")
+    seen = _letters(demos.get("tasks", SEEN), "demos.tasks", where)
+    unseen = _letters(cfg.get("unseen", UNSEEN), "unseen", where)
+    sets_raw = test.get("sets") or {}
+    if not isinstance(sets_raw, dict) or not sets_raw:
+        raise ExperimentConfigError(f"{where}: test.sets must map set names to {{episodes: N}}")
+    eval_sets: dict[str, EvalSet] = {}
+    for name, spec in sets_raw.items():
+        if spec is None:
+            continue  # a set switched off by an override (``--set test.sets.unseen=null``)
+        if name not in KNOWN_SETS:
+            raise ExperimentConfigError(f"{where}: test.sets.{name} is not a set; known: {', '.join(KNOWN_SETS)}")
+        spec = merge(KNOWN_SETS[name], spec if isinstance(spec, dict) else {"episodes": spec})
+        episodes = int(spec.get("episodes", test.get("episodes", 50)))
+        if episodes < 1:
+            raise ExperimentConfigError(f"{where}: test.sets.{name}.episodes must be >= 1, got {episodes}")
+        eval_sets[name] = EvalSet(name=name, tasks=str(spec["tasks"]), episodes=episodes, title=str(spec["title"]),
+                                  table=str(spec.get("table", "")), nav=str(spec.get("nav", "map")),
+                                  extra_step=bool(spec.get("extra_step", True)))
+    untrained = cfg.get("untrained", True)
+    untrained_spec = None
+    if untrained:
+        base = str(untrained) if isinstance(untrained, str) else methods[reference].configs[0]
+        untrained_spec = "untrained:" + repo_path(base)
+    goals = cfg.get("goals") or []
+    if not isinstance(goals, list) or not all(isinstance(g, dict) and "name" in g for g in goals):
+        raise ExperimentConfigError(f"{where}: goals is a list of mappings, each with a 'name'")
+    fit_args = fit.get("args") or []
+    if not isinstance(fit_args, list):
+        raise ExperimentConfigError(f"{where}: fit.args must be a list of lovmm fit arguments")
+    logger = fit.get("logger", "configs/trainer/tensorboard.yaml")
+    backend = str(cfg.get("backend", "local"))
+    resolved = {"config": cfg, "methods": {k: vars(v) for k, v in methods.items()}}
+    return Experiment(
+        name=str(cfg.get("name", path.stem)), title=str(cfg.get("title", cfg.get("name", path.stem))),
+        out=Path(out or cfg.get("out") or f"runs/experiments/{path.stem}"),
+        seen=seen, unseen=unseen, demos=n_list, val_demos=int(demos.get("val", 2)),
+        embedder=demos.get("embedder"), data_config=repo_path(str(demos.get("data_config", "configs/data/demos_household.yaml"))),
+        budget_minutes=budget, wall_cap=float(fit.get("wall_cap", 3.0)), ckpt_every=int(fit.get("ckpt_every", 1000)),
+        batch_size=int(fit.get("batch_size", 8)), max_steps=int(fit.get("max_steps", 1_000_000)),
+        expected_steps=int(fit.get("expected_steps", 6000)), fit_args=[str(a) for a in fit_args],
+        logger=None if logger is None else repo_path(str(logger)),
+        select_episodes=int(sel.get("episodes", 10)), select_by=select_by, methods=methods,
+        untrained=untrained_spec, reference=reference, variants=variants, test_last=bool(test.get("test_last", True)),
+        extra_step=bool(test.get("extra_step", True)), sets=eval_sets, goals=goals,
+        parallel=None if cfg.get("parallel") is None else int(cfg["parallel"]), backend=backend,
+        threads=int(cfg.get("threads", 1)), source=path, resolved=resolved,
+    )

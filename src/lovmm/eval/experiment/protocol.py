@@ -1,0 +1,281 @@
+"""The paper's protocol as jobs: demos -> fit under a CPU time budget -> checkpoint selection -> test sets.
+
+Each phase is a list of :class:`lovmm.eval.jobs.Job` (``lovmm demos``, ``lovmm fit``, ``lovmm eval``)
+that :class:`lovmm.eval.jobs.Pool` runs. A run's folder name carries the content key of its fit
+command and configs (``train/<method>/n10-seed0-<key>``), so a changed config trains a new run and
+everything after it is new too; an unchanged one is never redone. A fit that stopped (killed, or
+the wall-clock cap) resumes from its ``last.ckpt``; ``lovmm eval`` resumes finished episodes.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lovmm.eval.experiment.config import REPO, Experiment
+from lovmm.eval.jobs import Job, JobError, content_key
+from lovmm.models.checkpoints import budget_used, find_checkpoint
+
+LAST = "@last"  # the suffix of a row tested with each run's last.ckpt beside its selected checkpoint
+
+
+@dataclass(frozen=True)
+class Run:
+    """One training run: a method, a training seed and a number of demos per task."""
+
+    method: str
+    seed: int
+    n: int
+    key: str  # the content key of its fit command and configs
+
+    @property
+    def label(self) -> str:
+        return f"{self.method}-seed{self.seed}"
+
+    def folder(self, exp: Experiment, phase: str, *sub: str) -> Path:
+        return _abs(exp) / phase / Path(*sub) / self.method / f"n{self.n}-seed{self.seed}-{self.key[:8]}"
+
+
+def _abs(exp: Experiment) -> Path:
+    return exp.out if exp.out.is_absolute() else REPO / exp.out
+
+
+def letters_to_tasks(letters: str) -> list[str]:
+    from lovmm.task_table import BY_LETTER
+
+    return [BY_LETTER[x].name for x in letters]
+
+
+def set_tasks(exp: Experiment, tasks: str) -> str:
+    """An evaluation set's ``--tasks``: ``seen``/``unseen`` are the experiment's letters,
+    ``tabletop:seen``/``tabletop:unseen`` their tabletop versions, anything else as given."""
+    from lovmm.task_table import BY_LETTER
+
+    kind, _, which = tasks.rpartition(":")
+    letters = {"seen": exp.seen, "unseen": exp.unseen}.get(which)
+    if letters is None:
+        return tasks
+    return ",".join(BY_LETTER[x].tabletop for x in letters) if kind == "tabletop" else ",".join(letters)
+
+
+def _protocol_flags(exp: Experiment) -> list[str]:
+    return (["--embedder", exp.embedder] if exp.embedder else []) + ([] if exp.extra_step else ["--no-extra-step"])
+
+
+# --- demos ---------------------------------------------------------------------------------------
+
+
+def demo_jobs(exp: Experiment) -> list[Job]:
+    """``lovmm demos`` of every seen task, up to the largest n (``lovmm demos`` itself resumes)."""
+    out = _abs(exp)
+    jobs = []
+    for letter, task in zip(exp.seen, letters_to_tasks(exp.seen)):
+        for split, n in (("train", max(exp.demos)), ("val", exp.val_demos)):
+            if n <= 0:
+                continue
+            args = ["demos", "--task", task, "--split", split, "--n", str(n), "--out", str(out / "demos"), "--quiet",
+                    *(["--embedder", exp.embedder] if exp.embedder else [])]
+            jobs.append(Job(f"{letter}-{split}", args, out / "logs" / f"demos-{letter}-{split}.log",
+                            out / "demos" / ".done" / f"{letter}-{split}.json"))
+    return jobs
+
+
+# --- fit -----------------------------------------------------------------------------------------
+
+RUN_DIR = "{run_dir}"  # the run folder inside a fit command, filled in after its content key is known
+
+
+def _fit_args(exp: Experiment, method: str, seed: int, n: int) -> list[str]:
+    m = exp.methods[method]
+    hms = time.strftime("%H:%M:%S", time.gmtime(int(exp.budget_minutes * 60 * exp.wall_cap)))
+    args = ["fit"]
+    for c in [*m.configs, exp.data_config, *([exp.logger] if exp.logger else [])]:
+        args += ["--config", c]
+    every = exp.ckpt_every
+    args += [
+        f"--method={method}",
+        f"--seed_everything={seed}", f"--data.init_args.seed={seed}",
+        f"--data.init_args.root={_abs(exp) / 'demos'}",
+        "--data.init_args.tasks=[" + ",".join(letters_to_tasks(exp.seen)) + "]",
+        f"--data.init_args.n_demos={n}", f"--data.init_args.n_val_demos={exp.val_demos}",
+        f"--data.init_args.batch_size={exp.batch_size}",
+        f"--trainer.max_steps={exp.max_steps}",
+        # the budget is CPU time (the same compute per run on a shared machine), with a wall-clock
+        # cap at wall_cap times it in case a run is starved
+        "--trainer.callbacks+=lovmm.models.callbacks.CpuTimeBudget",
+        f"--trainer.callbacks.minutes={exp.budget_minutes}", f"--trainer.max_time=00:{hms}",
+        f"--trainer.val_check_interval={min(every, 250)}", "--trainer.limit_val_batches=8",
+        f"--trainer.log_every_n_steps={min(every, 50)}", "--trainer.enable_progress_bar=false",
+        f"--trainer.default_root_dir={RUN_DIR}", f"--trainer.logger.init_args.save_dir={RUN_DIR}",
+        f"--checkpoint.dirpath={RUN_DIR}/checkpoints", f"--checkpoint.every_n_train_steps={every}",
+        "--checkpoint.save_top_k=-1", "--checkpoint.filename=step-{step}",
+        *exp.fit_args,
+    ]
+    return args
+
+
+def runs(exp: Experiment) -> list[Run]:
+    """Every training run, in the order of the config (method, then seed, then n)."""
+    out = []
+    for method, m in exp.methods.items():
+        for seed in m.seeds:
+            for n in exp.demos:
+                out.append(Run(method, seed, n, _content_of(exp, method, seed, n)))
+    return out
+
+
+def _content_of(exp: Experiment, method: str, seed: int, n: int) -> str:
+    """The content key of a run: its fit command (outside the output folder) and its configs' bytes."""
+    args = [a.replace(str(_abs(exp)), "<out>") for a in _fit_args(exp, method, seed, n)]
+    absolute = []
+    for prev, a in zip(["", *args], args):
+        absolute.append(str(REPO / a) if prev == "--config" and not Path(a).is_absolute() else a)
+    return content_key(absolute)
+
+
+def fit_jobs(exp: Experiment, fresh: bool = False) -> list[Job]:
+    """``lovmm fit`` of every run; one that stopped resumes from its last.ckpt (``fresh``: as from scratch)."""
+    jobs = []
+    for run in runs(exp):
+        d = run.folder(exp, "train")
+        args = [a.replace(RUN_DIR, str(d)) for a in _fit_args(exp, run.method, run.seed, run.n)]
+        last = None if fresh else find_checkpoint(d / "checkpoints", "last")
+        job = Job(f"{run.label}-n{run.n}", args, _abs(exp) / "logs" / f"fit-{run.label}-n{run.n}.log",
+                  d / "done.json", key=run.key)
+        if last is not None and last.name.startswith("last"):
+            job.resume_args = [f"--ckpt_path={last}"]  # weights, optimiser, step and the budget's elapsed time
+        jobs.append(job)
+    return jobs
+
+
+def short_fits(exp: Experiment) -> list[str]:
+    """The finished fit processes that stopped before their CPU budget (the wall-clock cap): their done
+    markers are removed so the next invocation tops them up from last.ckpt."""
+    short = []
+    for job, run in zip(fit_jobs(exp, fresh=True), runs(exp)):
+        last = find_checkpoint(run.folder(exp, "train") / "checkpoints", "last")
+        if not job.finished() or last is None:
+            continue
+        used, steps = budget_used(last)
+        if used < 0.99 * exp.budget_minutes and steps < exp.max_steps:
+            job.done.unlink()
+            short.append(f"{run.label}-n{run.n} ({used:.2f} of {exp.budget_minutes:g} CPU min, step {steps})")
+    return short
+
+
+# --- selection -----------------------------------------------------------------------------------
+
+
+def select_jobs(exp: Experiment) -> list[Job]:
+    """``lovmm eval --select`` of each run's checkpoints on validation episodes of the seen tasks
+    (none when ``select.by`` is the validation loss: :func:`select_by_val_loss` decides from the run)."""
+    if exp.select_by != "episodes":
+        return []
+    jobs = []
+    for run in runs(exp):
+        sel = run.folder(exp, "select")
+        args = ["eval", "--select", str(run.folder(exp, "train") / "checkpoints"), "--tasks", ",".join(exp.seen),
+                "--split", "val", "--episodes", str(exp.select_episodes), "--method", run.label,
+                "--n", str(run.n), "--threads", "1", "--out", str(sel), "--no-progress", *_protocol_flags(exp)]
+        jobs.append(Job(f"{run.label}-n{run.n}", args, _abs(exp) / "logs" / f"select-{run.label}-n{run.n}.log",
+                        sel / "done.json"))
+    return jobs
+
+
+def select_by_val_loss(exp: Experiment) -> None:
+    """Each run's checkpoint with the lowest validation loss (its ModelCheckpoint's record), written as
+    ``selection.json`` and ``best.ckpt`` like a selection on episodes (scores: minus the loss)."""
+    import os
+
+    from lovmm.core.atomic import atomic_write_json
+    from lovmm.models.checkpoints import load_checkpoint
+
+    for run in runs(exp):
+        sel = run.folder(exp, "select")
+        last = find_checkpoint(run.folder(exp, "train") / "checkpoints", "last")
+        if last is None:
+            raise JobError(f"select: {run.label}-n{run.n} has no checkpoint; run its fit first")
+        state = next((v for k, v in (load_checkpoint(last).get("callbacks") or {}).items()
+                      if k.startswith("ModelCheckpoint")), {})
+        scores = {str(Path(p).resolve()): -float(v) for p, v in (state.get("best_k_models") or {}).items()
+                  if Path(p).is_file()}
+        if not scores:
+            raise JobError(f"select: {run.label}-n{run.n}'s checkpoints record no validation loss; "
+                           "use select.by: episodes")
+        best = max(scores, key=lambda p: scores[p])
+        entries = [{"checkpoint": p, "mean_tsr": None, "val_loss": -v} for p, v in sorted(scores.items())]
+        entries.append({"checkpoint": str(last.resolve()), "mean_tsr": None, "val_loss": None})
+        sel.mkdir(parents=True, exist_ok=True)
+        link = sel / "best.ckpt"
+        if link.is_symlink() or link.exists():
+            link.unlink()
+        os.symlink(best, link)
+        atomic_write_json(sel / "selection.json", {"best": {"checkpoint": best, "mean_tsr": None,
+                                                            "val_loss": -scores[best]},
+                                                   "scores": entries, "by": "val_loss"})
+
+
+def selection_of(exp: Experiment, run: Run) -> dict[str, Any] | None:
+    path = run.folder(exp, "select") / "selection.json"
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+# --- test ----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Model:
+    """A tested model: its report row, checkpoint spec, training run (None: untrained) and n."""
+
+    row: str
+    spec: str
+    run: Run | None
+    n: int
+
+
+def row_name(exp: Experiment, method: str, n: int) -> str:
+    """A report row: the method, with its n when the experiment is a demo-count grid."""
+    return method if len(exp.demos) == 1 else f"{method}@n{n}"
+
+
+def models(exp: Experiment, with_last: bool = False) -> list[Model]:
+    """Every tested model: each run's selected checkpoint, each run's last.ckpt (``with_last``), untrained."""
+    out = [Model(row_name(exp, r.method, r.n), str(r.folder(exp, "select") / "best.ckpt"), r, r.n) for r in runs(exp)]
+    if with_last:
+        for r in runs(exp):
+            last = find_checkpoint(r.folder(exp, "train") / "checkpoints", "last")
+            spec = str(last) if last is not None else str(r.folder(exp, "train") / "checkpoints" / "last.ckpt")
+            out.append(Model(row_name(exp, r.method, r.n) + LAST, spec, r, r.n))
+    if exp.untrained:
+        out.append(Model("untrained", exp.untrained, None, 0))
+    return out
+
+
+def eval_folder(exp: Experiment, set_name: str, model: Model) -> Path:
+    if model.run is None:
+        return _abs(exp) / "eval" / set_name / model.row
+    return model.run.folder(exp, "eval", set_name).with_name(model.run.folder(exp, "eval", set_name).name
+                                                             + ("-last" if model.row.endswith(LAST) else ""))
+
+
+def test_jobs(exp: Experiment) -> list[Job]:
+    """``lovmm eval`` of every model on every evaluation set (``lovmm eval`` resumes finished episodes)."""
+    jobs = []
+    for s in exp.sets.values():
+        tasks = set_tasks(exp, s.tasks)
+        if not tasks:
+            continue
+        for model in models(exp, with_last=exp.test_last and s.name == "seen"):
+            label = model.row if model.run is None else model.run.label
+            folder = eval_folder(exp, s.name, model)
+            args = ["eval", "--checkpoint", model.spec, "--tasks", tasks, "--episodes", str(s.episodes),
+                    "--split", "test", "--method", label, "--n", str(model.n), "--threads", "1",
+                    "--out", str(folder), "--no-progress", *_protocol_flags(exp),
+                    *(["--nav", s.nav] if s.nav != "map" else []),
+                    *(["--no-extra-step"] if not s.extra_step and exp.extra_step else [])]
+            name = f"{s.name}-{model.row}" + ("" if model.run is None else f"-seed{model.run.seed}")
+            jobs.append(Job(name, args, _abs(exp) / "logs" / f"test-{name}.log", folder / "done.json"))
+    return jobs

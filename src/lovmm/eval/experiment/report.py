@@ -1,0 +1,306 @@
+"""An experiment's report: per set and method the TSR of each training seed, their mean with a 95 %
+interval bootstrapped over seeds and test episodes, paired differences, the selection, the goals.
+
+It reads only the evaluation folders and checkpoints under the experiment's output folder, so a
+report can be rebuilt at any time (``lovmm experiment CONFIG --phase report``).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from lovmm.eval.experiment.config import TABLE6_TITLE, Experiment
+from lovmm.eval.experiment.protocol import LAST, eval_folder, models, runs, selection_of
+from lovmm.eval.stats import common_episodes, seed_episode_bootstrap
+from lovmm.models.checkpoints import budget_used, find_checkpoint
+
+FNR = "fnr+"  # the prefix of a Table VI row: the model with fixed navigation routes
+
+
+def load_records(exp: Experiment, set_name: str) -> list[dict[str, Any]]:
+    """The scored episode records of a set, with ``method`` (the row) and ``train_seed`` (-1: untrained)."""
+    from lovmm.eval.tables import collect_episodes
+
+    out = []
+    for model in models(exp, with_last=exp.test_last and set_name == "seen"):
+        folder = eval_folder(exp, set_name, model)
+        if not folder.is_dir():
+            continue
+        seed = -1 if model.run is None else model.run.seed
+        out += [{**rec, "method": model.row, "train_seed": seed} for rec in collect_episodes([folder])]
+    return out
+
+
+def method_summary(records: list[dict[str, Any]], method: str) -> dict[str, Any] | None:
+    """Per training seed: mean TSR (tasks weigh the same) and per-task TSR; the mean over seeds with the
+    seed-and-episode bootstrap interval."""
+    mine = [r for r in records if r["method"] == method]
+    if not mine:
+        return None
+    per_seed: dict[str, Any] = {}
+    for s in sorted({r["train_seed"] for r in mine}):
+        by_task: dict[str, list[float]] = {}
+        for r in mine:
+            if r["train_seed"] == s:
+                by_task.setdefault(r["task"], []).append(float(r["tsr"]))
+        tasks = {t: round(100 * sum(v) / len(v), 2) for t, v in sorted(by_task.items())}
+        per_seed["untrained" if s == -1 else str(s)] = {"mean": round(sum(tasks.values()) / len(tasks), 2), "tasks": tasks,
+                                                        "episodes": {t: len(v) for t, v in sorted(by_task.items())}}
+    boot = seed_episode_bootstrap(mine, method)
+    return {"per_seed": per_seed, "mean": boot["mean"], "ci95": boot["ci95"], "train_seeds": boot["train_seeds"]}
+
+
+def summarise(records: list[dict[str, Any]], rows: list[str], compare: list[str], title: str) -> dict[str, Any]:
+    """Per row its summary; each row of ``compare`` minus every other row (paired); the labels of each."""
+    from lovmm.eval.labels import run_labels
+
+    rows = [m for m in rows if any(r["method"] == m for r in records)]
+    result: dict[str, Any] = {"title": title, "methods": {m: method_summary(records, m) for m in rows}}
+    result["differences"] = {a: {b: seed_episode_bootstrap(records, a, b) for b in rows if b != a}
+                             for a in compare if a in rows}
+    result["labels"] = {m: run_labels(r for r in records if r["method"] == m) for m in rows}
+    return result
+
+
+def _rows(exp: Experiment, set_name: str) -> list[str]:
+    trained = list(dict.fromkeys(m.row for m in models(exp) if m.run is not None))
+    lasts = [r + LAST for r in trained] if exp.test_last and set_name == "seen" else []
+    return [*trained, *lasts, *(["untrained"] if exp.untrained else [])]
+
+
+def _compare(exp: Experiment) -> list[str]:
+    from lovmm.eval.experiment.protocol import row_name
+
+    return [row_name(exp, m, n) for m in (exp.reference, *exp.variants) for n in exp.demos]
+
+
+def set_title(exp: Experiment, table: str, title: str) -> str:
+    """A set's title with the experiment's task letters; its paper table number only in the Table I experiment."""
+    if table and exp.name == "table1":
+        title = f"{table}: {title}"
+    if exp.seen != "ABCDEFGH":
+        title = title.replace("A-H", ", ".join(exp.seen))
+    if exp.unseen != "IJKLMNOP":
+        title = title.replace("I-P", ", ".join(exp.unseen))
+    return title
+
+
+def summarise_set(exp: Experiment, set_name: str) -> dict[str, Any] | None:
+    records = common_episodes(load_records(exp, set_name))
+    if not records:
+        return None
+    s = exp.sets[set_name]
+    return summarise(records, _rows(exp, set_name), _compare(exp), set_title(exp, s.table, s.title))
+
+
+def summarise_table6(exp: Experiment) -> dict[str, Any] | None:
+    """Table VI: every model with fixed routes (rows ``fnr+<row>``) against the reference with the map,
+    on the unseen tasks' common test episodes (the map row is the ``unseen`` set's)."""
+    if "unseen-fnr" not in exp.sets:
+        return None
+    fnr = [{**r, "method": FNR + r["method"]} for r in load_records(exp, "unseen-fnr")]
+    if not fnr:
+        return None
+    ref = _compare(exp)[:1]
+    unseen = [r for r in load_records(exp, "unseen") if r["method"] in ref] if "unseen" in exp.sets else []
+    records = common_episodes(fnr + unseen)
+    rows = [*ref, *(FNR + m for m in _rows(exp, "unseen-fnr"))]
+    return summarise(records, rows, ref, set_title(exp, *TABLE6_TITLE))
+
+
+def household_vs_tabletop(seen: dict[str, Any] | None, tabletop: dict[str, Any] | None) -> dict[str, Any]:
+    """Per row and seen task: household TSR, tabletop TSR (the same checkpoints, seeds averaged), their ratio."""
+    from lovmm.eval.tasks import NAME_INDEX
+
+    out: dict[str, Any] = {}
+    if not seen or not tabletop:
+        return out
+    for method, hs in seen["methods"].items():
+        ts = tabletop["methods"].get(method)
+        if not hs or not ts:
+            continue
+        rows = {}
+        for task in next(iter(hs["per_seed"].values()))["tasks"]:
+            spec = NAME_INDEX[task][0]
+            h = [s["tasks"].get(task) for s in hs["per_seed"].values()]
+            t = [s["tasks"].get(spec.tabletop) for s in ts["per_seed"].values()]
+            h = sum(h) / len(h) if None not in h else None
+            t = sum(t) / len(t) if None not in t and t else None
+            rows[spec.letter] = {"household": None if h is None else round(h, 2),
+                                 "tabletop": None if t is None else round(t, 2),
+                                 "ratio": None if h is None or not t else round(h / t, 3)}
+        out[method] = rows
+    return out
+
+
+def check_goals(exp: Experiment, report: dict[str, Any]) -> dict[str, Any]:
+    """The config's goals checked on the numbers (None where a number is missing)."""
+    out: dict[str, Any] = {}
+    for g in exp.goals:
+        s = (report.get("sets") or {}).get(g.get("set", "seen")) or {}
+        value: Any = None
+        if "household_over_tabletop_at_least" in g:
+            rows = (report.get("household_vs_tabletop") or {}).get(g["method"]) or {}
+            value = {k: (None if v["ratio"] is None else v["ratio"] >= float(g["household_over_tabletop_at_least"]))
+                     for k, v in rows.items()} or None
+        elif "b" in g:
+            d = ((s.get("differences") or {}).get(g["a"]) or {}).get(g["b"])
+            if d:
+                value = d["ci95"][0] > 0 if g.get("difference_ci_excludes_0") else d["mean"] > float(g.get("above", 0))
+        else:
+            ms = (s.get("methods") or {}).get(g["method"])
+            if ms:
+                value = ms["ci95"][0] > 0 if g.get("ci_excludes_0") else ms["mean"] >= float(g["mean_at_least"])
+        out[g["name"]] = value
+    return out
+
+
+def training_summary(exp: Experiment) -> dict[str, Any]:
+    """Per run: the steps its last checkpoint reached and the CPU minutes it used."""
+    out: dict[str, Any] = {}
+    for run in runs(exp):
+        last = find_checkpoint(run.folder(exp, "train") / "checkpoints", "last")
+        if last is not None:
+            used, steps = budget_used(last)
+            out[f"{run.label}-n{run.n}"] = {"steps": steps, "cpu_minutes": round(used, 2)}
+    return out
+
+
+def _score(entry: dict[str, Any]) -> float | None:
+    return None if entry.get("mean_tsr") is None else round(100 * entry["mean_tsr"], 2)
+
+
+def selection_summary(exp: Experiment) -> dict[str, Any]:
+    """Per row and training seed: the chosen checkpoint, every checkpoint's selection score and last.ckpt's."""
+    out: dict[str, Any] = {}
+    for run in runs(exp):
+        sel = selection_of(exp, run)
+        if sel is None:
+            continue
+        last = next((s for s in sel["scores"] if Path(s["checkpoint"]).name.startswith("last")), None)
+        key = "val_loss" if sel.get("by") == "val_loss" else "val_tsr"
+        pick = (lambda e: e.get("val_loss")) if key == "val_loss" else _score
+        from lovmm.eval.experiment.protocol import row_name
+
+        out.setdefault(row_name(exp, run.method, run.n), {})[str(run.seed)] = {
+            "chosen": Path(sel["best"]["checkpoint"]).name, f"chosen_{key}": pick(sel["best"]),
+            f"last_{key}": None if last is None else pick(last),
+            "scores": {Path(x["checkpoint"]).name: pick(x) for x in sel["scores"]},
+            "episodes_per_task": sel.get("episodes"), "by": sel.get("by", "episodes"),
+        }
+    return out
+
+
+def build_report(exp: Experiment, seconds: dict[str, float], commands: list[str], ran: list[str],
+                 command: str) -> dict[str, Any]:
+    """The report dict (``<name>.json``)."""
+    import os
+
+    from lovmm.models.precision import cpu_info
+
+    sets = {name: summarise_set(exp, name) for name in exp.sets}
+    sets["table6"] = summarise_table6(exp)
+    report: dict[str, Any] = {
+        "name": exp.name, "title": exp.title, "config": str(exp.source), "config_digest": exp.digest(),
+        "budget_minutes": exp.budget_minutes, "seeds": {m: v.seeds for m, v in exp.methods.items()},
+        "methods": {m: {"label": v.label, "configs": v.configs} for m, v in exp.methods.items()},
+        "reference": exp.reference, "variants": exp.variants, "untrained": exp.untrained,
+        "demos": exp.demos, "val_demos": exp.val_demos,
+        "set_episodes": {k: v.episodes for k, v in exp.sets.items()}, "select_episodes": exp.select_episodes,
+        "select_by": exp.select_by, "ckpt_every": exp.ckpt_every, "embedder": exp.embedder,
+        "extra_step": exp.extra_step, "cores": os.cpu_count() or 1, "cpu_model": cpu_info()["model"] or "unknown",
+        "training": training_summary(exp), "selection": selection_summary(exp), "sets": sets,
+        "household_vs_tabletop": household_vs_tabletop(sets.get("seen"), sets.get("tabletop-seen")),
+        "seconds": seconds, "commands": commands, "ran_now": ran, "command": command,
+    }
+    report["goals"] = check_goals(exp, report)
+    return report
+
+
+# --- Markdown ------------------------------------------------------------------------------------
+
+
+def label(exp_or_report: Any, row: str) -> str:
+    """The display name of a report row (``fnr+cliport``: the CLIPort row with fixed routes)."""
+    labels = {m: v["label"] for m, v in (exp_or_report.get("methods") or {}).items()}
+    if row.startswith(FNR):
+        return "FNR + " + label(exp_or_report, row[len(FNR):])
+    if row.endswith(LAST):
+        return label(exp_or_report, row[:-len(LAST)]) + ", last.ckpt"
+    method, _, n = row.partition("@n")
+    if row == "untrained":
+        return "Untrained"
+    return labels.get(method, method) + (f", n = {n}" if n else "")
+
+
+def _num(v: float | None) -> str:
+    return "–" if v is None else f"{v:.1f}"
+
+
+def _set_markdown(report: dict[str, Any], s: dict[str, Any]) -> list[str]:
+    from lovmm.eval.labels import caption_line
+
+    seeds = sorted({k for m in s["methods"].values() if m for k in m["per_seed"]})
+    lines = [f"## {s['title']}", "",
+             "| Method | " + " | ".join("no training" if k == "untrained" else f"seed {k}" for k in seeds)
+             + " | mean | 95 % CI (seeds x episodes) |", "|:---|" + "---:|" * (len(seeds) + 1) + ":---:|"]
+    for m, ms in s["methods"].items():
+        if ms:
+            cells = [_num(ms["per_seed"].get(k, {}).get("mean")) for k in seeds]
+            lines.append(f"| {label(report, m)} | " + " | ".join(cells)
+                         + f" | **{ms['mean']:.1f}** | {ms['ci95'][0]:.1f} to {ms['ci95'][1]:.1f} |")
+    for a, diffs in (s.get("differences") or {}).items():
+        for b, d in diffs.items():
+            if d and b != "untrained":
+                lines.append(f"| {label(report, a)} - {label(report, b)} | " + " | ".join("" for _ in seeds)
+                             + f" | {d['mean']:+.1f} | {d['ci95'][0]:.1f} to {d['ci95'][1]:.1f} |")
+    eps = {m: sorted({n for p in ms["per_seed"].values() for n in p["episodes"].values()})
+           for m, ms in s["methods"].items() if ms}
+    lines += ["", (f"Mean TSR (%) over the tasks (each task weighs the same); test episodes per task: {eps}. "
+                   "The interval resamples both the training seeds and the test episodes (paired for differences)."),
+              "", caption_line((label(report, m), lab) for m, lab in (s.get("labels") or {}).items()), ""]
+    return lines
+
+
+def markdown(report: dict[str, Any]) -> str:
+    """The Markdown of a report: one table per set, differences, household vs tabletop, selection, goals."""
+    n = report["demos"]
+    lines = [(f"# {report['title']} ({report['budget_minutes']:g} CPU min of training per run, "
+              f"n = {', '.join(map(str, n))} household demos per seen task)"), "",
+             f"Config `{report['config']}` (digest {report['config_digest']}); CPU: {report['cpu_model']}.", ""]
+    for s in report["sets"].values():
+        if s:
+            lines += _set_markdown(report, s)
+    hvt = report.get("household_vs_tabletop") or {}
+    if hvt:
+        letters = sorted({k for rows in hvt.values() for k in rows})
+        lines += ["## The same checkpoint on a task's household and tabletop versions (TSR %, seeds averaged)", "",
+                  "| Method | " + " | ".join(f"Task-{x} house / table" for x in letters) + " |",
+                  "|:---|" + ":---:|" * len(letters)]
+        for m, rows in hvt.items():
+            lines.append(f"| {label(report, m)} | " + " | ".join(
+                f"{_num(rows.get(x, {}).get('household'))} / {_num(rows.get(x, {}).get('tabletop'))}" for x in letters) + " |")
+        lines.append("")
+    if report.get("training"):
+        lines += [f"## Training runs (CPU: {report['cpu_model']})", "", "| Run | steps | CPU minutes |", "|:---|---:|---:|"]
+        lines += [f"| {k} | {v['steps']} | {v['cpu_minutes']:.1f} |" for k, v in report["training"].items()]
+        lines.append("")
+    if report.get("selection"):
+        by = report.get("select_by", "episodes")
+        what = (f"validation TSR %, {report.get('select_episodes')} validation episodes per seen task"
+                if by == "episodes" else "validation loss, lower is better")
+        key = "val_loss" if by == "val_loss" else "val_tsr"
+        lines += [f"## Checkpoint selection ({what})", "",
+                  "| Run | chosen | chosen | last.ckpt | every checkpoint |", "|:---|:---|---:|---:|:---|"]
+        for m, rs in report["selection"].items():
+            for seed, r in rs.items():
+                every = ", ".join(f"{k} {_num(v)}" for k, v in r["scores"].items())
+                lines.append(f"| {label(report, m)} seed {seed} | {r['chosen']} | {_num(r.get('chosen_' + key))} | "
+                             f"{_num(r.get('last_' + key))} | {every} |")
+        lines += ["", f"Rows `{LAST}` test each run's last.ckpt on the same test episodes.", ""]
+    lines += ["## Goals (from the config)", "", "```json", json.dumps(report.get("goals", {}), indent=1), "```", "",
+              "## Seconds per job", "", "```json", json.dumps(report.get("seconds", {}), indent=1), "```", "",
+              "## Commands", "", "```bash", *report.get("commands", []), "```", ""]
+    return "\n".join(lines)
