@@ -284,18 +284,17 @@ def _phrases(spec: Any, instruction: str) -> dict[str, list[str | None]]:
 def _episode_maps(spec: Any, seed: int, embedders: dict[str, Any]) -> tuple[Any, dict[str, Any], dict[str, float], str, Any]:
     """Reset the task's test episode ``seed``; its map with every embedder (and the build seconds)."""
     from lovmm.mapping import build_map
-    from lovmm.sim import poses
     from lovmm.sim.household_env import OvmmEnv
 
     env = OvmmEnv(spec.name, "test", seed)
     env.reset()
     base = env.base.copy()
-    env.robot.move_base(poses.make_pose([base[0], base[1], -20.0]))
     maps, secs = {}, {}
-    for name, emb in embedders.items():
-        t0 = time.perf_counter()
-        maps[name] = build_map(env.layout, embedder=emb, scene_name=env.layout.name)
-        secs[name] = time.perf_counter() - t0
+    with env.robot_hidden():
+        for name, emb in embedders.items():
+            t0 = time.perf_counter()
+            maps[name] = build_map(env.layout, embedder=emb, scene_name=env.layout.name)
+            secs[name] = time.perf_counter() - t0
     return env, maps, secs, env.instruction, base
 
 

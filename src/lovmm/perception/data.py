@@ -239,7 +239,6 @@ def render_frames(
 
     Pixels of a ``withheld`` category are labelled -1 (ignored), and the extra furniture builds none.
     """
-    from lovmm.sim import poses
     from lovmm.sim.household_env import OvmmEnv
     from lovmm.task_table import BY_NAME
 
@@ -272,34 +271,34 @@ def render_frames(
             rng = np.random.default_rng([int(seed), zlib.crc32(f"{task}|{split}".encode()), int(s)])
             with OvmmEnv(task, split, int(s)) as env:
                 env.reset()
-                env.robot.move_base(poses.make_pose([env.base[0], env.base[1], -20.0]))
-                cats = {uid: vocab.generic_label(c) for uid, c in env.layout.categories.items()}
-                cats.update({uid: vocab.object_label(o.kind) for uid, o in env.world.objects.items()})
-                extra = add_furniture(env, rng, extra_furniture, withheld) if extra_furniture else {}
-                cats.update({uid: vocab.generic_label(c) for uid, c in extra.items()})
-                if recolor > 0:
-                    import pybullet as p
+                with env.robot_hidden():
+                    cats = {uid: vocab.generic_label(c) for uid, c in env.layout.categories.items()}
+                    cats.update({uid: vocab.object_label(o.kind) for uid, o in env.world.objects.items()})
+                    extra = add_furniture(env, rng, extra_furniture, withheld) if extra_furniture else {}
+                    cats.update({uid: vocab.generic_label(c) for uid, c in extra.items()})
+                    if recolor > 0:
+                        import pybullet as p
 
-                    for uid in list(env.layout.categories) + list(extra):
-                        if rng.random() < recolor:
-                            p.changeVisualShape(uid, -1, rgbaColor=_random_rgba(rng), physicsClientId=env.world.cid)
-                lut = np.full(max(cats) + 2, other, dtype=np.int16)
-                for uid, name in cats.items():
-                    lut[uid] = index.get(name, other)
-                candidates = camera_poses(env, rng, MAX_TRIES * frames_per_episode, extra)
-                for k in range(frames_per_episode):
-                    for pose in candidates[k * MAX_TRIES:(k + 1) * MAX_TRIES]:
-                        fr = render_frame(env.world.cid, pose, camera)
-                        if np.mean(fr.depth >= MIN_VIEW_DEPTH) >= 0.5:  # not a close-up of a wall
-                            break
-                    seg = fr.segmentation
-                    lab = np.where(seg >= 0, lut[np.clip(seg, 0, len(lut) - 1)], -1).astype(np.int16)
-                    lab[~np.isfinite(fr.depth)] = -1
-                    rgbs.append(fr.rgb)
-                    depths.append(fr.depth)
-                    poses_.append(fr.pose)
-                    labels.append(lab)
-                    scenes.append(env.layout.name)
+                        for uid in list(env.layout.categories) + list(extra):
+                            if rng.random() < recolor:
+                                p.changeVisualShape(uid, -1, rgbaColor=_random_rgba(rng), physicsClientId=env.world.cid)
+                    lut = np.full(max(cats) + 2, other, dtype=np.int16)
+                    for uid, name in cats.items():
+                        lut[uid] = index.get(name, other)
+                    candidates = camera_poses(env, rng, MAX_TRIES * frames_per_episode, extra)
+                    for k in range(frames_per_episode):
+                        for pose in candidates[k * MAX_TRIES:(k + 1) * MAX_TRIES]:
+                            fr = render_frame(env.world.cid, pose, camera)
+                            if np.mean(fr.depth >= MIN_VIEW_DEPTH) >= 0.5:  # not a close-up of a wall
+                                break
+                        seg = fr.segmentation
+                        lab = np.where(seg >= 0, lut[np.clip(seg, 0, len(lut) - 1)], -1).astype(np.int16)
+                        lab[~np.isfinite(fr.depth)] = -1
+                        rgbs.append(fr.rgb)
+                        depths.append(fr.depth)
+                        poses_.append(fr.pose)
+                        labels.append(lab)
+                        scenes.append(env.layout.name)
     return FrameSet(np.stack(rgbs), np.stack(depths).astype(np.float32), np.stack(poses_), np.stack(labels), names,
                     camera, scenes, withheld)
 

@@ -29,7 +29,9 @@ The robot starts at a random free pose from which it can drive to the task's wor
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -58,6 +60,8 @@ BASE_CLEARANCE = 0.06
 # The robot starts at least this far from every obstacle, so any start can turn in place.
 START_CLEARANCE = ROBOT_RADIUS + 0.1
 VIEWS = ("robot", "workspace-gt")
+# ``robot_hidden`` moves the robot this far down (m): below the floor, out of every camera's frame.
+HIDDEN_Z = -20.0
 
 
 @dataclass
@@ -216,6 +220,16 @@ class OvmmEnv(EpisodeStatus):
         names = dict(self.layout.categories)
         names.update({b: o.name for b, o in self.world.objects.items()})
         return names
+
+    @contextlib.contextmanager
+    def robot_hidden(self) -> Iterator[None]:
+        """The robot out of every camera's frame for the block (moved ``HIDDEN_Z`` below its base:
+        a mapping tour, training frames); back at its base afterwards."""
+        self.robot.move_base(poses.make_pose([self.base[0], self.base[1], HIDDEN_Z]))
+        try:
+            yield
+        finally:
+            self._set_base(self.base)
 
     def _set_base(self, base: np.ndarray) -> None:
         self.base = np.asarray(base, dtype=np.float64)

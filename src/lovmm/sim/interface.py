@@ -120,14 +120,10 @@ class RobotInterface:
         builder's camera poses on the free floor, embedded with ``embedder`` (the robot is out of
         the frames while they are taken)."""
         from lovmm.mapping.builder import build_map
-        from lovmm.sim import poses
 
         env = self._env
-        env.robot.move_base(poses.make_pose([env.base[0], env.base[1], -20.0]))
-        try:
+        with env.robot_hidden():
             return build_map(env.layout, cell_size=cell_size, embedder=embedder, scene_name=env.layout.name)
-        finally:
-            env._set_base(env.base)
 
     # -- language and the episode ---------------------------------------------------------
     @property
