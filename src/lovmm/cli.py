@@ -8,7 +8,6 @@ not pay for importing torch.
 from __future__ import annotations
 
 import importlib
-import os
 import sys
 
 # verb -> (module, function, one-line help)
@@ -58,23 +57,19 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:
         print(f"lovmm {verb}: error: {exc}", file=sys.stderr)
         return 2
-    from lovmm.data.episode import EpisodeFileError
-    from lovmm.registry import RegistryError
+    from lovmm.errors import exit_on_user_error
 
-    try:
+    def run_verb(argv: list[str]) -> int | None:
         entry = getattr(importlib.import_module(module), func)
         # LightningCLI verbs keep the verb in argv; tool verbs get only their own arguments.
-        rc = entry(argv) if module == "lovmm.models.cli" else entry(argv[1:])
-    except (RegistryError, EpisodeFileError, FileNotFoundError) as exc:
-        # User errors the verb did not handle itself: one line, no traceback (LOVMM_DEBUG=1 shows it).
-        if os.environ.get("LOVMM_DEBUG"):
-            raise
-        print(f"lovmm {verb}: error: {exc}", file=sys.stderr)
-        return 2
+        return entry(argv) if module == "lovmm.models.cli" else entry(argv[1:])
+
+    try:
+        # user errors the verb did not handle itself: one line, no traceback (LOVMM_DEBUG=1 shows it)
+        return exit_on_user_error(run_verb, argv, f"lovmm {verb}", also=(FileNotFoundError,))
     except KeyboardInterrupt:
         print(f"lovmm {verb}: interrupted", file=sys.stderr)
         return 130
-    return int(rc or 0)
 
 
 if __name__ == "__main__":

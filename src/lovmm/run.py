@@ -46,6 +46,7 @@ import numpy as np
 
 from lovmm import geometry
 from lovmm.agent import NAV_MODES, AgentEpisode, OvmmAgent, RunError, StepFrame, task_for_instruction
+from lovmm.errors import exit_on_user_error
 from lovmm.eval.labels import VIEWS, add_protocol_arguments
 
 SPLITS = ("train", "val", "test")
@@ -333,40 +334,11 @@ def run_argv(argv: list[str], log: Callable[[str], None] | None = print) -> dict
                            extra_step=args.extra_step, view=args.view)
 
 
-# (module, exception) pairs that are bad input to ``lovmm run``, besides RunError and FileNotFoundError
-_USER_ERRORS = (
-    ("lovmm.registry", "RegistryError"), ("lovmm.lang.subtask", "ParserError"), ("lovmm.sim.ovmm_tasks", "OvmmError"),
-    ("lovmm.mapping.grid", "MapFileError"), ("lovmm.models.modules", "CheckpointMismatchError"),
-    ("lovmm.models.weights", "PretrainedWeightsError"),
-)
-
-
-def user_errors() -> tuple[type[BaseException], ...]:
-    """The exceptions that are bad input to ``lovmm run`` (printed as one line, exit 2).
-
-    Only modules already imported are consulted: an exception of a module that was never
-    imported cannot have been raised, and importing one here (the map's camera imports
-    PyBullet, which prints a banner) would add output to the one error line.
-    """
-    errors: list[type[BaseException]] = [RunError, FileNotFoundError]
-    for module, name in _USER_ERRORS:
-        if module in sys.modules:
-            errors.append(getattr(sys.modules[module], name))
-    return tuple(errors)
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``lovmm run`` (argv without the verb)."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    try:
-        run_argv(argv)
-    except user_errors() as exc:
-        if os.environ.get("LOVMM_DEBUG"):
-            raise
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"lovmm run: error: {msg}", file=sys.stderr)
-        return 2
-    return 0
+    # bad input is a LovmmError (RunError, OvmmError, RegistryError, MapFileError, ...) or a missing file
+    return exit_on_user_error(run_argv, argv, "lovmm run", also=(FileNotFoundError,))
 
 
 if __name__ == "__main__":

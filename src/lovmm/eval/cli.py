@@ -29,11 +29,12 @@ from pathlib import Path
 from typing import Any
 
 from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
+from lovmm.errors import exit_on_user_error
 from lovmm.eval.episodes import EvalError, is_unbuildable
 from lovmm.eval.labels import add_protocol_arguments
 from lovmm.eval.runner import NAV_MODES, SPLITS, evaluate, mean_tsr, parse_shard
-from lovmm.eval.tables import ResultsError, collect_all, write_tables
-from lovmm.eval.tasks import TASK_SETS, UnknownTaskError, resolve_tasks
+from lovmm.eval.tables import collect_all, write_tables
+from lovmm.eval.tasks import TASK_SETS, resolve_tasks
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -191,13 +192,7 @@ def run(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``lovmm eval`` (argv without the verb)."""
     args = build_parser().parse_args(argv)
-    try:
-        return run(args)
-    except (EvalError, UnknownTaskError, ResultsError) as exc:
-        if os.environ.get("LOVMM_DEBUG"):
-            raise
-        print(f"lovmm eval: error: {exc}", file=sys.stderr)
-        return 2
+    return exit_on_user_error(run, args, "lovmm eval")
 
 
 if __name__ == "__main__":

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import html
-import os
 import re
 import shlex
 import subprocess
@@ -34,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
+from lovmm.errors import exit_on_user_error
 from lovmm.eval.episodes import EvalError
 
 REPO = Path(__file__).resolve().parents[3]
@@ -579,20 +579,16 @@ def run(args: argparse.Namespace) -> Path:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``lovmm quickstart`` (argv without the verb)."""
     args = build_parser().parse_args(argv)
-    try:
-        out = run(args)
-    except Exception as exc:  # re-raised below unless it is bad input
-        from lovmm.run import user_errors
 
-        # bad input of any stage (the household stage's are those of `lovmm run`): one line
-        if os.environ.get("LOVMM_DEBUG") or not isinstance(exc, (EvalError, ValueError, *user_errors())):
-            raise
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        print(f"lovmm quickstart: error: {msg}", file=sys.stderr)
-        return 2
-    print(f"lovmm quickstart: report written to {out.resolve()}")
-    print(str((out / "README.md").resolve()))
-    return 0
+    def quickstart(args: argparse.Namespace) -> int:
+        out = run(args)
+        print(f"lovmm quickstart: report written to {out.resolve()}")
+        print(str((out / "README.md").resolve()))
+        return 0
+
+    # bad input of any stage is one line: a LovmmError (the household stage's are those of
+    # `lovmm run`), a missing file, or a ValueError of a stage's argument checks
+    return exit_on_user_error(quickstart, args, "lovmm quickstart", also=(ValueError, FileNotFoundError))
 
 
 if __name__ == "__main__":

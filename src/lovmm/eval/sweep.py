@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shlex
 import subprocess
 import sys
@@ -36,7 +35,7 @@ from pathlib import Path
 from typing import Any
 
 from lovmm.core.atomic import atomic_write_json
-from lovmm.errors import LovmmError
+from lovmm.errors import LovmmError, exit_on_user_error
 from lovmm.eval.episodes import EvalError
 from lovmm.eval.tables import ResultsError
 from lovmm.eval.tasks import UnknownTaskError, resolve_tasks
@@ -347,41 +346,40 @@ def main(argv: list[str] | None = None) -> int:
         i = argv.index("--")
         argv, extra = argv[:i], argv[i + 1:]
     args = build_parser().parse_args(argv)
-    try:
-        sweep = load_sweep(args.config, args.out)
-        runs = sweep.runs
-        if args.runs:
-            wanted = [r.strip() for r in args.runs.split(",") if r.strip()]
-            missing = [w for w in wanted if w not in {r.name for r in runs}]
-            if missing:
-                raise SweepConfigError(f"unknown run(s) {', '.join(missing)}; this sweep has {', '.join(r.name for r in runs)}")
-            runs = [r for r in runs if r.name in wanted]
-        if args.dry_run:
-            for run in runs:
-                print(f"# {run.name} (method {run.method}, n={run.n})")
-                print(shlex.join(fit_command(sweep, run, sweep.out / run.name, extra)))
-            return 0
-        import torch
+    return exit_on_user_error(lambda a: sweep_main(a, extra), args, "lovmm sweep")
 
-        from lovmm.threads import auto_threads
 
-        threads = args.threads or auto_threads()
-        torch.set_num_threads(threads)
-        print(f"[sweep] {sweep.name}: {len(runs)} run(s) -> {sweep.out} ({threads} torch thread(s) per process)")
-        ensure_demos(sweep.demos_root, sweep.train_tasks, max(r.n for r in runs), sweep.n_val)
+def sweep_main(args: argparse.Namespace, extra: list[str]) -> int:
+    """``lovmm sweep`` with parsed arguments and the fit arguments after ``--``; raises user errors."""
+    sweep = load_sweep(args.config, args.out)
+    runs = sweep.runs
+    if args.runs:
+        wanted = [r.strip() for r in args.runs.split(",") if r.strip()]
+        missing = [w for w in wanted if w not in {r.name for r in runs}]
+        if missing:
+            raise SweepConfigError(f"unknown run(s) {', '.join(missing)}; this sweep has {', '.join(r.name for r in runs)}")
+        runs = [r for r in runs if r.name in wanted]
+    if args.dry_run:
         for run in runs:
-            run_one(sweep, run, extra, progress=not args.no_progress, threads=threads)
-        written = assemble(sweep)
-        tables_md = sweep.out / "tables" / "tables.md"
-        if tables_md.is_file():
-            print(tables_md.read_text())
-        print(f"[sweep] wrote {len(written)} files under {sweep.out}")
+            print(f"# {run.name} (method {run.method}, n={run.n})")
+            print(shlex.join(fit_command(sweep, run, sweep.out / run.name, extra)))
         return 0
-    except (SweepConfigError, EvalError, UnknownTaskError, ResultsError) as exc:
-        if os.environ.get("LOVMM_DEBUG"):
-            raise
-        print(f"lovmm sweep: error: {exc}", file=sys.stderr)
-        return 2
+    import torch
+
+    from lovmm.threads import auto_threads
+
+    threads = args.threads or auto_threads()
+    torch.set_num_threads(threads)
+    print(f"[sweep] {sweep.name}: {len(runs)} run(s) -> {sweep.out} ({threads} torch thread(s) per process)")
+    ensure_demos(sweep.demos_root, sweep.train_tasks, max(r.n for r in runs), sweep.n_val)
+    for run in runs:
+        run_one(sweep, run, extra, progress=not args.no_progress, threads=threads)
+    written = assemble(sweep)
+    tables_md = sweep.out / "tables" / "tables.md"
+    if tables_md.is_file():
+        print(tables_md.read_text())
+    print(f"[sweep] wrote {len(written)} files under {sweep.out}")
+    return 0
 
 
 if __name__ == "__main__":

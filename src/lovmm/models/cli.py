@@ -52,6 +52,7 @@ import torch
 import yaml
 
 from lovmm.config import ConfigError, load_yaml_config, merge_configs
+from lovmm.errors import exit_on_user_error
 
 VERBS = ("fit", "validate", "test", "predict")
 CONFIG_FLAGS = ("--config", "-c")
@@ -364,33 +365,6 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
-    if isinstance(exc, KeyError) and text.startswith("'") and text.endswith("'"):
-        text = text[1:-1]
-    return text or type(exc).__name__
-
-
-def _user_errors() -> tuple[type[BaseException], ...]:
-    from jsonargparse import ArgumentError
-
-    from lovmm.data.datasets import DemoConfigError
-    from lovmm.data.episode import EpisodeFileError
-    from lovmm.models.modules import CheckpointMismatchError
-    from lovmm.models.weights import PretrainedWeightsError
-    from lovmm.registry import RegistryError
-
-    return (
-        ArgumentError,
-        ConfigError,
-        RegistryError,
-        CheckpointMismatchError,
-        PretrainedWeightsError,
-        EpisodeFileError,
-        DemoConfigError,
-    )
-
-
 def run_cli(argv: list[str], run: bool = True) -> Any:
     """Run one LightningCLI verb in-process and return the LightningCLI object (raises on errors).
 
@@ -462,23 +436,20 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the LightningCLI verbs: ``argv[0]`` is the verb; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
     verb = argv[0] if argv else "fit"
+    from jsonargparse import ArgumentError
+
     try:
-        user_errors = _user_errors()
-        run_cli(argv)
+        # bad input is a LovmmError (ConfigError, RegistryError, CheckpointMismatchError, ...), a
+        # jsonargparse ArgumentError, or a ValueError/TypeError raised while configuring
+        return exit_on_user_error(run_cli, argv, f"lovmm {verb}", also=(ArgumentError,),
+                                  also_if=_bad_argument_while_configuring)
     except SystemExit as exc:  # --help, --print_config
         return int(exc.code or 0) if not isinstance(exc.code, str) else 2
-    except user_errors as exc:
-        if os.environ.get("LOVMM_DEBUG"):
-            raise
-        print(f"lovmm {verb}: error: {_one_line(exc)}", file=sys.stderr)
-        return 2
-    except (ValueError, TypeError) as exc:
-        # constructor argument checks of plugins and DataModules raise these with one clear line
-        if os.environ.get("LOVMM_DEBUG") or not _raised_while_configuring(exc):
-            raise
-        print(f"lovmm {verb}: error: {_one_line(exc)}", file=sys.stderr)
-        return 2
-    return 0
+
+
+def _bad_argument_while_configuring(exc: BaseException) -> bool:
+    """A ValueError/TypeError of a constructor's argument checks (plugins, DataModules): one clear line."""
+    return isinstance(exc, (ValueError, TypeError)) and _raised_while_configuring(exc)
 
 
 def _raised_while_configuring(exc: BaseException) -> bool:
