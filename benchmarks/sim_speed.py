@@ -19,6 +19,8 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
+from lovmm.protocol import SOLVED_TSR
+
 SEEN_TASKS = (
     "sofa-pack-boxes", "sofa-pack-google-group", "sofa-chair-pack-google-seq", "sofa-chair-assemble-kits",
     "carpet-bed-pack-shapes", "carpet-bed-put-block-in-bowl", "carpet-bed-pack-shapes-6dof",
@@ -89,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
             "s_per_render": round(sum(r["render_seconds"] for r in runs) / max(renders, 1), 4),
             "renders_per_step": round(renders / max(steps, 1), 2),
             "render_share": round(sum(r["render_seconds"] for r in runs) / sum(secs), 3),
-            "oracle_success": sum(r["tsr"] >= 1 - 1e-6 for r in runs) / len(runs),
+            "oracle_success": sum(r["tsr"] >= SOLVED_TSR for r in runs) / len(runs),
             "episodes_per_s_1_worker": round(one, 3),
             f"episodes_per_s_{args.workers}_workers": round(many, 3),
             "parallel_scaling": round(many / one, 2),

@@ -65,8 +65,8 @@ def test_the_two_scene_errors_have_distinct_names():
     assert issubclass(MapSceneError, ValueError) and issubclass(SceneError, ValueError)
 
 
-def test_errors_imports_nothing_from_lovmm():
-    for name in ("errors.py",):
+def test_errors_and_protocol_import_nothing_from_lovmm():
+    for name in ("errors.py", "protocol.py"):
         tree = ast.parse((SRC / name).read_text())
         imported = [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
         imported += [n.module or "" for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]

@@ -45,11 +45,11 @@ from typing import Any
 import numpy as np
 
 from lovmm import geometry
-from lovmm.agent import NAV_MODES, AgentEpisode, OvmmAgent, RunError, StepFrame, task_for_instruction
+from lovmm.agent import AgentEpisode, OvmmAgent, RunError, StepFrame, task_for_instruction
 from lovmm.errors import exit_on_user_error
-from lovmm.eval.labels import VIEWS, add_protocol_arguments
+from lovmm.eval.labels import add_protocol_arguments
+from lovmm.protocol import AGENT_NAV_MODES, SPLITS, VIEWS
 
-SPLITS = ("train", "val", "test")
 # the keys of every run.json (``argv`` and ``command`` are added when it came from a command line)
 RUN_JSON_KEYS = ("instruction", "scene", "task", "seed", "split", "checkpoint", "nav", "parser", "max_steps", "tsr",
                  "n_steps", "subtasks", "instructions", "localized", "failures", "path", "pictures", "labels", "embedder",
@@ -301,7 +301,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the OVMM task whose objects to set up, a name or letter A-P (default: from the instruction)")
     ap.add_argument("--split", default="test", choices=SPLITS)
     ap.add_argument("--parser", default="rules", help="instruction parser plugin (default rules)")
-    ap.add_argument("--nav", default="map", choices=NAV_MODES, help="map: the vision-language map; gt: ground-truth poses")
+    ap.add_argument("--nav", default="map", choices=AGENT_NAV_MODES, help="map: the vision-language map; gt: ground-truth poses")
     ap.add_argument("--max-steps", type=int, default=None, help="cap on manipulation steps (default: the task's budget)")
     ap.add_argument("--map", default=None, help="a map file of the scene (`lovmm map build`); default: build it now")
     add_protocol_arguments(ap)

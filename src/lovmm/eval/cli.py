@@ -32,9 +32,10 @@ from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
 from lovmm.errors import exit_on_user_error
 from lovmm.eval.episodes import EvalError, is_unbuildable
 from lovmm.eval.labels import add_protocol_arguments
-from lovmm.eval.runner import NAV_MODES, SPLITS, evaluate, mean_tsr, parse_shard
+from lovmm.eval.runner import evaluate, mean_tsr, parse_shard
 from lovmm.eval.tables import collect_all, write_tables
 from lovmm.eval.tasks import TASK_SETS, resolve_tasks
+from lovmm.protocol import EVAL_NAV_MODES, SPLITS
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -54,7 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tasks", default="seen", help="seen | unseen | tabletop | tabletop-seen | NAME,... | letters A-P")
     p.add_argument("--episodes", type=int, default=100, help="episodes per task (default 100, as the paper)")
     p.add_argument("--split", default="test", choices=SPLITS, help="seeds of this split (val for selection)")
-    p.add_argument("--nav", default="map", choices=NAV_MODES, help="OVMM navigation: the map, or fixed routes (FNR)")
+    p.add_argument("--nav", default="map", choices=EVAL_NAV_MODES, help="OVMM navigation: the map, or fixed routes (FNR)")
     add_protocol_arguments(p)
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1: in this process)")
     p.add_argument("--device", default="auto", help="auto | cpu | cuda[:i]")

@@ -36,6 +36,7 @@ from lovmm.errors import LovmmError
 from lovmm.eval.labels import make_labels, manipulation_label
 from lovmm.eval.phases import episode_phases, step_failed_phase, step_outcome
 from lovmm.eval.tasks import task_letter
+from lovmm.protocol import SOLVED_TSR
 
 
 class EvalError(LovmmError, ValueError):
@@ -326,7 +327,7 @@ def run_tabletop_episode(
         "labels": make_labels(observation, None, "none", manipulation_label(getattr(policy, "name", None),
                                                                              getattr(policy, "model", None))),
         "tsr": tsr,
-        "solved": tsr >= 1.0 - 1e-6,
+        "solved": tsr >= SOLVED_TSR,
         "done": done,
         "n_steps": len(steps),
         "max_steps": budget,

@@ -30,8 +30,9 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
+from lovmm.protocol import VIEWS
+
 LABEL_KEYS = ("observation", "embedder", "navigation", "manipulation", "rooms", "episode_end")
-VIEWS = ("robot", "workspace-gt")  # the observation frames (``OvmmEnv(view=...)``)
 
 # (key, value) -> how a caption says it; values not listed are shown as they are
 DESCRIPTIONS: dict[tuple[str, str], str] = {

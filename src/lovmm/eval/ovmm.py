@@ -35,6 +35,7 @@ from lovmm.eval.episodes import (
 from lovmm.eval.labels import make_labels, manipulation_label, rooms_label
 from lovmm.eval.phases import episode_phases, step_failed_phase
 from lovmm.eval.tasks import task_letter
+from lovmm.protocol import AGENT_NAV_OF_EVAL_NAV, SOLVED_TSR
 
 
 def make_env(task: str, split: str, seed: int, view: str | None = None) -> Any:
@@ -95,7 +96,7 @@ def run_ovmm_episode(task: str, split: str, seed: int, policy: Policy, nav: str 
     reasons: list[str] = []
     kwargs = {} if embedder is None else {"embedder": embedder}
     # FNR: the scene's ground-truth standing poses of the task's workspaces, in the task's order
-    agent = OvmmAgent(model=policy.model, nav="gt" if nav == "fnr" else "map", extra_step=extra_step, **kwargs)
+    agent = OvmmAgent(model=policy.model, nav=AGENT_NAV_OF_EVAL_NAV[nav], extra_step=extra_step, **kwargs)
     with make_env(task, split, seed, view) as env:
         unbuildable = reset_or_reason(env)
         if unbuildable is not None:
@@ -139,13 +140,13 @@ def run_ovmm_episode(task: str, split: str, seed: int, policy: Policy, nav: str 
     if episode is not None:
         reasons += [r for r in episode.failures if not any(r in x for x in reasons)]
     n_steps = episode.n_steps if episode is not None else 0
-    if not done and tsr < 1.0 - 1e-6:
+    if not done and tsr < SOLVED_TSR:
         reasons.append(f"stopped after {n_steps} of {budget} steps with TSR {tsr:.2f}")
     length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
     record = {
         "task": task, "letter": task_letter(task), "kind": "ovmm", "split": split, "seed": int(seed),
         "status": STATUS_FINISHED, "scene": scene, "instruction": instruction, "nav": nav, "labels": labels,
-        "tsr": tsr, "solved": tsr >= 1.0 - 1e-6, "done": done, "n_steps": n_steps, "max_steps": budget,
+        "tsr": tsr, "solved": tsr >= SOLVED_TSR, "done": done, "n_steps": n_steps, "max_steps": budget,
         "steps": steps, "extra_step": bool(extra_step), "extra_steps": fields["extra_steps"],
         "parse": parse, "navigation": fields["navigation"],
         "instructions": list(episode.instructions) if episode is not None else [],

@@ -32,10 +32,10 @@ from collections.abc import Iterable
 from typing import Any
 
 from lovmm.core.step import pick_place_outcome
+from lovmm.protocol import SOLVED_TSR
 
 PHASES = ("parse", "localise", "navigate", "pick", "place", "success")
 NAV_PHASES = PHASES[:3]
-SOLVED = 1.0 - 1e-6
 
 
 def step_outcome(step: dict[str, Any]) -> tuple[bool | None, bool | None]:
@@ -79,7 +79,7 @@ def episode_phases(record: dict[str, Any]) -> dict[str, Any]:
         raw["pick"] = any(bool(a) for a, _ in outcomes)
         raw["place"] = any(bool(b) for _, b in outcomes)
     if record.get("tsr") is not None:
-        raw["success"] = float(record["tsr"]) >= SOLVED
+        raw["success"] = float(record["tsr"]) >= SOLVED_TSR
     out: dict[str, Any] = {}
     so_far = True  # every phase before that applies got past
     for phase in PHASES:

@@ -35,9 +35,7 @@ from lovmm.eval.episodes import (
     write_episode,
 )
 from lovmm.eval.tasks import task_kind
-
-NAV_MODES = ("map", "fnr")
-SPLITS = ("train", "val", "test")
+from lovmm.protocol import EVAL_NAV_MODES, SPLITS
 
 
 def eval_seeds(split: str, n: int) -> list[int]:
@@ -283,7 +281,7 @@ def evaluate(
     """
     if split not in SPLITS:
         raise EvalError(f"unknown split '{split}'; use one of {', '.join(SPLITS)}")
-    if nav not in NAV_MODES:
+    if nav not in EVAL_NAV_MODES:
         raise EvalError(f"unknown --nav '{nav}'; use 'map' (the vision-language map) or 'fnr' (fixed routes)")
     if episodes < 1:
         raise EvalError(f"--episodes must be at least 1, got {episodes}")

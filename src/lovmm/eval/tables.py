@@ -39,6 +39,7 @@ from lovmm.eval.episodes import scored
 from lovmm.eval.labels import caption_line, run_labels
 from lovmm.eval.phases import breakdown, phases_markdown
 from lovmm.eval.tasks import BY_LETTER, NAME_INDEX, SEEN_LETTERS, UNSEEN_LETTERS
+from lovmm.protocol import SOLVED_TSR
 
 METHOD_LABELS: dict[str, str] = {
     "lovmm": "LOVMM",
@@ -610,7 +611,7 @@ def long_csv(records: Iterable[dict[str, Any]]) -> str:
     writer.writerow(["method", "n", "nav", "kind", "task", "letter", "episodes", "tsr_mean", "solved_rate"])
     for key in sorted(groups, key=lambda k: tuple("" if x is None else str(x) for x in k)):
         vals = groups[key]
-        solved = sum(1 for v in vals if v >= 1.0 - 1e-6) / len(vals)
+        solved = sum(1 for v in vals if v >= SOLVED_TSR) / len(vals)
         writer.writerow([*("" if x is None else x for x in key), len(vals), f"{sum(vals) / len(vals):.4f}", f"{solved:.4f}"])
     return buf.getvalue()
 

@@ -20,15 +20,13 @@ from lovmm import geometry
 from lovmm.core.observation import Observation
 from lovmm.core.step import StepResult
 from lovmm.errors import LovmmError
+from lovmm.protocol import SPLITS, VIEWS
 from lovmm.registry import TASKS
 from lovmm.sim import poses
 from lovmm.sim.robot import MobileSuctionRobot
 from lovmm.sim.tasks.base import Task, TaskResetError
 from lovmm.sim.workspace import Workspace
 from lovmm.sim.world import World
-
-VALID_SPLITS = ("train", "val", "test")
-VIEWS = ("robot", "workspace-gt")
 
 
 def tabletop_task_names() -> list[str]:
@@ -66,8 +64,8 @@ class EpisodeStatus:
     @staticmethod
     def _check_episode(split: str, seed: int, error: type[ValueError] = ValueError) -> int:
         """The seed as an int, after checking split and seed (``error`` with one line if bad)."""
-        if split not in VALID_SPLITS:
-            raise error(f"unknown split '{split}'; choose one of {', '.join(VALID_SPLITS)}")
+        if split not in SPLITS:
+            raise error(f"unknown split '{split}'; choose one of {', '.join(SPLITS)}")
         if int(seed) < 0:
             raise error(f"seed must be a non-negative integer; got {seed}")
         return int(seed)

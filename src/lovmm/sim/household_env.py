@@ -42,6 +42,7 @@ from lovmm import geometry
 from lovmm.core.grid import GridMap
 from lovmm.core.observation import Observation
 from lovmm.core.step import StepResult
+from lovmm.protocol import VIEWS
 from lovmm.registry import SCENES, TASKS
 from lovmm.sim import poses
 from lovmm.sim.env import EpisodeStatus, episode_rng
@@ -59,7 +60,6 @@ ROBOT_RADIUS = 0.36  # half-diagonal of the 0.55 m x 0.45 m base
 BASE_CLEARANCE = 0.06
 # The robot starts at least this far from every obstacle, so any start can turn in place.
 START_CLEARANCE = ROBOT_RADIUS + 0.1
-VIEWS = ("robot", "workspace-gt")
 # ``robot_hidden`` moves the robot this far down (m): below the floor, out of every camera's frame.
 HIDDEN_Z = -20.0
 

@@ -20,6 +20,7 @@ import numpy as np
 import pybullet as p
 import pybullet_data
 
+from lovmm.protocol import SPLITS
 from lovmm.sim import poses
 from lovmm.sim.world import SimError, SimObject, World
 
@@ -47,7 +48,7 @@ DEFAULT_FRICTION = 0.9
 
 def pick_split(split: str, seen: tuple[str, ...], unseen: tuple[str, ...], unseen_task: bool) -> tuple[str, ...]:
     """The attribute set a split draws from: unseen tasks use the unseen set at test time."""
-    if split not in ("train", "val", "test"):
+    if split not in SPLITS:
         raise ValueError(f"unknown split '{split}'; choose train, val or test")
     return unseen if (unseen_task and split == "test") else seen
 

@@ -43,6 +43,7 @@ from scipy import ndimage
 
 from lovmm import geometry
 from lovmm.core.observation import Observation
+from lovmm.protocol import SOLVED_TSR
 from lovmm.sim import poses
 from lovmm.sim.robot import suction_contact
 from lovmm.sim.workspace import Workspace
@@ -124,7 +125,7 @@ class Task:
 
     def done(self) -> bool:
         """All goals met."""
-        return self.tsr() >= 1.0 - 1e-6
+        return self.tsr() >= SOLVED_TSR
 
     # -- oracle ---------------------------------------------------------------------
     def oracle(self, pick_obs: Observation, pick_seg: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
