@@ -53,7 +53,7 @@ def run_task(args: tuple[str, int, str]) -> dict[str, Any]:
     from lovmm.eval.episodes import OraclePolicy, is_unbuildable
     from lovmm.eval.ovmm import run_ovmm_episode
     from lovmm.eval.runner import eval_seeds
-    from lovmm.sim.household_demos import scene_map
+    from lovmm.demos.household import scene_map
     from lovmm.task_table import BY_LETTER
 
     letter, n_seeds, embedder = args
@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default="benchmarks/results/oracle_household_20seeds", help="output path without suffix")
     args = ap.parse_args(argv)
     from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
-    from lovmm.sim.household_demos import default_embedder, embedder_label
+    from lovmm.demos.household import default_embedder, embedder_label
     from lovmm.task_table import BY_LETTER
 
     letters = list(BY_LETTER) if args.tasks == "all" else [t.strip().upper() for t in args.tasks.split(",") if t.strip()]

@@ -1,7 +1,7 @@
 """The map's own rooms against each household scene's floor plan, as JSON.
 
 For every household scene (``lovmm.registry.SCENES``) the map is built the way the agent builds it
-(``lovmm.sim.household_demos.scene_map``: the agent's default embedder, ``lseg-tiny``, unless
+(``lovmm.demos.household.scene_map``: the agent's default embedder, ``lseg-tiny``, unless
 ``--embedder`` says otherwise), its rooms are found from the map alone (``lovmm.mapping.rooms``:
 free space cut at doorways and narrow passages, each room named by the furniture its cells score
 as) and scored against the scene's floor plan, which the map never sees::
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     from lovmm.core.atomic import atomic_write_json
     from lovmm.registry import SCENES
-    from lovmm.sim.household_demos import default_embedder, embedder_label, scene_map
+    from lovmm.demos.household import default_embedder, embedder_label, scene_map
 
     embedder = args.embedder or default_embedder()
     scenes = args.scenes or SCENES.names()

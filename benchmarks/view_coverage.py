@@ -51,7 +51,7 @@ def query_coverage(scenes: list[str], embedder: str | None = None) -> dict[str, 
     from lovmm.mapping.builder import build_map
     from lovmm.mapping.query import localize
     from lovmm.registry import SCENES
-    from lovmm.sim.household_demos import default_embedder
+    from lovmm.demos.household import default_embedder
     from lovmm.sim.world import World
 
     out: dict[str, Any] = {}

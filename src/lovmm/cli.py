@@ -17,7 +17,7 @@ VERBS: dict[str, tuple[str, str, str]] = {
     "test": ("lovmm.models.cli", "main", "test a checkpoint (LightningCLI)"),
     "predict": ("lovmm.models.cli", "main", "predict with a checkpoint (LightningCLI)"),
     "plugins": ("lovmm.plugins_cli", "main", "list every plugin kind and its registered names"),
-    "demos": ("lovmm.sim.demos", "main", "generate oracle demonstrations for a task"),
+    "demos": ("lovmm.demos.make", "main", "generate oracle demonstrations for a task"),
     "map": ("lovmm.mapping.cli", "main", "build or show a vision-language map of a scene"),
     "parse": ("lovmm.lang.cli", "main", "parse an instruction into subtasks"),
     "run": ("lovmm.run", "main", "run one instruction end to end in a household scene"),

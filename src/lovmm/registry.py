@@ -221,7 +221,7 @@ AUGMENTATIONS: Registry = Registry("augmentation", ("lovmm.data.augment",))
 TASKS: Registry = Registry("task", ("lovmm.sim.tasks", "lovmm.sim.ovmm_tasks"))
 SCENES: Registry = Registry("scene", ("lovmm.sim.scenes",))
 PARSERS: Registry = Registry("parser", ("lovmm.lang",))
-MAP_EMBEDDERS: Registry = Registry("map embedder", ("lovmm.mapping.embedders",))
+MAP_EMBEDDERS: Registry = Registry("map embedder", ("lovmm.mapping.embedders", "lovmm.perception.embedder"))
 PLANNERS: Registry = Registry("planner", ("lovmm.nav.planners",))
 
 REGISTRIES: dict[str, Registry] = {

@@ -14,6 +14,7 @@ from lovmm import geometry as g
 from lovmm.data.datasets import DemoDataModule, DemoDataset, OnTheFlyDemoDataset, read_index
 
 sim_demos = pytest.importorskip("lovmm.sim.demos")
+make = pytest.importorskip("lovmm.demos.make")
 
 ROOT = Path(__file__).resolve().parents[2]
 TASKS = ["sofa-pack-boxes", "carpet-bed-put-block-in-bowl"]
@@ -23,8 +24,8 @@ TASKS = ["sofa-pack-boxes", "carpet-bed-put-block-in-bowl"]
 def demo_root(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("demos")
     for task in TASKS:
-        sim_demos.make_demos(task, "train", 2, root, progress=False)
-        sim_demos.make_demos(task, "val", 1, root, progress=False)
+        make.make_demos(task, "train", 2, root, progress=False)
+        make.make_demos(task, "val", 1, root, progress=False)
     return root
 
 

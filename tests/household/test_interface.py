@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from lovmm.agent import OvmmAgent
+from lovmm.agent.interface import ActionOutcome, GroundTruthAccess, RobotInterface
+from lovmm.demos.household import household_episode
 from lovmm.eval.ovmm import cached_scene_map
 from lovmm.registry import TASKS
-from lovmm.sim.household_demos import household_episode
 from lovmm.sim.household_env import OvmmEnv
-from lovmm.sim.interface import ActionOutcome, GroundTruthAccess, RobotInterface
 from lovmm.task_table import TASK_TABLE
 
 CENTRE = np.array([0.0, 0.0, 0.02, 0.0, 0.0, 0.0, 1.0])

@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import pytest
 
+from lovmm.demos.oracle import run_oracle
 from lovmm.eval.episodes import OraclePolicy, is_unbuildable, reset_or_reason
 from lovmm.eval.ovmm import run_ovmm_episode
 from lovmm.registry import TASKS
 from lovmm.sim.household_env import OvmmEnv
-from lovmm.sim.household_oracle import run_oracle
 from lovmm.task_table import TASK_TABLE as OVMM_TASKS
 
 N_SEEDS = 20
@@ -33,7 +33,7 @@ _MAPS: dict[str, object] = {}
 
 def _scene_map(scene: str):
     if scene not in _MAPS:
-        from lovmm.sim.household_demos import scene_map
+        from lovmm.demos.household import scene_map
 
         _MAPS[scene] = scene_map(scene, "semantic")
     return _MAPS[scene]

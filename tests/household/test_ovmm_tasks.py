@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 
 from lovmm.data.episode import load_episode, save_episode, step_to_sample
+from lovmm.demos.household import generate_ovmm_episode
+from lovmm.demos.oracle import run_oracle
 from lovmm.lang import parse_instruction
 from lovmm.lang.places import could_name, could_name_all
+from lovmm.nav import plan_and_drive
 from lovmm.registry import SCENES, TASKS
 from lovmm.sim import poses
-from lovmm.sim.household_demos import generate_ovmm_episode
 from lovmm.sim.household_env import OvmmEnv
-from lovmm.sim.household_oracle import run_oracle
 from lovmm.sim.ovmm_tasks import OvmmError, household_instruction, is_ovmm_task
 from lovmm.task_table import TASK_TABLE
 from tests.household.conftest import spec_params
@@ -161,13 +162,13 @@ def test_navigation_avoids_obstacles_and_reports_unreachable_goals() -> None:
     with OvmmEnv(spec.name, "test", 1) as env:
         env.reset()
         goal = env.standing_pose(spec.pick_workspace)
-        nav = env.navigate(goal)
+        nav = plan_and_drive(env, goal)
         assert nav.ok and np.allclose(env.base, goal)  # the controller stands exactly on the pose
         blocked = env.grid.blocked(0.2)
         for xy in nav.path:
             assert not blocked[env.grid.world_to_cell(xy)]
         inside_wall = np.array([-0.05, 1.0, 0.0])
-        bad = env.navigate(inside_wall)
+        bad = plan_and_drive(env, inside_wall)
         assert not bad.ok and "no path" in bad.reason
         assert np.allclose(env.base, goal)  # it did not move
 
@@ -175,7 +176,8 @@ def test_navigation_avoids_obstacles_and_reports_unreachable_goals() -> None:
 def test_household_demos_layout_labels_and_resume(tmp_path) -> None:
     import json
 
-    from lovmm.sim.demos import main, make_demos, split_seed
+    from lovmm.demos.make import main, make_demos
+    from lovmm.sim.demos import split_seed
 
     task = "livingroom-carpet-bed-put-block-in-bowl"
     doc = make_demos("F", "val", 2, tmp_path, progress=False, nav="gt")  # a letter names the OVMM task
@@ -204,7 +206,7 @@ def test_household_demos_layout_labels_and_resume(tmp_path) -> None:
 
 
 def test_household_demos_are_deterministic(tmp_path) -> None:
-    from lovmm.sim.household_demos import household_episode
+    from lovmm.demos.household import household_episode
 
     files = []
     for name in ("a", "b"):
@@ -219,7 +221,7 @@ def test_household_demos_navigate_with_the_map(tmp_path) -> None:
     """The robot drives from a random start with the map's standing poses, and records what it saw there."""
     import json
 
-    from lovmm.sim.demos import make_demos
+    from lovmm.demos.make import make_demos
 
     task = "guestroom-bed-table-organize-bottles"  # a small scene: its map builds in a second or two
     doc = make_demos("I", "train", 1, tmp_path, progress=False, embedder="semantic")
@@ -250,13 +252,13 @@ def test_malformed_poses_raise_and_change_nothing() -> None:
     task = "livingroom-carpet-bed-put-block-in-bowl"
     with OvmmEnv(task, "test", 0) as env:
         env.reset()
-        env.navigate(env.standing_pose("living room carpet"))
+        plan_and_drive(env, env.standing_pose("living room carpet"))
         with pytest.raises(ValueError, match="pick pose must be 7 finite numbers"):
             env.pick(np.full(7, np.nan))
         assert env.n_steps == 0 and env.held is None
         pick_pose, place_pose = env.oracle_act()
         assert env.pick(pick_pose).ok and env.held is not None
-        env.navigate(env.standing_pose("balcony bed"))
+        plan_and_drive(env, env.standing_pose("balcony bed"))
         with pytest.raises(ValueError, match="place pose must be 7 finite numbers"):
             env.place(np.array([0.0, 0.0, 0.1]))
         assert env.held is not None and env.n_steps == 0
@@ -276,14 +278,14 @@ def test_object_is_held_at_the_suction_contact_and_rides_along() -> None:
     for dz in (0.0, -0.04):
         with OvmmEnv(task, "test", 0) as env:
             env.reset()
-            env.navigate(env.standing_pose("living room carpet"))
+            plan_and_drive(env, env.standing_pose("living room carpet"))
             pick_pose, _ = env.oracle_act()
             pick_pose = pick_pose.copy()
             pick_pose[2] += dz
             res = env.pick(pick_pose)
             assert res.ok and res.reason == "holding" and env.n_steps == 0
             rel = _held_in_tool(env)
-            env.navigate(env.standing_pose("balcony bed"))
+            plan_and_drive(env, env.standing_pose("balcony bed"))
             assert np.allclose(_held_in_tool(env), rel, atol=1e-5)  # carried with the parked tool
             held.append(rel)
     assert np.allclose(held[0][:3], held[1][:3], atol=1e-4)
@@ -294,11 +296,11 @@ def test_a_place_facing_no_workspace_drops_the_object_where_the_robot_stands() -
     for view in ("workspace-gt", "robot"):
         with OvmmEnv(task, "test", 0, view=view) as env:
             env.reset()
-            env.navigate(env.standing_pose("living room carpet"))
+            plan_and_drive(env, env.standing_pose("living room carpet"))
             pick_pose, place_pose = env.oracle_act()
             assert env.pick(pick_pose).ok
             body = env.held
-            env.navigate(env.start)
+            plan_and_drive(env, env.start)
             assert env.observed_workspace() is None
             if view == "robot":  # the robot's view is wherever it looks: a place off that area drops it
                 place_pose = poses.make_pose([0.0, 0.6, 0.05])

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from lovmm import geometry
+from lovmm.nav import plan_and_drive
 from lovmm.sim import objects, poses
 from lovmm.sim.household_env import OvmmEnv
 
@@ -97,11 +98,11 @@ def test_the_oracle_works_from_a_pose_the_map_might_give() -> None:
     with OvmmEnv("bedroom-sofa-chair-pack-google-seq", "test", 1) as env:
         env.reset()
         off = np.array([0.03, -0.04, math.radians(3)])
-        assert env.navigate(env.standing_pose("bedroom sofa") + off).ok
+        assert plan_and_drive(env, env.standing_pose("bedroom sofa") + off).ok
         pick, _ = env.oracle_act()
         assert env.view_frame.contains_xy(pick[:3])
         assert env.pick(pick).ok
-        assert env.navigate(env.standing_pose("bedroom chair") - off).ok
+        assert plan_and_drive(env, env.standing_pose("bedroom chair") - off).ok
         place = env.oracle_place()  # in the frame of the view the robot has now
         res = env.place(place)
         assert res.ok and res.tsr > 0
@@ -112,13 +113,13 @@ def test_navigation_checks_every_step_against_the_bodies_and_stops_before_one() 
         env.reset()
         stale = env.grid  # planned on before the crate below existed
         goal = env.standing_pose("bedroom sofa")
-        path = env.navigate(goal, grid=stale)  # drive there once to learn the route ...
+        path = plan_and_drive(env, goal, grid=stale)  # drive there once to learn the route ...
         assert path.ok and np.allclose(env.base, goal)
         mid = path.path[len(path.path) // 2]
         env.reset()
         crate = objects.make_box_body(env.world, poses.make_pose([mid[0], mid[1], 0.2]), np.array([0.3, 0.3, 0.4]),
                                       "gray", mass=0.0)
-        nav = env.navigate(goal, grid=stale)  # ... then it is blocked by a crate the map does not show
+        nav = plan_and_drive(env, goal, grid=stale)  # ... then it is blocked by a crate the map does not show
         assert not nav.ok and f"body {crate}" in nav.reason and nav.collided_with
         assert np.hypot(*(env.base[:2] - mid)) > 0.3  # stopped short of it
         assert np.hypot(*(env.base[:2] - mid)) < 0.3 + 0.4  # and just short: it drove until the next step would touch
@@ -126,7 +127,7 @@ def test_navigation_checks_every_step_against_the_bodies_and_stops_before_one() 
         env.reset()
         x, y, _ = env.start
         objects.make_box_body(env.world, poses.make_pose([x + 0.2, y, 0.2]), np.array([0.1, 0.1, 0.4]), "gray", mass=0.0)
-        nav = env.navigate(env.standing_pose("bedroom sofa"))
+        nav = plan_and_drive(env, env.standing_pose("bedroom sofa"))
         assert not nav.ok and "at the start" in nav.reason and np.allclose(env.base, env.start)  # the first step too
 
 
@@ -134,14 +135,14 @@ def test_the_occupancy_follows_the_objects_the_robot_moves() -> None:
     task = "laundry-bathroom-basket-pack-shoes"  # shoes on the laundry floor go into the basket in the bathroom
     with OvmmEnv(task, "test", 0) as env:
         env.reset()
-        env.navigate(env.standing_pose("laundry room floor"))
+        plan_and_drive(env, env.standing_pose("laundry room floor"))
         pick, _ = env.oracle_act()
         here = env.grid.world_to_cell(env.view_frame.point_to_world(pick[:3])[:2])
         assert env.grid.obstacle[here]  # the shoe about to be picked
         assert env.pick(pick).ok
         body = env.held
         assert not env.grid.obstacle[here]  # carried: no longer where it was
-        assert env.navigate(env.standing_pose("bathroom sink")).ok
+        assert plan_and_drive(env, env.standing_pose("bathroom sink")).ok
         assert env.place(env.oracle_place()).ok
         there = env.grid.world_to_cell(env.world.pose(body)[:2])
         assert env.grid.obstacle[there] and not env.grid.obstacle[here]

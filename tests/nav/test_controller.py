@@ -9,7 +9,8 @@ import pybullet as p
 import pytest
 
 from lovmm.mapping.query import localize
-from lovmm.nav import BaseController, NoPathError, navigate, plan_path
+from lovmm.nav import NoPathError, navigate, plan_path
+from lovmm.sim.drive import BaseController
 
 
 def independent_collision(room, x, y, radius=0.3, height=1.0):
@@ -72,7 +73,7 @@ def test_start_inside_the_margin_is_snapped(nav_map):
 
 def test_box_footprint_and_pose_start(nav_room):
     """A (7,) start pose and the default box footprint (the simulated base) turning near a wall."""
-    from lovmm.nav import planar_pose
+    from lovmm.geometry import planar_pose
 
     start = planar_pose(1.0, 0.3, 0.0)  # 0.3 m from the wall at y = 0
     ctl = BaseController(nav_room.client, start, ignore=nav_room.floor_ids, categories=nav_room.categories)

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from lovmm.data.episode import load_episode
-from lovmm.sim import demos
+from lovmm.demos import make as demos
 
 TASK = "carpet-bed-put-block-in-bowl"
 

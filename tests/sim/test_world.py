@@ -9,6 +9,7 @@ import pytest
 
 from lovmm import geometry
 from lovmm.data.episode import save_episode
+from lovmm.nav import plan_and_drive
 from lovmm.sim import objects, poses
 from lovmm.sim.demos import DemoError, generate_episode, split_seed
 from lovmm.sim.env import TabletopEnv, tabletop_task_names
@@ -109,11 +110,11 @@ def test_the_tabletop_version_is_the_household_workspace():
         house.reset()
         assert house.layout.name == table.layout.name == spec.scene and table.view == house.view == "robot"
         for role, ws in (("pick", spec.pick_workspace), ("place", spec.place_workspace)):
-            house.navigate(house.standing_pose(ws))
+            plan_and_drive(house, house.standing_pose(ws))
             a, b = table.observe(role), house.observe()
             assert (a.color == b.color).all() and np.allclose(a.height, b.height) and (a.bounds == b.bounds).all()
         # the tabletop oracle's poses are the household oracle's from the same standing poses
-        house.navigate(house.standing_pose(spec.pick_workspace))
+        plan_and_drive(house, house.standing_pose(spec.pick_workspace))
         (tp, tq), (hp, hq) = table.oracle_act(), house.oracle_act()
         assert np.allclose(tp, hp) and np.allclose(tq, hq, atol=1e-5)  # (the place view's surface height is measured)
 

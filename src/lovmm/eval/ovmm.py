@@ -14,7 +14,7 @@ localisation per workspace phrase, the driven path length and what the phase bre
 - ``phases``: ``lovmm.eval.phases.episode_phases`` of the record;
 - ``map``: ``scene`` (the scene's map, built once per scene and embedder in this process from
   the furnished scene without the task's objects, as the household demonstrations use it:
-  ``lovmm.sim.household_demos.scene_map``) or ``given`` (the caller's).
+  ``lovmm.demos.household.scene_map``) or ``given`` (the caller's).
 """
 
 from __future__ import annotations
@@ -64,10 +64,10 @@ _SCENE_MAPS: dict[tuple[str, str], Any] = {}
 
 
 def cached_scene_map(scene: str, embedder: Any) -> Any:
-    """The map of a household scene with an embedder (``lovmm.sim.household_demos.scene_map``), built
+    """The map of a household scene with an embedder (``lovmm.demos.household.scene_map``), built
     once per process and kept (a few MB per scene)."""
+    from lovmm.demos.household import scene_map
     from lovmm.eval.labels import embedder_name
-    from lovmm.sim.household_demos import scene_map
 
     key = (scene, embedder_name(embedder))
     if key not in _SCENE_MAPS:

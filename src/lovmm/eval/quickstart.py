@@ -92,7 +92,7 @@ def _run(cmd: list[str], log: Path, report: Report) -> None:
 
 def stage_demos(args: argparse.Namespace, report: Report) -> Path:
     """Household oracle demos of the tasks (train + val; map navigation, the robot's own view), resumable."""
-    from lovmm.sim import demos as sim_demos
+    from lovmm.demos import make as sim_demos
 
     root = report.out / "demos"
     t0 = time.time()

@@ -193,7 +193,7 @@ def load_sweep(path: str | Path, out: str | None = None) -> Sweep:
 
 def ensure_demos(root: Path, tasks: list[str], n_train: int, n_val: int, log: Any = print) -> None:
     """Generate (or finish) ``n_train`` train and ``n_val`` val demos per task with ``lovmm demos``."""
-    from lovmm.sim import demos as sim_demos
+    from lovmm.demos import make as sim_demos
 
     for task in tasks:
         for split, n in (("train", n_train), ("val", n_val)):

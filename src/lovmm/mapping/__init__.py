@@ -11,7 +11,8 @@ it. ``scene.py`` documents what a scene must provide.
     import pybullet as p
     from lovmm.registry import SCENES
     from lovmm.mapping import build_map, localize, GridMap
-    from lovmm.nav import BaseController, navigate
+    from lovmm.nav import navigate
+    from lovmm.sim.drive import BaseController
 
     layout = SCENES.build("bedroom-a").load(p.connect(p.DIRECT))
     grid = build_map(layout, embedder="lseg-tiny")  # learned embedder (shipped weights), 5 cm cells

@@ -12,10 +12,15 @@
 - ``scenes``: the household scenes (rooms, furniture, textures and the workspaces, each
   defined once with its canonical standing pose);
 - ``env``: ``TabletopEnv`` (a task's household workspace(s), the robot at the canonical standing
-  poses) and ``StepResult``; ``household_env``: ``OvmmEnv`` (navigation, the robot's own view);
-  ``household_oracle`` / ``household_demos``: the OVMM oracle and its demonstrations (D_i);
-  ``demos``: ``generate_episode``, ``split_seed`` and ``lovmm demos`` (tabletop and household);
+  poses; its ``StepResult`` is ``lovmm.core.step``'s); ``household_env``: ``OvmmEnv`` (``drive``
+  along a planned path, the robot's own view; planning is ``lovmm.nav``'s); ``drive``: the
+  ``BaseController`` that follows a path with collision checks;
+  ``demos``: the tabletop oracle's ``generate_episode`` and ``split_seed`` (the ``lovmm demos``
+  verb and the household oracle and demonstrations D_i, which use the agent, are ``lovmm.demos``);
   ``poses``: (7,) pose algebra.
+
+Nothing here imports the map, navigation, the agent or the evaluation (the import-linter
+contract in ``pyproject.toml``).
 """
 
 from lovmm.core.stdio import quiet_stdio

@@ -6,10 +6,10 @@
     env.reset()
     env.instruction          # "toss the food boxes on the office room desk to the grey trash bin in the corner"
     env.lang                 # the manipulation phrase the model hears: "toss the food boxes to the grey trash bin"
-    env.navigate(env.standing_pose("office room desk"))  # plan on the ground-truth grid and drive
+    plan_and_drive(env, env.standing_pose("office room desk"))  # lovmm.nav: plan on the ground truth, env.drive it
     obs = env.observe()      # the robot's own view: top-down heightmap of the area in front of it
     env.pick(pick_pose)      # in that view's frame; the object is carried while driving
-    env.navigate(...); env.place(place_pose)             # in the frame of the view the robot has then
+    plan_and_drive(env, ...); env.place(place_pose)      # in the frame of the view the robot has then
     env.tsr, env.done
 
 **Views.** ``view="robot"`` (the default) is the robot's own view (paper §3.1): the 1.0 m x 0.5 m
@@ -19,7 +19,8 @@ cut-off workspace, and the poses it chooses on that image are mapped to the worl
 own pose. ``view="workspace-gt"`` is the oracle option: the observation is rendered in the
 ground-truth frame of the workspace the robot faces, wherever it stopped. ``env.view`` says which.
 
-**Navigation.** The base follows the planned path with ``lovmm.nav.BaseController``: every step
+**Navigation.** ``env.drive(waypoints)`` follows a path planned by ``lovmm.nav`` (``plan_and_drive``)
+with ``lovmm.sim.drive.BaseController``: every step
 of the drive, the first included, is checked against the simulator's bodies (objects that were
 moved included); the ground-truth occupancy grid the planner uses by default is rebuilt from
 the objects where they are after every pick and place.
@@ -45,6 +46,7 @@ from lovmm.core.step import StepResult
 from lovmm.protocol import VIEWS
 from lovmm.registry import SCENES, TASKS
 from lovmm.sim import poses
+from lovmm.sim.drive import BaseController
 from lovmm.sim.env import EpisodeStatus, episode_rng
 from lovmm.sim.env import same_plane_frame as _same_plane_frame
 from lovmm.sim.occupancy import occupancy_map
@@ -66,7 +68,7 @@ HIDDEN_Z = -20.0
 
 @dataclass
 class NavResult:
-    """Outcome of ``OvmmEnv.navigate``: the driven path and whether the goal was reached."""
+    """Outcome of ``OvmmEnv.drive`` (``lovmm.nav.plan_and_drive``): the driven path and whether the goal was reached."""
 
     ok: bool
     reason: str
@@ -185,35 +187,29 @@ class OvmmEnv(EpisodeStatus):
         return self.layout.workspace(workspace).standing_pose.copy()
 
     # -- navigation -------------------------------------------------------------------
-    def navigate(self, goal: np.ndarray, grid: GridMap | None = None, planner: str = "astar") -> NavResult:
-        """Plan a path to ``goal`` (x, y, yaw) on ``grid`` (default: the ground truth) and drive it.
+    def drive(self, waypoints: np.ndarray, final_yaw: float | None = None) -> NavResult:
+        """Drive the base along ``waypoints`` ((k, 2) world xy of a planned path, the first where
+        the base stands) and turn to ``final_yaw`` at the end; planning is ``lovmm.nav``'s
+        (``plan_and_drive``).
 
-        ``lovmm.nav.BaseController`` follows the path: it turns on the spot and drives straight
-        segments, checking the base's footprint against the simulator's bodies at every step
-        (the first included), so a path from an imperfect map that would hit something stops
-        before it (``ok`` False, the robot where it stopped, the body named in the reason).
+        ``lovmm.sim.drive.BaseController`` follows the path: it turns on the spot and drives
+        straight segments, checking the base's footprint against the simulator's bodies at every
+        step (the first included), so a path that would hit something stops before it (``ok``
+        False, the robot where it stopped, the body named in the reason).
         """
-        from lovmm.nav.controller import BaseController
-        from lovmm.nav.planners import NoPathError, plan_path
-
         self._require()
-        goal = np.asarray(goal, dtype=np.float64)
-        grid = grid if grid is not None else self.grid
-        try:
-            waypoints = plan_path(grid, self.base[:2], goal[:2], planner=planner, robot_radius=ROBOT_RADIUS)
-        except NoPathError as exc:
-            return NavResult(False, f"no path: {exc}", np.array([self.base[:2]]))
+        waypoints = np.asarray(waypoints)
         ignore = set(self.layout.floor_ids) | {self.robot.body}
         if self.held is not None:
             ignore.add(self.held)
         ctl = BaseController(self.world.cid, self.base, ignore=ignore, categories=self._body_names(),
                              ground_z=BASE_CLEARANCE)
-        drive = ctl.follow(waypoints[1:], final_yaw=float(goal[2]))
+        drive = ctl.follow(waypoints[1:], final_yaw=final_yaw)
         self._set_base(drive.final)
         driven = [np.asarray(q[:2], dtype=np.float64) for q in drive.trajectory]
         self.driven += driven[1:]
         reason = "arrived" if drive.ok else drive.reason
-        return NavResult(drive.ok, reason, np.array(driven), float(drive.distance), np.asarray(waypoints),
+        return NavResult(drive.ok, reason, np.array(driven), float(drive.distance), waypoints,
                          drive.collided_with)
 
     def _body_names(self) -> dict[int, str]:

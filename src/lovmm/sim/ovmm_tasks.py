@@ -7,8 +7,8 @@ module registers one class per row in ``TASKS`` under the paper's names
 (``bedroom-sofa-pack-boxes`` ...) and their aliases, so the registry lists them next to the
 tabletop tasks. Every OVMM class has ``ovmm = True`` and ``spec`` (its table row).
 
-``lovmm.sim.household_env.OvmmEnv`` runs an episode of one; ``lovmm.sim.household_oracle``
-solves it with ground-truth navigation; ``lovmm.sim.household_demos`` writes demonstrations.
+``lovmm.sim.household_env.OvmmEnv`` runs an episode of one; ``lovmm.demos.oracle``
+solves it with ground-truth navigation; ``lovmm.demos.household`` writes demonstrations.
 """
 
 from __future__ import annotations

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from lovmm.core.observation import Step
+from lovmm.nav.controller import plan_and_drive
 from lovmm.sim.household_env import OvmmEnv
 from lovmm.sim.tasks.base import TaskResetError
 
@@ -49,7 +50,7 @@ def run_oracle(env: OvmmEnv) -> OvmmEpisode:
     while not env.done:
         instruction, lang = env.instruction, env.lang
         pick_stand = env.standing_pose(spec.pick_workspace)
-        nav = env.navigate(pick_stand)
+        nav = plan_and_drive(env, pick_stand)
         localized &= nav.ok and _observes(env, spec.pick_workspace)
         if not localized:
             failures.append(f"navigation to the {spec.pick_workspace}: {nav.reason}")
@@ -76,7 +77,7 @@ def run_oracle(env: OvmmEnv) -> OvmmEpisode:
             failures.append(res.reason)
             continue
         place_stand = env.standing_pose(spec.place_workspace)
-        nav = env.navigate(place_stand)
+        nav = plan_and_drive(env, place_stand)
         localized &= nav.ok and _observes(env, spec.place_workspace)
         place_obs = env.observe()
         place_pose = env.oracle_place()
@@ -97,7 +98,7 @@ def run_oracle_with_map(env: OvmmEnv, grid: Any, embedder: Any = None, parser: s
     """Solve the reset ``env`` with the oracle's manipulation and the agent's map navigation.
 
     Each step is one ``OvmmAgent.run`` of that step's instruction (``max_steps=1``) on ``grid``,
-    the map of the scene (``lovmm.sim.household_demos.scene_map``); ``embedder`` is the map's
+    the map of the scene (``lovmm.demos.household.scene_map``); ``embedder`` is the map's
     embedder spec (the agent's default when None). The steps record the parsed manipulation
     phrase (the paper's l_m), the observations the robot took where it stopped and the poses
     in their frames; D_i's ``target`` is the standing pose the map query gave. After each

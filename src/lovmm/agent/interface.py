@@ -154,7 +154,9 @@ class RobotInterface:
         planned on the scene's ground-truth occupancy (oracle navigation, labelled so)."""
         if grid is None and not self._annotated_routes:
             raise GroundTruthAccess("navigate needs the agent's own planning grid (the env's default is its ground truth)")
-        return self._env.navigate(goal, grid=grid)
+        from lovmm.nav.controller import plan_and_drive
+
+        return plan_and_drive(self._env, goal, grid=grid)
 
     def pick(self, pick_pose: Any) -> ActionOutcome:
         return _outcome(self._env.pick(pick_pose))

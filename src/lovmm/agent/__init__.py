@@ -1,7 +1,7 @@
 """The end-to-end OVMM agent: parse, localise, navigate, observe, act, repeat.
 
 ``OvmmAgent`` runs one episode in a reset ``OvmmEnv``, deciding on what a robot has only: it
-holds the env's ``RobotInterface`` (``lovmm.sim.interface``: its view, odometry, drive, arm,
+holds the env's ``RobotInterface`` (``lovmm.agent.interface``: its view, odometry, drive, arm,
 the instruction issued now, the episode's end and budget); in a learned run anything else
 raises ``GroundTruthAccess``. The evaluator's ``GroundTruthObserver`` records beside it what
 the ground truth says and never changes what it does. Per step:
@@ -178,7 +178,7 @@ class OvmmAgent:
             grid: Any = None, subtasks: list[Any] | None = None) -> AgentEpisode:
         """Execute the episode in the reset ``env`` (an ``OvmmEnv``, or a bare ``RobotInterface``).
 
-        The agent decides on the ``RobotInterface`` of the env only (``lovmm.sim.interface``): in a
+        The agent decides on the ``RobotInterface`` of the env only (``lovmm.agent.interface``): in a
         learned run anything else raises. An ``OvmmEnv`` also gives the evaluator's
         ``GroundTruthObserver``, which records beside each drive and parse what the ground truth
         says (localised, observes, parse ok) and never changes what the agent does.
@@ -415,7 +415,7 @@ def _robot_side(env: Any, oracle_hands: bool = False, annotated_routes: bool = F
 
     A bare ``RobotInterface`` comes with no observer (nothing of the ground truth is recorded).
     """
-    from lovmm.sim.interface import GroundTruthObserver, NoObserver, RobotInterface
+    from lovmm.agent.interface import GroundTruthObserver, NoObserver, RobotInterface
 
     if isinstance(env, RobotInterface):
         return env, NoObserver()

@@ -7,7 +7,7 @@ pick/place steps with the observations the robot took where it stopped (its own 
 navigation, labelled so). The steps are in the tabletop npz format (``DemoDataModule`` reads
 both); ``meta`` carries the D_i record (``meta["ovmm"]``: per subtask the instruction, workspace
 phrase, navigation target and step) and the labels ``view``, ``nav`` and ``embedder``.
-``lovmm demos --task <OVMM name | letter A-P>`` (``lovmm.sim.demos``) writes them to disk.
+``lovmm demos --task <OVMM name | letter A-P>`` (``lovmm.demos.make``) writes them to disk.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from __future__ import annotations
 from typing import Any
 
 from lovmm.core.observation import Step
+from lovmm.demos.oracle import path_length, run_oracle, run_oracle_with_map
 from lovmm.sim.household_env import OvmmEnv
-from lovmm.sim.household_oracle import path_length, run_oracle, run_oracle_with_map
 from lovmm.sim.tasks.base import TaskResetError
 
 NAV_MODES = ("map", "gt")
@@ -61,7 +61,7 @@ def household_episode(task: str, split: str, seed: int, grid: Any = None, embedd
     if nav not in NAV_MODES:
         raise ValueError(f"unknown navigation '{nav}'; choose map or gt (ground-truth standing poses)")
     if nav == "map" and grid is None:
-        raise ValueError("nav='map' needs the scene's map (lovmm.sim.household_demos.scene_map)")
+        raise ValueError("nav='map' needs the scene's map (lovmm.demos.household.scene_map)")
     embedder = default_embedder() if embedder is None else embedder
     with OvmmEnv(task, split, seed, renderer=renderer, view=view) as env:
         meta: dict[str, Any] = {"task": env.spec.name, "split": split, "seed": int(seed), "tsr": 0.0, "lang": "",
