@@ -40,9 +40,14 @@ def test_fast_dev_run_of_the_tiny_config(tmp_path):
 
 
 def test_fit_saves_config_metrics_best_and_last_checkpoints(tmp_path):
-    run = short_fit(tmp_path)
+    from lovmm.models.checkpoints import checkpoint_identity
+
+    run = short_fit(tmp_path, "--method=cliport")
     saved = yaml.safe_load((run / "config.yaml").read_text())
-    assert saved["model"]["n_rotations"] == 8 and saved["trainer"]["max_steps"] == 2
+    assert saved["model"]["n_rotations"] == 8 and saved["trainer"]["max_steps"] == 2 and saved["method"] == "cliport"
+    # every checkpoint says which method it is and the resolved config that made it
+    identity = checkpoint_identity(run / "checkpoints" / "last.ckpt")
+    assert identity["method"] == "cliport" and yaml.safe_load(identity["config"])["trainer"]["max_steps"] == 2
     ckpts = sorted(p.name for p in (run / "checkpoints").glob("*.ckpt"))
     assert "last.ckpt" in ckpts and any(n.startswith("best-") for n in ckpts)
     rows = list(csv.DictReader((run / "metrics.csv").open()))

@@ -157,25 +157,21 @@ def test_fnr_oracle_ovmm_episode(tmp_path):
     assert "| FNR+Oracle | – | 100.0 | – | – | 100.0 |" in (table / "table1_seen_ovmm.md").read_text()
 
 
-@pytest.mark.parametrize(
-    "configs, method",
-    [
-        (["tiny.yaml"], "lovmm"),
-        (["lovmm.yaml"], "lovmm"),
-        (["tiny.yaml", "baselines/cliport.yaml"], "cliport"),
-        (["tiny.yaml", "baselines/transporter6dof.yaml"], "transporter6dof"),
-        (["tiny.yaml", "ablations/3dof.yaml"], "3dof"),
-        (["tiny.yaml", "ablations/input_crop.yaml"], "input_crop"),
-        (["tiny.yaml", "ablations/no_bottleneck.yaml"], "no_bottleneck"),
-        (["lovmm.yaml", "ablations/no_aug.yaml"], "no_aug"),
-    ],
-)
-def test_method_read_from_the_training_config(configs, method):
-    from lovmm.config import merge_configs
+def test_the_method_is_what_the_checkpoint_stores_never_a_guess(tmp_path):
+    import torch
 
-    cfg = merge_configs([str(ROOT / "configs" / c) for c in configs])
-    assert runner.infer_method(cfg) == method
-    assert runner.infer_method({}, "+".join(Path(c).stem for c in configs)) == method
+    from lovmm.models.callbacks import RunIdentity
+
+    stored, bare = tmp_path / "stored.ckpt", tmp_path / "bare.ckpt"
+    ckpt = {"state_dict": {}}
+    RunIdentity("cliport", "data:\n  init_args:\n    n_demos: 10\n").on_save_checkpoint(None, None, ckpt)
+    torch.save(ckpt, stored)
+    torch.save({"state_dict": {}}, bare)
+    info = runner.describe_policy(str(stored))
+    assert info["method"] == "cliport" and info["method_stored"] and info["n"] == 10
+    # a checkpoint that stores no method is the package's model, said so; nothing is read from its config's shape
+    info = runner.describe_policy(str(bare))
+    assert info["method"] == "lovmm" and not info["method_stored"] and info["n"] is None
 
 
 def test_process_pool_workers(tmp_path):

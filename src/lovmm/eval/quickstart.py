@@ -25,7 +25,6 @@ import argparse
 import html
 import re
 import shlex
-import subprocess
 import sys
 import time
 from dataclasses import dataclass, field
@@ -35,6 +34,7 @@ from typing import Any
 from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
 from lovmm.errors import exit_on_user_error
 from lovmm.eval.episodes import EvalError
+from lovmm.models.checkpoints import find_checkpoint
 
 REPO = Path(__file__).resolve().parents[3]
 # Task-A and Task-F: the household tasks the quickstart trains on (one single-workspace, one cross-workspace).
@@ -75,19 +75,16 @@ def say(msg: str) -> None:
     print(f"[quickstart] {msg}", file=sys.stderr, flush=True)
 
 
-def _run(cmd: list[str], log: Path, report: Report) -> None:
-    report.commands.append(shlex.join(cmd))
-    log.parent.mkdir(parents=True, exist_ok=True)
-    with open(log, "a") as f:
-        f.write(f"$ {shlex.join(cmd)}\n")
-        f.flush()
-        from lovmm.threads import thread_env
+def _run(args: list[str], log: Path, report: Report, done: Path) -> None:
+    """Run one ``lovmm`` command (``args`` without ``lovmm``) through the job pool, its output in ``log``."""
+    from lovmm.eval.jobs import Job, JobError, Pool
 
-        proc = subprocess.run(cmd, check=False, stdout=f, stderr=subprocess.STDOUT, env=thread_env(report.threads))
-    if proc.returncode != 0:
-        lines = log.read_text().strip().splitlines()
-        tail = next((ln for ln in reversed(lines) if ln.strip()), "")
-        raise EvalError(f"`{shlex.join(cmd[2:])}` failed (exit {proc.returncode}); log {log}: {tail[:300]}")
+    job = Job(args[0], args, log, done)
+    report.commands.append(shlex.join(job.argv))
+    try:
+        Pool("local", threads=report.threads or 1, quiet=True).run(args[0], [job])
+    except JobError as exc:
+        raise EvalError(str(exc)) from None
 
 
 def stage_demos(args: argparse.Namespace, report: Report) -> Path:
@@ -111,22 +108,13 @@ def stage_demos(args: argparse.Namespace, report: Report) -> Path:
     return root
 
 
-def latest_checkpoint(folder: Path) -> Path | None:
-    """The newest checkpoint under a training folder (``last.ckpt`` preferred)."""
-    ckpts = [p for p in folder.rglob("*.ckpt") if p.is_file()] if folder.is_dir() else []
-    if not ckpts:
-        return None
-    lasts = [p for p in ckpts if p.name.startswith("last")]
-    return max(lasts or ckpts, key=lambda p: p.stat().st_mtime)
-
-
 DEMO_DATA_CONFIG = "configs/data/demos_household.yaml"
 
 
 def fit_argv(config: list[str], demos: Path, tasks: list[str], n: int, n_val: int, steps: int, train_dir: Path,
              max_minutes: float | None, extra: list[str], batch_size: int = 8) -> list[str]:
     """The ``lovmm fit`` argument list of a quickstart-sized training run on demo folders."""
-    argv = ["fit"]
+    argv = ["fit", "--method=lovmm"]
     for c in config:
         argv += ["--config", c]
     argv += [
@@ -155,7 +143,7 @@ def fit_argv(config: list[str], demos: Path, tasks: list[str], n: int, n_val: in
 def stage_fit(args: argparse.Namespace, demos: Path, report: Report) -> Path:
     """Train the tiny config for a fixed step budget; the checkpoint it wrote."""
     train_dir = report.out / "train"
-    ckpt = latest_checkpoint(train_dir)
+    ckpt = find_checkpoint(train_dir, "last")
     t0 = time.time()
     if ckpt is None or not (train_dir / "fit_done.json").is_file():
         configs = [config_path(c) for c in args.config]
@@ -164,8 +152,8 @@ def stage_fit(args: argparse.Namespace, demos: Path, report: Report) -> Path:
                         args.steps, train_dir, args.train_minutes, args.fit_arg, args.batch_size)
         if ckpt is not None:
             argv.append(f"--ckpt_path={ckpt}")
-        _run([sys.executable, "-m", "lovmm.cli", *argv], report.out / "logs" / "fit.log", report)
-        ckpt = latest_checkpoint(train_dir)
+        _run(argv, report.out / "logs" / "fit.log", report, train_dir / "fit_job.json")
+        ckpt = find_checkpoint(train_dir, "last")
         if ckpt is None:
             raise EvalError(f"lovmm fit wrote no checkpoint under {train_dir}; see {report.out / 'logs' / 'fit.log'}")
         atomic_write_json(train_dir / "fit_done.json", {"checkpoint": str(ckpt), "steps": args.steps})

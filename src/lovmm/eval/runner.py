@@ -98,18 +98,6 @@ def run_episode(
 # --- what a checkpoint is: method and number of demonstrations ---------------------------------
 
 
-def _find_up(start: Path, names: tuple[str, ...], levels: int = 4) -> Path | None:
-    d = start if start.is_dir() else start.parent
-    for _ in range(levels):
-        for name in names:
-            if (d / name).is_file():
-                return d / name
-        if d.parent == d:
-            break
-        d = d.parent
-    return None
-
-
 def _search_key(obj: Any, keys: tuple[str, ...]) -> Any:
     if isinstance(obj, dict):
         for k in keys:
@@ -122,49 +110,15 @@ def _search_key(obj: Any, keys: tuple[str, ...]) -> Any:
     return None
 
 
-KNOWN_METHODS = ("cliport", "transporter6dof", "no_aug", "input_crop", "no_bottleneck", "3dof")
-
-
-def infer_method(config: dict[str, Any], names: str = "") -> str:
-    """The method a training config is: a baseline or ablation named in its config files, else from the model."""
-    for method in KNOWN_METHODS:
-        if method in names.replace("-", "_").split("+") or method in names:
-            return method
-    model = config.get("model") or {}
-    model = model.get("init_args", model)
-    stream = model.get("stream") or {}
-    spatial = stream.get("spatial") or {}
-    input_crop = (model.get("crop") or {}).get("name") == "input"
-    no_se3 = "se3" in model and model.get("se3") is None
-    no_bottleneck = spatial.get("bottleneck") is False
-    if stream.get("semantic") is None and stream.get("text") is None and "semantic" in stream:
-        return "transporter6dof"
-    if input_crop and no_se3 and no_bottleneck:
-        return "cliport"
-    changes = [m for m, hit in (("input_crop", input_crop), ("3dof", no_se3), ("no_bottleneck", no_bottleneck)) if hit]
-    augs = ((config.get("data") or {}).get("init_args") or {}).get("augmentations")
-    if augs in (["none"], [], None) and "augmentations" in ((config.get("data") or {}).get("init_args") or {}):
-        changes.append("no_aug")
-    return changes[0] if len(changes) == 1 else "lovmm"
-
-
-def _training_config(ckpt: Path) -> Path | None:
-    """The config.yaml LightningCLI saved for the run that wrote ``ckpt`` (beside it or in a sibling log dir)."""
-    d = ckpt.parent
-    for _ in range(3):
-        if (d / "config.yaml").is_file():
-            return d / "config.yaml"
-        found = sorted(d.glob("*/version_*/config.yaml"), key=lambda p: p.stat().st_mtime)
-        if found:
-            return found[-1]
-        if d.parent == d:
-            break
-        d = d.parent
-    return None
+UNNAMED = "lovmm"  # the method of a checkpoint that stores none (trained without ``lovmm fit --method``)
 
 
 def describe_policy(spec: str) -> dict[str, Any]:
-    """Method name and n of a checkpoint spec, from the sweep's run metadata or the saved training config."""
+    """Method name and n of a checkpoint spec: what the checkpoint stores (``lovmm fit --method``).
+
+    A checkpoint without a stored method is reported as ``lovmm`` with ``method_stored: False``;
+    nothing is inferred from the shape of its config (``lovmm eval --method`` names it instead).
+    """
     if spec == "oracle":
         return {"method": "oracle", "n": None}
     if spec.startswith("untrained:"):
@@ -172,24 +126,21 @@ def describe_policy(spec: str) -> dict[str, Any]:
         base = next((s for s in reversed(stems) if s not in ("tiny", "lovmm")), stems[0] if stems else "model")
         suffix = "" if base in ("tiny", "lovmm") else f"-{base}"
         return {"method": f"untrained{suffix}", "n": 0}
-    path = Path(spec).resolve()  # a best.ckpt link from `lovmm eval --select` describes its target
-    meta = _find_up(path, ("sweep_run.json",))
-    if meta is not None:
-        data = json.loads(meta.read_text())
-        return {"method": data.get("method", "lovmm"), "n": data.get("n"), "source": str(meta)}
-    cfg = _training_config(path)
-    if cfg is not None:
-        try:
-            import yaml
+    from lovmm.models.checkpoints import checkpoint_identity
 
-            data = yaml.safe_load(cfg.read_text()) or {}
-        except Exception:  # noqa: BLE001 - an unreadable config just leaves the defaults
-            data = {}
-        logger = ((data.get("trainer") or {}).get("logger") or {})
-        names = str((logger.get("init_args") or {}).get("name", "")) if isinstance(logger, dict) else ""
-        n = _search_key(data, ("n_demos", "n_per_task", "num_demos"))
-        return {"method": infer_method(data, names), "n": None if n is None else int(n), "source": str(cfg)}
-    return {"method": "lovmm", "n": None}
+    path = Path(spec).resolve()  # a best.ckpt link from `lovmm eval --select` describes its target
+    try:
+        identity = checkpoint_identity(path)
+    except Exception:  # noqa: BLE001 - an unreadable checkpoint fails where the policy loads it, with its own line
+        identity = {}
+    n = None
+    if identity.get("config"):
+        import yaml
+
+        n = _search_key(yaml.safe_load(identity["config"]) or {}, ("n_demos", "n_per_task", "num_demos"))
+    method = identity.get("method")
+    return {"method": method or UNNAMED, "method_stored": bool(method), "n": None if n is None else int(n),
+            "source": str(path)}
 
 
 # --- the pool ----------------------------------------------------------------------------------------

@@ -92,3 +92,19 @@ class FinalLastCheckpoint(ModelCheckpoint):
 
 
 __all__ = ["CpuTimeBudget", "FinalLastCheckpoint"]
+
+
+class RunIdentity(Callback):
+    """Stores which method a run is and its resolved config in every checkpoint it saves.
+
+    ``checkpoint["lovmm_run"] = {"method": ..., "config": <the resolved YAML>}``; read it with
+    ``lovmm.models.checkpoints.checkpoint_identity`` (``lovmm fit --method NAME`` names the method).
+    """
+
+    def __init__(self, method: str | None, config: str) -> None:
+        self.method, self.config = method, config
+
+    def on_save_checkpoint(self, trainer: Any, pl_module: Any, checkpoint: dict[str, Any]) -> None:
+        from lovmm.models.checkpoints import IDENTITY_KEY
+
+        checkpoint[IDENTITY_KEY] = {"method": self.method, "config": self.config}

@@ -288,6 +288,18 @@ def _build_cli_class():
                     "checkpoint.auto_insert_metric_name": False,
                 }
             )
+            parser.add_argument(
+                "--method", type=str | None, default=None,
+                help="the method this run is (e.g. cliport); stored with the resolved config in every checkpoint",
+            )
+
+        def before_fit(self) -> None:
+            # every checkpoint says which method it is and the config that made it (lovmm.models.checkpoints)
+            from lovmm.models.callbacks import RunIdentity
+
+            cfg = self.config[self.subcommand]
+            text = self._parser(self.subcommand).dump(cfg, skip_none=False)
+            self.trainer.callbacks.append(RunIdentity(cfg.get("method"), text))
 
         def _parse_ckpt_path(self) -> None:
             sub = self.config.get("subcommand")

@@ -1,0 +1,384 @@
+"""``lovmm experiment``: configs, the plan, resume by content, the job pool's backends, the report.
+
+The default suite checks everything on hand-made evaluation folders and cheap commands (seconds);
+the slow tests run ``configs/experiments/table1.yaml --tiny`` for real, killed and resumed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from lovmm.core.atomic import atomic_write_json
+from lovmm.eval.experiment import config as xcfg
+from lovmm.eval.experiment import protocol, report
+from lovmm.eval.experiment.cli import main as experiment_main
+from lovmm.eval.jobs import Job, JobError, Pool, content_key, shard_of
+
+REPO = Path(__file__).resolve().parents[2]
+HOUSE = {"observation": "robot", "embedder": "lseg-tiny", "navigation": "map", "manipulation": "checkpoint"}
+TABLE = {"observation": "robot", "embedder": "none", "navigation": "none", "manipulation": "checkpoint"}
+
+
+def write_config(tmp_path: Path, **over) -> Path:
+    cfg = {
+        "name": "table1", "title": "Table I test", "out": str(tmp_path / "out"),
+        "demos": {"tasks": "AF", "train": 10, "val": 2}, "unseen": "I",
+        "fit": {"budget_minutes": 10, "ckpt_every": 1000},
+        "select": {"episodes": 10},
+        "methods": {"lovmm": {"seeds": [0, 1]}, "cliport": {"seeds": [0, 1]}},
+        "untrained": "configs/tiny.yaml",
+        "test": {"test_last": True, "sets": {"seen": {"episodes": 4}, "tabletop-seen": {"episodes": 4},
+                                             "unseen": {"episodes": 4}, "unseen-fnr": {"episodes": 4}}},
+        "goals": [{"name": "lovmm_mean_tsr_at_least_50", "set": "seen", "method": "lovmm", "mean_at_least": 50},
+                  {"name": "above_cliport", "set": "seen", "a": "lovmm", "b": "cliport", "above": 0},
+                  {"name": "difference_to_cliport_ci_excludes_0", "set": "seen", "a": "lovmm", "b": "cliport",
+                   "difference_ci_excludes_0": True},
+                  {"name": "household_at_least_80pct_of_tabletop", "method": "lovmm",
+                   "household_over_tabletop_at_least": 0.8}],
+    }
+    cfg = xcfg.merge(cfg, over)
+    path = tmp_path / "exp.yaml"
+    path.write_text(yaml.safe_dump(cfg, sort_keys=False))
+    return path
+
+
+def fake_eval(folder: Path, method: str, tasks: dict[str, float], labels: dict, n: int = 4) -> None:
+    nav = "fnr" if labels.get("navigation") == "fnr" else "map"
+    atomic_write_json(folder / "run.json", {"method": method, "n": 10, "nav": nav, "split": "test",
+                                            "checkpoint": str(folder)})
+    for task, tsr in tasks.items():
+        for e in range(n):
+            atomic_write_json(folder / "episodes" / task / f"{e:06d}.json",
+                              {"task": task, "seed": e, "tsr": tsr, "split": "test", "labels": labels,
+                               "method": method, "steps": [{"ok": tsr > 0}]})
+
+
+def model(exp, row, seed=None):
+    return next(m for m in protocol.models(exp, with_last=True)
+                if m.row == row and (m.run is None or m.run.seed == seed))
+
+
+# --- configs ---------------------------------------------------------------------------------------
+
+
+def test_the_shipped_experiment_configs_load_and_plan(capsys):
+    for name in ("table1", "table3", "demos_grid"):
+        path = REPO / "configs" / "experiments" / f"{name}.yaml"
+        for tiny in (False, True):
+            exp = xcfg.load_experiment(path, tiny=tiny)
+            assert protocol.fit_jobs(exp) and protocol.test_jobs(exp)
+    exp = xcfg.load_experiment(REPO / "configs" / "experiments" / "table1.yaml")
+    assert [len(m.seeds) for m in exp.methods.values()] == [5, 5, 2] and exp.select_episodes == 10
+    grid = xcfg.load_experiment(REPO / "configs" / "experiments" / "demos_grid.yaml")
+    assert grid.demos == [1, 10, 100] and {r.n for r in protocol.runs(grid)} == {1, 10, 100}
+    assert experiment_main([str(REPO / "configs" / "experiments" / "table1.yaml"), "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    for phrase in ("## demos: 16 job(s)", "## fit: 12 job(s)", "## select: 12 job(s)", "## test: ",
+                   "lovmm fit --config configs/tiny.yaml --config configs/plugins/se3_local_fine.yaml",
+                   "--method=lovmm-se3fine", "--trainer.callbacks.minutes=10.0", "--checkpoint.every_n_train_steps=1000",
+                   "--split val --episodes 10", "--tasks A,B,C,D,E,F,G,H --episodes 50 --split test",
+                   "--no-extra-step", "untrained:configs/tiny.yaml", "estimated wall time"):
+        assert phrase in out, phrase
+
+
+@pytest.mark.parametrize("over, match", [
+    ({"bogus": 1}, "unknown key"),
+    ({"methods": {"gpt": {"seeds": [0]}}}, "method config of 'gpt'"),
+    ({"methods": {"lovmm": {"seeds": "0,1"}}}, "seeds must be a list"),
+    ({"test": {"sets": {"everything": {"episodes": 3}}}}, "is not a set"),
+    ({"demos": {"tasks": "AZ"}}, "letters A-P"),
+    ({"fit": {"budget_minutes": 90}}, r"budget_minutes must be in \(0, 60\]"),
+    ({"reference": "cliport-bf16"}, "not one of methods"),
+    ({"select": {"by": "luck"}}, "select.by"),
+])
+def test_a_bad_config_is_one_clear_error(tmp_path, over, match):
+    with pytest.raises(xcfg.ExperimentConfigError, match=match):
+        xcfg.load_experiment(write_config(tmp_path, **over))
+
+
+def test_the_command_line_reports_a_bad_config_in_one_line(tmp_path, capsys):
+    assert experiment_main([str(tmp_path / "missing.yaml"), "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("lovmm experiment: error: experiment config") and "does not exist" in err[0]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: [unclosed\n")
+    assert experiment_main([str(bad), "--dry-run"]) == 2
+    assert "is not valid YAML" in capsys.readouterr().err
+
+
+def test_set_overrides_and_tiny(tmp_path):
+    path = write_config(tmp_path, tiny={"demos": {"train": 1}, "methods": {"cliport": None}})
+    exp = xcfg.load_experiment(path, tiny=True, sets=["fit.budget_minutes=5", "methods.lovmm.seeds=[3]"])
+    assert exp.demos == [1] and list(exp.methods) == ["lovmm"] and exp.methods["lovmm"].seeds == [3]
+    assert exp.budget_minutes == 5
+    with pytest.raises(xcfg.ExperimentConfigError, match="--set takes KEY=VALUE"):
+        xcfg.load_experiment(path, sets=["fit.budget_minutes"])
+    with pytest.raises(xcfg.ExperimentConfigError, match="no 'tiny' block"):
+        xcfg.load_experiment(write_config(tmp_path), tiny=True)
+
+
+# --- resume by content -------------------------------------------------------------------------------
+
+
+def test_a_changed_config_is_a_new_run_and_an_unchanged_one_the_same(tmp_path):
+    exp = xcfg.load_experiment(write_config(tmp_path))
+    again = xcfg.load_experiment(write_config(tmp_path))
+    assert [r.key for r in protocol.runs(exp)] == [r.key for r in protocol.runs(again)]
+    longer = xcfg.load_experiment(write_config(tmp_path, fit={"budget_minutes": 20}))
+    assert not {r.key for r in protocol.runs(exp)} & {r.key for r in protocol.runs(longer)}
+    # a method config whose file content changes is a new run too (the key covers the configs' bytes)
+    method = tmp_path / "mine.yaml"
+    tiny_copy = tmp_path / "tiny_copy.yaml"
+    tiny_copy.write_text((REPO / "configs" / "tiny.yaml").read_text())
+    method.write_text(f"name: mine\nconfigs: [{tiny_copy}]\n")
+    one = xcfg.load_experiment(write_config(tmp_path, methods={"lovmm": None, "cliport": None,
+                                                                 "mine": {"config": str(method), "seeds": [0]}},
+                                            reference="mine"))
+    key = protocol.runs(one)[0].key
+    tiny_copy.write_text(tiny_copy.read_text() + "\n# a comment changes the bytes\n")
+    assert protocol.runs(one)[0].key != key
+    # different runs, different folders: nothing of one is resumed into the other
+    assert protocol.runs(exp)[0].folder(exp, "train") != protocol.runs(longer)[0].folder(longer, "train")
+
+
+def test_a_stopped_fit_resumes_from_its_last_checkpoint_and_a_finished_job_is_skipped(tmp_path):
+    exp = xcfg.load_experiment(write_config(tmp_path, methods={"cliport": None}))
+    jobs = protocol.fit_jobs(exp)
+    ckpts = protocol.runs(exp)[0].folder(exp, "train") / "checkpoints"
+    ckpts.mkdir(parents=True)
+    (ckpts / "step-1000.ckpt").write_bytes(b"x")
+    (ckpts / "last.ckpt").write_bytes(b"x")
+    jobs = protocol.fit_jobs(exp)
+    assert jobs[0].resume_args == [f"--ckpt_path={ckpts / 'last.ckpt'}"] and not jobs[1].resume_args
+    assert jobs[0].key == protocol.fit_jobs(exp, fresh=True)[0].key  # resuming is the same job
+    atomic_write_json(jobs[0].done, {"key": jobs[0].key})
+    assert jobs[0].finished() and not jobs[1].finished()
+    atomic_write_json(jobs[0].done, {"key": "another config"})
+    assert not jobs[0].finished()
+
+
+def test_a_run_the_wall_cap_stopped_is_topped_up_not_left_finished(tmp_path):
+    import torch
+
+    exp = xcfg.load_experiment(write_config(tmp_path, methods={"cliport": None}))
+    for run, used in zip(protocol.runs(exp), (600.0, 240.0)):
+        ckpts = run.folder(exp, "train") / "checkpoints"
+        ckpts.mkdir(parents=True)
+        torch.save({"global_step": 100 + run.seed, "callbacks": {"CpuTimeBudget": {"used_s": used}}}, ckpts / "last.ckpt")
+    for job in protocol.fit_jobs(exp):
+        atomic_write_json(job.done, {"key": job.key})
+    assert protocol.short_fits(exp) == ["lovmm-seed1-n10 (4.00 of 10 CPU min, step 101)"]
+    assert [j.finished() for j in protocol.fit_jobs(exp)] == [True, False]
+    assert report.training_summary(exp)["lovmm-seed1-n10"] == {"steps": 101, "cpu_minutes": 4.0}
+
+
+# --- the pool -------------------------------------------------------------------------------------
+
+
+def _parse_jobs(tmp_path: Path, n: int = 3) -> list[Job]:
+    return [Job(f"p{i}", ["parse", f"pack the mug {i} from the sofa to the box", "--json"],
+                tmp_path / "logs" / f"p{i}.log", tmp_path / "done" / f"p{i}.json") for i in range(n)]
+
+
+def test_the_pool_runs_each_job_once_and_names_a_failure(tmp_path):
+    pool = Pool("local", parallel=2, cwd=REPO, quiet=True)
+    jobs = _parse_jobs(tmp_path)
+    assert len(pool.run("parse", jobs)) == 3 and all(j.finished() for j in jobs)
+    assert pool.run("parse", _parse_jobs(tmp_path)) == []  # finished before: nothing runs again
+    bad = Job("bad", ["parse", "--parser", "no-such-parser", "x"], tmp_path / "logs" / "bad.log", tmp_path / "bad.json")
+    with pytest.raises(JobError, match=r"parse failed: bad \(exit 2; .*bad\.log.*rerun the same command to resume"):
+        pool.run("parse", [bad])
+    assert not bad.finished()
+    with pytest.raises(JobError, match="unknown job backend"):
+        Pool("slurm")
+    assert [j.name for j in shard_of(jobs, "2/2")] == ["p1"] and shard_of(jobs, None) == jobs
+    with pytest.raises(JobError, match="--shard takes K/N"):
+        shard_of(jobs, "3/2")
+
+
+def test_the_ray_backend_runs_the_same_jobs_as_local(tmp_path):
+    ray = pytest.importorskip("ray")
+    local, remote = tmp_path / "local", tmp_path / "ray"
+    Pool("local", parallel=2, cwd=REPO, quiet=True).run("parse", _parse_jobs(local))
+    try:
+        Pool("ray", parallel=2, cwd=REPO, quiet=True).run("parse", _parse_jobs(remote))
+    finally:
+        ray.shutdown()
+
+    def outputs(root: Path) -> list[str]:
+        return [json.dumps(json.loads((root / "logs" / f"p{i}.log").read_text().split("\n", 1)[1]), sort_keys=True)
+                for i in range(3)]
+
+    assert outputs(local) == outputs(remote) and all(j.finished() for j in _parse_jobs(remote))
+
+
+def test_content_key_covers_the_config_files(tmp_path):
+    c = tmp_path / "c.yaml"
+    c.write_text("a: 1\n")
+    k1 = content_key(["fit", "--config", str(c)])
+    assert content_key(["fit", "--config", str(c), "--ckpt_path=/x/last.ckpt"]) == k1
+    c.write_text("a: 2\n")
+    assert content_key(["fit", "--config", str(c)]) != k1
+
+
+# --- the report -----------------------------------------------------------------------------------
+
+
+def test_the_report_reads_the_evaluation_folders(tmp_path):
+    exp = xcfg.load_experiment(write_config(tmp_path))
+    level = {("lovmm", 0): 0.6, ("lovmm", 1): 0.8, ("cliport", 0): 0.3, ("cliport", 1): 0.4}
+    for (method, seed), v in level.items():
+        m = model(exp, method, seed)
+        fake_eval(protocol.eval_folder(exp, "seen", m), f"{method}-seed{seed}",
+                  {"bedroom-sofa-pack-boxes": v, "livingroom-carpet-bed-put-block-in-bowl": v / 2}, HOUSE)
+        fake_eval(protocol.eval_folder(exp, "tabletop-seen", m), f"{method}-seed{seed}",
+                  {"sofa-pack-boxes": v, "carpet-bed-put-block-in-bowl": v}, TABLE)
+    fake_eval(protocol.eval_folder(exp, "seen", model(exp, "untrained")), "untrained",
+              {"bedroom-sofa-pack-boxes": 0.0, "livingroom-carpet-bed-put-block-in-bowl": 0.0},
+              {**HOUSE, "manipulation": "untrained"})
+    rep = report.build_report(exp, {"total": 1.0}, protocol_plan(exp), [], "lovmm experiment x")
+    seen = rep["sets"]["seen"]
+    lov = seen["methods"]["lovmm"]
+    assert lov["per_seed"]["0"]["mean"] == pytest.approx(45.0) and lov["per_seed"]["1"]["mean"] == pytest.approx(60.0)
+    assert lov["mean"] == pytest.approx(52.5) and lov["train_seeds"] == 2
+    assert seen["methods"]["untrained"]["per_seed"]["untrained"]["mean"] == 0.0
+    assert seen["differences"]["lovmm"]["cliport"]["mean"] == pytest.approx(52.5 - 26.25)
+    assert seen["labels"]["lovmm"] == HOUSE and rep["sets"]["unseen"] is None and rep["sets"]["table6"] is None
+    hvt = rep["household_vs_tabletop"]["lovmm"]
+    assert hvt["A"] == {"household": 70.0, "tabletop": 70.0, "ratio": 1.0} and hvt["F"]["ratio"] == pytest.approx(0.5)
+    goals = rep["goals"]
+    assert goals["lovmm_mean_tsr_at_least_50"] and goals["above_cliport"] and goals["difference_to_cliport_ci_excludes_0"]
+    assert goals["household_at_least_80pct_of_tabletop"] == {"A": True, "F": False}
+    md = report.markdown(rep)
+    assert "| LOVMM (tiny) | 45.0 | 60.0 | – | **52.5** |" in md and "| Untrained | – | – | 0.0 | **0.0** |" in md
+    assert "| LOVMM (tiny) - CLIPort (tiny baseline config) |" in md
+    assert "Labels (what was oracle or ground truth): observation = the robot's own view" in md
+    assert "| LOVMM (tiny) | 70.0 / 70.0 | 35.0 / 70.0 |" in md
+    # the plan: 4 demo runs (A, F x train, val), 4 fits, 4 selections, then per set every model
+    # (seen: 4 selected + 4 last + untrained; the other three sets: 4 + untrained)
+    assert len(rep["commands"]) == 4 + 4 + 4 + 9 + 3 * 5
+    assert sum("--nav fnr" in c for c in rep["commands"]) == 5
+
+
+def protocol_plan(exp):
+    from lovmm.eval.experiment.cli import plan
+
+    return plan(exp)
+
+
+def test_table6_pairs_the_fnr_runs_with_the_reference_on_the_map(tmp_path):
+    exp = xcfg.load_experiment(write_config(tmp_path, demos={"tasks": "A"}, unseen="IJ", untrained=False))
+    fnr = {**HOUSE, "embedder": "none", "navigation": "fnr"}
+    tasks = ("guestroom-bed-table-organize-bottles", "laundry-bathroom-basket-pack-shoes")
+    for seed in (0, 1):
+        lov, cli = model(exp, "lovmm", seed), model(exp, "cliport", seed)
+        fake_eval(protocol.eval_folder(exp, "unseen", lov), f"lovmm-seed{seed}", dict.fromkeys(tasks, 0.5), HOUSE)
+        fake_eval(protocol.eval_folder(exp, "unseen", cli), f"cliport-seed{seed}", dict.fromkeys(tasks, 0.9), HOUSE)
+        fake_eval(protocol.eval_folder(exp, "unseen-fnr", lov), f"lovmm-seed{seed}", dict.fromkeys(tasks, 0.25), fnr)
+        # CLIPort's FNR run has one more episode per task than the others: it is left out
+        fake_eval(protocol.eval_folder(exp, "unseen-fnr", cli), f"cliport-seed{seed}", dict.fromkeys(tasks, 0.0), fnr, n=5)
+    rep = report.build_report(exp, {}, [], [], "x")
+    t6 = rep["sets"]["table6"]
+    assert list(t6["methods"]) == ["lovmm", "fnr+lovmm", "fnr+cliport"]  # CLIPort with the map is not a Table VI row
+    assert t6["methods"]["lovmm"]["mean"] == pytest.approx(50.0) and t6["methods"]["fnr+lovmm"]["mean"] == pytest.approx(25.0)
+    assert t6["differences"]["lovmm"]["fnr+cliport"]["mean"] == pytest.approx(50.0)
+    assert {e for p in t6["methods"]["fnr+cliport"]["per_seed"].values() for e in p["episodes"].values()} == {4}
+    md = report.markdown(rep)
+    assert "## Table VI: unseen OVMM tasks I, J, FNR" in md
+    assert "| FNR + CLIPort (tiny baseline config) | 0.0 | 0.0 | **0.0** |" in md
+
+
+def test_the_selection_and_the_last_checkpoint_are_reported_beside_the_chosen_one(tmp_path):
+    exp = xcfg.load_experiment(write_config(tmp_path, methods={"cliport": None}))
+    for run in protocol.runs(exp):
+        ck = run.folder(exp, "train") / "checkpoints"
+        best = "step-1000.ckpt" if run.seed == 0 else "last.ckpt"
+        scores = [{"checkpoint": str(ck / "step-1000.ckpt"), "mean_tsr": 0.5 if run.seed == 0 else 0.4},
+                  {"checkpoint": str(ck / "last.ckpt"), "mean_tsr": 0.45}]
+        atomic_write_json(run.folder(exp, "select") / "selection.json",
+                          {"best": next(s for s in scores if s["checkpoint"].endswith(best)), "scores": scores,
+                           "episodes": 10})
+    sel = report.selection_summary(exp)
+    assert sel["lovmm"]["0"]["chosen"] == "step-1000.ckpt" and sel["lovmm"]["0"]["last_val_tsr"] == 45.0
+    assert sel["lovmm"]["1"]["chosen"] == "last.ckpt" and sel["lovmm"]["1"]["scores"]["step-1000.ckpt"] == 40.0
+    seen_jobs = [j.name for j in protocol.test_jobs(exp) if j.name.startswith("seen-")]
+    assert "seen-lovmm@last-seed0" in seen_jobs and "seen-lovmm-seed0" in seen_jobs
+    assert not any("@last" in j.name for j in protocol.test_jobs(exp) if not j.name.startswith("seen-"))
+    rep = {"title": "t", "budget_minutes": 10, "demos": [10], "config": "c", "config_digest": "d", "cpu_model": "x",
+           "methods": {"lovmm": {"label": "LOVMM (tiny)"}}, "sets": {}, "selection": sel, "select_episodes": 10}
+    md = report.markdown(rep)
+    assert "| LOVMM (tiny) seed 0 | step-1000.ckpt | 50.0 | 45.0 |" in md
+    assert report.label(rep, "lovmm@last").endswith("last.ckpt")
+
+
+def test_a_demo_count_grid_has_a_row_per_method_and_n(tmp_path):
+    exp = xcfg.load_experiment(write_config(tmp_path, demos={"train": [1, 10]}, methods={"cliport": None}))
+    rows = {m.row for m in protocol.models(exp)}
+    assert rows == {"lovmm@n1", "lovmm@n10", "untrained"}
+    fit = protocol.fit_jobs(exp)
+    assert {a for j in fit for a in j.args if a.startswith("--data.init_args.n_demos")} == {
+        "--data.init_args.n_demos=1", "--data.init_args.n_demos=10"}
+    assert report.label({"methods": {"lovmm": {"label": "LOVMM"}}}, "lovmm@n10") == "LOVMM, n = 10"
+
+
+# --- end to end (slow) ---------------------------------------------------------------------------
+
+
+def _experiment(out: Path, *extra: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "lovmm.cli", "experiment", "configs/experiments/table1.yaml",
+                             "--tiny", "--out", str(out), *extra], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+
+def _kill_when(proc: subprocess.Popen, out: Path, phase: str, timeout: float = 900) -> None:
+    """kill -9 the experiment and every job it started once ``phase`` has begun."""
+    logs = out / "logs"
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        if logs.is_dir() and any(p.name.startswith(f"{phase}-") for p in logs.iterdir()):
+            time.sleep(3)
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            return
+        if proc.poll() is not None:
+            raise AssertionError(f"the experiment ended before its {phase} phase: {proc.stdout.read()[-2000:]}")
+        time.sleep(0.5)
+    raise AssertionError(f"no {phase} phase within {timeout} s")
+
+
+def _comparable(rep: dict) -> dict:
+    return {k: rep[k] for k in ("sets", "household_vs_tabletop", "goals")} | {
+        "selection": {m: {s: {k: v for k, v in r.items()} for s, r in rs.items()} for m, rs in rep["selection"].items()},
+        "steps": {k: v["steps"] for k, v in rep["training"].items()}}
+
+
+@pytest.mark.slow
+def test_tiny_table1_runs_end_to_end_and_resumes_after_kill_9_with_the_same_report(tmp_path):
+    straight, killed = tmp_path / "straight", tmp_path / "killed"
+    proc = _experiment(straight)
+    assert proc.wait(timeout=1800) == 0, proc.stdout.read()[-3000:]
+    want = json.loads((straight / "table1.json").read_text())
+    assert want["sets"]["seen"]["methods"]["lovmm-se3fine"]["per_seed"]["0"]["episodes"] == {
+        "livingroom-carpet-bed-put-block-in-bowl": 1}
+    for phase in ("fit", "test"):
+        _kill_when(_experiment(killed), killed, phase)
+    proc = _experiment(killed)
+    assert proc.wait(timeout=1800) == 0, proc.stdout.read()[-3000:]
+    got = json.loads((killed / "table1.json").read_text())
+    assert _comparable(got) == _comparable(want)
+    # the last invocation ran no job that had finished before it (each done marker is older than it)
+    ran = got["ran_now"]
+    assert not any(" demos " in c for c in ran)
+    # a rerun finds everything finished and only assembles the report
+    proc = _experiment(killed)
+    assert proc.wait(timeout=600) == 0
+    assert json.loads((killed / "table1.json").read_text())["ran_now"] == []
