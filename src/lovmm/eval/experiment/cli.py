@@ -6,6 +6,7 @@
     lovmm experiment configs/experiments/table3.yaml --set fit.budget_minutes=5
     lovmm experiment configs/experiments/table1.yaml --backend ray  # the same jobs as Ray tasks
     lovmm experiment CONFIG --phase test --shard 3/8               # one SLURM array task of one phase
+    lovmm experiment configs/experiments/localisation.yaml          # a study (study: NAME in the config)
 
 Phases: ``demos`` (``lovmm demos``), ``fit`` (``lovmm fit`` under a CPU time budget, checkpoints kept
 every ``fit.ckpt_every`` steps, logged to the configured Lightning logger, TensorBoard by default),
@@ -102,7 +103,24 @@ def write_outputs(exp: xcfg.Experiment, rep: dict, publish: bool) -> Path:
     return out / f"{exp.name}.md"
 
 
+def run_study(args: argparse.Namespace, extra: list[str]) -> int:
+    """A study config (``study: NAME``): ``lovmm.eval.studies.NAME.main`` with the config's arguments."""
+    import importlib
+
+    study = xcfg.load_study(args.config, tiny=args.tiny)
+    argv = [*study["args"], *(["--out", args.out] if args.out else []), *extra]
+    print(f"experiment {study['study']}: lovmm.eval.studies.{study['study']} {shlex.join(argv)}", flush=True)
+    if args.dry_run:
+        return 0
+    return int(importlib.import_module(f"lovmm.eval.studies.{study['study']}").main(argv) or 0)
+
+
 def run(args: argparse.Namespace, argv: list[str]) -> int:
+    extra: list[str] = []
+    if "--" in argv:
+        extra = argv[argv.index("--") + 1:]
+    if xcfg.is_study(args.config):
+        return run_study(args, extra)
     exp = xcfg.load_experiment(args.config, tiny=args.tiny, sets=args.sets, out=args.out)
     cores = os.cpu_count() or 1
     parallel = args.parallel or exp.parallel or cores
@@ -149,5 +167,5 @@ def main(argv: list[str] | None = None) -> int:
     from lovmm.errors import exit_on_user_error
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = build_parser().parse_args(argv)
+    args = build_parser().parse_args(argv[:argv.index("--")] if "--" in argv else argv)
     return exit_on_user_error(lambda a: run(args, a), argv, "lovmm experiment")

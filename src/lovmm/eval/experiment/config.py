@@ -262,3 +262,33 @@ def load_experiment(path: str | Path, tiny: bool = False, sets: list[str] | None
         parallel=None if cfg.get("parallel") is None else int(cfg["parallel"]), backend=backend,
         threads=int(cfg.get("threads", 1)), source=path, resolved=resolved,
     )
+
+
+STUDY_KEYS = {"study", "args", "tiny_args", "title"}
+
+
+def is_study(path: str | Path) -> bool:
+    """Whether a config is a study (``study: NAME``) rather than a train-and-test experiment."""
+    path = Path(path)
+    return path.is_file() and "study" in _yaml(path, "experiment config")
+
+
+def load_study(path: str | Path, tiny: bool = False) -> dict[str, Any]:
+    """A study config: ``{study: NAME, args: [...], tiny_args: [...]}`` (``lovmm.eval.studies.NAME``)."""
+    import importlib.util
+
+    path = Path(path)
+    raw = _yaml(path, "experiment config")
+    unknown = set(raw) - STUDY_KEYS
+    if unknown:
+        raise ExperimentConfigError(f"study config {path}: unknown key(s) {', '.join(sorted(unknown))}; "
+                                    f"known: {', '.join(sorted(STUDY_KEYS))}")
+    name = str(raw["study"])
+    if not name.isidentifier() or importlib.util.find_spec(f"lovmm.eval.studies.{name}") is None:
+        raise ExperimentConfigError(f"study config {path}: no study {name!r} in lovmm.eval.studies")
+    args = raw.get("tiny_args" if tiny and "tiny_args" in raw else "args") or []
+    if tiny and "tiny_args" not in raw:
+        raise ExperimentConfigError(f"study config {path} has no 'tiny_args' for --tiny")
+    if not isinstance(args, list):
+        raise ExperimentConfigError(f"study config {path}: args must be a list of the study's arguments")
+    return {"study": name, "args": [str(a) for a in args], "title": raw.get("title", name)}
