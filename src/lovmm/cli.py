@@ -18,7 +18,7 @@ VERBS: dict[str, tuple[str, str, str]] = {
     "predict": ("lovmm.models.cli", "main", "predict with a checkpoint (LightningCLI)"),
     "plugins": ("lovmm.plugins_cli", "main", "list every plugin kind and its registered names"),
     "demos": ("lovmm.demos.make", "main", "generate oracle demonstrations for a task"),
-    "map": ("lovmm.mapping.cli", "main", "build or show a vision-language map of a scene"),
+    "map": ("lovmm.map_cli", "main", "build or show a vision-language map of a scene"),
     "parse": ("lovmm.lang.cli", "main", "parse an instruction into subtasks"),
     "run": ("lovmm.run", "main", "run one instruction end to end in a household scene"),
     "eval": ("lovmm.eval.cli", "main", "evaluate a checkpoint on tasks, write TSR tables"),

@@ -1,5 +1,8 @@
 """``lovmm map build|show|export-embedder``: build a scene's map, draw one (with a query), or export
-a trained pixel embedder's checkpoint as the safetensors file ``--embedder lseg-tiny:FILE`` reads."""
+a trained pixel embedder's checkpoint as the safetensors file ``--embedder lseg-tiny:FILE`` reads.
+
+A CLI verb at the top of the layers (beside ``lovmm.cli``): it uses both the map (``lovmm.mapping``)
+and the perception package above it (``export-embedder``)."""
 
 from __future__ import annotations
 
