@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from lovmm.eval import quickstart
+from lovmm import quickstart
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -13,8 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lovmm.eval import plots, quickstart
-from lovmm.eval.quickstart import Report, markdown_to_html, wrap_command, write_report
+from lovmm import quickstart
+from lovmm.eval import plots
+from lovmm.quickstart import Report, markdown_to_html, wrap_command, write_report
 
 INSTRUCTION = "put the <script>alert('x')</script> *red* block [here](javascript:alert(1)) & in the `bowl`"
 TABLE = """### Task success rate by task (TSR %)

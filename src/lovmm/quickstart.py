@@ -36,7 +36,7 @@ from lovmm.errors import exit_on_user_error
 from lovmm.eval.episodes import EvalError
 from lovmm.models.checkpoints import find_checkpoint
 
-REPO = Path(__file__).resolve().parents[3]
+REPO = Path(__file__).resolve().parents[2]
 # Task-A and Task-F: the household tasks the quickstart trains on (one single-workspace, one cross-workspace).
 DEFAULT_TASKS = ("bedroom-sofa-pack-boxes", "livingroom-carpet-bed-put-block-in-bowl")
 # The household task of the OVMM stage: Task-F, one of the training tasks.
