@@ -79,7 +79,7 @@ def plan(exp: xcfg.Experiment) -> list[str]:
 
 def write_outputs(exp: xcfg.Experiment, rep: dict, publish: bool) -> Path:
     """``<out>/<name>.json/.md``, the tables of every evaluation folder, Fig. 5 for a demo-count grid."""
-    from lovmm.data.episode import atomic_write_bytes, atomic_write_json
+    from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
     from lovmm.eval.cli import write_tables_and_chart
 
     out = protocol._abs(exp)
