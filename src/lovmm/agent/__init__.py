@@ -52,8 +52,8 @@ import numpy as np
 from lovmm import geometry
 from lovmm.core.observation import Observation
 from lovmm.errors import LovmmError
+from lovmm.protocol import AGENT_NAV_MODES
 
-NAV_MODES = ("map", "gt")
 KEEP_OUT = 0.32  # metres around a floor-level workspace region the base's centre stays out of
 
 
@@ -139,8 +139,8 @@ class OvmmAgent:
     ) -> None:
         """``extra_step``: the paper's additional pick-and-place step after every cross-workspace place
         (on: the paper's protocol; see the module docstring)."""
-        if nav not in NAV_MODES:
-            raise RunError(f"unknown navigation mode '{nav}'; choose one of {', '.join(NAV_MODES)}")
+        if nav not in AGENT_NAV_MODES:
+            raise RunError(f"unknown navigation mode '{nav}'; choose one of {', '.join(AGENT_NAV_MODES)}")
         self.model = model
         self.parser_spec = parser
         self.nav = nav

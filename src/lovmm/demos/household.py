@@ -16,11 +16,9 @@ from typing import Any
 
 from lovmm.core.observation import Step
 from lovmm.demos.oracle import path_length, run_oracle, run_oracle_with_map
+from lovmm.protocol import AGENT_NAV_MODES, SOLVED_TSR
 from lovmm.sim.household_env import OvmmEnv
 from lovmm.sim.tasks.base import TaskResetError
-
-NAV_MODES = ("map", "gt")
-SUCCESS_TSR = 1.0 - 1e-6
 
 
 def default_embedder() -> Any:
@@ -58,7 +56,7 @@ def household_episode(task: str, split: str, seed: int, grid: Any = None, embedd
     ``nav="map"`` needs ``grid``, the map of the task's scene (built with ``embedder``, the
     agent's default when None); a failed episode has ``meta["failure"]``.
     """
-    if nav not in NAV_MODES:
+    if nav not in AGENT_NAV_MODES:
         raise ValueError(f"unknown navigation '{nav}'; choose map or gt (ground-truth standing poses)")
     if nav == "map" and grid is None:
         raise ValueError("nav='map' needs the scene's map (lovmm.demos.household.scene_map)")
@@ -77,7 +75,7 @@ def household_episode(task: str, split: str, seed: int, grid: Any = None, embedd
                     path_length_m=round(path_length(episode.path), 3))
     if episode.steps:
         meta["lang"] = episode.steps[0].lang
-    if episode.tsr < SUCCESS_TSR:
+    if episode.tsr < SOLVED_TSR:
         meta["failure"] = "; ".join(episode.failures[:2]) or f"tsr {episode.tsr:.3f}"
     return episode.steps, meta
 
@@ -86,4 +84,4 @@ def generate_ovmm_episode(task: str, split: str, seed: int, grid: Any = None, em
                           nav: str = "gt") -> tuple[list[Step], dict[str, Any]] | None:
     """A successful oracle demonstration of an OVMM task, or None when the oracle failed."""
     steps, meta = household_episode(task, split, seed, grid=grid, embedder=embedder, nav=nav)
-    return (steps, meta) if steps and meta["tsr"] >= SUCCESS_TSR else None
+    return (steps, meta) if steps and meta["tsr"] >= SOLVED_TSR else None

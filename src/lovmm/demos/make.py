@@ -37,15 +37,8 @@ from lovmm import geometry
 from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
 from lovmm.core.observation import Step
 from lovmm.data.episode import EpisodeFileError, load_episode, save_episode
-from lovmm.sim.demos import (
-    SPLITS,
-    SUCCESS_TSR,
-    VIEWS,
-    DemoError,
-    resolve_task,
-    run_episode,
-    split_seed,
-)
+from lovmm.protocol import AGENT_NAV_MODES, SOLVED_TSR, SPLITS, VIEWS
+from lovmm.sim.demos import DemoError, resolve_task, run_episode, split_seed
 
 # --- the demos verb ------------------------------------------------------------------
 _MAPS: dict[str, Any] = {}  # map file -> GridMap, loaded once per worker process
@@ -70,7 +63,7 @@ def _episode_job(args: tuple[str, str, str, int, str, bool, dict[str, Any]]) -> 
     """Worker: generate and save one episode; returns its index entry (or a failure record)."""
     kind, task, split, seed, folder, preview, opts = args
     steps, meta = _episode(kind, task, split, seed, opts)
-    if not steps or meta["tsr"] < SUCCESS_TSR:
+    if not steps or meta["tsr"] < SOLVED_TSR:
         return {"seed": seed, "ok": False, "why": meta.get("failure", f"tsr {meta['tsr']:.3f}")}
     path = Path(folder) / f"{seed:06d}.npz"
     entry = {"seed": seed, "ok": True, "file": path.name, "lang": meta["lang"], "tsr": meta["tsr"], "n_steps": len(steps)}
@@ -172,7 +165,7 @@ def make_demos(task: str, split: str, n: int, out: str | os.PathLike, workers: i
     if kind == "tabletop" and (nav is not None or embedder is not None):
         raise DemoError(f"'{task}' is a tabletop task (no navigation); --nav and --embedder apply to OVMM tasks A-P")
     nav = (nav or "map") if kind == "household" else None
-    if nav not in (None, "map", "gt"):
+    if nav not in (None, *AGENT_NAV_MODES):
         raise DemoError(f"unknown navigation '{nav}'; choose map or gt (the canonical standing poses: oracle)")
     if nav == "gt" and embedder is not None:
         raise DemoError("--embedder applies with --nav map (--nav gt uses no map)")
@@ -276,7 +269,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--preview", action="store_true", help="also write PNG previews with pick/place marked")
     ap.add_argument("--view", default="robot", choices=VIEWS,
                     help="observation frame: the robot's own view (default) or workspace-gt (the oracle frame)")
-    ap.add_argument("--nav", choices=("map", "gt"), default=None,
+    ap.add_argument("--nav", choices=AGENT_NAV_MODES, default=None,
                     help="OVMM tasks: navigate with the map (default) or to the canonical standing poses (gt: oracle)")
     ap.add_argument("--embedder", default=None,
                     help="OVMM tasks with --nav map: the map embedder spec (default: the OVMM agent's)")

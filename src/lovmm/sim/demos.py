@@ -13,12 +13,10 @@ from typing import Any
 
 from lovmm.core.observation import Step
 from lovmm.errors import LovmmError
+from lovmm.protocol import SOLVED_TSR, SPLITS
 
-SPLITS = ("train", "val", "test")
 KINDS = ("tabletop", "household")
-VIEWS = ("robot", "workspace-gt")
 _SPLIT_OFFSET = {"train": 0, "val": 1, "test": 2}
-SUCCESS_TSR = 1.0 - 1e-6
 
 
 class DemoError(LovmmError, ValueError):
@@ -98,6 +96,6 @@ def run_episode(task: str, split: str, seed: int, renderer: str | None = None,
 def generate_episode(task: str, split: str, seed: int) -> tuple[list[Step], dict[str, Any]] | None:
     """The oracle episode of (task, split, seed), or None when the oracle did not succeed."""
     steps, meta = run_episode(task, split, seed)
-    if not steps or meta["tsr"] < SUCCESS_TSR:
+    if not steps or meta["tsr"] < SOLVED_TSR:
         return None
     return steps, meta
