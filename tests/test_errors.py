@@ -49,10 +49,10 @@ def test_every_user_facing_error_derives_from_lovmm_error_and_keeps_its_builtin_
     assert not [n for n in INTERNAL if under_lovmm(n)]
     assert len(errors - INTERNAL) >= 30
 
-    from lovmm.eval.sweep import SweepConfigError
+    from lovmm.eval.experiment.config import ExperimentConfigError
     from lovmm.registry import RegistryError
 
-    assert issubclass(SweepConfigError, ValueError) and issubclass(RegistryError, KeyError)
+    assert issubclass(ExperimentConfigError, ValueError) and issubclass(RegistryError, KeyError)
     assert str(RegistryError("unknown encoder 'x'")) == "unknown encoder 'x'"
 
 
