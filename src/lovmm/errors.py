@@ -1,7 +1,7 @@
 """The base of lovmm's user-facing errors, and the one way a command line reports them.
 
 Every error that is bad input from the user (a config, a command line, a file, a name) derives
-from :class:`LovmmError`, keeping its builtin base too (``class SweepConfigError(LovmmError,
+from :class:`LovmmError`, keeping its builtin base too (``class EvalError(LovmmError,
 ValueError)``), so callers that catch ``ValueError`` still do. Exceptions that steer control flow
 inside lovmm (a seed whose layout cannot be built, a policy with no move, a retry) are not user
 errors and do not derive from it.
