@@ -1,4 +1,4 @@
-"""benchmarks/oracle_3dof.py: the yaw-only pose keeps yaw and drops roll and pitch."""
+"""lovmm.eval.studies.oracle_3dof: the yaw-only pose keeps yaw and drops roll and pitch."""
 
 from __future__ import annotations
 
@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from lovmm.eval.studies import oracle_3dof as mod
 
-def test_yaw_only_drops_roll_and_pitch(load_benchmark):
-    mod = load_benchmark("oracle_3dof")
+
+def test_yaw_only_drops_roll_and_pitch():
     for roll, pitch, yaw in [(0.3, -0.4, 1.2), (0.0, 0.0, -2.5), (-0.5, 0.2, 3.0)]:
         q = Rotation.from_euler("xyz", [roll, pitch, yaw]).as_quat()
         out = Rotation.from_quat(mod.yaw_only(q)).as_euler("xyz")
@@ -17,7 +18,7 @@ def test_yaw_only_drops_roll_and_pitch(load_benchmark):
         assert np.isclose(np.angle(np.exp(1j * (out[2] - expected))), 0.0, atol=1e-9)
 
 
-def test_three_dof_place_is_what_a_3dof_model_outputs(load_benchmark):
+def test_three_dof_place_is_what_a_3dof_model_outputs():
     """roll = pitch = 0, the expert's yaw, z = place height at the pixel + pick height (as LOVMMModule.act
     without SE(3) heads), and x, y put the carried object's centre over where the expert puts it."""
     from types import SimpleNamespace
@@ -25,7 +26,6 @@ def test_three_dof_place_is_what_a_3dof_model_outputs(load_benchmark):
     from lovmm import geometry
     from lovmm.sim import poses
 
-    mod = load_benchmark("oracle_3dof")
     bounds = np.array([[0.0, 1.0], [-0.25, 0.25], [0.1, 0.4]])
     place_h = np.zeros((320, 160), dtype=np.float32)
     place_h[150:170, 70:90] = 0.07  # a raised receptacle floor
@@ -52,8 +52,7 @@ def test_three_dof_place_is_what_a_3dof_model_outputs(load_benchmark):
     )
 
 
-def test_bad_arguments_give_one_line_and_exit_2(load_benchmark, capsys):
-    mod = load_benchmark("oracle_3dof")
+def test_bad_arguments_give_one_line_and_exit_2(capsys):
     assert mod.main(["--tasks", "no-such-task", "--seeds", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no-such-task" in err[0] and err[0].startswith("oracle_3dof: error:")
@@ -61,8 +60,7 @@ def test_bad_arguments_give_one_line_and_exit_2(load_benchmark, capsys):
     assert "--seeds must be >= 1" in capsys.readouterr().err
 
 
-def test_tilted_by_turns_about_a_horizontal_axis_by_the_angle(load_benchmark):
-    mod = load_benchmark("oracle_3dof")
+def test_tilted_by_turns_about_a_horizontal_axis_by_the_angle():
     rng = np.random.default_rng(0)
     for yaw in (0.0, 1.1, -2.0):
         q = Rotation.from_euler("xyz", [0.0, 0.0, yaw]).as_quat()
@@ -73,18 +71,16 @@ def test_tilted_by_turns_about_a_horizontal_axis_by_the_angle(load_benchmark):
     assert np.allclose(np.abs(mod.tilted_by(q, 0.0, rng)), np.abs(q))
 
 
-def test_tilt_errors_must_be_degrees(load_benchmark, capsys):
-    mod = load_benchmark("oracle_3dof")
+def test_tilt_errors_must_be_degrees(capsys):
     assert mod.main(["--tilt-errors", "3,x", "--seeds", "1"]) == 2
     assert mod.main(["--tilt-errors", "120", "--seeds", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 2 and all(e.startswith("oracle_3dof: error: --tilt-errors") for e in err)
 
 
-def test_binned_place_points_the_tool_axis_like_the_expert(load_benchmark):
+def test_binned_place_points_the_tool_axis_like_the_expert():
     from lovmm import geometry
 
-    mod = load_benchmark("oracle_3dof")
     q = geometry.quat_from_euler(0.45, -0.35, 0.3)  # 0.3 rad from the nearest of 8 bins (0)
     axis = geometry.quat_to_matrix(q)[:, 2]
     for tilt, close in (("axis", True), ("euler", False)):
@@ -96,10 +92,9 @@ def test_binned_place_points_the_tool_axis_like_the_expert(load_benchmark):
 
 
 @pytest.mark.parametrize("seed_count", [6])
-def test_an_oracle_at_8_bins_seats_tilted_blocks_with_the_heads_targets(load_benchmark, seed_count):
+def test_an_oracle_at_8_bins_seats_tilted_blocks_with_the_heads_targets(seed_count):
     """The targets the SE(3) heads train on solve the tilted-bowl task at the tiny model's 8 yaw bins;
     the exact Euler roll and pitch (the targets before) do not."""
-    mod = load_benchmark("oracle_3dof")
     axis, euler = mod.binned_policies(8)
     task = "carpet-bed-put-block-in-bowl-6dof"
     a, e = mod.score(task, seed_count, axis), mod.score(task, seed_count, euler)

@@ -1,10 +1,12 @@
-"""benchmarks/se3_tilt.py: the head's tilt error at the demo's place pixel, or at the model's own choice."""
+"""lovmm.eval.studies.se3_tilt: the head's tilt error at the demo's place pixel, or at the model's own choice."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 import torch
+
+from lovmm.eval.studies import se3_tilt as mod
 
 TASK = "livingroom-carpet-bed-put-block-in-bowl-6dof"
 
@@ -60,8 +62,7 @@ def _samples(n):
 
 
 @pytest.fixture
-def tilt(load_benchmark, monkeypatch):
-    mod = load_benchmark("se3_tilt")
+def tilt(monkeypatch):
     samples = _samples(4)
     from lovmm.data import datasets
     from lovmm.models import loading

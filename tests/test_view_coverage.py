@@ -1,4 +1,4 @@
-"""benchmarks/view_coverage.py: the share of a workspace the robot sees from the map's standing poses."""
+"""lovmm.eval.studies.view_coverage: the share of a workspace the robot sees from the map's standing poses."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import json
 import pytest
 
 from lovmm.core.atomic import atomic_write_json
+from lovmm.eval.studies import view_coverage as mod
 
 TASK = "livingroom-carpet-bed-put-block-in-bowl"
 
@@ -16,10 +17,9 @@ def _record(goal, ws="living room carpet"):
             "navigation": [{"workspace": ws, "truth": ws, "goal": goal, "localised": True, "arrived": True}]}
 
 
-def test_the_canonical_pose_sees_all_and_an_offset_one_less(load_benchmark, tmp_path):
+def test_the_canonical_pose_sees_all_and_an_offset_one_less(tmp_path):
     from lovmm.sim.household_env import OvmmEnv
 
-    mod = load_benchmark("view_coverage")
     env = OvmmEnv(TASK, "test", 0)
     env.reset()
     canon = [float(v) for v in env.layout.workspace("living room carpet").standing_pose]
@@ -38,8 +38,7 @@ def test_the_canonical_pose_sees_all_and_an_offset_one_less(load_benchmark, tmp_
         mod.main([str(tmp_path / "missing")])
 
 
-def test_queries_report_the_aimed_and_the_cell_pose_of_every_workspace(load_benchmark, tmp_path):
-    mod = load_benchmark("view_coverage")
+def test_queries_report_the_aimed_and_the_cell_pose_of_every_workspace(tmp_path):
     out = tmp_path / "q.json"
     assert mod.main(["--queries", "--scenes", "bedroom-a", "--embedder", "semantic", "--out", str(out)]) == 0
     report = json.loads(out.read_text())

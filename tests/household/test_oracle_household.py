@@ -1,12 +1,13 @@
-"""benchmarks/oracle_household.py: one task, one seed, through lovmm eval's OVMM episode; labels and resume."""
+"""lovmm.eval.studies.oracle_household: one task, one seed, through lovmm eval's OVMM episode; labels and resume."""
 
 from __future__ import annotations
 
 import json
 
+from lovmm.eval.studies import oracle_household as mod
 
-def test_writes_the_labelled_table_and_resumes(load_benchmark, tmp_path, capsys):
-    mod = load_benchmark("oracle_household")
+
+def test_writes_the_labelled_table_and_resumes(tmp_path, capsys):
     out = tmp_path / "oracle"
     assert mod.main(["--tasks", "M", "--seeds", "1", "--embedder", "semantic", "--out", str(out)]) == 0
     doc = json.loads(out.with_suffix(".json").read_text())
@@ -22,12 +23,12 @@ def test_writes_the_labelled_table_and_resumes(load_benchmark, tmp_path, capsys)
     assert mod.main(["--tasks", "M", "--seeds", "1", "--embedder", "semantic", "--out", str(out)]) == 0  # kept
     assert json.loads(out.with_suffix(".json").read_text())["tasks"]["M"] == row
     assert out.with_suffix(".json").stat().st_mtime_ns >= before
-    assert f"Command: `python benchmarks/oracle_household.py --tasks M" in md
+    assert "Command: `python -m lovmm.eval.studies.oracle_household --tasks M" in md
     doc = json.loads(out.with_suffix(".json").read_text())  # a row of an earlier run of another command
-    doc["tasks"]["A"] = {**row, "letter": "A", "command": "python benchmarks/oracle_household.py --tasks A"}
+    doc["tasks"]["A"] = {**row, "letter": "A", "command": "python -m lovmm.eval.studies.oracle_household --tasks A"}
     lines = mod.markdown(doc)
-    assert "- A: `python benchmarks/oracle_household.py --tasks A`" in lines
-    assert "- M: `python benchmarks/oracle_household.py --tasks M --seeds 1" in lines
+    assert "- A: `python -m lovmm.eval.studies.oracle_household --tasks A`" in lines
+    assert "- M: `python -m lovmm.eval.studies.oracle_household --tasks M --seeds 1" in lines
     del doc["tasks"]["A"]["command"]
     assert "- A: an earlier run of this script, command not recorded" in mod.markdown(doc)
     assert mod.main(["--tasks", "Z", "--out", str(out)]) == 2

@@ -3,7 +3,7 @@
 For every OVMM task and test seed 0-19 whose layout can be built (a seed whose layout cannot be
 built is counted and left out, as ``lovmm eval`` does, through the same functions):
 
-All with the robot's own view. ``benchmarks/oracle_household.py`` writes the same agent column as
+All with the robot's own view. ``lovmm.eval.studies.oracle_household`` writes the same agent column as
 a results table (JSON + Markdown), with the learned embedder or any other.
 
 - **oracle (GT nav)**: the oracle with the scene's canonical standing poses solves the task;

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from lovmm.eval.studies import parser_paraphrases as bench
 from lovmm.lang import InstructionError, parse_instruction
 from lovmm.lang.rules import MAX_CHARS, RulesParser
 
@@ -45,7 +46,7 @@ def test_dev_paraphrases_stay_where_the_grammar_was_written() -> None:
 
 def test_held_out_paraphrases_parse_above_a_floor() -> None:
     # measured, not tuned (34/40 when the set was written, 35/40 with issue 22's place grammar;
-    # benchmarks/parser_paraphrases.py records the misses). The floor is below that rate: the set
+    # lovmm.eval.studies.parser_paraphrases records the misses). The floor is below that rate: the set
     # is not a target to fit.
     right = _exact(HELD_OUT_PARAPHRASES)
     print(f"held-out paraphrases: {right}/{len(HELD_OUT_PARAPHRASES)} exact")
@@ -63,10 +64,9 @@ def test_dev_paraphrase_parses_exactly(text: str, expected: list[tuple[str, str]
     assert _parse(text) == expected
 
 
-def test_parser_paraphrases_benchmark_writes_both_rates(load_benchmark: object, tmp_path: Path) -> None:
+def test_parser_paraphrases_benchmark_writes_both_rates(tmp_path: Path) -> None:
     import json
 
-    bench = load_benchmark("parser_paraphrases")  # type: ignore[operator]
     out = tmp_path / "rates.json"
     assert bench.main(["--out", str(out)]) == 0
     result = json.loads(out.read_text())

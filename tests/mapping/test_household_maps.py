@@ -2,7 +2,7 @@
 
 The ``semantic`` (ground-truth segmentation) embedder, so this checks the free-text query
 (generic labels, the vocabulary, rooms, places and fixtures), not perception; the learned
-embedder's rates are ``benchmarks/localisation.py``'s. One scene runs by default; all of them
+embedder's rates are ``lovmm.eval.studies.localisation``'s. One scene runs by default; all of them
 with ``-m slow``. The check is the scene's own ``observed_from`` (all region corners within
 reach, the centre in the field of view), and that the standing pose aims the robot's calibrated
 view at the region, so that view holds at least 85 % of it (a 5 cm map cell off costs 5-10 %).

@@ -67,7 +67,7 @@ def test_room_words_are_rooms_never_things(phrase, room):
 
 
 @pytest.mark.parametrize("phrase,room,thing,place", [
-    # held-out set 3's failures before the fix (benchmarks/localisation.py): the room was missed or
+    # held-out set 3's failures before the fix (lovmm.eval.studies.localisation): the room was missed or
     # left a modifier in the thing, or the place word was not the last word
     ("the tiled floor in the laundry", "laundry room", "", "floor"),
     ("the computer desk in the home office", "office room", "computer desk", None),

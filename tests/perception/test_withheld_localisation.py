@@ -1,14 +1,14 @@
-"""benchmarks/withheld_localisation.py: which phrases it asks, and how it scores them."""
+"""lovmm.eval.studies.withheld_localisation: which phrases it asks, and how it scores them."""
 
 from __future__ import annotations
 
+from lovmm.eval.studies import withheld_localisation as bench
 from lovmm.mapping.vocabulary import load_vocabulary
 from lovmm.perception.data import WITHHELD_UNSEEN
 from lovmm.task_table import BY_LETTER
 
 
-def test_the_phrases_name_only_withheld_workspace_categories(load_benchmark):
-    bench = load_benchmark("withheld_localisation")
+def test_the_phrases_name_only_withheld_workspace_categories():
     v, withheld = load_vocabulary(), set(WITHHELD_UNSEEN)
     by_task = {t: bench.withheld_phrases(BY_LETTER[t], "", withheld, v) for t in "ABIJKLMNOP"}
     assert not by_task["A"] and not by_task["I"] and not by_task["K"] and not by_task["L"]  # no withheld workspace
@@ -25,8 +25,7 @@ def test_the_phrases_name_only_withheld_workspace_categories(load_benchmark):
     assert not bench._names_only("the sofa by the sink", "sink", v)
 
 
-def test_the_summary_rates_per_embedder_category_and_phrasing(load_benchmark):
-    bench = load_benchmark("withheld_localisation")
+def test_the_summary_rates_per_embedder_category_and_phrasing():
     row = {"task": "J", "seen": False, "seed": 0, "embedder": "e", "kind": "workspace", "phrasing": "table_v",
            "category": "sink"}
     rows = [{**row, "ok": True}, {**row, "ok": False, "phrasing": "plain"}, {**row, "ok": False, "category": "dresser"},

@@ -1,7 +1,7 @@
 """The 6-DoF tasks need 6-DoF: a target counts only when it is seated in its tilted receptacle, which
 the oracle's SE(3) place does and a 3-DoF place (roll = pitch = 0, height from the heightmap) does not.
 
-``benchmarks/oracle_3dof.py --seeds 50`` measures the rates; this runs a handful of seeds of each
+``lovmm.eval.studies.oracle_3dof --seeds 50`` measures the rates; this runs a handful of seeds of each
 task, and moves objects by hand to check what the success test counts.
 """
 
@@ -14,6 +14,7 @@ import pytest
 
 from lovmm.eval.episodes import is_unbuildable
 from lovmm.eval.runner import eval_seeds, run_episode
+from lovmm.eval.studies import oracle_3dof
 from lovmm.sim import objects, poses
 from lovmm.sim.demos import split_seed
 from lovmm.sim.env import TabletopEnv
@@ -35,8 +36,8 @@ def test_the_four_tabletop_6dof_tasks():
 
 
 @pytest.mark.parametrize("task", SIX_DOF)
-def test_the_oracle_solves_what_a_yaw_only_oracle_cannot(task, load_benchmark):
-    oracle, yaw_only = load_benchmark("oracle_3dof").make_policies()
+def test_the_oracle_solves_what_a_yaw_only_oracle_cannot(task):
+    oracle, yaw_only = oracle_3dof.make_policies()
     seeds = eval_seeds("test", N_SEEDS)
     full = [run_episode(task, "test", s, oracle)[0] for s in seeds]
     three = [run_episode(task, "test", s, yaw_only)[0] for s in seeds]

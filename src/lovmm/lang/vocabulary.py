@@ -102,7 +102,7 @@ _MOVED = ("WorkspaceName", "WORKSPACES", "WORKSPACE_NAMES", "SCENE_WORKSPACES")
 
 def __getattr__(name: str) -> object:
     # The benchmark's workspace table moved to lovmm.lang.scene_names (the parsers do not read it);
-    # callers that still import it from here (lovmm.sim.scenes.vocabulary, benchmarks/localisation.py,
+    # callers that still import it from here (lovmm.sim.scenes.vocabulary,
     # tests/household/test_scenes.py, tests/mapping/test_vocabulary.py) get it from there.
     if name in _MOVED:
         from lovmm.lang import scene_names

@@ -6,7 +6,7 @@ random robot-height camera poses on free floor. Each pixel's label is the generi
 name of the body it shows (``lovmm.mapping.vocabulary``: "bedroom sofa" -> "sofa", a brown box ->
 "box"), from the simulator's segmentation: training supervision only, never a map-time input.
 Unseen tasks (I-P) are refused unless ``allow_unseen`` is set, which only the evaluation of the
-embedder does (``benchmarks/localisation.py``).
+embedder does (``lovmm.eval.studies.localisation``).
 
 Two domain randomisations, both inside the seen scenes: ``recolor`` repaints each body with a
 random colour with that probability per episode; ``extra_furniture`` adds that many pieces per

@@ -1,54 +1,55 @@
 """Free-text localisation per task, and the pixel embedder's own quality, as JSON.
 
-    python benchmarks/localisation.py [--embedders lseg-tiny semantic] [--tasks A B ...] [--seeds 2]
+    python -m lovmm.eval.studies.localisation [--embedders lseg-tiny semantic] [--tasks A B ...] [--seeds 2]
         [--phrasings table_v parser held_out ... held_out_9] [--weights FILE]
         [--out benchmarks/results/localisation_NAME.json]
         [--quality-out benchmarks/results/embedder_NAME.json] [--quality-seeds 2]
-    python benchmarks/localisation.py --text-only [--seeds 1] [--out FILE]
+    python -m lovmm.eval.studies.localisation --text-only [--seeds 1] [--out FILE]
 
 Localisation: for every task and seed, the OVMM episode is reset (the task's objects on its
 workspaces), the robot is moved out of view, and the map is built with each embedder the way the
-agent builds it. Every workspace of the task is then queried with four phrasings:
+agent builds it. Every workspace of the task is then queried in each phrasing (the held-out sets'
+phrases are a data file, ``lovmm/eval/studies/data/held_out_phrasings.json``):
 
 - ``table_v``: the paper's Table V wording around the workspace ("in front of the bathroom sink");
 - ``parser``: what the ``rules`` parser makes of the episode's instruction (the agent's input);
-- ``held_out``: held-out set 1, synonyms and other room names (``HELD_OUT`` below, written before
-  any of these numbers were measured): "the couch in the bedroom", "the rug in the lounge". Its
-  failures ('daybed', 'washbasin', 'chest of drawers') were then fixed in the vocabulary's synonyms
-  and the query's compound and stop-word rules: set 1 was used while fixing them.
-- ``held_out_2``: held-out set 2 (``HELD_OUT_2``), written after those fixes were committed and
-  before any check of it, with words outside the vocabulary's synonym lists where possible (the
-  text-similarity fallback and the compound rule decide); not changed after, and the text side
-  was not changed after it was measured.
-- ``held_out_3``: held-out set 3 (``HELD_OUT_3``), written in a later session before any check of
+- ``held_out``: held-out set 1, synonyms and other room names (written before any of these numbers
+  were measured): "the couch in the bedroom", "the rug in the lounge". Its failures ('daybed',
+  'washbasin', 'chest of drawers') were then fixed in the vocabulary's synonyms and the query's
+  compound and stop-word rules: set 1 was used while fixing them.
+- ``held_out_2``: held-out set 2, written after those fixes were committed and before any check of
+  it, with words outside the vocabulary's synonym lists where possible (the text-similarity
+  fallback and the compound rule decide); not changed after, and the text side was not changed
+  after it was measured.
+- ``held_out_3``: held-out set 3, written in a later session before any check of
   it; everyday phrasings, not chosen for being hard or easy; not changed after. Its text check
   (10 of 15 phrases before any change) then showed generic failures that were fixed: set 3 was
   used while fixing.
-- ``held_out_4``: held-out set 4 (``HELD_OUT_4``), written after set 3's check and before that
+- ``held_out_4``: held-out set 4, written after set 3's check and before that
   fix, and before any check of it; not changed after. It was measured (text check and maps) with
   that fix in, before the next: its failures (rooms the vocabulary does not know, modifiers before
   a room name) were then fixed too, so after that set 4 was used while fixing as well.
-- ``held_out_5``: held-out set 5 (``HELD_OUT_5``), written after set 4's fix was committed and
+- ``held_out_5``: held-out set 5, written after set 4's fix was committed and
   before any check of it; not changed after. Measured held out in
-  ``results/archive/localisation_lseg_tiny_heldout_5.json``; its one failure ("the armchair by the bedroom
+  ``benchmarks/results/archive/localisation_lseg_tiny_heldout_5.json``; its one failure ("the armchair by the bedroom
   window": a map without windows) then led to the anchor fallback of ``localize``, so after that
   set 5 was used while fixing too.
-- ``held_out_6``: held-out set 6 (``HELD_OUT_6``), written at the start of a later session, after set
+- ``held_out_6``: held-out set 6, written at the start of a later session, after set
   5's fix was committed and before any check of it; not changed after. Measured held out in
-  ``results/archive/localisation_lseg_tiny_heldout_6.json``; its failures then led to the changes of that
+  ``benchmarks/results/archive/localisation_lseg_tiny_heldout_6.json``; its failures then led to the changes of that
   session, so after that set 6 was used while fixing too.
-- ``held_out_7``: held-out set 7 (``HELD_OUT_7``), written right after set 6 was measured and before
+- ``held_out_7``: held-out set 7, written right after set 6 was measured and before
   any change for it, and before any check of this set; not changed after. Measured held out (with
-  set 6's fixes in) in ``results/archive/localisation_lseg_tiny_heldout_7.json``; its one failure ("the
+  set 6's fixes in) in ``benchmarks/results/archive/localisation_lseg_tiny_heldout_7.json``; its one failure ("the
   floor next to the bedroom sofa" in scenes whose bedroom has no sofa) then led to the place-alone
   fallback, so after that set 7 was used while fixing too.
-- ``held_out_8``: held-out set 8 (``HELD_OUT_8``), written after set 7's fix was committed and before
+- ``held_out_8``: held-out set 8, written after set 7's fix was committed and before
   any check of it; each place named by itself; not changed after. Measured held out in
-  ``results/archive/localisation_lseg_tiny_heldout_8.json``; its failures (filler words: "my", "out") then
+  ``benchmarks/results/archive/localisation_lseg_tiny_heldout_8.json``; its failures (filler words: "my", "out") then
   led to the possessive and adverb stop words, so after that set 8 was used while fixing too.
-- ``held_out_9``: held-out set 9 (``HELD_OUT_9``), written at the seventh session's start, before any
+- ``held_out_9``: held-out set 9, written at the seventh session's start, before any
   check of it and before any text-side change that session; not changed after. Measured held out
-  in ``results/archive/localisation_lseg_tiny_heldout_9.json``.
+  in ``benchmarks/results/archive/localisation_lseg_tiny_heldout_9.json``.
 
 ``--text-only`` builds no map: it prints, for every phrase of every phrasing, the room, place and
 vocabulary category the query's text side resolves it to (``parse_phrase``, ``referent_category``
@@ -75,188 +76,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-# Synonym and room-name phrasings per workspace, fixed before measuring (see the module docstring).
-HELD_OUT: dict[str, str] = {
-    "bedroom sofa": "the couch in the bedroom",
-    "bedroom chair": "the armchair in the bedroom",
-    "living room carpet": "the rug in the lounge",
-    "balcony bed": "the daybed on the balcony",
-    "guest room bed": "the bed in the spare room",
-    "guest room table": "the side table in the guest bedroom",
-    "laundry room floor": "the floor of the utility room",
-    "bathroom sink": "in front of the washbasin in the washroom",
-    "office room desk": "the writing desk in the study",
-    "office room corner": "the corner of the study",
-    "living room corner": "the corner of the sitting room",
-    "bedroom floor": "the floor in the bedroom",
-    "drawer dresser": "next to the chest of drawers",
-    "kitchen pantry basket": "the wicker basket in the kitchen",
-    "living room table": "the coffee table in the lounge",
-}
-# Held-out set 2: written after the synonym lists, the compound rule and the stop-word rule were
-# committed (6633f33), before any text check or localisation run of it; words outside the
-# vocabulary's synonym lists where possible. Not changed after.
-HELD_OUT_2: dict[str, str] = {
-    "bedroom sofa": "the two-seater in the bedroom",
-    "bedroom chair": "the seat in the bed room",
-    "living room carpet": "the floor covering in the living-room",
-    "balcony bed": "the airbed on the balcony",
-    "guest room bed": "the bedframe in the guestroom",
-    "guest room table": "the lamp table in the guest room",
-    "laundry room floor": "the open floor of the laundryroom",
-    "bathroom sink": "in front of the washbowl in the restroom",
-    "office room desk": "the workstation in the office",
-    "office room corner": "the far corner of the officeroom",
-    "living room corner": "the corner spot in the livingroom",
-    "bedroom floor": "on the bare ground in the bedroom",
-    "drawer dresser": "beside the drawer cabinet",
-    "kitchen pantry basket": "the breadbasket in the kitchen",
-    "living room table": "the cocktail table in the living room",
-}
-# Held-out set 3: written on 2026-12-16 (fifth session) before any text check or localisation run
-# of it; everyday phrasings a user might type, not chosen for being hard or easy. Not changed after.
-# The text side was not changed between set 2's measurement and this set's.
-HELD_OUT_3: dict[str, str] = {
-    "bedroom sofa": "the settee in the bedroom",
-    "bedroom chair": "the chair in the master bedroom",
-    "living room carpet": "the area rug in the family room",
-    "balcony bed": "the bunk on the balcony",
-    "guest room bed": "the double bed in the guest room",
-    "guest room table": "the nightstand in the guest room",
-    "laundry room floor": "the tiled floor in the laundry",
-    "bathroom sink": "in front of the basin in the bathroom",
-    "office room desk": "the computer desk in the home office",
-    "office room corner": "the corner of the home office",
-    "living room corner": "the empty corner of the lounge",
-    "bedroom floor": "the floor space in the bedroom",
-    "drawer dresser": "next to the bureau",
-    "kitchen pantry basket": "the hamper in the pantry",
-    "living room table": "the low table in the sitting room",
-}
-# Held-out set 4: written on 2026-12-16 right after set 3's text check showed its failures
-# (room names with modifiers, "home office", "laundry", "pantry"; place words that are not the
-# last word) and before the text side was changed for them, and before any check of this set.
-# Not changed after: after that change, sets 1-3 were used while fixing and this one measures it.
-HELD_OUT_4: dict[str, str] = {
-    "bedroom sofa": "the sofa in the master bedroom",
-    "bedroom chair": "the reading chair in the bedroom",
-    "living room carpet": "the carpet in the front room",
-    "balcony bed": "the bed out on the balcony",
-    "guest room bed": "the single bed in the guest bedroom",
-    "guest room table": "the bedside table in the spare bedroom",
-    "laundry room floor": "the laundry room floor",
-    "bathroom sink": "in front of the wash basin in the bathroom",
-    "office room desk": "the desk in the study room",
-    "office room corner": "the empty corner in the office",
-    "living room corner": "a corner of the living room",
-    "bedroom floor": "the bedroom floor",
-    "drawer dresser": "in front of the dresser drawers",
-    "kitchen pantry basket": "the basket in the kitchen pantry",
-    "living room table": "the coffee table in the front room",
-}
-# Held-out set 5: written on 2026-12-16 after the fix for set 4's failures was committed, before any
-# check of it; everyday phrasings. Not changed after.
-HELD_OUT_5: dict[str, str] = {
-    "bedroom sofa": "the comfy couch in the bedroom",
-    "bedroom chair": "the armchair by the bedroom window",
-    "living room carpet": "the big rug in the living room",
-    "balcony bed": "the balcony bed",
-    "guest room bed": "the guest bed",
-    "guest room table": "the small table in the guest room",
-    "laundry room floor": "the floor of the laundry",
-    "bathroom sink": "at the bathroom sink",
-    "office room desk": "the office desk",
-    "office room corner": "a corner in the office",
-    "living room corner": "the living room corner",
-    "bedroom floor": "the floor of the bedroom",
-    "drawer dresser": "by the dresser",
-    "kitchen pantry basket": "the pantry basket in the kitchen",
-    "living room table": "the table in the lounge",
-}
-# Held-out set 6: written on 2026-12-16 (sixth session) at the session's start, before any check of it
-# and with the text side as set 5's measurement and the anchor fallback left it; everyday phrasings,
-# not chosen for being hard or easy. Not changed after.
-HELD_OUT_6: dict[str, str] = {
-    "bedroom sofa": "the sofa by the bed",
-    "bedroom chair": "the chair in my bedroom",
-    "living room carpet": "the living room rug",
-    "balcony bed": "the lounger on the balcony",
-    "guest room bed": "the spare bed in the guest room",
-    "guest room table": "the table next to the guest bed",
-    "laundry room floor": "the floor by the washing machine",
-    "bathroom sink": "the sink in the bathroom",
-    "office room desk": "my desk in the office",
-    "office room corner": "the corner of the office room",
-    "living room corner": "the corner by the living room sofa",
-    "bedroom floor": "the ground in the bedroom",
-    "drawer dresser": "in front of the chest of drawers",
-    "kitchen pantry basket": "the basket in the pantry",
-    "living room table": "the living room coffee table",
-}
-# Held-out set 7: written on 2026-12-16 (sixth session) right after set 6 was measured and before any
-# change for set 6's failures, and before any check of this set; everyday phrasings. Not changed after.
-HELD_OUT_7: dict[str, str] = {
-    "bedroom sofa": "the little sofa in the bedroom",
-    "bedroom chair": "the bedroom armchair",
-    "living room carpet": "on the carpet in the lounge",
-    "balcony bed": "the bed outside on the balcony",
-    "guest room bed": "the bed in the guest bedroom",
-    "guest room table": "the guest room side table",
-    "laundry room floor": "the floor in the laundry room",
-    "bathroom sink": "by the bathroom basin",
-    "office room desk": "the study desk",
-    "office room corner": "the corner in the study",
-    "living room corner": "the far corner of the lounge",
-    "bedroom floor": "the floor next to the bedroom sofa",
-    "drawer dresser": "the drawers in the bedroom",
-    "kitchen pantry basket": "the kitchen basket",
-    "living room table": "the table in the sitting room",
-}
-# Held-out set 8: written on 2026-12-16 (sixth session) after set 7's fix was committed and before any
-# check of this set; everyday phrasings. Sets 6 and 7 failed mostly on relations the writer made up
-# without knowing the scenes ("the sofa by the bed" 1.5 m away, "next to the bedroom sofa" in a
-# bedroom without one), which a user who knows the home would not say; this set names each place by
-# itself. Not changed after.
-HELD_OUT_8: dict[str, str] = {
-    "bedroom sofa": "the bedroom couch",
-    "bedroom chair": "the seat in the bedroom",
-    "living room carpet": "the rug in the living room",
-    "balcony bed": "the daybed out on the balcony",
-    "guest room bed": "the guest room's bed",
-    "guest room table": "the little table in the spare room",
-    "laundry room floor": "the utility room floor",
-    "bathroom sink": "the washbasin in the bathroom",
-    "office room desk": "the desk in my study",
-    "office room corner": "an empty corner of the office",
-    "living room corner": "the corner of the lounge",
-    "bedroom floor": "the floor of my bedroom",
-    "drawer dresser": "the chest of drawers",
-    "kitchen pantry basket": "the basket in the kitchen",
-    "living room table": "the coffee table",
-}
-# Held-out set 9: written on 2026-12-16 (seventh session) at the session's start, before any check of it
-# and before any change to the text side this session (as set 8's fixes left it at a646e75);
-# everyday phrasings, not chosen for being hard or easy. Not changed after.
-HELD_OUT_9: dict[str, str] = {
-    "bedroom sofa": "the sofa in our bedroom",
-    "bedroom chair": "the easy chair in the bedroom",
-    "living room carpet": "the rug in the lounge room",
-    "balcony bed": "the sun lounger on the balcony",
-    "guest room bed": "the bed in the guest room",
-    "guest room table": "the end table in the guest room",
-    "laundry room floor": "the floor of the laundry room",
-    "bathroom sink": "the bathroom washbasin",
-    "office room desk": "the work desk in the office",
-    "office room corner": "the corner of my office",
-    "living room corner": "a corner of the sitting room",
-    "bedroom floor": "the bedroom's floor",
-    "drawer dresser": "the dresser",
-    "kitchen pantry basket": "the pantry basket",
-    "living room table": "the coffee table in the living room",
-}
-HELD_OUT_SETS = {"held_out": HELD_OUT, "held_out_2": HELD_OUT_2, "held_out_3": HELD_OUT_3, "held_out_4": HELD_OUT_4,
-                 "held_out_5": HELD_OUT_5, "held_out_6": HELD_OUT_6, "held_out_7": HELD_OUT_7, "held_out_8": HELD_OUT_8,
-                 "held_out_9": HELD_OUT_9}
+from lovmm.eval.studies import command, load_data
+
+# The held-out phrasing sets 1-9 (see the module docstring): per set, the workspace's benchmark name ->
+# the phrase, with when it was written; a data file (``data/held_out_phrasings.json``), not changed after.
+HELD_OUT_DATA: dict[str, dict[str, Any]] = load_data("held_out_phrasings.json")["sets"]
+HELD_OUT_SETS: dict[str, dict[str, str]] = {name: s["phrases"] for name, s in HELD_OUT_DATA.items()}
 PHRASINGS = ("table_v", "parser", "held_out", "held_out_2", "held_out_3", "held_out_4", "held_out_5", "held_out_6",
              "held_out_7", "held_out_8", "held_out_9")
 # The abstract's example, "pack the bottles from the bed to the box in the guest room": two subtasks,
@@ -397,7 +222,7 @@ def _summary(rows: list[dict[str, Any]], phrasings: tuple[str, ...] = PHRASINGS)
 
 def _expected(workspace: str, vocab: Any) -> tuple[str, str | None, str | None]:
     """(room, place, category) a workspace's phrase should resolve to (its furniture's vocabulary category)."""
-    from lovmm.lang.vocabulary import WORKSPACES
+    from lovmm.lang.scene_names import WORKSPACES
     from lovmm.mapping.query import PLACE_WORDS, referent_category
 
     w = next(w for w in WORKSPACES if w.name == workspace)
@@ -554,40 +379,13 @@ def main(argv: list[str] | None = None) -> int:
         spec = {"name": name, **({"weights": args.weights} if name == "lseg-tiny" and args.weights else {})}
         embedders[name] = MAP_EMBEDDERS.build(spec)
     meta = {
-        "command": "python " + " ".join(["benchmarks/localisation.py", *(argv if argv is not None else sys.argv[1:])]),
+        "command": command("localisation", argv if argv is not None else sys.argv[1:]),
         "note": args.note, "threads": args.threads, "cpu": platform.processor() or platform.machine(),
         "embedders": {n: {"spec": e.spec(), **e.info()} for n, e in embedders.items()},
         "oracle": {n: bool(e.info().get("oracle")) for n, e in embedders.items()},
         "success": "the standing pose the query gives observes the task's workspace (scene ground truth)",
         "phrasings": {"table_v": "Table V wording", "parser": "rules parser output of the episode instruction",
-                      "held_out": {"about": "held-out set 1: written before any localisation number was measured; "
-                                            "used while fixing the synonyms (its daybed / washbasin / chest of drawers "
-                                            "failures were fixed in commit 6633f33)", **HELD_OUT},
-                      "held_out_2": {"about": "held-out set 2: written after the synonym fix was committed (6633f33), "
-                                              "before any text check or localisation run of it; words outside the "
-                                              "vocabulary's synonym lists where possible; not changed after",
-                                     **HELD_OUT_2},
-                      "held_out_3": {"about": "held-out set 3: written 2026-12-16 before any check of it, with the "
-                                              "text side as it was when set 2 was measured; everyday phrasings, not "
-                                              "chosen for being hard or easy; not changed after", **HELD_OUT_3},
-                      "held_out_4": {"about": "held-out set 4: written 2026-12-16 after set 3's text check and before "
-                                              "the text side was changed for set 3's failures, and before any check "
-                                              "of it; measured with set 3's fix in; its failures were then fixed, "
-                                              "so it was used while fixing after that", **HELD_OUT_4},
-                      "held_out_5": {"about": "held-out set 5: written 2026-12-16 after set 4's fix was committed, "
-                                              "before any check of it; not changed after", **HELD_OUT_5},
-                      "held_out_6": {"about": "held-out set 6: written 2026-12-16 (sixth session) before any check "
-                                              "of it, after set 5's anchor fallback was committed; not changed "
-                                              "after", **HELD_OUT_6},
-                      "held_out_7": {"about": "held-out set 7: written 2026-12-16 right after set 6 was measured, "
-                                              "before any change for set 6's failures and before any check of it; "
-                                              "not changed after", **HELD_OUT_7},
-                      "held_out_8": {"about": "held-out set 8: written 2026-12-16 after set 7's fix was committed, "
-                                              "before any check of it; each place named by itself (no made-up "
-                                              "relations); not changed after", **HELD_OUT_8},
-                      "held_out_9": {"about": "held-out set 9: written 2026-12-16 (seventh session) at its start, "
-                                              "before any check of it and before any text-side change that "
-                                              "session; not changed after", **HELD_OUT_9}},
+                      **{k: {"about": v["about"], **v["phrases"]} for k, v in HELD_OUT_DATA.items()}},
         "phrasings_run": list(phrasings),
         "rooms": "room extents come from the scene's floor plan (stored in the map), not perceived",
     }

@@ -11,9 +11,9 @@ of what a 3-DoF model can do: a task on which it scores like the oracle does not
 methods from 3-DoF ones. Episodes are the test split's seeds (``lovmm.eval.runner.eval_seeds``);
 a seed whose layout cannot be built is counted, not scored::
 
-    python benchmarks/oracle_3dof.py --seeds 50 --out benchmarks/results/oracle_3dof_50seeds.json
-    python benchmarks/oracle_3dof.py --seeds 20 --tilt-errors 0,3,6,10,15 --out benchmarks/results/oracle_tilt_tolerance.json
-    python benchmarks/oracle_3dof.py --seeds 20 --bins 8 --out benchmarks/results/oracle_binned_8.json
+    python -m lovmm.eval.studies.oracle_3dof --seeds 50 --out benchmarks/results/oracle_3dof_50seeds.json
+    python -m lovmm.eval.studies.oracle_3dof --seeds 20 --tilt-errors 0,3,6,10,15 --out benchmarks/results/oracle_tilt_tolerance.json
+    python -m lovmm.eval.studies.oracle_3dof --seeds 20 --bins 8 --out benchmarks/results/oracle_binned_8.json
 
 ``--tilt-errors`` instead runs the full oracle with its place orientation off by each angle (about
 a random horizontal axis): the roll/pitch precision a learned SE(3) head needs. ``--bins K`` runs it
@@ -30,6 +30,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from lovmm.eval.studies import command
 
 DEFAULT_TASKS = (
     "carpet-bed-put-block-in-bowl-6dof,carpet-bed-pack-shapes-6dof,"
@@ -252,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
             "what": "TSR of the simulator's expert whose every place orientation is turned by the given angle "
                     "about a random horizontal axis (a roll/pitch error of that size): how precise the SE(3) "
                     "heads must be; test-split seeds",
-            "command": "python benchmarks/oracle_3dof.py " + " ".join(sys.argv[1:] if argv is None else argv),
+            "command": command("oracle_3dof", sys.argv[1:] if argv is None else argv),
             "seeds": args.seeds, "tilt_errors_deg": errors,
             "results": tilt_tolerance(tasks, args.seeds, errors, log=sys.stderr),
         }
@@ -264,7 +266,7 @@ def main(argv: list[str] | None = None) -> int:
                     "quat_from_euler(roll, pitch, bin yaw)): 'axis' = roll and pitch that point the tool axis "
                     "where the expert's does at the bin's yaw (geometry.tilt_at_yaw, the SE(3) heads' training "
                     "targets), 'euler' = the expert's exact Euler roll and pitch (the targets before); test-split seeds",
-            "command": "python benchmarks/oracle_3dof.py " + " ".join(sys.argv[1:] if argv is None else argv),
+            "command": command("oracle_3dof", sys.argv[1:] if argv is None else argv),
             "seeds": args.seeds, "bins": args.bins,
             "results": evaluate(tasks, args.seeds, log=sys.stderr, bins=args.bins),
         }
@@ -275,7 +277,7 @@ def main(argv: list[str] | None = None) -> int:
         "LOVMMModule.act without SE(3) heads); test-split seeds. TSR as the tasks define it: in the "
         "6-DoF tasks a target counts only when seated in its tilted receptacle (Task.seated: flush on "
         "its floor, aligned with it within a few degrees)",
-        "command": "python benchmarks/oracle_3dof.py " + " ".join(sys.argv[1:] if argv is None else argv),
+        "command": command("oracle_3dof", sys.argv[1:] if argv is None else argv),
         "seeds": args.seeds,
         "results": evaluate(tasks, args.seeds, log=sys.stderr),
     }

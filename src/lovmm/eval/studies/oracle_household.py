@@ -1,6 +1,6 @@
 """The OVMM oracle with map navigation and the robot's own view: per-task success over N seeds.
 
-    python benchmarks/oracle_household.py [--tasks all|A,F,...] [--seeds 20] [--embedder NAME[:CKPT]]
+    python -m lovmm.eval.studies.oracle_household [--tasks all|A,F,...] [--seeds 20] [--embedder NAME[:CKPT]]
         [--workers 1] [--out benchmarks/results/oracle_household_20seeds]
 
 Every episode is ``lovmm eval``'s OVMM episode (``lovmm.eval.ovmm.run_ovmm_episode``) with the
@@ -31,6 +31,8 @@ from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
+from lovmm.eval.studies import command
+
 GOAL = 0.95
 _MAPS: dict[tuple[str, str], Any] = {}
 
@@ -50,10 +52,10 @@ def labels(embedder: str) -> dict[str, str]:
 
 def run_task(args: tuple[str, int, str]) -> dict[str, Any]:
     """All seeds of one task; returns its row."""
+    from lovmm.demos.household import scene_map
     from lovmm.eval.episodes import OraclePolicy, is_unbuildable
     from lovmm.eval.ovmm import run_ovmm_episode
     from lovmm.eval.runner import eval_seeds
-    from lovmm.demos.household import scene_map
     from lovmm.task_table import BY_LETTER
 
     letter, n_seeds, embedder = args
@@ -101,8 +103,8 @@ def markdown(doc: dict[str, Any]) -> str:
                      f"{fail} |")
     rows = list(doc["tasks"].values())
     if rows:
-        lines += ["", f"Tasks at or above {GOAL:.0%}: {sum(r['meets_goal'] for r in rows)} of {len(rows)}; "
-                      f"mean success {100 * sum(r['success_rate'] for r in rows) / len(rows):.1f} %."]
+        lines += ["", (f"Tasks at or above {GOAL:.0%}: {sum(r['meets_goal'] for r in rows)} of {len(rows)}; "
+                       f"mean success {100 * sum(r['success_rate'] for r in rows) / len(rows):.1f} %.")]
     if doc.get("note"):
         lines += ["", doc["note"]]
     return "\n".join(lines) + "\n"
@@ -142,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     json_path, md_path = out.with_suffix(".json"), out.with_suffix(".md")
     doc: dict[str, Any] = {"seeds": args.seeds, "embedder": embedder, "labels": labels(embedder), "tasks": {},
-                           "command": "python benchmarks/oracle_household.py " + " ".join(argv or sys.argv[1:]),
+                           "command": command("oracle_household", argv or sys.argv[1:]),
                            "machine": {"cpu": _cpu(), "python": platform.python_version()}}
     if json_path.is_file():
         old = json.loads(json_path.read_text())

@@ -1,4 +1,4 @@
-"""Exact-parse rate of an instruction parser on the paraphrase sets of ``tests/lang/paraphrases.py``.
+"""Exact-parse rate of an instruction parser on the paraphrase sets of ``data/paraphrases.json``.
 
 ``dev`` holds the cases the rules grammar was written against; ``held_out`` was written after the
 grammar and never used to change it, so only its rate says how the grammar does on new text;
@@ -9,23 +9,24 @@ phrases alone are exact (one per expected subtask), which does not depend on how
 phrases are written (issue 22 changed them from benchmark names, "guest room bed", to the place as
 said, "the bed"), so it compares across that change::
 
-    python benchmarks/parser_paraphrases.py                      # rules, writes benchmarks/results/parser_paraphrases.json
+    python -m lovmm.eval.studies.parser_paraphrases    # rules, writes benchmarks/results/parser_paraphrases.json
     LOVMM_LLM_BASE_URL=http://localhost:11434/v1 LOVMM_LLM_MODEL=llama3.1:8b \\
-        python benchmarks/parser_paraphrases.py --parser openai --out /tmp/openai_paraphrases.json
+        python -m lovmm.eval.studies.parser_paraphrases --parser openai --out /tmp/openai_paraphrases.json
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import sys
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
-PARAPHRASES_FILE = ROOT / "tests" / "lang" / "paraphrases.py"
+from lovmm.eval.studies import command, load_data
+
+ROOT = Path(__file__).resolve().parents[4]  # the checkout (an editable install)
+PARAPHRASES_FILE = "paraphrases.json"  # in lovmm/eval/studies/data/, read by tests/lang too
 DEFAULT_OUT = ROOT / "benchmarks" / "results" / "parser_paraphrases.json"
+Cases = list[tuple[str, list[tuple[str, str]]]]
 NOTE = (
     "issue 22: workspace phrases are the places as said ('the bed', 'the table in the guest room'), no "
     "benchmark names; the expected workspaces of dev and held_out were rewritten to that rule (manipulations "
@@ -36,17 +37,17 @@ NOTE = (
 )
 
 
-def load_paraphrases(path: Path = PARAPHRASES_FILE) -> ModuleType:
-    """The paraphrase module (a test data file, not a package)."""
-    spec = importlib.util.spec_from_file_location("lovmm_paraphrases", path)
-    if spec is None or spec.loader is None:
-        raise FileNotFoundError(f"no paraphrase file at {path}")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def load_paraphrases() -> dict[str, Any]:
+    """The paraphrase sets by name (``dev``, ``held_out``, ``held_out_22``): (text, [(workspace,
+    manipulation), ...]) each; ``unsupported`` lists the dev texts the rules grammar does not read yet."""
+    doc = load_data(PARAPHRASES_FILE)
+    sets: dict[str, Any] = {name: [(c["text"], [tuple(p) for p in c["expected"]]) for c in s["cases"]]
+                            for name, s in doc["sets"].items()}
+    sets["unsupported"] = list(doc["unsupported"]["texts"])
+    return sets
 
 
-def score(parser: Any, cases: list[tuple[str, list[tuple[str, str]]]]) -> dict[str, Any]:
+def score(parser: Any, cases: Cases) -> dict[str, Any]:
     """Exact parses of ``cases``: count, rate and every miss with what the parser gave."""
     from lovmm.lang import ParserError
 
@@ -75,12 +76,8 @@ def measure(parser_name: str = "rules") -> dict[str, Any]:
     parser = PARSERS.build(parser_name)
     return {
         "parser": parser_name,
-        "command": f"python benchmarks/parser_paraphrases.py --parser {parser_name}",
-        "sets": {
-            "dev": score(parser, sets.DEV_PARAPHRASES),
-            "held_out": score(parser, sets.HELD_OUT_PARAPHRASES),
-            "held_out_22": score(parser, sets.HELD_OUT_22),
-        },
+        "command": command("parser_paraphrases", ["--parser", parser_name]),
+        "sets": {name: score(parser, sets[name]) for name in ("dev", "held_out", "held_out_22")},
         "note": NOTE,
     }
 

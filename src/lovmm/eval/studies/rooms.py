@@ -6,7 +6,7 @@ For every household scene (``lovmm.registry.SCENES``) the map is built the way t
 free space cut at doorways and narrow passages, each room named by the furniture its cells score
 as) and scored against the scene's floor plan, which the map never sees::
 
-    python benchmarks/rooms.py [--embedder lseg-tiny] [--scenes bedroom-a ...] \\
+    python -m lovmm.eval.studies.rooms [--embedder lseg-tiny] [--scenes bedroom-a ...] \\
         [--out benchmarks/results/rooms_lseg_tiny.json]
 
 Per floor-plan room: the found room with the largest IoU with it and that IoU (cells of the map's
@@ -30,6 +30,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from lovmm.eval.studies import command
 
 
 def floor_plan(scene: str) -> list[tuple[str, np.ndarray]]:
@@ -89,8 +91,8 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(args.threads)
     from lovmm.core.atomic import atomic_write_json
-    from lovmm.registry import SCENES
     from lovmm.demos.household import default_embedder, embedder_label, scene_map
+    from lovmm.registry import SCENES
 
     embedder = args.embedder or default_embedder()
     scenes = args.scenes or SCENES.names()
@@ -124,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError:
         commit = ""
     result = {
-        "meta": {"command": "python " + " ".join(["benchmarks/rooms.py", *(argv if argv is not None else sys.argv[1:])]),
+        "meta": {"command": command("rooms", argv if argv is not None else sys.argv[1:]),
                  "embedder": embedder_label(embedder), "commit": commit, "threads": args.threads,
                  "cpu": platform.processor() or platform.machine(), "seconds": round(time.perf_counter() - t0, 1),
                  "about": "rooms found by the map (lovmm.mapping.rooms) against the scene floor plan; the room "

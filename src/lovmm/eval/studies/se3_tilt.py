@@ -9,7 +9,7 @@ of the 6-DoF seen tasks, of a split the checkpoints were not trained on::
 
     lovmm demos --task G --split test --n 30 --out runs/se3_tilt/demos
     lovmm demos --task H --split test --n 30 --out runs/se3_tilt/demos
-    python benchmarks/se3_tilt.py --demos runs/se3_tilt/demos --split test \\
+    python -m lovmm.eval.studies.se3_tilt --demos runs/se3_tilt/demos --split test \\
         --checkpoint se3local-seed0=runs/table1_v2/select/lovmm-se3local/seed-0/best.ckpt ... \\
         --out benchmarks/results/se3_tilt.json
 """
@@ -23,6 +23,8 @@ import sys
 from typing import Any
 
 import numpy as np
+
+from lovmm.eval.studies import command
 
 TASKS = ("livingroom-carpet-bed-pack-shapes-6dof", "livingroom-carpet-bed-put-block-in-bowl-6dof")
 
@@ -114,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit(f"se3_tilt: --checkpoint takes NAME=PATH, got {spec!r}")
         results[name] = {"checkpoint": path, **tilt_errors(path, args.demos, args.split, tasks, args.at)}
         print(name, json.dumps({t.split("-", 2)[2]: results[name][t] for t in tasks}), file=sys.stderr)
-    report = {"command": "python benchmarks/se3_tilt.py " + " ".join(argv if argv is not None else sys.argv[1:]),
+    report = {"command": command("se3_tilt", argv if argv is not None else sys.argv[1:]),
               "demos": args.demos, "split": args.split, "at": args.at,
               "what": ("tilt error of the SE(3) head at the demo's place pixel and yaw bin (the head alone; the "
                        "transport's errors left out)" if args.at == "demo" else

@@ -8,14 +8,14 @@ image. This reads the navigation records of OVMM episodes (``lovmm eval`` folder
 per scene workspace, the goals the map gave, their offset from the canonical pose and the share of
 the region inside the view from there (``SceneWorkspace.view_coverage``)::
 
-    python benchmarks/view_coverage.py runs/table1_v2/eval/seen/lovmm-se3fine/seed-0 \\
+    python -m lovmm.eval.studies.view_coverage runs/table1_v2/eval/seen/lovmm-se3fine/seed-0 \\
         --out benchmarks/results/view_coverage_lseg_tiny.json
 
 ``--queries`` needs no episodes: it builds each scene's map (``--embedder``, default the agent's),
 queries every workspace by its own phrase, with the aimed standing pose and with the best free
 cell (``localize(aim=False)``, the pose before the aim), and reports both::
 
-    python benchmarks/view_coverage.py --queries --out benchmarks/results/view_coverage_queries_lseg_tiny.json
+    python -m lovmm.eval.studies.view_coverage --queries --out benchmarks/results/view_coverage_queries_lseg_tiny.json
 """
 
 from __future__ import annotations
@@ -29,6 +29,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from lovmm.eval.studies import command as study_command
 
 
 def offset(ws: Any, goal: Any) -> dict[str, float]:
@@ -48,10 +50,10 @@ def offset(ws: Any, goal: Any) -> dict[str, float]:
 def query_coverage(scenes: list[str], embedder: str | None = None) -> dict[str, Any]:
     """Per (scene, workspace): the map query's standing pose for the workspace's own phrase, aimed and
     as the best free cell, its offset from the canonical pose and the view's coverage."""
+    from lovmm.demos.household import default_embedder
     from lovmm.mapping.builder import build_map
     from lovmm.mapping.query import localize
     from lovmm.registry import SCENES
-    from lovmm.demos.household import default_embedder
     from lovmm.sim.world import World
 
     out: dict[str, Any] = {}
@@ -116,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--embedder", default=None, help="with --queries: the map embedder (default: the agent's)")
     ap.add_argument("--out", help="write the JSON here (else stdout)")
     args = ap.parse_args(argv)
-    command = "python benchmarks/view_coverage.py " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = study_command("view_coverage", argv if argv is not None else sys.argv[1:])
     if args.queries == bool(args.folders):
         raise SystemExit("view_coverage: give `lovmm eval --out` folders, or --queries (not both)")
     if args.queries:

@@ -1,6 +1,6 @@
 """Localisation of categories withheld from the pixel embedder's labels (issue 22, point 7), as JSON.
 
-    python benchmarks/withheld_localisation.py [--seeds 2] [--embedders lseg-tiny-withheld lseg-tiny]
+    python -m lovmm.eval.studies.withheld_localisation [--seeds 2] [--embedders lseg-tiny-withheld lseg-tiny]
         [--table-v-tasks A B ... P] [--out benchmarks/results/withheld_localisation.json]
 
 ``lseg-tiny`` was trained with every category the unseen scenes' workspaces name among its labels
@@ -17,7 +17,7 @@ category is withheld, and naming no other category -- the Table V wording ("in f
 bathroom sink", "beside the drawer dresser", "from the kitchen pantry basket"), what the ``rules``
 parser makes of the episode's instruction, the plain phrases ``PLAIN`` ("the sink in the
 bathroom", "the dresser", "the basket"), and the phrasings of held-out sets 1-9 of
-``benchmarks/localisation.py`` whose thing or anchor the vocabulary's synonym lists resolve to the
+``lovmm.eval.studies.localisation`` whose thing or anchor the vocabulary's synonym lists resolve to the
 workspace's category (a held-out phrase only the text-similarity guess resolves is left out: it
 would test the guess, not the map). A query succeeds as there: the standing pose it gives observes
 the task's workspace (the scene's ground truth ``observed_from``).
@@ -29,7 +29,7 @@ axis-aligned box, 0.2 m margin) and the standing pose is within ``BODY_REACH`` o
 
 Comparison: the same phrases on the same episodes' maps with ``lseg-tiny`` (trained on those
 categories), and the Table V and parser phrasings of every task A-P with both embedders (as
-``benchmarks/localisation.py`` measures them).
+``lovmm.eval.studies.localisation`` measures them).
 """
 
 from __future__ import annotations
@@ -39,13 +39,12 @@ import platform
 import subprocess
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import localisation as loc
+from lovmm.eval.studies import command
+from lovmm.eval.studies import localisation as loc
 
 WITHHELD_EMBEDDER = "lseg-tiny-withheld"
 # plain phrases per workspace, as the issue names them (written before any map was built)
@@ -288,7 +287,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--note", default="")
     ap.add_argument("--quality-seeds", type=int, default=0,
                     help="also pixel accuracy / mIoU of every embedder on that many test episodes per task "
-                         "(benchmarks/localisation.py bench_quality; 0: leave it out)")
+                         "(lovmm.eval.studies.localisation bench_quality; 0: leave it out)")
     args = ap.parse_args(argv)
 
     import torch
@@ -308,7 +307,7 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit(f"{n}'s training labels include withheld categories {sorted(set(t) & withheld)}")
     letters = [t.letter for t in TASK_TABLE] if args.table_v_tasks is None else list(args.table_v_tasks)
     meta = {
-        "command": "python " + " ".join(["benchmarks/withheld_localisation.py", *(argv if argv is not None else sys.argv[1:])]),
+        "command": command("withheld_localisation", argv if argv is not None else sys.argv[1:]),
         "note": args.note, "threads": args.threads, "cpu": _cpu(), "seeds": args.seeds,
         "embedders": {n: {"spec": e.spec(), **e.info()} for n, e in embedders.items()},
         "withheld": sorted(withheld),
@@ -317,7 +316,7 @@ def main(argv: list[str] | None = None) -> int:
                     "body": f"the found region's centre lies in the body's footprint (+{BODY_MARGIN} m) and the "
                             f"standing pose is within {BODY_REACH} m of it"},
         "phrases": "unseen tasks' phrases naming only a withheld category: Table V, the rules parser's, PLAIN, and "
-                   "held-out sets 1-9 of benchmarks/localisation.py whose words the vocabulary resolves to it",
+                   "held-out sets 1-9 of lovmm.eval.studies.localisation whose words the vocabulary resolves to it",
         "plain": PLAIN, "bodies": BODY_PHRASES,
     }
     t0 = time.perf_counter()
