@@ -38,7 +38,7 @@ def test_dotted_overrides_into_dict_arguments_are_typed(tmp_path):
         prepare_argv(["fit", "--config", str(tmp_path / "nope.yaml")], str(tmp_path))
 
 
-@pytest.mark.parametrize("path", sorted(p.relative_to(CONFIGS).as_posix() for p in CONFIGS.rglob("*.yaml") if p.parts[-2] != "sweeps"))
+@pytest.mark.parametrize("path", sorted(p.relative_to(CONFIGS).as_posix() for p in CONFIGS.rglob("*.yaml") if p.parts[-2] not in ("experiments", "methods")))
 def test_every_config_is_a_mapping_of_known_sections(path):
     cfg = load_yaml_config(CONFIGS / path)
     assert set(cfg) <= {"seed_everything", "model", "data", "trainer", "checkpoint", "ckpt_path"}, path

@@ -22,7 +22,6 @@ VERBS: dict[str, tuple[str, str, str]] = {
     "parse": ("lovmm.lang.cli", "main", "parse an instruction into subtasks"),
     "run": ("lovmm.run", "main", "run one instruction end to end in a household scene"),
     "eval": ("lovmm.eval.cli", "main", "evaluate a checkpoint on tasks, write TSR tables"),
-    "sweep": ("lovmm.eval.sweep", "main", "train and evaluate ablations and the n=1,10,100 grid"),
     "experiment": ("lovmm.eval.experiment.cli", "main", "run one of the paper's experiments from its config (configs/experiments/)"),
     "quickstart": ("lovmm.quickstart", "main", "the README's main job: demos, train, eval, OVMM run, report"),
 }

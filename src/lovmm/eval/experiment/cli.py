@@ -37,7 +37,9 @@ EST_SECONDS = {"household_demo": 3.0, "household_episode": 3.0, "tabletop_episod
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lovmm experiment", description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter,
-                                epilog="configs: configs/experiments/*.yaml; methods: configs/methods/*.yaml")
+                                epilog="configs: configs/experiments/*.yaml; methods: configs/methods/*.yaml. "
+                                       "Arguments after `--` go to every lovmm fit, e.g. -- --trainer.devices=4 "
+                                       "--trainer.strategy=ddp (Lightning's DDP)")
     p.add_argument("config", help="experiment YAML, e.g. configs/experiments/table1.yaml")
     p.add_argument("--tiny", action="store_true", help="apply the config's 'tiny' block (every phase at the smallest size)")
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
@@ -122,6 +124,7 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
     if xcfg.is_study(args.config):
         return run_study(args, extra)
     exp = xcfg.load_experiment(args.config, tiny=args.tiny, sets=args.sets, out=args.out)
+    exp.fit_args += extra  # `-- --trainer.devices=4 --trainer.strategy=ddp`: every fit (new runs: part of their key)
     cores = os.cpu_count() or 1
     parallel = args.parallel or exp.parallel or cores
     backend = args.backend or exp.backend

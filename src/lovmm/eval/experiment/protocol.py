@@ -269,7 +269,8 @@ def test_jobs(exp: Experiment) -> list[Job]:
         if not tasks:
             continue
         for model in models(exp, with_last=exp.test_last and s.name == "seen"):
-            label = model.row if model.run is None else model.run.label
+            # each tested model its own name (a run's last.ckpt row too: `lovmm eval` keys episodes by it)
+            label = model.row if model.run is None else f"{model.row}-seed{model.run.seed}"
             folder = eval_folder(exp, s.name, model)
             args = ["eval", "--checkpoint", model.spec, "--tasks", tasks, "--episodes", str(s.episodes),
                     "--split", "test", "--method", label, "--n", str(model.n), "--threads", "1",
