@@ -3,7 +3,7 @@
 # observations it takes where it stopped. Written by `lovmm demos --task A --split train|val ...`
 # (letters or OVMM names) into data/demos-household; sampled CLIPort's way (a task, then one of
 # its episodes, then one of its steps), as the paper trains. The quickstart and
-# benchmarks/table1.py train on these.
+# lovmm experiment (configs/experiments/) train on these.
 data:
   class_path: lovmm.data.datasets.DemoDataModule
   init_args:
