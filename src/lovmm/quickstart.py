@@ -274,8 +274,8 @@ def stage_ovmm(args: argparse.Namespace, ckpt: Path, report: Report) -> dict[str
              "", "Parsed subtasks:", ""]
     for i, sub in enumerate(result["subtasks"], 1):
         lines.append(f"{i}. go to the '{sub['workspace']}', then '{sub['manipulation']}'")
-    if result["failures"]:
-        lines += ["", "Failures: " + "; ".join(result["failures"][:6])]
+    if result["failure_reasons"]:
+        lines += ["", "Failures: " + "; ".join(result["failure_reasons"][:6])]
     lines += ["", f"**Task success rate: {float(result['tsr']):.2f}**", "",
               f"Command (writes the same `run.json`): `{result['command']}`"]
     report.sections.append(("One OVMM instruction in a household scene (`lovmm run`)", "\n".join(lines)))

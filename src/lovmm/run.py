@@ -13,14 +13,11 @@ and the final TSR and writes into ``--out``:
 ``lovmm run --task NAME --seed N`` without an instruction runs the episode's own Table V
 instruction (whose words match the objects the seed put down).
 
-``run_instruction`` is the one implementation: the CLI and the quickstart call it, so both
-write the same ``run.json``, with the keys ``instruction, scene, task, seed, split,
-checkpoint, nav, parser, max_steps, tsr, n_steps, subtasks`` (the parser's dicts),
-``localized, failures, path, pictures``, ``labels`` (what was oracle or ground truth:
-observation frame, map embedder, navigation, manipulation; ``lovmm.eval.labels``),
-``embedder, extra_step, view``, ``steps, navigation, extra_steps`` (as in an episode record of
-``lovmm eval``), ``phases`` (``lovmm.eval.phases``) and, when it came from a command line,
-``argv`` and ``command`` (paste it to run the same episode again).
+``run_instruction`` is the one implementation: the CLI and the quickstart call it. ``run.json`` is
+the household episode record ``lovmm eval`` writes per episode (``lovmm.eval.record.HouseholdRecord``,
+its keys listed there; ``max_steps`` is the step budget the episode had), plus what ran it:
+``checkpoint, parser, subtasks, path, pictures, embedder, view`` and, when it came from a command
+line, ``argv`` and ``command`` (paste it to run the same episode again).
 
 ``--extra-step`` (the default: the paper's protocol) takes the additional pick-and-place step
 after each cross-workspace place; ``--no-extra-step`` leaves it out. ``--embedder NAME[:CKPT]``
@@ -33,99 +30,26 @@ reduces them itself).
 from __future__ import annotations
 
 import argparse
-import io
 import os
 import shlex
 import sys
-import tempfile
 from collections.abc import Callable
+from dataclasses import fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from lovmm import geometry
-from lovmm.agent import AgentEpisode, OvmmAgent, RunError, StepFrame, task_for_instruction
+from lovmm.agent import OvmmAgent, RunError, task_for_instruction
 from lovmm.errors import exit_on_user_error
 from lovmm.eval.labels import add_protocol_arguments
+from lovmm.eval.record import RUN_FIELDS, HouseholdRecord
 from lovmm.protocol import AGENT_NAV_MODES, SPLITS, VIEWS
 
 # the keys of every run.json (``argv`` and ``command`` are added when it came from a command line)
-RUN_JSON_KEYS = ("instruction", "scene", "task", "seed", "split", "checkpoint", "nav", "parser", "max_steps", "tsr",
-                 "n_steps", "subtasks", "instructions", "localized", "failures", "path", "pictures", "labels", "embedder",
-                 "extra_step", "view", "steps", "navigation", "extra_steps", "phases")
+RUN_JSON_KEYS = (*(f.name for f in fields(HouseholdRecord)), "letter", "solved", "phases", *RUN_FIELDS)
 DEFAULT_OUT = "runs/ovmm-run"
-
-# -- pictures ---------------------------------------------------------------------------
-
-
-def _mark(img: np.ndarray, px: tuple[int, int], color: tuple[int, int, int], r: int = 6) -> None:
-    h, w = img.shape[:2]
-    rr, cc = np.ogrid[:h, :w]
-    ring = np.abs(np.hypot(rr - px[0], cc - px[1]) - r) <= 1.5
-    img[ring] = color
-    img[max(px[0] - 1, 0):px[0] + 2, max(px[1] - 1, 0):px[1] + 2] = color
-
-
-def strip_image(frames: list[StepFrame]) -> np.ndarray:
-    """(H, W, 3) uint8: per step the pick observation (pick in red) and the place one (place in green)."""
-    if not frames:
-        raise RunError("no manipulation step was taken, so there is no episode strip to draw")
-    tiles = []
-    for f in frames:
-        pick = f.pick_obs.color.copy()
-        place = f.place_obs.color.copy()
-        pp = geometry.xyz_to_pixel(f.pick_pose[:3], f.pick_obs.bounds)
-        lp = geometry.xyz_to_pixel(f.place_pose[:3], f.place_obs.bounds)
-        if geometry.in_image(pp, pick.shape[:2]):
-            _mark(pick, pp, (255, 0, 0))
-        if geometry.in_image(lp, place.shape[:2]):
-            _mark(place, lp, (0, 200, 0))
-        sep = np.full((pick.shape[0], 4, 3), 255, dtype=np.uint8)
-        tiles += [pick, sep, place, np.zeros((pick.shape[0], 10, 3), dtype=np.uint8)]
-    return np.concatenate(tiles[:-1], axis=1)
-
-
-def _write_png(path: Path, img: np.ndarray) -> None:
-    import imageio.v2 as imageio
-
-    from lovmm.core.atomic import atomic_write_bytes
-
-    buf = io.BytesIO()
-    imageio.imwrite(buf, img, format="png")
-    atomic_write_bytes(path, buf.getvalue())
-
-
-def save_episode_pictures(episode: AgentEpisode, out: Path, env: Any) -> dict[str, Path]:
-    """Write ``strip.png`` (when a step was taken) and ``map.png`` (the map with the driven path).
-
-    With ``nav="gt"`` the map is the simulator's ground-truth grid. A ``strip.png`` left in
-    ``out`` by an earlier run is removed when this episode took no step, so the folder never
-    shows another run's strip.
-    """
-    from lovmm.mapping.render import save_map_png
-
-    out.mkdir(parents=True, exist_ok=True)
-    written = {}
-    strip = out / "strip.png"
-    if episode.frames:
-        _write_png(strip, strip_image(episode.frames))
-        written["strip"] = strip
-    elif strip.exists():
-        strip.unlink()
-    grid = episode.grid if episode.grid is not None else env.grid
-    query = next(iter(episode.queries.values()), None)
-    fd, tmp = tempfile.mkstemp(dir=out, prefix=".map.", suffix=".png")
-    os.close(fd)
-    try:
-        save_map_png(grid, tmp, query=query, path_xy=episode.path, title=f"{env.layout.name}: driven path")
-        os.replace(tmp, out / "map.png")
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    written["map"] = out / "map.png"
-    return written
-
 
 # -- one instruction --------------------------------------------------------------------
 
@@ -212,10 +136,13 @@ def run_instruction(
     module docstring; ``manipulation`` labels the model (default ``checkpoint``; ``oracle``
     without a model).
     """
+    import time
+
     from lovmm.core.atomic import atomic_write_json
     from lovmm.eval.labels import make_labels, rooms_label
-    from lovmm.eval.ovmm import agent_fields, make_env
-    from lovmm.eval.phases import episode_phases
+    from lovmm.eval.ovmm import make_env
+    from lovmm.eval.plots import save_episode_pictures
+    from lovmm.eval.record import household_record
 
     log = log or (lambda msg: None)
     if instruction is not None and not instruction.strip():
@@ -236,6 +163,7 @@ def run_instruction(
     out = Path(out)
     if checkpoint is not None:
         log(f"model: {checkpoint}")
+    t0 = time.perf_counter()
     with make_env(task, split, int(seed), view) as env:
         env.reset()
         instruction = instruction if instruction is not None else env.instruction
@@ -246,27 +174,29 @@ def run_instruction(
                             subtasks=subtasks)
         written = save_episode_pictures(episode, out, env)
         observation = str(getattr(env, "view", "workspace-gt"))
+        # the evaluator's side, recorded beside what the agent did (the agent never read it)
+        tsr, done, driven = float(env.tsr), bool(env.done), np.asarray(env.driven)
+        budget = int(env.max_steps if max_steps is None else min(int(max_steps), env.max_steps))
+        expected = len(env.spec.workspaces)
     used_embedder = agent.embedder if grid is None else grid.meta.get("embedder", agent.embedder)
     labels = make_labels(observation, used_embedder, nav, "oracle" if model is None else (manipulation or "checkpoint"),
                          rooms=rooms_label(episode.grid))
-    fields = agent_fields(episode)
+    parse = {"ok": bool(episode.parse_ok), "subtasks": [s.to_dict() for s in episode.subtasks], "expected": expected,
+             "error": None}
+    map_source = None if nav != "map" else ("given" if grid is not None else "built")
+    record = household_record(task=task, split=split, seed=seed, scene=scene, instruction=instruction,
+                              nav=nav, labels=labels, episode=episode, tsr=tsr, done=done,
+                              driven=driven, budget=budget, extra_step=extra_step, parse=parse,
+                              map_source=map_source, t0=t0)
     summary: dict[str, Any] = {
-        "instruction": instruction, "scene": scene, "task": task, "seed": int(seed), "split": split,
-        "checkpoint": None if checkpoint is None else str(checkpoint), "nav": nav,
+        **record.to_dict(),
+        "checkpoint": None if checkpoint is None else str(checkpoint),
         "parser": parser if isinstance(parser, str) else dict(parser),
-        "max_steps": None if max_steps is None else int(max_steps),
-        "tsr": float(episode.tsr), "n_steps": int(episode.n_steps),
         "subtasks": [s.to_dict() for s in episode.subtasks],
-        "instructions": list(episode.instructions),
-        "localized": {k: bool(v) for k, v in episode.localized.items()},
-        "failures": list(episode.failures),
         "path": np.round(episode.path, 3).tolist(),
         "pictures": {k: str(v) for k, v in written.items()},
-        "labels": labels, "embedder": labels["embedder"], "extra_step": bool(extra_step), "view": observation,
-        **fields,
+        "embedder": labels["embedder"], "view": observation,
     }
-    summary["phases"] = episode_phases({"kind": "ovmm", "parse": {"ok": bool(episode.parse_ok)}, **fields,
-                                        "tsr": summary["tsr"]})
     if argv is not None:
         summary["argv"] = list(argv)
         summary["command"] = command_line(argv)

@@ -9,9 +9,9 @@ import pytest
 
 from lovmm import run as run_mod
 from lovmm.agent import OvmmAgent, RunError, task_for_instruction
+from lovmm.eval.plots import strip_image
 from lovmm.lang import parse_instruction
 from lovmm.registry import TASKS
-from lovmm.run import strip_image
 from lovmm.sim.household_env import OvmmEnv
 
 needs_sofa = pytest.mark.skipif("sofa-pack-boxes" not in TASKS, reason="tabletop sofa-pack-boxes not registered")
@@ -258,3 +258,44 @@ def test_the_abstracts_example_finds_the_boxs_workspace_on_the_map(tmp_path, cap
     assert place and place[0]["observes"] == "guest room table" and place[0]["support_of"] == "box"
     assert summary["localized"] == {"the bed": True, "the box in the guest room": True}
     assert summary["tsr"] > 0
+
+
+def test_lovmm_run_and_lovmm_eval_write_the_same_record_of_one_episode(tmp_path) -> None:
+    """One episode record: run.json is lovmm eval's episode record plus what ran it (the same episode
+    through both gives the same fields; only the wall time, the navigation mode's name in each
+    command and the run-only fields differ)."""
+    from lovmm.eval.episodes import OraclePolicy
+    from lovmm.eval.ovmm import run_ovmm_episode
+    from lovmm.eval.record import RUN_FIELDS
+    from lovmm.run import run_instruction
+
+    task = "livingroom-carpet-bed-put-block-in-bowl"
+    summary = run_instruction(None, None, None, tmp_path / "run", seed=0, task=task, nav="gt", max_steps=2, log=None)
+    record, _ = run_ovmm_episode(task, "test", 0, OraclePolicy(), nav="fnr", max_steps=2)
+    assert set(summary) - set(RUN_FIELDS) == set(record)
+    differ = {k for k in record if summary[k] != record[k]}
+    assert differ <= {"wall_s", "nav", "labels"}, {k: (summary[k], record[k]) for k in differ - {"wall_s"}}
+    assert summary["steps"] and summary["steps"] == record["steps"] and summary["tsr"] == record["tsr"]
+    assert summary["labels"]["navigation"] in ("gt", "fnr") and record["labels"]["navigation"] == "fnr"
+
+
+class _PixelModel(_CentreModel):
+    """Acts at the centre pose but reports a corner pixel as its own choice (a model's pixel and the
+    pixel its pose falls on may differ: the pictures must show the model's)."""
+
+    def act(self, pick_obs, place_obs, lang):
+        return {**super().act(pick_obs, place_obs, lang), "pick_px": (20, 30), "place_px": (40, 50)}
+
+
+def test_the_strip_draws_the_models_own_pixels() -> None:
+    with OvmmEnv("livingroom-carpet-bed-put-block-in-bowl", "test", 0) as env:
+        env.reset()
+        episode = OvmmAgent(model=_PixelModel(), nav="gt", extra_step=False).run(env, max_steps=1)
+    frame = episode.frames[0]
+    # the place pixel is the model's too where the place workspace was reached (None: the pick failed there)
+    assert frame.pick_px == (20, 30) and frame.place_px in (None, (40, 50))
+    strip = strip_image(episode.frames)
+    red = np.all(strip == (255, 0, 0), axis=-1)
+    rows, cols = np.nonzero(red)
+    # the red pick marker is centred on the model's pixel (20, 30), not on the centre pose's pixel
+    assert abs(rows.mean() - 20) < 2 and abs(cols.mean() - 30) < 2

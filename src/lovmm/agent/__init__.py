@@ -75,6 +75,10 @@ class StepFrame:
     kind: str = "pick-place"  # "pick-place" (one workspace), "cross" (pick, drive, place) or "extra" (the extra step)
     pick_ok: bool | None = None  # the pick succeeded (None: unknown)
     place_ok: bool | None = None  # the place succeeded (None: not tried)
+    # the model's own pixels of its pick (on pick_obs) and place (on place_obs); None for the oracle,
+    # which acts in poses (the pictures then draw a pose at its pixel)
+    pick_px: tuple[int, int] | None = None
+    place_px: tuple[int, int] | None = None
 
 
 @dataclass
@@ -237,7 +241,7 @@ class OvmmAgent:
             pick_obs = robot.observe()
             lang = pick_sub.manipulation
             try:
-                pick_pose, place_pose = self._choose(robot, pick_obs, None, lang)
+                pick_pose, place_pose, pick_px, place_px = self._choose(robot, pick_obs, None, lang)
             except TaskResetError as exc:  # the oracle sees nothing left to move
                 episode.failures.append(str(exc))
                 break
@@ -246,10 +250,10 @@ class OvmmAgent:
                 res = robot.step(pick_pose, place_pose)
                 pick_ok, place_ok = _step_outcome(res)
                 episode.frames.append(StepFrame(pick_obs, pick_obs, pick_pose, place_pose, res.ok, res.reason, lang,
-                                                "pick-place", pick_ok, place_ok))
+                                                "pick-place", pick_ok, place_ok, pick_px, place_px))
             else:
                 res = robot.pick(pick_pose)
-                place_obs, place_ok = pick_obs, None
+                place_obs, place_ok, place_px = pick_obs, None, None
                 if res.ok:
                     arrived = self._go(robot, place_sub.workspace, episode, judge, -1)
                     if not arrived:
@@ -259,13 +263,13 @@ class OvmmAgent:
                     else:
                         place_obs = robot.observe()
                         if self.model is not None:  # the place is found on the place workspace's image
-                            place_pose = self._choose(robot, pick_obs, place_obs, place_sub.manipulation)[1]
+                            _, place_pose, _, place_px = self._choose(robot, pick_obs, place_obs, place_sub.manipulation)
                         else:  # the oracle's place, in the frame of the view the robot has now
                             place_pose = robot.oracle_place()
                         res = robot.place(place_pose)
                     place_ok = bool(res.ok) if arrived else False
                 episode.frames.append(StepFrame(pick_obs, place_obs, pick_pose, place_pose, res.ok, res.reason, lang,
-                                                "cross", place_ok is not None, place_ok))
+                                                "cross", place_ok is not None, place_ok, pick_px, place_px))
             episode.n_steps += 1
             if not res.ok:
                 episode.failures.append(res.reason)
@@ -296,6 +300,7 @@ class OvmmAgent:
             entry["reason"] = "the episode is over"
             return
         obs = robot.observe()
+        pick_px = place_px = None
         if self.model is None:
             try:
                 pick_pose, place_pose = robot.oracle_extra()
@@ -304,21 +309,27 @@ class OvmmAgent:
                 self.log(f"  extra step skipped: {entry['reason']}")
                 return
         else:
-            out = self._act(obs, None, lang)
-            pick_pose = np.asarray(out["pick_pose"], dtype=np.float64)
-            place_pose = np.asarray(out["place_pose"], dtype=np.float64)
+            pick_pose, place_pose, pick_px, place_px = self._choose(robot, obs, None, lang)
         res = robot.step(pick_pose, place_pose, counted=False)
         pick_ok, place_ok = _step_outcome(res)
         entry.update(taken=True, ok=bool(res.ok), reason=str(res.reason or ""), tsr_after=judge.tsr)
         episode.frames.append(StepFrame(obs, obs, pick_pose, place_pose, res.ok, res.reason, lang, "extra",
-                                        pick_ok, place_ok))
+                                        pick_ok, place_ok, pick_px, place_px))
         self.log(f"  extra pick-and-place at the place workspace: {'ok' if res.ok else 'failed'} ({res.reason})")
 
-    def _choose(self, robot: Any, pick_obs: Observation, place_obs: Observation | None, lang: str) -> tuple[np.ndarray, np.ndarray]:
+    def _choose(self, robot: Any, pick_obs: Observation, place_obs: Observation | None,
+                lang: str) -> tuple[np.ndarray, np.ndarray, tuple[int, int] | None, tuple[int, int] | None]:
+        """(pick pose, place pose, pick pixel, place pixel): the model's act (its own pixels), or the oracle's poses."""
         if self.model is None:
-            return robot.oracle_act()
+            pick_pose, place_pose = robot.oracle_act()
+            return pick_pose, place_pose, None, None
         out = self._act(pick_obs, place_obs, lang)
-        return np.asarray(out["pick_pose"], dtype=np.float64), np.asarray(out["place_pose"], dtype=np.float64)
+
+        def px(key: str) -> tuple[int, int] | None:
+            return None if out.get(key) is None else tuple(int(v) for v in np.asarray(out[key]).reshape(-1)[:2])
+
+        return (np.asarray(out["pick_pose"], dtype=np.float64), np.asarray(out["place_pose"], dtype=np.float64),
+                px("pick_px"), px("place_px"))
 
     def _planning_grid(self, episode: AgentEpisode) -> Any:
         """The map whose planning grid also keeps the base's centre off every floor-level region of the map.

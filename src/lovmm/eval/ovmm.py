@@ -1,20 +1,8 @@
 """One OVMM evaluation episode: the household simulator and the agent (parse, localise, navigate, act).
 
 Apart from ``episodes`` so that tabletop-only evaluation does not import the household stack.
-The record has the fields of a tabletop record plus the scene, instruction, navigation mode,
-localisation per workspace phrase, the driven path length and what the phase breakdown
-(``lovmm.eval.phases``) reads:
-
-- ``labels``: observation frame, map embedder, navigation, manipulation (``lovmm.eval.labels``);
-- ``parse``: ``{"ok", "subtasks": [{workspace, manipulation, role}], "expected", "error"}``;
-- ``navigation``: one entry per drive (``lovmm.agent.OvmmAgent._go``);
-- ``steps``: per step also ``kind`` (``pick-place``, ``cross``, ``extra``), ``pick_ok``,
-  ``place_ok`` and ``failed_phase``; ``extra_step`` (whether the protocol had it) and
-  ``extra_steps`` (the extra steps, taken or skipped with the reason);
-- ``phases``: ``lovmm.eval.phases.episode_phases`` of the record;
-- ``map``: ``scene`` (the scene's map, built once per scene and embedder in this process from
-  the furnished scene without the task's objects, as the household demonstrations use it:
-  ``lovmm.demos.household.scene_map``) or ``given`` (the caller's).
+The record is :class:`lovmm.eval.record.HouseholdRecord` (its keys are listed there), the same one
+``lovmm run`` writes as run.json.
 """
 
 from __future__ import annotations
@@ -24,18 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from lovmm.eval.episodes import (
-    STATUS_FINISHED,
-    EpisodeFrames,
-    Policy,
-    _pose_list,
-    reset_or_reason,
-    unbuildable_record,
-)
+from lovmm.eval.episodes import EpisodeFrames, Policy, reset_or_reason, unbuildable_record
 from lovmm.eval.labels import make_labels, manipulation_label, rooms_label
-from lovmm.eval.phases import episode_phases, step_failed_phase
-from lovmm.eval.tasks import task_letter
-from lovmm.protocol import AGENT_NAV_OF_EVAL_NAV, SOLVED_TSR
+from lovmm.eval.record import household_record
+from lovmm.protocol import AGENT_NAV_OF_EVAL_NAV
 
 
 def make_env(task: str, split: str, seed: int, view: str | None = None) -> Any:
@@ -43,21 +23,6 @@ def make_env(task: str, split: str, seed: int, view: str | None = None) -> Any:
     from lovmm.sim.household_env import OvmmEnv
 
     return OvmmEnv(task, split, int(seed)) if view is None else OvmmEnv(task, split, int(seed), view=view)
-
-
-def agent_fields(episode: Any) -> dict[str, list[dict[str, Any]]]:
-    """``steps`` (per frame: lang, kind, poses, ok, reason, pick_ok, place_ok, failed_phase),
-    ``navigation`` and ``extra_steps`` of an ``AgentEpisode`` (None: an episode that never ran)
-    as the episode record and ``lovmm run``'s run.json write them."""
-    if episode is None:
-        return {"steps": [], "navigation": [], "extra_steps": []}
-    steps = []
-    for f in episode.frames:
-        step = {"lang": f.lang, "kind": f.kind, "pick_pose": _pose_list(f.pick_pose), "place_pose": _pose_list(f.place_pose),
-                "ok": bool(f.ok), "reason": str(f.reason or ""), "tsr": None, "pick_ok": f.pick_ok, "place_ok": f.place_ok}
-        step["failed_phase"] = step_failed_phase(step)
-        steps.append(step)
-    return {"steps": steps, "navigation": list(episode.navigation), "extra_steps": list(episode.extra)}
 
 
 _SCENE_MAPS: dict[tuple[str, str], Any] = {}
@@ -132,32 +97,15 @@ def run_ovmm_episode(task: str, split: str, seed: int, policy: Policy, nav: str 
         tsr = float(env.tsr)
         done = bool(env.done)
         path = np.asarray(env.driven)
+    record = household_record(task=task, split=split, seed=seed, scene=scene, instruction=instruction, nav=nav,
+                              labels=labels, episode=episode, tsr=tsr, done=done, driven=path, budget=budget,
+                              extra_step=extra_step, parse=parse, map_source=None if nav == "fnr" else map_source,
+                              t0=t0, reasons=reasons).to_dict()
     frames_src = episode.frames if episode is not None else []
-    fields = agent_fields(episode)
-    steps = fields["steps"]
-    reasons += [f"step {i + 1}{' (extra)' if s['kind'] == 'extra' else ''}: {s['reason']}"
-                for i, s in enumerate(steps) if not s["ok"]]
-    if episode is not None:
-        reasons += [r for r in episode.failures if not any(r in x for x in reasons)]
-    n_steps = episode.n_steps if episode is not None else 0
-    if not done and tsr < SOLVED_TSR:
-        reasons.append(f"stopped after {n_steps} of {budget} steps with TSR {tsr:.2f}")
-    length = float(np.sum(np.linalg.norm(np.diff(path, axis=0), axis=1))) if len(path) > 1 else 0.0
-    record = {
-        "task": task, "letter": task_letter(task), "kind": "ovmm", "split": split, "seed": int(seed),
-        "status": STATUS_FINISHED, "scene": scene, "instruction": instruction, "nav": nav, "labels": labels,
-        "tsr": tsr, "solved": tsr >= SOLVED_TSR, "done": done, "n_steps": n_steps, "max_steps": budget,
-        "steps": steps, "extra_step": bool(extra_step), "extra_steps": fields["extra_steps"],
-        "parse": parse, "navigation": fields["navigation"],
-        "instructions": list(episode.instructions) if episode is not None else [],
-        "failure_reasons": reasons, "localized": dict(episode.localized) if episode else {},
-        "path_length_m": round(length, 3), "map": None if nav == "fnr" else map_source,
-        "wall_s": round(time.perf_counter() - t0, 3),
-    }
-    record["phases"] = episode_phases(record)
     frames = None
     if keep_frames:
         frames = EpisodeFrames([f.pick_obs for f in frames_src], [f.place_obs for f in frames_src],
-                               [{"pick_pose": f.pick_pose, "place_pose": f.place_pose} for f in frames_src],
+                               [{"pick_pose": f.pick_pose, "place_pose": f.place_pose, "pick_px": f.pick_px,
+                                 "place_px": f.place_px} for f in frames_src],
                                [f.lang for f in frames_src], [bool(f.ok) for f in frames_src])
     return record, frames

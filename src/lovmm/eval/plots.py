@@ -1,6 +1,10 @@
-"""Figures: TSR against the number of demonstrations (the paper's Fig. 5), affordance maps, episode strips.
+"""Pictures: TSR against the number of demonstrations (the paper's Fig. 5), affordance maps, episode
+strips (``lovmm eval``'s figures and ``lovmm run``'s ``strip.png`` and ``map.png``).
 
-Everything draws with matplotlib's Agg backend into PNG files written atomically.
+Every marker of a model's pick or place is drawn at the model's own pixel (``act()``'s ``pick_px`` /
+``place_px``, kept in the agent's frames); only an oracle, which acts in poses, has its pose drawn at
+the pose's pixel (:func:`action_pixel`). Figures draw with matplotlib's Agg backend; everything is
+written atomically.
 """
 
 from __future__ import annotations
@@ -91,7 +95,8 @@ def _draw_pose(ax: Any, px: Sequence[int] | None, yaw: float, color: str, label:
     ax.text(c + 4, r - 6, label, color=color, fontsize=7, weight="bold")
 
 
-def _pixel(action: dict[str, Any], key: str, pose_key: str, obs: Observation | None) -> list[int] | None:
+def action_pixel(action: dict[str, Any], key: str, pose_key: str, obs: Observation | None) -> list[int] | None:
+    """The pixel to draw: the model's own (``action[key]``), else the pose's pixel on ``obs`` (an oracle's)."""
     if action.get(key) is not None:
         return [int(v) for v in np.asarray(action[key]).reshape(-1)[:2]]
     if obs is not None and action.get(pose_key) is not None:
@@ -120,8 +125,8 @@ def plot_affordance(
     place_obs = place_obs if place_obs is not None else pick_obs
     pick_hm = action.get("pick_heatmap")
     place_hm = action.get("place_heatmap")
-    pick_px = _pixel(action, "pick_px", "pick_pose", pick_obs)
-    place_px = _pixel(action, "place_px", "place_pose", place_obs)
+    pick_px = action_pixel(action, "pick_px", "pick_pose", pick_obs)
+    place_px = action_pixel(action, "place_px", "place_pose", place_obs)
     k = int(place_hm.shape[0]) if place_hm is not None else 0
     chosen_rot = int(action.get("place_rot", 0) or 0)
     shown = sorted({chosen_rot, *np.linspace(0, max(k - 1, 0), num=min(n_rotations_shown, max(k, 1))).astype(int).tolist()}) if k else []
@@ -190,11 +195,11 @@ def plot_episode_strip(
         same = place_obs is None or place_obs is pick_obs
         ax = axes[0, i]
         ax.imshow(pick_obs.color)
-        _draw_pose(ax, _pixel(action, "pick_px", "pick_pose", pick_obs), _yaw_of(action["pick_pose"]), "red", "")
+        _draw_pose(ax, action_pixel(action, "pick_px", "pick_pose", pick_obs), _yaw_of(action["pick_pose"]), "red", "")
         place_ax, place_img = (ax, pick_obs) if same else (axes[1, i], place_obs)
         if not same:
             place_ax.imshow(place_obs.color)
-        place_px = _pixel(action, "place_px", "place_pose", place_img)
+        place_px = action_pixel(action, "place_px", "place_pose", place_img)
         _draw_pose(place_ax, place_px, _yaw_of(action["place_pose"]), "lime", "")
         ok = frames.results[i] if i < len(frames.results) else None
         ax.set_title(f"step {i + 1}" + ("" if ok is None else (" ✓" if ok else " ✗")), fontsize=8)
@@ -259,3 +264,79 @@ def plot_phases(phases: dict[str, Any], out: str | Path, max_tables: int = 8) ->
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))  # beside the bars, never over them
     fig.tight_layout()
     return _save(fig, out)
+
+
+# -- lovmm run's pictures ---------------------------------------------------------------------
+
+
+def _mark(img: np.ndarray, px: Sequence[int], color: tuple[int, int, int], r: int = 6) -> None:
+    h, w = img.shape[:2]
+    rr, cc = np.ogrid[:h, :w]
+    ring = np.abs(np.hypot(rr - px[0], cc - px[1]) - r) <= 1.5
+    img[ring] = color
+    img[max(px[0] - 1, 0):px[0] + 2, max(px[1] - 1, 0):px[1] + 2] = color
+
+
+def strip_image(frames: Sequence[Any]) -> np.ndarray:
+    """(H, W, 3) uint8: per step (an agent ``StepFrame``) the pick observation with the pick in red and
+    the place observation with the place in green, each at the model's own pixel (an oracle's pose's)."""
+    if not frames:
+        raise ValueError("no manipulation step was taken, so there is no episode strip to draw")
+    from lovmm.geometry import in_image
+
+    tiles = []
+    for f in frames:
+        pick, place = f.pick_obs.color.copy(), f.place_obs.color.copy()
+        action = {"pick_px": f.pick_px, "place_px": f.place_px, "pick_pose": f.pick_pose, "place_pose": f.place_pose}
+        pp = action_pixel(action, "pick_px", "pick_pose", f.pick_obs)
+        lp = action_pixel(action, "place_px", "place_pose", f.place_obs)
+        if pp is not None and in_image(pp, pick.shape[:2]):
+            _mark(pick, pp, (255, 0, 0))
+        if lp is not None and in_image(lp, place.shape[:2]):
+            _mark(place, lp, (0, 200, 0))
+        sep = np.full((pick.shape[0], 4, 3), 255, dtype=np.uint8)
+        tiles += [pick, sep, place, np.zeros((pick.shape[0], 10, 3), dtype=np.uint8)]
+    return np.concatenate(tiles[:-1], axis=1)
+
+
+def write_png(path: str | Path, img: np.ndarray) -> Path:
+    """An (H, W, 3) uint8 image as a PNG file, written atomically."""
+    import imageio.v2 as imageio
+
+    buf = io.BytesIO()
+    imageio.imwrite(buf, img, format="png")
+    atomic_write_bytes(path, buf.getvalue())
+    return Path(path)
+
+
+def save_episode_pictures(episode: Any, out: Path, env: Any) -> dict[str, Path]:
+    """``strip.png`` (when a step was taken) and ``map.png`` (the map with the driven path) of an agent episode.
+
+    With ``nav="gt"`` the map is the simulator's ground-truth grid (drawn only, never read by the
+    agent). A ``strip.png`` left in ``out`` by an earlier run is removed when this episode took no
+    step, so the folder never shows another run's strip.
+    """
+    import os
+    import tempfile
+
+    from lovmm.mapping.render import save_map_png
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = {}
+    strip = out / "strip.png"
+    if episode.frames:
+        written["strip"] = write_png(strip, strip_image(episode.frames))
+    elif strip.exists():
+        strip.unlink()
+    grid = episode.grid if episode.grid is not None else env.grid
+    query = next(iter(episode.queries.values()), None)
+    fd, tmp = tempfile.mkstemp(dir=out, prefix=".map.", suffix=".png")
+    os.close(fd)
+    try:
+        save_map_png(grid, tmp, query=query, path_xy=episode.path, title=f"{env.layout.name}: driven path")
+        os.replace(tmp, out / "map.png")
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    written["map"] = out / "map.png"
+    return written
