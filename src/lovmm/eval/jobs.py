@@ -1,12 +1,11 @@
-"""One job pool for every protocol that runs ``lovmm`` commands: local processes, inline, or Ray.
+"""One job pool for every protocol that runs ``lovmm`` commands: local processes or Ray.
 
 A :class:`Job` is a ``lovmm`` command line with its log file and its done marker. The marker holds
 the job's content key (the command and the bytes of every config file it names), so a finished
 job is never run again, and a job whose command or configs changed is a new job. The same jobs run
-on three backends:
+on two backends:
 
 - ``local`` (the default): ``parallel`` subprocesses at a time, each with ``threads`` torch threads;
-- ``inline``: one after the other in this process (no interpreter start-up; tests and debugging);
 - ``ray``: one Ray task per job on a Ray cluster (``ray.init(address=...)``, or a local instance
   with ``parallel`` CPUs), each running the same subprocess (``pip install lovmm[ray]``).
 
@@ -16,7 +15,6 @@ schedules whole commands.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import shlex
@@ -29,7 +27,7 @@ from typing import Any
 
 from lovmm.errors import LovmmError
 
-BACKENDS = ("local", "inline", "ray")
+BACKENDS = ("local", "ray")
 
 
 class JobError(LovmmError, RuntimeError):
@@ -140,9 +138,7 @@ class Pool:
         if self.dry or not todo:
             return []
         failed: list[str] = []
-        if self.backend == "inline":
-            self._inline(phase, todo, failed)
-        elif self.backend == "ray":
+        if self.backend == "ray":
             self._ray(phase, todo, failed)
         else:
             self._local(phase, todo, failed)
@@ -182,28 +178,6 @@ class Pool:
                 running.remove(item)
                 f.close()
                 self._finish(phase, job, proc.returncode, time.time() - t0, failed)
-
-    def _inline(self, phase: str, todo: list[Job], failed: list[str]) -> None:
-        import os
-
-        import torch
-
-        from lovmm.cli import main as lovmm_main
-
-        torch.set_num_threads(self.threads)
-        for job in todo:
-            job.log.parent.mkdir(parents=True, exist_ok=True)
-            t0 = time.time()
-            here = os.getcwd()
-            with open(job.log, "a") as f, contextlib.redirect_stdout(f), contextlib.redirect_stderr(f):
-                try:
-                    os.chdir(self.cwd)
-                    rc = lovmm_main([*job.args, *job.resume_args])
-                except SystemExit as exc:
-                    rc = exc.code if isinstance(exc.code, int) else 1
-                finally:
-                    os.chdir(here)
-            self._finish(phase, job, int(rc or 0), time.time() - t0, failed)
 
     def _ray(self, phase: str, todo: list[Job], failed: list[str]) -> None:
         try:
