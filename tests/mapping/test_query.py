@@ -319,7 +319,7 @@ def test_an_aimed_pose_the_robot_cannot_stand_at_falls_back_to_the_best_free_cel
 
 
 def test_region_rectangle_recovers_a_turned_footprint():
-    from lovmm.mapping.query import region_rectangle
+    from lovmm.mapping.standing import region_rectangle
 
     grid, _, _ = _furniture_map(30.0)
     sofa = grid.obstacle & (grid.height < 1.0)

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from lovmm.core.grid import GridMap
-from lovmm.mapping.query import DEFAULT_ROBOT_RADIUS
+from lovmm.mapping.standing import DEFAULT_ROBOT_RADIUS
 from lovmm.nav.planners import GridPlanner, NoPathError, plan_path
 from lovmm.sim.drive import BaseController, DriveResult
 

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from lovmm.mapping.query import DEFAULT_ROBOT_RADIUS
+from lovmm.mapping.standing import DEFAULT_ROBOT_RADIUS
 from lovmm.registry import PLANNERS
 
 SQRT2 = math.sqrt(2.0)

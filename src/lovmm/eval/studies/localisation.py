@@ -223,7 +223,7 @@ def _summary(rows: list[dict[str, Any]], phrasings: tuple[str, ...] = PHRASINGS)
 def _expected(workspace: str, vocab: Any) -> tuple[str, str | None, str | None]:
     """(room, place, category) a workspace's phrase should resolve to (its furniture's vocabulary category)."""
     from lovmm.lang.scene_names import WORKSPACES
-    from lovmm.mapping.query import PLACE_WORDS, referent_category
+    from lovmm.mapping.phrases import PLACE_WORDS, referent_category
 
     w = next(w for w in WORKSPACES if w.name == workspace)
     if w.furniture in PLACE_WORDS:
@@ -234,7 +234,7 @@ def _expected(workspace: str, vocab: Any) -> tuple[str, str | None, str | None]:
 def text_check(letters: list[str], seeds: int, embedders: dict[str, Any],
                phrasings: tuple[str, ...] = PHRASINGS) -> dict[str, Any]:
     """Per phrase: the room, place and category the text side resolves it to, against the workspace's (no maps)."""
-    from lovmm.mapping.query import parse_phrase, referent_category
+    from lovmm.mapping.phrases import parse_phrase, referent_category
     from lovmm.mapping.vocabulary import load_vocabulary
     from lovmm.sim.household_env import OvmmEnv
     from lovmm.task_table import BY_LETTER

@@ -62,14 +62,14 @@ BODY_MARGIN, BODY_REACH = 0.2, 1.6  # metres
 
 def _category(words: str, vocab: Any) -> str | None:
     """The vocabulary category ``words`` name by the vocabulary alone (synonyms, head nouns; no similarity)."""
-    from lovmm.mapping.query import referent_category
+    from lovmm.mapping.phrases import referent_category
 
     return referent_category(words, vocab) if words else None
 
 
 def _names_only(phrase: str, category: str, vocab: Any) -> bool:
     """Whether ``phrase`` names ``category`` (its thing, or its anchor for a relation) and no other category."""
-    from lovmm.mapping.query import parse_phrase
+    from lovmm.mapping.phrases import parse_phrase
 
     parts = parse_phrase(phrase)
     named = [w for w in (parts.thing, parts.anchor) if w]
