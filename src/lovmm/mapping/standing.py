@@ -25,6 +25,7 @@ WALKABLE_REACH = (0.8, 0.5, 1.1)  # preferred, min, max distance (m) from the ba
 class QueryError(LovmmError, ValueError):
     """A phrase that matches nothing in the map, or no free place to stand near it."""
 
+
 def standing_pose(
     grid: GridMap,
     mask: np.ndarray,

@@ -116,6 +116,14 @@ def _yaml(path: Path, what: str) -> dict[str, Any]:
     return data
 
 
+def _known_keys(raw: dict[str, Any], known: set[str], where: str) -> dict[str, Any]:
+    """``raw``, after checking it has no key outside ``known`` (one error line naming them)."""
+    unknown = set(raw) - known
+    if unknown:
+        raise ExperimentConfigError(f"{where}: unknown key(s) {', '.join(sorted(unknown))}; known: {', '.join(sorted(known))}")
+    return raw
+
+
 def merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
     """``over`` merged into ``base`` (mappings key by key, anything else replaced)."""
     out = dict(base)
@@ -177,11 +185,7 @@ def load_experiment(path: str | Path, tiny: bool = False, sets: list[str] | None
                     out: str | None = None) -> Experiment:
     """Read, override (``tiny``: the config's ``tiny`` block; ``sets``: ``--set`` items) and check a config."""
     path = Path(path)
-    raw = _yaml(path, "experiment config")
-    unknown = set(raw) - TOP_KEYS
-    if unknown:
-        raise ExperimentConfigError(f"experiment config {path}: unknown key(s) {', '.join(sorted(unknown))}; "
-                                    f"known: {', '.join(sorted(TOP_KEYS))}")
+    raw = _known_keys(_yaml(path, "experiment config"), TOP_KEYS, f"experiment config {path}")
     cfg = {k: v for k, v in raw.items() if k != "tiny"}
     if tiny:
         if not isinstance(raw.get("tiny"), dict):
@@ -278,11 +282,7 @@ def load_study(path: str | Path, tiny: bool = False) -> dict[str, Any]:
     import importlib.util
 
     path = Path(path)
-    raw = _yaml(path, "experiment config")
-    unknown = set(raw) - STUDY_KEYS
-    if unknown:
-        raise ExperimentConfigError(f"study config {path}: unknown key(s) {', '.join(sorted(unknown))}; "
-                                    f"known: {', '.join(sorted(STUDY_KEYS))}")
+    raw = _known_keys(_yaml(path, "experiment config"), STUDY_KEYS, f"study config {path}")
     name = str(raw["study"])
     if not name.isidentifier() or importlib.util.find_spec(f"lovmm.eval.studies.{name}") is None:
         raise ExperimentConfigError(f"study config {path}: no study {name!r} in lovmm.eval.studies")
