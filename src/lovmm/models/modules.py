@@ -525,7 +525,8 @@ class LOVMMModule(_ManipulationModule):
         pick_obs = reduce_observation(pick_obs, f_pick)
         place_obs = pick_obs if place_obs is None else reduce_observation(place_obs, f_place)
         was_training = self.training
-        self.eval()
+        if was_training:  # eval() walks every submodule: only when there is a mode to change
+            self.eval()
         try:
             dev = self.device
             dtype = next((p.dtype for p in self.parameters() if p.is_floating_point()), torch.float32)
@@ -543,7 +544,8 @@ class LOVMMModule(_ManipulationModule):
                 fine_kw = {} if fine_img is None else {"place_fine": fine_img}  # predict_batch overrides may not take it
                 out = self.predict_batch(pick_img, place_img, [lang], **fine_kw)
         finally:
-            self.train(was_training)
+            if was_training:
+                self.train(True)
         k = self.place.n_rotations
         pick_px = tuple(int(v) for v in out["pick_px"][0].tolist())
         place_px = tuple(int(v) for v in out["place_px"][0].tolist())
