@@ -137,10 +137,11 @@ def test_checkpoints_are_read_weights_only_unless_asked(tmp_path):
 
 @pytest.mark.parametrize("amx", [True, False])
 def test_precision_auto_sets_the_trainer_precision_from_the_cpu(tmp_path, monkeypatch, amx):
+    # amx: bfloat16 measured faster on this CPU (an AMX-BF16 one) or not
     from lovmm.models import precision as prec
     from lovmm.models.cli import prepare_argv
 
-    monkeypatch.setattr(prec, "has_amx_bf16", lambda: amx)
+    monkeypatch.setattr(prec, "measured_cpu_precision", lambda: ("bf16-mixed" if amx else "32", {}))
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
     expected = "bf16-mixed" if amx else "32-true"
 

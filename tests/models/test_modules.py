@@ -287,7 +287,7 @@ def test_precision_auto_follows_the_cpu(monkeypatch) -> None:
 
     monkeypatch.setattr(model, "predict_batch", probe)
     for amx, bf16 in ((True, True), (False, False)):
-        monkeypatch.setattr(prec, "has_amx_bf16", lambda amx=amx: amx)
+        monkeypatch.setattr(prec, "measured_cpu_precision", lambda amx=amx: ("bf16-mixed" if amx else "32", {}))
         model.__dict__.pop("_resolved_act_precision", None)
         model.act(random_observation(seed=5), None, "stack the cups")
         assert seen[-1] is bf16
