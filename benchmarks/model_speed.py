@@ -107,19 +107,26 @@ def matmul_gflops(threads: int, dtype: str = "float32", n: int = 2048, repeats: 
     return 2 * n**3 / best / 1e9
 
 
+def native_bf16(flags: dict[str, bool]) -> bool:
+    """Whether the CPU computes bfloat16 natively (AVX512-BF16 or AMX-BF16); elsewhere it is emulated, many times slower."""
+    return bool(flags.get("avx512_bf16") or flags.get("amx_bf16"))
+
+
 def machine(threads: int) -> dict[str, Any]:
-    """CPU model, flags, the measured float32 / bfloat16 peaks and the load, now."""
+    """CPU identity and flags, the measured float32 peak (and bfloat16's where the CPU has it natively), the load."""
     from lovmm.models.precision import cpu_info, resolve_precision
 
     info = cpu_info()
     return {
         "cpu_model": info["model"],
+        "cpu_vendor": info.get("vendor"), "cpu_family": info.get("family"), "cpu_model_number": info.get("model_number"),
         "cpu_flags": info["flags"],
         "cpu_info_source": info["source"],
         "threads": threads,
         "cpu_count": os.cpu_count(),
         "fp32_matmul_gflops": round(matmul_gflops(threads, "float32"), 1),
-        "bf16_matmul_gflops": round(matmul_gflops(threads, "bfloat16"), 1),
+        # six 2048^3 bfloat16 products take minutes where bfloat16 is emulated: measured only where it is native
+        "bf16_matmul_gflops": round(matmul_gflops(threads, "bfloat16"), 1) if native_bf16(info["flags"]) else None,
         "loadavg_1min": round(os.getloadavg()[0], 2),
         "precision_auto_resolves_to": resolve_precision("auto", "cpu"),
     }
@@ -130,21 +137,40 @@ def load_reference(path: str = REFERENCE_FILE) -> dict[str, Any]:
         return json.load(f)
 
 
-def match_reference(cpu_model: str | None, flags: dict[str, bool], reference: dict[str, Any]) -> tuple[dict | None, str]:
-    """The reference machine measured on this CPU model, or None; and why (one line)."""
+PEAK_SLACK = (0.75, 1.25)  # the measured fp32 peak must lie in [0.75 low, 1.25 high] of the reference's range
+
+
+def match_reference(mach: dict[str, Any], reference: dict[str, Any]) -> tuple[dict | None, str]:
+    """The reference machine of this CPU model, or None; and why (one line).
+
+    A reference matches by ``/proc/cpuinfo``'s vendor, CPU family and model (``model_number``
+    null in the reference: any) and its flags, never by model name (two CPUs share "AMD EPYC");
+    then this machine's measured fp32 matmul peak must lie in the reference's range (``PEAK_SLACK``),
+    else there is no ratio: the same model under other conditions (a shared host, another memory
+    system) is not the machine the reference ran on.
+    """
+    flags, ident = mach["cpu_flags"], (mach.get("cpu_vendor"), mach.get("cpu_family"), mach.get("cpu_model_number"))
     for m in reference.get("machines", []):
-        rule = m.get("match", {})
-        if "model_name" in rule and cpu_model != rule["model_name"]:
+        rule = m.get("match")
+        if not rule:
             continue
-        if "model_name_prefix" in rule and not (cpu_model or "").startswith(rule["model_name_prefix"]):
+        if (rule.get("vendor"), rule.get("family")) != ident[:2]:
             continue
-        if not all(flags.get(f) for f in rule.get("flags", [])):
+        if rule.get("model_number") is not None and rule["model_number"] != ident[2]:
             continue
-        if any(flags.get(f) for f in rule.get("flags_absent", [])):
+        if not all(flags.get(f) for f in rule.get("flags", [])) or any(flags.get(f) for f in rule.get("flags_absent", [])):
             continue
-        return m, f"this CPU ({cpu_model}) is the reference's '{m['name']}' ({m['measured']})"
+        lo, hi = m.get("fp32_matmul_2048_gflops_2_threads", [0, float("inf")])
+        peak = mach.get("fp32_matmul_gflops")
+        if peak is None or not PEAK_SLACK[0] * lo <= peak <= PEAK_SLACK[1] * hi:
+            return None, (f"this CPU ({mach['cpu_model']}, {ident[0]} family {ident[1]} model {ident[2]}) is the "
+                          f"reference's '{m['name']}' model, but its fp32 matmul peak now is {peak} GFLOP/s against the "
+                          f"reference's {lo}-{hi}: no ratio (rerun on a quiet machine)")
+        return m, (f"this CPU ({mach['cpu_model']}, {ident[0]} family {ident[1]} model {ident[2]}, fp32 peak {peak} "
+                   f"GFLOP/s) is the reference's '{m['name']}' ({m['measured']})")
     names = "; ".join(m["name"] for m in reference.get("machines", []))
-    return None, f"no reference figure was measured on this CPU model ({cpu_model}); the references are: {names}"
+    return None, (f"no reference figure was measured on this CPU model ({mach['cpu_model']}, {ident[0]} family "
+                  f"{ident[1]} model {ident[2]}): absolute figures only; the references are: {names}")
 
 
 # --- one run ----------------------------------------------------------------------------------------
@@ -357,7 +383,8 @@ def summarize(runs: list[dict[str, Any]], mach: dict[str, Any], ref_machine: dic
     peaks = {"32": mach["fp32_matmul_gflops"], "bf16-mixed": mach["bf16_matmul_gflops"]}
     for r in runs:
         if "step_gflop" in r:
-            r["fraction_of_measured_peak"] = round(r["step_gflop"] / r["step_s"] / peaks[r["precision"]], 3)
+            peak = peaks[r["precision"]]
+            r["fraction_of_measured_peak"] = None if not peak else round(r["step_gflop"] / r["step_s"] / peak, 3)
             r["fraction_of_measured_fp32_peak"] = round(r["step_gflop"] / r["step_s"] / peaks["32"], 3)
     key = "step_s" if malloc == "tuned" else "step_s_untuned_allocator"
     act_key = "act_s" if malloc == "tuned" else "act_s_untuned_allocator"
@@ -430,7 +457,9 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--configs", default=",".join(DEFAULT_CONFIGS), help="comma list of: " + ", ".join(CONFIGS))
     p.add_argument("--batches", default="1", help="comma list of batch sizes")
-    p.add_argument("--precisions", default=",".join(PRECISIONS), help="comma list of: " + ", ".join(PRECISIONS))
+    p.add_argument("--precisions", default=None,
+                   help="comma list of: " + ", ".join(PRECISIONS) + " (default: both where the CPU has native bfloat16, "
+                        "else 32: emulated bfloat16 is no help)")
     p.add_argument("--runs", default=None,
                    help="explicit CONFIG:BATCH[:PRECISION] list, e.g. lovmm:1,lovmm-lite:8:bf16-mixed (overrides the three above)")
     p.add_argument("--repeats", type=int, default=3, help="timed training steps per run (after one warm-up)")
@@ -451,6 +480,10 @@ def main(argv: list[str] | None = None) -> int:
                      not args.no_flops, args.correlation, args.precision, args.malloc)
         print(json.dumps(res))
         return 0
+    if args.precisions is None:
+        from lovmm.models.precision import cpu_info
+
+        args.precisions = ",".join(PRECISIONS) if native_bf16(cpu_info()["flags"]) else "32"
     try:
         plan = _parse_plan(args)
     except ValueError:
@@ -470,7 +503,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"model_speed: error: cannot read the reference figures {args.reference}: {exc}", file=sys.stderr)
         return 2
     mach = machine(args.threads)
-    ref_machine, why = match_reference(mach["cpu_model"], mach["cpu_flags"], reference)
+    ref_machine, why = match_reference(mach, reference)
     print(f"model_speed: {mach['cpu_model']}, flags {mach['cpu_flags']}, peak fp32 {mach['fp32_matmul_gflops']} / "
           f"bf16 {mach['bf16_matmul_gflops']} GFLOP/s on {args.threads} threads", file=sys.stderr, flush=True)
     runs = []

@@ -36,19 +36,39 @@ def test_model_configs_read_the_project_configs(load_benchmark):
     assert set(ms.DEFAULT_CONFIGS) == {"lovmm", "lovmm-lite", "cliport"}
 
 
-def test_reference_is_used_only_on_its_cpu_model(load_benchmark):
+def _mach(vendor, family, model, flags, peak, name="x"):
+    return {"cpu_model": name, "cpu_vendor": vendor, "cpu_family": family, "cpu_model_number": model,
+            "cpu_flags": flags, "fp32_matmul_gflops": peak}
+
+
+XEON_AMX = {"avx512f": True, "amx_bf16": True, "avx512_bf16": True}
+
+
+def test_a_reference_matches_by_vendor_family_and_model_and_the_measured_peak(load_benchmark):
     ms = load_benchmark("model_speed")
     ref = ms.load_reference()
-    amx = {"avx512f": True, "amx_bf16": True, "avx512_bf16": True}
-    m, why = ms.match_reference("Intel(R) Xeon(R) Processor", amx, ref)
-    assert m["cliport"]["step_s"] == 46.7 and m["cliport"]["act_s"] == 16.9 and m["cliport"]["peak_gb"] == 14.4
-    assert m["transporter"] == {"step_s": 28.4, "act_s": 9.7, "peak_gb": 7.3}
-    # the same name without AMX, or another model, is another machine: no ratio
-    assert ms.match_reference("Intel(R) Xeon(R) Processor", {"avx512f": True}, ref)[0] is None
-    none, why = ms.match_reference("Intel(R) Xeon(R) Platinum 8480+", amx, ref)
+    # this EPYC (family 25 model 1) at its quiet peak is the 2026-12-23 column
+    m, why = ms.match_reference(_mach("AuthenticAMD", 25, 1, {"avx512f": False}, 170.0, "AMD EPYC"), ref)
+    assert m["measured"] == "2026-12-23" and m["cliport"]["step_s_untuned_allocator"] == 54.9
+    assert m["cliport"]["act_s_untuned_allocator"] == 17.4 and "family 25 model 1" in why
+    # the same model name with another family/model is another machine, and the 2026-12-14 column matches nothing
+    none, why = ms.match_reference(_mach("AuthenticAMD", 23, 49, {"avx512f": False}, 42.0, "AMD EPYC"), ref)
     assert none is None and "no reference figure was measured on this CPU model" in why
-    amd, _ = ms.match_reference("AMD EPYC 7B13", {"avx512f": False}, ref)
-    assert amd["cliport"]["step_s_untuned_allocator"] == 75.8 and "step_s" not in amd["cliport"]
+    # the right model, but a peak far below the reference's: no ratio
+    none, why = ms.match_reference(_mach("AuthenticAMD", 25, 1, {"avx512f": False}, 40.0, "AMD EPYC"), ref)
+    assert none is None and "no ratio" in why
+    # the Xeon column: Intel family 6 with AMX-BF16 at its peak; without AMX, or at another peak, nothing
+    xeon, _ = ms.match_reference(_mach("GenuineIntel", 6, 143, XEON_AMX, 250.0), ref)
+    assert xeon["cliport"]["step_s"] == 46.7 and xeon["cliport"]["act_s"] == 16.9 and xeon["cliport"]["peak_gb"] == 14.4
+    assert xeon["transporter"] == {"step_s": 28.4, "act_s": 9.7, "peak_gb": 7.3}
+    assert ms.match_reference(_mach("GenuineIntel", 6, 143, {"avx512f": True}, 250.0), ref)[0] is None
+    assert ms.match_reference(_mach("GenuineIntel", 6, 143, XEON_AMX, 90.0), ref)[0] is None
+
+
+def test_bf16_is_measured_only_where_the_cpu_has_it(load_benchmark):
+    ms = load_benchmark("model_speed")
+    assert ms.native_bf16({"amx_bf16": True}) and ms.native_bf16({"avx512_bf16": True})
+    assert not ms.native_bf16({"avx512f": True, "amx_bf16": False, "avx512_bf16": False})
 
 
 def _run(config, precision, step, act, peak):
@@ -61,7 +81,7 @@ def test_summary_ratios_goals_and_no_ratio_without_a_reference(load_benchmark):
     mach = {"fp32_matmul_gflops": 250.0, "bf16_matmul_gflops": 1250.0, "precision_auto_resolves_to": "bf16-mixed"}
     runs = [_run("lovmm", "32", 9.34, 3.38, 5.0), _run("lovmm", "bf16-mixed", 4.67, 1.0, 5.5),
             _run("lovmm-lite", "32", 2.0, 0.7, 3.0), _run("lovmm-lite", "bf16-mixed", 1.0, 0.5, 3.0)]
-    ref, _ = ms.match_reference("Intel(R) Xeon(R) Processor", {"avx512f": True, "amx_bf16": True}, ms.load_reference())
+    ref, _ = ms.match_reference(_mach("GenuineIntel", 6, 143, XEON_AMX, 250.0), ms.load_reference())
     s = ms.summarize([dict(r) for r in runs], mach, ref, "tuned")
     lov = s["lovmm_b1"]
     assert lov["fastest_step_precision"] == "bf16-mixed" and lov["step_speedup"] == 10.0
