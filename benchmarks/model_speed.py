@@ -11,12 +11,14 @@ does: the module's fused Adam (``configure_optimizers``), stepped inside the bac
 ``lovmm.allocator`` (``--malloc default`` leaves glibc alone). Each (config, batch, precision)
 runs in its own process, so its peak memory (max RSS) is its own.
 
-Like for like: the script records the CPU model and its flags (avx512f, amx_bf16, avx512_bf16;
-``/proc/cpuinfo``, else ``lscpu``) and measures this machine's float32 and bfloat16 peak (a 2048^3
-matrix product on the run's threads) before and after the runs. It prints ratios against the
-reference figures of ``benchmarks/reference_cliport.json`` (SPEC.md §6: CLIPort's own
-implementation, by CPU model) only when they were measured on this CPU model; on any other
-CPU it says so and prints none. Every step's FLOPs (FFTs included) are counted and divided by
+Like for like: the script records the CPU model, its vendor, family and model number and its flags
+(avx512f, amx_bf16, avx512_bf16; ``/proc/cpuinfo``, else ``lscpu``) and measures this machine's
+float32 peak (a 2048^3 matrix product on the run's threads; bfloat16's too where the CPU has it
+natively) before and after the runs. It prints ratios against the reference figures of
+``benchmarks/reference_cliport.json`` (SPEC.md §6: CLIPort's own implementation, by CPU model) only
+when this CPU's vendor, family and model are a reference's and its measured peak lies in that
+reference's range (``match_reference``); anywhere else it says why and prints absolute figures only.
+By default it times bfloat16 only where the CPU has it natively. Every step's FLOPs (FFTs included) are counted and divided by
 the measured peak of its precision. The machine may be shared: ``cpu_share`` (CPU time the
 run got / wall time x threads) below about 0.9 means other processes competed; label such runs
 (``--label "shared machine"``). There, ``--threads 1`` and the CPU seconds per step and act()
