@@ -139,11 +139,12 @@ def main(argv: list[str] | None = None) -> int:
         args = ap.parse_args(argv)
     except SystemExit as exc:  # argparse already printed its one-line error / help
         return int(exc.code or 0)
+    from lovmm.errors import exit_on_user_error
+
     try:
-        return {"build": _build, "show": _show, "export-embedder": _export}[args.action](args)
-    except USAGE_ERRORS as exc:
-        print(f"lovmm map: error: {exc}", file=sys.stderr)
-        return 2
+        # bad input (a LovmmError, or one of USAGE_ERRORS the map code raises): one line, exit 2
+        return exit_on_user_error({"build": _build, "show": _show, "export-embedder": _export}[args.action], args,
+                                  "lovmm map", also=USAGE_ERRORS)
     except KeyboardInterrupt:
         print("lovmm map: interrupted", file=sys.stderr)
         return 130
