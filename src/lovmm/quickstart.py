@@ -114,10 +114,11 @@ DEMO_DATA_CONFIG = "configs/data/demos_household.yaml"
 def fit_argv(config: list[str], demos: Path, tasks: list[str], n: int, n_val: int, steps: int, train_dir: Path,
              max_minutes: float | None, extra: list[str], batch_size: int = 8) -> list[str]:
     """The ``lovmm fit`` argument list of a quickstart-sized training run on demo folders."""
-    argv = ["fit", "--method=lovmm"]
+    argv = ["fit"]
     for c in config:
         argv += ["--config", c]
     argv += [
+        "--method=lovmm",  # stored in its checkpoints (lovmm.models.checkpoints.checkpoint_identity)
         "--config", config_path(DEMO_DATA_CONFIG),
         f"--data.init_args.root={demos}",
         "--data.init_args.tasks=[" + ",".join(tasks) + "]",

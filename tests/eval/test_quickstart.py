@@ -85,16 +85,17 @@ def test_quickstart_all_stages_with_a_stand_in_checkpoint(tmp_path, monkeypatch,
     assert printed.out.strip().splitlines()[-1] == str((out / "README.md").resolve())
     assert "[quickstart] 1/6 demonstrations" in printed.err and "[quickstart] 6/6 writing the report" in printed.err
     _check_report(out)
-    # the command the report names, pasted, writes the same run.json
+    # the command the report names, pasted, writes the same run.json (all but the wall time it took)
     import shlex
 
     from lovmm.cli import main as lovmm_main
 
-    first = (out / "ovmm" / "run.json").read_bytes()
+    first = json.loads((out / "ovmm" / "run.json").read_text())
     (out / "ovmm" / "run.json").unlink()
-    command = json.loads(first)["command"]
-    assert lovmm_main(shlex.split(command)[1:]) == 0
-    assert (out / "ovmm" / "run.json").read_bytes() == first
+    assert lovmm_main(shlex.split(first["command"])[1:]) == 0
+    again = json.loads((out / "ovmm" / "run.json").read_text())
+    assert again.pop("wall_s") > 0 and first.pop("wall_s") > 0
+    assert again == first
 
 
 def test_quickstart_bad_tasks_are_one_line(tmp_path, capsys):
@@ -112,7 +113,7 @@ def test_fit_command_trains_on_demo_folders(tmp_path):
     argv = quickstart.fit_argv(["configs/tiny.yaml"], tmp_path / "demos", ["a", "b"], 10, 2, 300, tmp_path / "train",
                                5.0, ["--trainer.accelerator=cpu"])
     assert argv[0] == "fit" and argv[1:3] == ["--config", "configs/tiny.yaml"]
-    assert "--data.init_args.tasks=[a,b]" in argv and "--data.init_args.n_demos=10" in argv
+    assert "--data.init_args.tasks=[a,b]" in argv and "--data.init_args.n_demos=10" in argv and "--method=lovmm" in argv
     assert "--trainer.max_steps=300" in argv and "--trainer.max_time=00:00:05:00" in argv
     assert f"--checkpoint.dirpath={tmp_path / 'train' / 'checkpoints'}" in argv and argv[-1] == "--trainer.accelerator=cpu"
 
