@@ -84,7 +84,7 @@ def write_outputs(exp: xcfg.Experiment, rep: dict, publish: bool) -> Path:
     from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
     from lovmm.eval.cli import write_tables_and_chart
 
-    out = protocol._abs(exp)
+    out = exp.root
     folders = sorted(p for p in (out / "eval").glob("*/*/*") if p.is_dir() and (p / "run.json").is_file())
     folders += sorted(p for p in (out / "eval").glob("*/untrained") if (p / "run.json").is_file())
     if folders:

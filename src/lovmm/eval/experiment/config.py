@@ -98,6 +98,11 @@ class Experiment:
     source: Path
     resolved: dict[str, Any] = field(default_factory=dict)
 
+    @property
+    def root(self) -> Path:
+        """The output folder, absolute (a relative ``out`` is under the repository, where the jobs run)."""
+        return self.out if self.out.is_absolute() else REPO / self.out
+
     def digest(self) -> str:
         return hashlib.sha256(json.dumps(self.resolved, sort_keys=True, default=str).encode()).hexdigest()[:12]
 

@@ -36,11 +36,7 @@ class Run:
         return f"{self.method}-seed{self.seed}"
 
     def folder(self, exp: Experiment, phase: str, *sub: str) -> Path:
-        return _abs(exp) / phase / Path(*sub) / self.method / f"n{self.n}-seed{self.seed}-{self.key[:8]}"
-
-
-def _abs(exp: Experiment) -> Path:
-    return exp.out if exp.out.is_absolute() else REPO / exp.out
+        return exp.root / phase / Path(*sub) / self.method / f"n{self.n}-seed{self.seed}-{self.key[:8]}"
 
 
 def letters_to_tasks(letters: str) -> list[str]:
@@ -70,7 +66,7 @@ def _protocol_flags(exp: Experiment) -> list[str]:
 
 def demo_jobs(exp: Experiment) -> list[Job]:
     """``lovmm demos`` of every seen task, up to the largest n (``lovmm demos`` itself resumes)."""
-    out = _abs(exp)
+    out = exp.root
     jobs = []
     for letter, task in zip(exp.seen, letters_to_tasks(exp.seen)):
         for split, n in (("train", max(exp.demos)), ("val", exp.val_demos)):
@@ -98,7 +94,7 @@ def _fit_args(exp: Experiment, method: str, seed: int, n: int) -> list[str]:
     args += [
         f"--method={method}",
         f"--seed_everything={seed}", f"--data.init_args.seed={seed}",
-        f"--data.init_args.root={_abs(exp) / 'demos'}",
+        f"--data.init_args.root={exp.root / 'demos'}",
         "--data.init_args.tasks=[" + ",".join(letters_to_tasks(exp.seen)) + "]",
         f"--data.init_args.n_demos={n}", f"--data.init_args.n_val_demos={exp.val_demos}",
         f"--data.init_args.batch_size={exp.batch_size}",
@@ -129,7 +125,7 @@ def runs(exp: Experiment) -> list[Run]:
 
 def _content_of(exp: Experiment, method: str, seed: int, n: int) -> str:
     """The content key of a run: its fit command (outside the output folder) and its configs' bytes."""
-    args = [a.replace(str(_abs(exp)), "<out>") for a in _fit_args(exp, method, seed, n)]
+    args = [a.replace(str(exp.root), "<out>") for a in _fit_args(exp, method, seed, n)]
     absolute = []
     for prev, a in zip(["", *args], args):
         absolute.append(str(REPO / a) if prev == "--config" and not Path(a).is_absolute() else a)
@@ -143,7 +139,7 @@ def fit_jobs(exp: Experiment, fresh: bool = False) -> list[Job]:
         d = run.folder(exp, "train")
         args = [a.replace(RUN_DIR, str(d)) for a in _fit_args(exp, run.method, run.seed, run.n)]
         last = None if fresh else find_checkpoint(d / "checkpoints", "last")
-        job = Job(f"{run.label}-n{run.n}", args, _abs(exp) / "logs" / f"fit-{run.label}-n{run.n}.log",
+        job = Job(f"{run.label}-n{run.n}", args, exp.root / "logs" / f"fit-{run.label}-n{run.n}.log",
                   d / "done.json", key=run.key)
         if last is not None and last.name.startswith("last"):
             job.resume_args = [f"--ckpt_path={last}"]  # weights, optimiser, step and the budget's elapsed time
@@ -180,7 +176,7 @@ def select_jobs(exp: Experiment) -> list[Job]:
         args = ["eval", "--select", str(run.folder(exp, "train") / "checkpoints"), "--tasks", ",".join(exp.seen),
                 "--split", "val", "--episodes", str(exp.select_episodes), "--method", run.label,
                 "--n", str(run.n), "--threads", "1", "--out", str(sel), "--no-progress", *_protocol_flags(exp)]
-        jobs.append(Job(f"{run.label}-n{run.n}", args, _abs(exp) / "logs" / f"select-{run.label}-n{run.n}.log",
+        jobs.append(Job(f"{run.label}-n{run.n}", args, exp.root / "logs" / f"select-{run.label}-n{run.n}.log",
                         sel / "done.json"))
     return jobs
 
@@ -256,9 +252,9 @@ def models(exp: Experiment, with_last: bool = False) -> list[Model]:
 
 def eval_folder(exp: Experiment, set_name: str, model: Model) -> Path:
     if model.run is None:
-        return _abs(exp) / "eval" / set_name / model.row
-    return model.run.folder(exp, "eval", set_name).with_name(model.run.folder(exp, "eval", set_name).name
-                                                             + ("-last" if model.row.endswith(LAST) else ""))
+        return exp.root / "eval" / set_name / model.row
+    folder = model.run.folder(exp, "eval", set_name)
+    return folder.with_name(folder.name + "-last") if model.row.endswith(LAST) else folder
 
 
 def test_jobs(exp: Experiment) -> list[Job]:
@@ -278,5 +274,5 @@ def test_jobs(exp: Experiment) -> list[Job]:
                     *(["--nav", s.nav] if s.nav != "map" else []),
                     *(["--no-extra-step"] if not s.extra_step and exp.extra_step else [])]
             name = f"{s.name}-{model.row}" + ("" if model.run is None else f"-seed{model.run.seed}")
-            jobs.append(Job(name, args, _abs(exp) / "logs" / f"test-{name}.log", folder / "done.json"))
+            jobs.append(Job(name, args, exp.root / "logs" / f"test-{name}.log", folder / "done.json"))
     return jobs

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from lovmm.eval.experiment.config import TABLE6_TITLE, Experiment
-from lovmm.eval.experiment.protocol import LAST, eval_folder, models, runs, selection_of
+from lovmm.eval.experiment.protocol import LAST, eval_folder, models, row_name, runs, selection_of
 from lovmm.eval.stats import common_episodes, seed_episode_bootstrap
 from lovmm.models.checkpoints import budget_used, find_checkpoint
 
@@ -71,8 +71,6 @@ def _rows(exp: Experiment, set_name: str) -> list[str]:
 
 
 def _compare(exp: Experiment) -> list[str]:
-    from lovmm.eval.experiment.protocol import row_name
-
     return [row_name(exp, m, n) for m in (exp.reference, *exp.variants) for n in exp.demos]
 
 
@@ -182,8 +180,6 @@ def selection_summary(exp: Experiment) -> dict[str, Any]:
         last = next((s for s in sel["scores"] if Path(s["checkpoint"]).name.startswith("last")), None)
         key = "val_loss" if sel.get("by") == "val_loss" else "val_tsr"
         pick = (lambda e: e.get("val_loss")) if key == "val_loss" else _score
-        from lovmm.eval.experiment.protocol import row_name
-
         out.setdefault(row_name(exp, run.method, run.n), {})[str(run.seed)] = {
             "chosen": Path(sel["best"]["checkpoint"]).name, f"chosen_{key}": pick(sel["best"]),
             f"last_{key}": None if last is None else pick(last),
