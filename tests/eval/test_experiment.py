@@ -382,3 +382,17 @@ def test_tiny_table1_runs_end_to_end_and_resumes_after_kill_9_with_the_same_repo
     proc = _experiment(killed)
     assert proc.wait(timeout=600) == 0
     assert json.loads((killed / "table1.json").read_text())["ran_now"] == []
+
+
+def test_a_job_is_new_when_the_job_it_follows_finished_again(tmp_path):
+    exp = xcfg.load_experiment(write_config(tmp_path, methods={"cliport": None}))
+    run = protocol.runs(exp)[0]
+    select_key = protocol.select_jobs(exp)[0].key
+    test_key = next(j.key for j in protocol.test_jobs(exp) if j.name == "seen-lovmm-seed0")
+    untrained = [j.key for j in protocol.test_jobs(exp) if "untrained" in j.name]
+    atomic_write_json(run.folder(exp, "train") / "done.json", {"key": run.key, "finished": "later"})
+    assert protocol.select_jobs(exp)[0].key != select_key  # a fit topped up: select again
+    atomic_write_json(run.folder(exp, "select") / "selection.json", {"best": {"checkpoint": "step-2.ckpt"}})
+    assert next(j.key for j in protocol.test_jobs(exp) if j.name == "seen-lovmm-seed0") != test_key
+    # the untrained model follows no job: its keys stay
+    assert [j.key for j in protocol.test_jobs(exp) if "untrained" in j.name] == untrained and untrained

@@ -39,6 +39,11 @@ class Run:
         return exp.root / phase / Path(*sub) / self.method / f"n{self.n}-seed{self.seed}-{self.key[:8]}"
 
 
+def _text(path: Path) -> str:
+    """A file's text ("" when it does not exist): what a job's content key takes from the job it follows."""
+    return path.read_text() if path.is_file() else ""
+
+
 def letters_to_tasks(letters: str) -> list[str]:
     from lovmm.task_table import BY_LETTER
 
@@ -176,8 +181,10 @@ def select_jobs(exp: Experiment) -> list[Job]:
         args = ["eval", "--select", str(run.folder(exp, "train") / "checkpoints"), "--tasks", ",".join(exp.seen),
                 "--split", "val", "--episodes", str(exp.select_episodes), "--method", run.label,
                 "--n", str(run.n), "--threads", "1", "--out", str(sel), "--no-progress", *_protocol_flags(exp)]
+        # a fit topped up later (its done marker rewritten) makes this selection a new job
+        key = content_key([*args, _text(run.folder(exp, "train") / "done.json")])
         jobs.append(Job(f"{run.label}-n{run.n}", args, exp.root / "logs" / f"select-{run.label}-n{run.n}.log",
-                        sel / "done.json"))
+                        sel / "done.json", key=key))
     return jobs
 
 
@@ -274,5 +281,8 @@ def test_jobs(exp: Experiment) -> list[Job]:
                     *(["--nav", s.nav] if s.nav != "map" else []),
                     *(["--no-extra-step"] if not s.extra_step and exp.extra_step else [])]
             name = f"{s.name}-{model.row}" + ("" if model.run is None else f"-seed{model.run.seed}")
-            jobs.append(Job(name, args, exp.root / "logs" / f"test-{name}.log", folder / "done.json"))
+            # a new selection of the run (another chosen checkpoint behind best.ckpt) makes this a new job
+            upstream = "" if model.run is None else _text(model.run.folder(exp, "select") / "selection.json")
+            jobs.append(Job(name, args, exp.root / "logs" / f"test-{name}.log", folder / "done.json",
+                            key=content_key([*args, upstream])))
     return jobs
