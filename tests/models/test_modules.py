@@ -246,10 +246,11 @@ def test_act_in_bf16_autocast_returns_valid_poses() -> None:
         model.act(random_observation(seed=4), None, "stack the cups")
 
 
-def _fit_weights(step_in_backward: bool, **trainer_kw) -> tuple[dict, list]:
+def _fit_weights(step_in_backward: bool, min_params: int = 0, **trainer_kw) -> tuple[dict, list]:
     torch.manual_seed(0)
     model = tiny_lovmm()
     model.step_in_backward = step_in_backward
+    model.step_in_backward_min_params = min_params
     seen: list = []
 
     class Probe(L.Callback):
@@ -271,6 +272,9 @@ def test_fit_steps_adam_inside_backward_to_the_same_weights() -> None:
     # gradient accumulation needs every gradient: then Adam steps after the backward pass
     _, seen_acc = _fit_weights(True, accumulate_grad_batches=2)
     assert not any(seen_acc)
+    # a small model steps after the backward pass (the hooks cost more than they save): the same weights
+    small, seen_small = _fit_weights(True, min_params=10**9)
+    assert not any(seen_small) and all(torch.equal(small[k], plain[k]) for k in plain)
 
 
 def test_precision_auto_follows_the_cpu(monkeypatch) -> None:

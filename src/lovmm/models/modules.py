@@ -172,6 +172,10 @@ class _ManipulationModule(L.LightningModule):
     #: update each weight as soon as its gradient is complete (lovmm.models.optim) where the
     #: trainer allows it: same weights, 4 bytes per trained parameter less at the peak
     step_in_backward: bool = True
+    #: ... for models with at least this many trained parameters: below it the memory saved is a
+    #: few MB, and the per-parameter hooks (one fused Adam call per tensor) cost more time than one
+    #: fused step over all of them after the backward pass (tiny config: ~28 ms of a 330 ms step)
+    step_in_backward_min_params: int = 20_000_000
 
     _step_hooks = None
 
@@ -185,6 +189,10 @@ class _ManipulationModule(L.LightningModule):
         if not self.step_in_backward or not self.automatic_optimization:
             return
         why_not = step_in_backward_allowed(self.trainer)
+        trained = sum(p.numel() for p in self.parameters() if p.requires_grad)
+        if why_not is None and trained < self.step_in_backward_min_params:
+            why_not = (f"{trained / 1e6:.1f} M trained parameters (< {self.step_in_backward_min_params / 1e6:g} M: "
+                       "one fused step after the backward pass is faster, and the memory the hooks save is small)")
         if why_not is not None:
             log.info("Adam steps after the backward pass: %s", why_not)
             return
