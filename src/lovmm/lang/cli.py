@@ -100,29 +100,29 @@ def _build_parser(name: str, options: dict[str, Any]) -> Any:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``lovmm parse``; returns 0 on success, 1 for unparsable input, 2 for a bad command line."""
+    from lovmm.errors import exit_on_user_error, one_line
     from lovmm.lang.subtask import ParserConfigError, ParserError
-    from lovmm.registry import RegistryError
 
-    try:
-        args = build_argparser().parse_args(sys.argv[1:] if argv is None else argv)
+    def run(argv: list[str]) -> int:
+        args = build_argparser().parse_args(argv)
         instruction = sys.stdin.read() if args.instruction == ["-"] else " ".join(args.instruction)
-        parser = _build_parser(args.parser, _parser_options(args))
-        subtasks = parser.parse(instruction)
-    except _UsageError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
-        return 2
-    except (RegistryError, ParserConfigError) as exc:
-        print(f"{PROG}: error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    except ParserError as exc:
-        print(f"{PROG}: error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 1
-    if args.json:
-        print(json.dumps([s.to_dict(details=args.details) for s in subtasks], indent=2))
+        try:
+            parser = _build_parser(args.parser, _parser_options(args))
+            subtasks = parser.parse(instruction)
+        except ParserError as exc:
+            if isinstance(exc, ParserConfigError):
+                raise  # a bad parser setting is a bad command line: the handler's exit 2
+            print(f"{PROG}: error: {one_line(exc)}", file=sys.stderr)  # an instruction it cannot read: exit 1
+            return 1
+        if args.json:
+            print(json.dumps([s.to_dict(details=args.details) for s in subtasks], indent=2))
+            return 0
+        for k, s in enumerate(subtasks, 1):
+            print(f"{k}. [{s.role}] {s.workspace}: {s.manipulation}")
         return 0
-    for k, s in enumerate(subtasks, 1):
-        print(f"{k}. [{s.role}] {s.workspace}: {s.manipulation}")
-    return 0
+
+    # a usage error, an unknown parser (RegistryError) or a bad parser setting: one line, exit 2
+    return exit_on_user_error(run, sys.argv[1:] if argv is None else argv, PROG)
 
 
 if __name__ == "__main__":
