@@ -185,12 +185,11 @@ def main(argv: list[str] | None = None) -> int:
         report["speedup_median_episode"] = round(b["median_s_per_episode"] / a["median_s_per_episode"], 2)
         report["same_outcomes"] = [(r["tsr"], r["steps"]) for r in b["episodes"]] == [
             (r["tsr"], r["steps"]) for r in a["episodes"]]
-    text = json.dumps(report, indent=1)
     if args.out:
-        from lovmm.core.atomic import atomic_write_bytes
+        from lovmm.core.atomic import atomic_write_json
 
-        atomic_write_bytes(args.out, text.encode())
-    print(text)
+        atomic_write_json(args.out, report)
+    print(json.dumps(report, indent=1))
     return 0
 
 

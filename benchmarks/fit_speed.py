@@ -107,12 +107,11 @@ def main(argv: list[str] | None = None) -> int:
                 row["same_weights"] = all(torch.equal(a[k], b[k]) for k in a)
                 row["speedup_cpu"] = round(row[modes[1]]["steps_per_cpu_min"] / row[modes[0]]["steps_per_cpu_min"], 2)
             report["runs"][config] = row
-    text = json.dumps(report, indent=1)
     if args.out:
-        from lovmm.core.atomic import atomic_write_bytes
+        from lovmm.core.atomic import atomic_write_json
 
-        atomic_write_bytes(args.out, text.encode())
-    print(text)
+        atomic_write_json(args.out, report)
+    print(json.dumps(report, indent=1))
     return 0
 
 
