@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from lovmm.eval.episodes import STATUS_FINISHED, _pose_list
+from lovmm.eval.episodes import STATUS_FINISHED, _pose_list, _px
 from lovmm.eval.phases import episode_phases, step_failed_phase
 from lovmm.eval.tasks import task_letter
 from lovmm.protocol import SOLVED_TSR
@@ -77,10 +77,6 @@ class HouseholdRecord:
         out["solved"] = self.solved
         out["phases"] = episode_phases(out)
         return out
-
-
-def _px(v: Any) -> list[int] | None:
-    return None if v is None else [int(x) for x in v]
 
 
 def step_entries(frames: list[Any]) -> list[dict[str, Any]]:
