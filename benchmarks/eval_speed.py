@@ -161,15 +161,20 @@ def run_at(rev: str, args: argparse.Namespace) -> dict[str, Any]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--checkpoint", required=True, help="a learned checkpoint (e.g. the quickstart's last.ckpt)")
-    ap.add_argument("--tasks", default=",".join(TASKS), help="OVMM task names (default: C and F)")
+    ap.add_argument("--tasks", default=",".join(TASKS), help="OVMM task names (default: C and F; 'all': A-P)")
     ap.add_argument("--episodes", type=int, default=4, help="test episodes per task (default 4)")
     ap.add_argument("--before", default=None, metavar="REV", help="also measure git revision REV first, same sitting")
     ap.add_argument("--out", default=None, help="also write the JSON here")
     ap.add_argument("--json-only", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.tasks == "all":
+        from lovmm.sim.ovmm_tasks import TASK_TABLE
+
+        args.tasks = ",".join(spec.name for spec in TASK_TABLE)
     args.tasks = [t for t in args.tasks.split(",") if t]
     if not Path(args.checkpoint).is_file():
         raise SystemExit(f"eval_speed: checkpoint {args.checkpoint} does not exist; `lovmm quickstart` writes one")
+    args.checkpoint = str(Path(args.checkpoint).resolve())  # --before runs in another folder
     if args.json_only:
         print(json.dumps(run_here(args)))
         return 0
@@ -185,6 +190,12 @@ def main(argv: list[str] | None = None) -> int:
         report["speedup_median_episode"] = round(b["median_s_per_episode"] / a["median_s_per_episode"], 2)
         report["same_outcomes"] = [(r["tsr"], r["steps"]) for r in b["episodes"]] == [
             (r["tsr"], r["steps"]) for r in a["episodes"]]
+        # every episode whose record differs: its TSR before and after (a physics change must be counted)
+        report["differing_episodes"] = [
+            {"task": rb["task"], "seed": rb["seed"], "tsr_before": rb["tsr"], "tsr_after": ra["tsr"]}
+            for rb, ra in zip(b["episodes"], a["episodes"]) if (rb["tsr"], rb["steps"]) != (ra["tsr"], ra["steps"])]
+        report["mean_tsr"] = {"before": round(statistics.fmean(r["tsr"] for r in b["episodes"]), 4),
+                              "after": round(statistics.fmean(r["tsr"] for r in a["episodes"]), 4)}
     if args.out:
         from lovmm.core.atomic import atomic_write_json
 

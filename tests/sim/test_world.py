@@ -175,3 +175,37 @@ def test_pose_algebra_round_trips():
         back = poses.multiply(poses.invert(a), ab)
         assert np.allclose(back[:3], b[:3]) and np.allclose(back[3:], b[3:])
     assert poses.yaw_error(poses.yaw_quat(0.1), poses.yaw_quat(0.1 + math.pi / 2), math.pi / 2) == pytest.approx(0, abs=1e-9)
+
+
+def test_a_body_that_falls_out_of_the_world_is_frozen_and_not_waited_for():
+    import pybullet as p
+
+    from lovmm.sim.world import FALLEN_Z
+
+    with World() as world:
+        objects.make_box_body(world, poses.make_pose([0, 0, -0.05]), np.array([1.0, 1.0, 0.1]), "gray", mass=0)
+        resting = objects.block(world, poses.make_pose([0.0, 0.0, 0.03]), np.array([0.04, 0.04, 0.06]), "red")
+        falling = objects.block(world, poses.make_pose([3.0, 0.0, 0.5]), np.array([0.04, 0.04, 0.06]), "blue")
+        taken = world.settle()  # the blue block falls past FALLEN_Z (no floor under it) and is frozen there
+        assert taken < 480
+        assert falling.body in world.fallen and falling.body not in world.dynamic_bodies()
+        assert resting.body in world.dynamic_bodies()
+        z = world.pose(falling.body)[2]
+        assert z < FALLEN_Z
+        world.step(60)
+        assert world.pose(falling.body)[2] == pytest.approx(z)  # frozen: no longer falls
+        lin, _ = p.getBaseVelocity(falling.body, physicsClientId=world.cid)
+        assert np.linalg.norm(lin) == 0.0
+
+
+def test_a_bowl_rests_on_its_floor_disc_only():
+    import pybullet as p
+
+    with World() as world:
+        floor = objects.make_box_body(world, poses.make_pose([0, 0, -0.05]), np.array([1.0, 1.0, 0.1]), "gray", mass=0)
+        bwl = objects.bowl(world, poses.make_pose([0.0, 0.0, 0.007]), "red")
+        world.settle()
+        contacts = p.getContactPoints(bwl.body, floor, physicsClientId=world.cid)
+        # the 14 wall slabs stand on the disc: a handful of points from the disc, not 4 per slab as well
+        assert 1 <= len(contacts) <= 8
+        assert world.pose(bwl.body)[2] == pytest.approx(0.006, abs=2e-3)  # the origin is the floor's top face

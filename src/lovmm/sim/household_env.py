@@ -158,7 +158,7 @@ class OvmmEnv(EpisodeStatus):
         stands = np.array([ws.standing_pose[:2] for ws in self.layout.workspaces.values()])
         far = np.min(np.hypot(xy[:, None, 0] - stands[None, :, 0], xy[:, None, 1] - stands[None, :, 1]), axis=1) > 0.5
         for ws in self.layout.workspaces.values():
-            far &= np.array([not ws.contains_xy(q, margin=START_CLEARANCE) for q in xy])
+            far &= ~ws.contains_xy_many(xy, margin=START_CLEARANCE)
         xy = xy[far] if far.any() else xy
         i = int(rng.integers(len(xy)))
         return np.array([xy[i, 0], xy[i, 1], float(rng.uniform(-math.pi, math.pi))])

@@ -142,14 +142,17 @@ def make_round_container(
 ) -> int:
     """A bowl/cup/bin: a round floor of ``radius`` and a ring of ``segments`` wall slabs of ``height``.
 
-    The body origin is at the centre of the floor's top face.
+    The body origin is at the centre of the floor's top face. The wall slabs stand on the floor
+    disc (which reaches under them), so only the disc touches the surface the container rests on:
+    slabs reaching down to the surface too gave the same outline and the same top-down image but
+    four contact points each, 60 per bowl, and most of a settle's time (2026-12-24).
     """
     boxes: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     side = 2 * (radius + wall) * math.tan(math.pi / segments) + 0.002
     for i in range(segments):
         a = 2 * math.pi * i / segments
-        c = np.array([(radius + wall / 2) * math.cos(a), (radius + wall / 2) * math.sin(a), height / 2 - floor / 2])
-        boxes.append((c, np.array([wall / 2, side / 2, (height + floor) / 2]), poses.yaw_quat(a)))
+        c = np.array([(radius + wall / 2) * math.cos(a), (radius + wall / 2) * math.sin(a), height / 2])
+        boxes.append((c, np.array([wall / 2, side / 2, height / 2]), poses.yaw_quat(a)))
     floor_disc = [(np.array([0.0, 0.0, -floor / 2]), radius + wall, floor)]
     return _compound(world, pose, boxes, color, mass, fixed, cylinders=floor_disc)
 

@@ -30,6 +30,10 @@ from lovmm.sim import poses
 from lovmm.sim.workspace import Workspace
 
 TIME_STEP = 1.0 / 240.0
+# A body whose origin is this far below the world's z = 0 (every floor's and table's top is at or
+# above it) has fallen out of the world, through a floor it was pushed into: it is frozen where it
+# is and no longer counts for ``World.settle`` (it would fall forever and hold every settle to its cap).
+FALLEN_Z = -0.5
 _CAMERA_CLEARANCE = 0.02  # camera plane above the top of the workspace box (m)
 
 
@@ -81,6 +85,7 @@ class World:
             # a whole episode of TinyRenderer heightmaps (one 320 x 160 render is ~8 ms either way).
             self._try_egl(required=True)
         self.objects: dict[int, SimObject] = {}
+        self.fallen: set[int] = set()  # bodies frozen below FALLEN_Z
         self.n_renders = 0
         self.n_physics_steps = 0
         self.render_seconds = 0.0  # profiling only; never feeds back into the simulation
@@ -120,8 +125,17 @@ class World:
         p.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
 
     def dynamic_bodies(self) -> list[int]:
-        """Bodies that physics moves."""
-        return [b for b, o in self.objects.items() if not o.fixed]
+        """Bodies that physics moves (not fixed, not fallen out of the world)."""
+        return [b for b, o in self.objects.items() if not o.fixed and b not in self.fallen]
+
+    def _freeze_if_fallen(self, body: int) -> bool:
+        """Freeze ``body`` where it is (mass 0, at rest) when it is below ``FALLEN_Z``; whether it was."""
+        if p.getBasePositionAndOrientation(body, physicsClientId=self.cid)[0][2] >= FALLEN_Z:
+            return False
+        p.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=self.cid)
+        p.changeDynamics(body, -1, mass=0.0, physicsClientId=self.cid)
+        self.fallen.add(body)
+        return True
 
     def graspable_bodies(self) -> set[int]:
         """Bodies the suction may pick (graspable and not fixed)."""
@@ -135,7 +149,10 @@ class World:
         self.n_physics_steps += n
 
     def settle(self, min_steps: int = 24, max_steps: int = 480, check_every: int = 12) -> int:
-        """Step until every dynamic body is at rest (or ``max_steps``); returns the steps taken."""
+        """Step until every dynamic body is at rest (or ``max_steps``); returns the steps taken.
+
+        A body that falls out of the world (``FALLEN_Z``) is frozen and no longer waited for.
+        """
         bodies = self.dynamic_bodies()
         taken = 0
         self.step(min_steps)
@@ -143,6 +160,8 @@ class World:
         while taken < max_steps:
             moving = False
             for b in bodies:
+                if b in self.fallen or self._freeze_if_fallen(b):
+                    continue
                 lin, ang = p.getBaseVelocity(b, physicsClientId=self.cid)
                 if np.linalg.norm(lin) > 2e-3 or np.linalg.norm(ang) > 2e-2:
                     moving = True

@@ -90,6 +90,16 @@ class SceneWorkspace:
         b = self.bounds
         return bool(b[0, 0] - margin <= q[0] <= b[0, 1] + margin and b[1, 0] - margin <= q[1] <= b[1, 1] + margin)
 
+    def contains_xy_many(self, world_xy: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """``contains_xy`` of each row of ``world_xy`` ((N, 2)), as one (N,) bool array."""
+        xy = np.asarray(world_xy, dtype=np.float64).reshape(-1, 2)
+        rot = geometry.quat_to_matrix(self.pose[3:])
+        d = np.stack([xy[:, 0] - self.pose[0], xy[:, 1] - self.pose[1], np.zeros(len(xy))], axis=1)
+        q = d @ rot  # rows of rot.T @ d
+        b = self.bounds
+        return ((b[0, 0] - margin <= q[:, 0]) & (q[:, 0] <= b[0, 1] + margin)
+                & (b[1, 0] - margin <= q[:, 1]) & (q[:, 1] <= b[1, 1] + margin))
+
     def view_coverage(self, base_pose: np.ndarray) -> float:
         """Share of the region inside the robot's calibrated view from a base pose (x, y, yaw).
 
