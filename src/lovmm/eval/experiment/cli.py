@@ -30,8 +30,10 @@ from lovmm.eval.experiment import protocol, report
 from lovmm.eval.jobs import BACKENDS, JobError, Pool, shard_of, shown
 
 PHASES = ("demos", "fit", "select", "test", "report")
-# rough seconds per unit on one core of a quiet machine, for the printed estimate only
-EST_SECONDS = {"household_demo": 3.0, "household_episode": 3.0, "tabletop_episode": 0.7, "fit_start": 20.0}
+# rough seconds per unit on one core of a quiet machine, for the printed estimate only; a household
+# episode is the A-P mean of benchmarks/eval_speed.py (learned tiny model, 0.95 s on an AMD EPYC
+# f25m1, 2026-12-24, benchmarks/results/eval_speed_all_tasks.json; 1.07 s before that day's changes)
+EST_SECONDS = {"household_demo": 3.0, "household_episode": 0.95, "tabletop_episode": 0.7, "fit_start": 20.0}
 
 
 def build_parser() -> argparse.ArgumentParser:
