@@ -80,9 +80,9 @@ def test_a_learned_episode_runs_on_the_bare_interface_and_a_peek_at_ground_truth
         assert all(n["truth"] is None and n["observes"] is None for n in episode.navigation)
 
     class _Peeking(OvmmAgent):
-        def _choose(self, robot, pick_obs, place_obs, lang):
+        def _choose(self, robot, pick_obs, place_obs, lang, **kw):
             robot.observed_workspace()  # "am I at the right workspace?" -- the simulator's answer
-            return super()._choose(robot, pick_obs, place_obs, lang)
+            return super()._choose(robot, pick_obs, place_obs, lang, **kw)
 
     with OvmmEnv(spec.name, "test", 0) as env:
         env.reset()

@@ -123,6 +123,38 @@ def test_act_returns_poses_in_range(se3, cross_workspace: bool) -> None:
     assert model.training  # act() restores the mode
 
 
+@pytest.mark.parametrize("se3", [TINY_SE3, None])
+@pytest.mark.parametrize("factor", [1, 5])
+def test_act_in_parts_gives_the_numbers_of_one_act(se3, factor: int) -> None:
+    """The household agent picks (place=False), drives, then places at that pick (pick_px=):
+    the same poses and pixels as one act() on the same images, at any render size."""
+    model = tiny_lovmm(se3=se3)
+    shape = (TINY_SHAPE[0] * factor, TINY_SHAPE[1] * factor)
+    pick_obs, place_obs = random_observation(shape, seed=5), random_observation(shape, seed=6)
+    lang = "put the red block in the blue bowl"
+    runs = {"pick": 0, "place": 0}
+    model.pick.register_forward_hook(lambda *_: runs.__setitem__("pick", runs["pick"] + 1))
+    model.place.register_forward_hook(lambda *_: runs.__setitem__("place", runs["place"] + 1))
+    for place_ref in (place_obs, None):
+        whole = model.act(pick_obs, place_ref, lang)
+        before = dict(runs)
+        first = model.act(pick_obs, None, lang, place=False)
+        assert runs == {"pick": before["pick"] + 1, "place": before["place"]}  # the place networks did not run
+        assert first["place_pose"] is None and first["place_heatmap"] is None
+        assert first["pick_px"] == whole["pick_px"] and np.array_equal(first["pick_pose"], whole["pick_pose"])
+        assert np.array_equal(first["pick_heatmap"], whole["pick_heatmap"])
+        second = model.act(pick_obs, place_ref, lang, pick_px=first["pick_px"])
+        assert runs == {"pick": before["pick"] + 1, "place": before["place"] + 1}  # f_pick did not run again
+        assert second["pick_heatmap"] is None
+        for key in ("pick_px", "place_px", "place_rot"):
+            assert second[key] == whole[key]
+        for key in ("pick_pose", "place_pose"):
+            assert np.array_equal(second[key], whole[key])
+        assert np.array_equal(second["place_heatmap"], whole["place_heatmap"])
+    with pytest.raises(ValueError, match="outside the pick observation"):
+        model.act(pick_obs, None, lang, pick_px=(shape[0], 0))
+
+
 def test_act_rejects_an_image_size_that_is_no_multiple_of_image_shape() -> None:
     model = tiny_lovmm()
     with pytest.raises(ValueError, match=r"^pick observation is 32x32 pixels but the model's image_shape is 64x32"):

@@ -171,10 +171,16 @@ class OvmmAgent:
         """The vision-language map of the env's current scene (the robot's mapping tour; it is out of the frames)."""
         return _robot_side(env, oracle_hands=self.model is None)[0].build_map(self.cell_size, self.embedder)
 
-    def _act(self, pick_obs: Observation, place_obs: Observation | None, lang: str) -> dict[str, Any]:
+    def _act(self, pick_obs: Observation, place_obs: Observation | None, lang: str,
+             pick_px: tuple[int, int] | None = None, place: bool = True) -> dict[str, Any]:
+        """The model's act. A model with ``act_in_parts`` (``LOVMMModule``) runs only the half asked
+        for (``place=False``: the pick; ``pick_px``: the place at an earlier pick, the same numbers as
+        one call); any other model runs whole and its extra half is ignored."""
         import torch
 
         with torch.no_grad():
+            if getattr(self.model, "act_in_parts", False) and (pick_px is not None or not place):
+                return dict(self.model.act(pick_obs, place_obs, lang, pick_px=pick_px, place=place))
             return dict(self.model.act(pick_obs, place_obs, lang))
 
     # -- the loop -------------------------------------------------------------------------
@@ -240,11 +246,13 @@ class OvmmAgent:
                 break
             pick_obs = robot.observe()
             lang = pick_sub.manipulation
-            try:
-                pick_pose, place_pose, pick_px, place_px = self._choose(robot, pick_obs, None, lang)
+            try:  # a cross-workspace step's place is chosen at the place workspace: the pick alone here
+                pick_pose, place_pose, pick_px, place_px = self._choose(robot, pick_obs, None, lang,
+                                                                        place=place_sub is None)
             except TaskResetError as exc:  # the oracle sees nothing left to move
                 episode.failures.append(str(exc))
                 break
+
             arrived = True
             if place_sub is None:
                 res = robot.step(pick_pose, place_pose)
@@ -257,17 +265,21 @@ class OvmmAgent:
                 if res.ok:
                     arrived = self._go(robot, place_sub.workspace, episode, judge, -1)
                     if not arrived:
+                        place_pose = self._place_on_pick_image(robot, pick_obs, lang, pick_px, place_pose)
                         dropped = robot.place(place_pose)  # drop it where the robot stopped
                         res = type(dropped)(False, f"navigation to the place workspace failed; {dropped.reason}",
                                             dropped.done)
                     else:
                         place_obs = robot.observe()
                         if self.model is not None:  # the place is found on the place workspace's image
-                            _, place_pose, _, place_px = self._choose(robot, pick_obs, place_obs, place_sub.manipulation)
+                            _, place_pose, _, place_px = self._choose(robot, pick_obs, place_obs, place_sub.manipulation,
+                                                                      pick_px=pick_px)
                         else:  # the oracle's place, in the frame of the view the robot has now
                             place_pose = robot.oracle_place()
                         res = robot.place(place_pose)
                     place_ok = bool(res.ok) if arrived else False
+                else:  # the record keeps the place the model would have made
+                    place_pose = self._place_on_pick_image(robot, pick_obs, lang, pick_px, place_pose)
                 episode.frames.append(StepFrame(pick_obs, place_obs, pick_pose, place_pose, res.ok, res.reason, lang,
                                                 "cross", place_ok is not None, place_ok, pick_px, place_px))
             episode.n_steps += 1
@@ -317,19 +329,32 @@ class OvmmAgent:
                                         pick_ok, place_ok, pick_px, place_px))
         self.log(f"  extra pick-and-place at the place workspace: {'ok' if res.ok else 'failed'} ({res.reason})")
 
-    def _choose(self, robot: Any, pick_obs: Observation, place_obs: Observation | None,
-                lang: str) -> tuple[np.ndarray, np.ndarray, tuple[int, int] | None, tuple[int, int] | None]:
-        """(pick pose, place pose, pick pixel, place pixel): the model's act (its own pixels), or the oracle's poses."""
+    def _place_on_pick_image(self, robot: Any, pick_obs: Observation, lang: str, pick_px: tuple[int, int] | None,
+                             place_pose: np.ndarray | None) -> np.ndarray:
+        """``place_pose``, or (a model that acted in parts) its place on the pick image at its pick:
+        needed only when a cross-workspace step does not reach the place workspace's image."""
+        return place_pose if place_pose is not None else self._choose(robot, pick_obs, None, lang, pick_px=pick_px)[1]
+
+    def _choose(self, robot: Any, pick_obs: Observation, place_obs: Observation | None, lang: str,
+                pick_px: tuple[int, int] | None = None, place: bool = True,
+                ) -> tuple[np.ndarray, np.ndarray | None, tuple[int, int] | None, tuple[int, int] | None]:
+        """(pick pose, place pose, pick pixel, place pixel): the model's act (its own pixels), or the oracle's poses.
+
+        ``place=False``: the place may be left out (None, for a model that acts in parts);
+        ``pick_px``: the model's pick pixel on ``pick_obs`` from an earlier call (see ``_act``).
+        """
         if self.model is None:
             pick_pose, place_pose = robot.oracle_act()
             return pick_pose, place_pose, None, None
-        out = self._act(pick_obs, place_obs, lang)
+        out = self._act(pick_obs, place_obs, lang, pick_px=pick_px, place=place)
 
         def px(key: str) -> tuple[int, int] | None:
             return None if out.get(key) is None else tuple(int(v) for v in np.asarray(out[key]).reshape(-1)[:2])
 
-        return (np.asarray(out["pick_pose"], dtype=np.float64), np.asarray(out["place_pose"], dtype=np.float64),
-                px("pick_px"), px("place_px"))
+        def pose(key: str) -> np.ndarray | None:
+            return None if out.get(key) is None else np.asarray(out[key], dtype=np.float64)
+
+        return pose("pick_pose"), pose("place_pose"), px("pick_px"), px("place_px")
 
     def _planning_grid(self, episode: AgentEpisode) -> Any:
         """The map whose planning grid also keeps the base's centre off every floor-level region of the map.

@@ -478,16 +478,26 @@ class LOVMMModule(_ManipulationModule):
 
     @torch.no_grad()
     def predict_batch(
-        self, pick_img: torch.Tensor, place_img: torch.Tensor, lang: list[str], place_fine: torch.Tensor | None = None
+        self, pick_img: torch.Tensor, place_img: torch.Tensor, lang: list[str], place_fine: torch.Tensor | None = None,
+        pick_px: torch.Tensor | None = None, place: bool = True,
     ) -> dict[str, torch.Tensor]:
         """Argmax pick and place (B,) of (B, 4, H, W) images; logits included. ``place_fine``: the
-        place image at ``place_fine_shape`` when the SE(3) head reads one."""
+        place image at ``place_fine_shape`` when the SE(3) head reads one.
+
+        The two halves can run apart, with the same numbers as together: ``place=False`` runs f_pick
+        only (no place keys), and ``pick_px`` ((B, 2) pixels of f_pick's argmax from an earlier call
+        on the same pick image) runs ψ and φ at it without running f_pick again (``pick_logits`` None).
+        """
         check_image(pick_img, "pick image")
         check_image(place_img, "place image")
         emb = self.text(lang)
         cache: dict = {}
-        pick_logits = self.pick(pick_img, emb, cache)
-        pick_px = unravel_pick(pick_logits)
+        pick_logits = None
+        if pick_px is None:
+            pick_logits = self.pick(pick_img, emb, cache)
+            pick_px = unravel_pick(pick_logits)
+        if not place:
+            return {"pick_logits": pick_logits, "pick_px": pick_px}
         out = self.place(pick_img, place_img, emb, pick_px, trunk_cache=cache, place_fine=place_fine)
         rot, place_px = unravel_place(out["place_logits"])
         res = {
@@ -511,8 +521,12 @@ class LOVMMModule(_ManipulationModule):
             cache[device_type] = resolve_precision("auto", device_type, "act() precision")
         return cache[device_type]
 
+    # act() takes pick_px= and place= (the household agent picks first and places after driving)
+    act_in_parts = True
+
     @torch.no_grad()
-    def act(self, pick_obs, place_obs=None, lang: str = "") -> dict[str, Any]:
+    def act(self, pick_obs, place_obs=None, lang: str = "", *, pick_px: tuple[int, int] | None = None,
+            place: bool = True) -> dict[str, Any]:
         """SE(3) pick and place poses for one observation pair (see the agent API in the module docs).
 
         ``pick_obs``/``place_obs`` are :class:`lovmm.data.episode.Observation`; ``place_obs=None``
@@ -522,6 +536,10 @@ class LOVMMModule(_ManipulationModule):
         quaternion (x, y, z, w) in the frame of the workspace (observation) they refer to;
         ``pick_px``/``place_px`` are pixels of the observations as given (a block's centre), the
         heatmaps are at ``model_image_shape``.
+
+        In parts, with the same numbers as one call: ``place=False`` gives the pick only (the place
+        keys are None); ``pick_px`` (the ``pick_px`` an earlier call returned for this ``pick_obs``)
+        gives the place at that pick without running the pick network (``pick_heatmap`` None).
         """
         f_pick = block_factor(pick_obs.color.shape[:2], self.image_shape, "pick observation")
         f_place = f_pick if place_obs is None else block_factor(place_obs.color.shape[:2], self.image_shape, "place observation")
@@ -548,14 +566,32 @@ class LOVMMModule(_ManipulationModule):
                 else contextlib.nullcontext()
             )
             fine_img = None if fine_obs is None else torch.from_numpy(fine_obs.to_image()).to(dev, dtype)[None]
+            given = None
+            if pick_px is not None:
+                r, c = int(pick_px[0]) // f_pick, int(pick_px[1]) // f_pick
+                if not (0 <= r < self.image_shape[0] and 0 <= c < self.image_shape[1]):
+                    raise ValueError(f"act(pick_px={tuple(pick_px)}) is outside the pick observation "
+                                     f"({pick_obs.color.shape[0] * f_pick}x{pick_obs.color.shape[1] * f_pick} pixels)")
+                given = torch.tensor([[r, c]], dtype=torch.long, device=dev)
             with ctx:
-                fine_kw = {} if fine_img is None else {"place_fine": fine_img}  # predict_batch overrides may not take it
-                out = self.predict_batch(pick_img, place_img, [lang], **fine_kw)
+                kw: dict[str, Any] = {} if fine_img is None else {"place_fine": fine_img}
+                if given is not None or not place:  # only then: predict_batch overrides may not take them
+                    kw.update(pick_px=given, place=place)
+                out = self.predict_batch(pick_img, place_img, [lang], **kw)
         finally:
             if was_training:
                 self.train(True)
         k = self.place.n_rotations
         pick_px = tuple(int(v) for v in out["pick_px"][0].tolist())
+        pick_heat = None if out["pick_logits"] is None else (
+            torch.softmax(out["pick_logits"][0].flatten().float(), 0).view(self.image_shape).cpu().numpy().astype(np.float32))
+        pick_xyz = geometry.pixel_to_xyz(pick_px, pick_obs.height, pick_obs.bounds)
+        # reduced observations are in the workspace frame scaled by 1/f: back to the given frames
+        pick_pose = pose_to_full_frame(np.concatenate([pick_xyz, [0.0, 0.0, 0.0, 1.0]]), f_pick)
+        if not place:
+            return {"pick_pose": pick_pose, "place_pose": None, "pick_px": pixel_to_full(pick_px, f_pick),
+                    "place_px": None, "place_rot": None, "roll": None, "pitch": None, "z": None,
+                    "pick_heatmap": pick_heat, "place_heatmap": None, "model_image_shape": self.image_shape}
         place_px = tuple(int(v) for v in out["place_px"][0].tolist())
         rot = int(out["place_rot"][0])
         yaw = geometry.bin_to_yaw(rot, k)
@@ -567,12 +603,9 @@ class LOVMMModule(_ManipulationModule):
             roll, pitch = 0.0, 0.0
             z = float(place_obs.height[place_px]) + float(pick_obs.height[pick_px])
         z = float(np.clip(z, 0.0, float(place_obs.bounds[2, 1] - place_obs.bounds[2, 0])))
-        pick_xyz = geometry.pixel_to_xyz(pick_px, pick_obs.height, pick_obs.bounds)
         place_xyz = geometry.pixel_to_xyz(place_px, z, place_obs.bounds)
         # reduced observations are in the workspace frame scaled by 1/f: back to the given frames
-        pick_pose = pose_to_full_frame(np.concatenate([pick_xyz, [0.0, 0.0, 0.0, 1.0]]), f_pick)
         place_pose = pose_to_full_frame(np.concatenate([place_xyz, geometry.quat_from_euler(roll, pitch, yaw)]), f_place)
-        pick_heat = torch.softmax(out["pick_logits"][0].flatten().float(), 0).view(self.image_shape)
         place_heat = torch.softmax(out["place_logits"][0].flatten().float(), 0).view(k, *self.image_shape)
         return {
             "pick_pose": pick_pose,
@@ -583,7 +616,7 @@ class LOVMMModule(_ManipulationModule):
             "roll": roll,
             "pitch": pitch,
             "z": z,
-            "pick_heatmap": pick_heat.cpu().numpy().astype(np.float32),
+            "pick_heatmap": pick_heat,
             "place_heatmap": place_heat.cpu().numpy().astype(np.float32),
             "model_image_shape": self.image_shape,
         }
