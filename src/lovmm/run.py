@@ -176,6 +176,7 @@ def run_instruction(
         observation = str(getattr(env, "view", "workspace-gt"))
         # the evaluator's side, recorded beside what the agent did (the agent never read it)
         tsr, done, driven = float(env.tsr), bool(env.done), np.asarray(env.driven)
+        tsr_planar = float(env.tsr_planar)
         budget = int(env.max_steps if max_steps is None else min(int(max_steps), env.max_steps))
         expected = len(env.spec.workspaces)
     used_embedder = agent.embedder if grid is None else grid.meta.get("embedder", agent.embedder)
@@ -187,7 +188,7 @@ def run_instruction(
     record = household_record(task=task, split=split, seed=seed, scene=scene, instruction=instruction,
                               nav=nav, labels=labels, episode=episode, tsr=tsr, done=done,
                               driven=driven, budget=budget, extra_step=extra_step, parse=parse,
-                              map_source=map_source, t0=t0)
+                              map_source=map_source, t0=t0, tsr_planar=tsr_planar)
     summary: dict[str, Any] = {
         **record.to_dict(),
         "checkpoint": None if checkpoint is None else str(checkpoint),

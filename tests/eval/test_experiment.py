@@ -269,6 +269,22 @@ def test_the_report_reads_the_evaluation_folders(tmp_path):
     assert sum("--nav fnr" in c for c in rep["commands"]) == 5
 
 
+def test_the_6dof_tasks_are_reported_under_both_success_checks(tmp_path):
+    exp = xcfg.load_experiment(write_config(tmp_path, demos={"tasks": "GH"}))
+    for method, seed in (("lovmm", 0), ("lovmm", 1)):
+        folder = protocol.eval_folder(exp, "seen", model(exp, method, seed))
+        fake_eval(folder, f"{method}-seed{seed}", {"livingroom-carpet-bed-pack-shapes-6dof": 0.5,
+                                                   "livingroom-carpet-bed-put-block-in-bowl-6dof": 0.25}, HOUSE)
+        for path in folder.glob("episodes/*/*.json"):  # the planar check counts more of the same episodes
+            rec = json.loads(path.read_text())
+            atomic_write_json(path, {**rec, "tsr_planar": min(1.0, rec["tsr"] * 2)})
+    rep = report.build_report(exp, {"total": 1.0}, protocol_plan(exp), [], "lovmm experiment x")
+    rows = rep["six_dof_checks"]["seen"]["lovmm"]
+    assert rows["G"] == {"seated": 50.0, "planar": 100.0, "episodes": 8}
+    assert rows["H"] == {"seated": 25.0, "planar": 50.0, "episodes": 8}
+    assert "| LOVMM (tiny) | 50.0 / 100.0 | 25.0 / 50.0 |" in report.markdown(rep)
+
+
 def protocol_plan(exp):
     from lovmm.eval.experiment.cli import plan
 

@@ -94,6 +94,25 @@ def test_only_a_target_seated_in_its_tilted_receptacle_counts(task):
         assert (env.tsr > 0) == task.startswith("ground-drawer")
 
 
+@pytest.mark.parametrize("task", SIX_DOF)
+def test_the_planar_check_counts_what_lies_over_its_receptacle_however_it_sits(task):
+    """tsr_planar (CLIPort's kind of check) counts the upright, the raised and the leaning target
+    that the seated check refuses, and agrees with it when the target is seated."""
+    env, body, target = _tilted_env(task)
+    with env:
+        world = env.world
+        world.set_pose(body, target)
+        assert env.tsr_planar == env.tsr > 0
+        heading = poses.rotate(target[3:], np.array([1.0, 0.0, 0.0]))
+        for pose in (poses.make_pose(target[:3], poses.yaw_quat(math.atan2(heading[1], heading[0]))),
+                     poses.multiply(target, poses.make_pose([0.0, 0.0, 0.02])), _about_x(target, 15.0)):
+            world.set_pose(body, pose)
+            assert env.tsr == 0.0 and env.tsr_planar > 0
+        assert env.tsr == 0.0  # the planar check left the headline check as it was
+        world.set_pose(body, poses.multiply(target, poses.make_pose([0.3, 0.3, 0.0])))  # beside it: neither
+        assert env.tsr_planar == 0.0
+
+
 def test_made_to_measure_receptacles_fit_their_targets():
     with TabletopEnv("carpet-bed-pack-shapes-6dof", "train", split_seed("train", 0)) as env:
         env.reset()

@@ -95,12 +95,13 @@ def run_ovmm_episode(task: str, split: str, seed: int, policy: Policy, nav: str 
                 if not episode.parse_ok:
                     reasons.append(f"parse gave {len(subtasks)} subtask(s) for the task's {expected} workspace(s)")
         tsr = float(env.tsr)
+        tsr_planar = float(env.tsr_planar)
         done = bool(env.done)
         path = np.asarray(env.driven)
     record = household_record(task=task, split=split, seed=seed, scene=scene, instruction=instruction, nav=nav,
                               labels=labels, episode=episode, tsr=tsr, done=done, driven=path, budget=budget,
                               extra_step=extra_step, parse=parse, map_source=None if nav == "fnr" else map_source,
-                              t0=t0, reasons=reasons).to_dict()
+                              t0=t0, reasons=reasons, tsr_planar=tsr_planar).to_dict()
     frames_src = episode.frames if episode is not None else []
     frames = None
     if keep_frames:

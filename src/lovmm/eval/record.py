@@ -6,10 +6,12 @@ the only place either command assembles one. ``lovmm run`` adds what ran it (:da
 checkpoint, parser, subtasks, path, pictures, embedder, view, and argv/command from a command line).
 
 Keys (``to_dict``): ``task, letter, kind, split, seed, status, scene, instruction, nav, labels, tsr,
-solved, done, n_steps, max_steps, steps, extra_step, extra_steps, parse, navigation, instructions,
+tsr_planar, solved, done, n_steps, max_steps, steps, extra_step, extra_steps, parse, navigation, instructions,
 failure_reasons, localized, path_length_m, map, wall_s, phases``:
 
 - ``labels``: what was oracle or ground truth (``lovmm.eval.labels``);
+- ``tsr_planar``: the same final state under the planar, CLIPort-style check (``Task.tsr_planar``:
+  a seated object need only lie over its container; equal to ``tsr`` where nothing must be seated);
 - ``parse``: ``{"ok", "subtasks": [{workspace, manipulation, role}], "expected", "error"}``;
 - ``steps``: per step ``lang, kind`` (``pick-place``, ``cross``, ``extra``), ``pick_pose, place_pose,
   pick_px, place_px`` (the model's own pixels; None for the oracle), ``ok, reason, pick_ok, place_ok,
@@ -65,6 +67,7 @@ class HouseholdRecord:
     wall_s: float = 0.0
     kind: str = "ovmm"
     status: str = STATUS_FINISHED
+    tsr_planar: float | None = None
 
     @property
     def solved(self) -> bool:
@@ -94,7 +97,7 @@ def step_entries(frames: list[Any]) -> list[dict[str, Any]]:
 def household_record(*, task: str, split: str, seed: int, scene: str, instruction: str, nav: str,
                      labels: dict[str, Any], episode: Any, tsr: float, done: bool, driven: Any, budget: int,
                      extra_step: bool, parse: dict[str, Any], map_source: str | None, t0: float,
-                     reasons: list[str] | None = None) -> HouseholdRecord:
+                     reasons: list[str] | None = None, tsr_planar: float | None = None) -> HouseholdRecord:
     """The record of one episode: the agent's ``episode`` (None when it never ran, e.g. the parse
     failed) and the evaluator's ``tsr``, ``done`` and ``driven`` path; ``reasons`` so far (the parse's)."""
     reasons = list(reasons or [])
@@ -117,4 +120,5 @@ def household_record(*, task: str, split: str, seed: int, scene: str, instructio
         instructions=list(episode.instructions) if episode is not None else [], failure_reasons=reasons,
         localized={k: bool(v) for k, v in episode.localized.items()} if episode is not None else {},
         path_length_m=round(length, 3), map=map_source, wall_s=round(time.perf_counter() - t0, 3),
+        tsr_planar=None if tsr_planar is None else float(tsr_planar),
     )

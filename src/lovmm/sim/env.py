@@ -86,6 +86,11 @@ class EpisodeStatus:
         return self._require().tsr()
 
     @property
+    def tsr_planar(self) -> float:
+        """The same state's TSR under the planar (CLIPort-style) check (``Task.tsr_planar``)."""
+        return self._require().tsr_planar()
+
+    @property
     def done(self) -> bool:
         """All goals met or the step budget used up."""
         task = self._require()

@@ -189,6 +189,30 @@ def selection_summary(exp: Experiment) -> dict[str, Any]:
     return out
 
 
+SIX_DOF = ("G", "H", "O", "P")  # the 6-DoF tasks: reported under both success checks
+
+
+def six_dof_checks(exp: Experiment) -> dict[str, Any]:
+    """Per household set and row, each 6-DoF task's TSR (%) under lovmm's seated check (the headline
+    ``tsr``) and the planar, CLIPort-style check (``tsr_planar``), from the same episodes."""
+    from lovmm.eval.tasks import task_letter
+
+    out: dict[str, Any] = {}
+    for name in exp.sets:
+        if name.startswith("tabletop"):
+            continue
+        cells: dict[str, dict[str, list[float]]] = {}
+        for r in load_records(exp, name):
+            letter = task_letter(r["task"])
+            if letter in SIX_DOF and r.get("tsr_planar") is not None:
+                c = cells.setdefault(r["method"], {}).setdefault(letter, [0.0, 0.0, 0])
+                c[0], c[1], c[2] = c[0] + float(r["tsr"]), c[1] + float(r["tsr_planar"]), c[2] + 1
+        if cells:
+            out[name] = {m: {x: {"seated": round(100 * a / n, 2), "planar": round(100 * b / n, 2), "episodes": int(n)}
+                             for x, (a, b, n) in sorted(by.items())} for m, by in cells.items()}
+    return out
+
+
 def build_report(exp: Experiment, seconds: dict[str, float], commands: list[str], ran: list[str],
                  command: str) -> dict[str, Any]:
     """The report dict (``<name>.json``)."""
@@ -209,6 +233,7 @@ def build_report(exp: Experiment, seconds: dict[str, float], commands: list[str]
         "extra_step": exp.extra_step, "cores": os.cpu_count() or 1, "cpu_model": cpu_info()["model"] or "unknown",
         "training": training_summary(exp), "selection": selection_summary(exp), "sets": sets,
         "household_vs_tabletop": household_vs_tabletop(sets.get("seen"), sets.get("tabletop-seen")),
+        "six_dof_checks": six_dof_checks(exp),
         "seconds": seconds, "commands": commands, "ran_now": ran, "command": command,
     }
     report["goals"] = check_goals(exp, report)
@@ -279,6 +304,18 @@ def markdown(report: dict[str, Any]) -> str:
             lines.append(f"| {label(report, m)} | " + " | ".join(
                 f"{_num(rows.get(x, {}).get('household'))} / {_num(rows.get(x, {}).get('tabletop'))}" for x in letters) + " |")
         lines.append("")
+    for set_name, rows in (report.get("six_dof_checks") or {}).items():
+        letters = sorted({x for by in rows.values() for x in by})
+        lines += [f"## 6-DoF tasks under both success checks ({set_name} set; TSR %, seeds averaged)", "",
+                  "| Method | " + " | ".join(f"Task-{x} seated / planar" for x in letters) + " |",
+                  "|:---|" + ":---:|" * len(letters)]
+        for m, by in rows.items():
+            lines.append(f"| {label(report, m)} | " + " | ".join(
+                f"{_num(by.get(x, {}).get('seated'))} / {_num(by.get(x, {}).get('planar'))}" for x in letters) + " |")
+        lines += ["", ("seated: lovmm's check (inside, flush on the container's floor and aligned with it: "
+                       "`Task.seated`), the headline; planar: the same episodes' final states with a seated object "
+                       "needing only to lie over its container, the kind of check CLIPort's benchmark makes "
+                       "(`Task.is_match`: x-y and yaw), for the paper's cells."), ""]
     if report.get("training"):
         lines += [f"## Training runs (CPU: {report['cpu_model']})", "", "| Run | steps | CPU minutes |", "|:---|---:|---:|"]
         lines += [f"| {k} | {v['steps']} | {v['cpu_minutes']:.1f} |" for k, v in report["training"].items()]

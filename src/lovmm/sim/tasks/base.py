@@ -30,6 +30,11 @@ Subclasses set the class attributes and implement ``build(rng)`` and ``plan()``:
 Metrics: ``in_container`` (zone test in the container's frame), ``seated`` (the 6-DoF tasks'
 test: inside, flush on the container's floor and aligned with it within a few degrees) and
 ``pose_match`` (within 1 cm and 15 deg yaw, symmetry-aware).
+
+``tsr_planar()`` is the same state's TSR with ``seated`` asking only that the object's centre lie
+over the container's interior (no tilt, no gap): the kind of check CLIPort's benchmark makes
+(``Task.is_match`` compares x-y and yaw, its zone test x-y, nothing out of the plane), for a
+like-for-like comparison with the paper's 6-DoF cells. ``tsr()`` stays lovmm's headline.
 """
 
 from __future__ import annotations
@@ -112,6 +117,15 @@ class Task:
     def tsr(self) -> float:
         """Task success rate in [0, 1] (subclasses)."""
         raise NotImplementedError
+
+    def tsr_planar(self) -> float:
+        """``tsr()`` of the current state with ``seated`` reduced to its planar part (see the module
+        docstring): equal to ``tsr()`` for a task that never asks for a seated object."""
+        self._planar_only = True
+        try:
+            return float(self.tsr())
+        finally:
+            self._planar_only = False
 
     @property
     def lang(self) -> str:
@@ -213,6 +227,8 @@ class Task:
             inside = math.hypot(local[0], local[1]) <= hx
         else:
             inside = abs(local[0]) <= hx and abs(local[1]) <= hy
+        if getattr(self, "_planar_only", False):  # tsr_planar(): the plane only
+            return bool(inside)
         up_z = abs(float(poses.rotate(local[3:], np.array([0.0, 0.0, 1.0]))[2]))
         tilt = math.acos(min(1.0, up_z))
         return bool(inside and tilt <= tilt_tol and abs(float(local[2]) - obj.bottom) <= gap_tol)
