@@ -94,6 +94,12 @@ class World:
         try:
             import pkgutil
 
+            # Mesa's EGL and triton (torch's GPU compiler) each load an LLVM: importing triton after
+            # the first EGL context crashes the process (seen when a later import pulled it in), so
+            # it is imported first where it is installed. A no-op without it.
+            with contextlib.suppress(ImportError):
+                import triton  # noqa: F401
+
             loader = pkgutil.get_loader("eglRenderer")
             if loader is None:
                 raise SimError("pybullet's eglRenderer module is not installed")
