@@ -175,7 +175,7 @@ class OvmmAgent:
              pick_px: tuple[int, int] | None = None, place: bool = True) -> dict[str, Any]:
         """The model's act. A model with ``act_in_parts`` (``LOVMMModule``) runs only the half asked
         for (``place=False``: the pick; ``pick_px``: the place at an earlier pick, the same numbers as
-        one call); any other model runs whole and its extra half is ignored."""
+        one call); any other model runs whole (its place comes with its pick)."""
         import torch
 
         with torch.no_grad():

@@ -85,24 +85,27 @@ def set_title(exp: Experiment, table: str, title: str) -> str:
     return title
 
 
-def summarise_set(exp: Experiment, set_name: str) -> dict[str, Any] | None:
-    records = common_episodes(load_records(exp, set_name))
+def summarise_set(exp: Experiment, set_name: str, loaded: list[dict[str, Any]] | None = None) -> dict[str, Any] | None:
+    """A set's table from its records (``loaded``: ``load_records`` of it, read once by the caller)."""
+    records = common_episodes(load_records(exp, set_name) if loaded is None else loaded)
     if not records:
         return None
     s = exp.sets[set_name]
     return summarise(records, _rows(exp, set_name), _compare(exp), set_title(exp, s.table, s.title))
 
 
-def summarise_table6(exp: Experiment) -> dict[str, Any] | None:
+def summarise_table6(exp: Experiment, loaded: dict[str, list[dict[str, Any]]] | None = None) -> dict[str, Any] | None:
     """Table VI: every model with fixed routes (rows ``fnr+<row>``) against the reference with the map,
-    on the unseen tasks' common test episodes (the map row is the ``unseen`` set's)."""
+    on the unseen tasks' common test episodes (the map row is the ``unseen`` set's). ``loaded``: the
+    sets' ``load_records``, read once by the caller."""
     if "unseen-fnr" not in exp.sets:
         return None
-    fnr = [{**r, "method": FNR + r["method"]} for r in load_records(exp, "unseen-fnr")]
+    loaded = loaded if loaded is not None else {n: load_records(exp, n) for n in ("unseen-fnr", "unseen") if n in exp.sets}
+    fnr = [{**r, "method": FNR + r["method"]} for r in loaded["unseen-fnr"]]
     if not fnr:
         return None
     ref = _compare(exp)[:1]
-    unseen = [r for r in load_records(exp, "unseen") if r["method"] in ref] if "unseen" in exp.sets else []
+    unseen = [r for r in loaded["unseen"] if r["method"] in ref] if "unseen" in exp.sets else []
     records = common_episodes(fnr + unseen)
     rows = [*ref, *(FNR + m for m in _rows(exp, "unseen-fnr"))]
     return summarise(records, rows, ref, set_title(exp, *TABLE6_TITLE))
@@ -192,9 +195,10 @@ def selection_summary(exp: Experiment) -> dict[str, Any]:
 SIX_DOF = ("G", "H", "O", "P")  # the 6-DoF tasks: reported under both success checks
 
 
-def six_dof_checks(exp: Experiment) -> dict[str, Any]:
+def six_dof_checks(exp: Experiment, loaded: dict[str, list[dict[str, Any]]] | None = None) -> dict[str, Any]:
     """Per household set and row, each 6-DoF task's TSR (%) under lovmm's seated check (the headline
-    ``tsr``) and the planar, CLIPort-style check (``tsr_planar``), from the same episodes."""
+    ``tsr``) and the planar, CLIPort-style check (``tsr_planar``), from the same episodes (the set's
+    table's: its common episodes). ``loaded``: the sets' ``load_records``, read once by the caller."""
     from lovmm.eval.tasks import task_letter
 
     out: dict[str, Any] = {}
@@ -202,7 +206,7 @@ def six_dof_checks(exp: Experiment) -> dict[str, Any]:
         if name.startswith("tabletop"):
             continue
         cells: dict[str, dict[str, list[float]]] = {}
-        for r in load_records(exp, name):
+        for r in common_episodes(load_records(exp, name) if loaded is None else loaded[name]):
             letter = task_letter(r["task"])
             if letter in SIX_DOF and r.get("tsr_planar") is not None:
                 c = cells.setdefault(r["method"], {}).setdefault(letter, [0.0, 0.0, 0])
@@ -220,8 +224,9 @@ def build_report(exp: Experiment, seconds: dict[str, float], commands: list[str]
 
     from lovmm.models.precision import cpu_info
 
-    sets = {name: summarise_set(exp, name) for name in exp.sets}
-    sets["table6"] = summarise_table6(exp)
+    loaded = {name: load_records(exp, name) for name in exp.sets}  # every set's episode files, read once
+    sets = {name: summarise_set(exp, name, loaded[name]) for name in exp.sets}
+    sets["table6"] = summarise_table6(exp, loaded)
     report: dict[str, Any] = {
         "name": exp.name, "title": exp.title, "config": str(exp.source), "config_digest": exp.digest(),
         "budget_minutes": exp.budget_minutes, "seeds": {m: v.seeds for m, v in exp.methods.items()},
@@ -233,7 +238,7 @@ def build_report(exp: Experiment, seconds: dict[str, float], commands: list[str]
         "extra_step": exp.extra_step, "cores": os.cpu_count() or 1, "cpu_model": cpu_info()["model"] or "unknown",
         "training": training_summary(exp), "selection": selection_summary(exp), "sets": sets,
         "household_vs_tabletop": household_vs_tabletop(sets.get("seen"), sets.get("tabletop-seen")),
-        "six_dof_checks": six_dof_checks(exp),
+        "six_dof_checks": six_dof_checks(exp, loaded),
         "seconds": seconds, "commands": commands, "ran_now": ran, "command": command,
     }
     report["goals"] = check_goals(exp, report)
