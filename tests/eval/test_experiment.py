@@ -99,6 +99,10 @@ def test_the_shipped_experiment_configs_load_and_plan(capsys):
     ({"fit": {"budget_minutes": 90}}, r"budget_minutes must be in \(0, 60\]"),
     ({"reference": "cliport-bf16"}, "not one of methods"),
     ({"select": {"by": "luck"}}, "select.by"),
+    ({"methods": {"lovmm": {"seeds": [0], "n": [100]}}}, r"methods.lovmm.n names \[100\], not in demos.train"),
+    ({"methods": {"lovmm": {"seeds": [0], "demos": 3}}}, r"methods.lovmm: unknown key\(s\) demos"),
+    ({"test": {"sets": {"seen": {"episodes": 4, "n": [5]}}}}, "test.sets.seen.n must be a list of demo counts"),
+    ({"test": {"sets": {"seen": {"episodes": 4, "episodes_by_n": {10: 0}}}}}, "episodes_by_n maps demo counts"),
 ])
 def test_a_bad_config_is_one_clear_error(tmp_path, over, match):
     with pytest.raises(xcfg.ExperimentConfigError, match=match):
@@ -344,6 +348,35 @@ def test_a_demo_count_grid_has_a_row_per_method_and_n(tmp_path):
     assert {a for j in fit for a in j.args if a.startswith("--data.init_args.n_demos")} == {
         "--data.init_args.n_demos=1", "--data.init_args.n_demos=10"}
     assert report.label({"methods": {"lovmm": {"label": "LOVMM"}}}, "lovmm@n10") == "LOVMM, n = 10"
+
+
+def test_a_paper_grid_trains_each_method_on_its_n_and_tests_each_set_on_its_models(tmp_path):
+    """Issue 25's grid in one config: the ablation trains at n = 100 only; Table II tests the n = 100
+    models only; the n = 100 rows get 100 test episodes per task, the others 50, and the report keeps
+    them (common episodes within each count)."""
+    exp = xcfg.load_experiment(write_config(
+        tmp_path, demos={"train": [1, 100]},
+        methods={"cliport": None, "lovmm-3dof": {"seeds": [0], "n": [100]}},
+        test={"test_last": False, "sets": {"seen": {"episodes": 50, "episodes_by_n": {100: 100}},
+                                           "unseen": {"episodes": 50, "n": [100]},
+                                           "tabletop-seen": None, "unseen-fnr": None}}))
+    assert [(r.method, r.seed, r.n) for r in protocol.runs(exp)] == [
+        ("lovmm", 0, 1), ("lovmm", 0, 100), ("lovmm", 1, 1), ("lovmm", 1, 100), ("lovmm-3dof", 0, 100)]
+    episodes = {}
+    for j in protocol.test_jobs(exp):
+        episodes[j.name] = int(j.args[j.args.index("--episodes") + 1])
+    assert episodes == {"seen-lovmm@n1-seed0": 50, "seen-lovmm@n100-seed0": 100, "seen-lovmm@n1-seed1": 50,
+                        "seen-lovmm@n100-seed1": 100, "seen-lovmm-3dof@n100-seed0": 100, "seen-untrained": 50,
+                        "unseen-lovmm@n100-seed0": 50, "unseen-lovmm@n100-seed1": 50,
+                        "unseen-lovmm-3dof@n100-seed0": 50, "unseen-untrained": 50}
+    for m in protocol.set_models(exp, "seen"):
+        n = 4 if m.n == 100 else 2  # (a fake evaluation: 4 episodes where the config says 100, 2 where 50)
+        fake_eval(protocol.eval_folder(exp, "seen", m), m.row, {"bedroom-sofa-pack-boxes": 0.5}, HOUSE, n=n)
+    rep = report.build_report(exp, {"total": 1.0}, protocol_plan(exp), [], "lovmm experiment x")
+    seen = rep["sets"]["seen"]["methods"]
+    assert seen["lovmm@n100"]["per_seed"]["0"]["episodes"] == {"bedroom-sofa-pack-boxes": 4}
+    assert seen["lovmm@n1"]["per_seed"]["0"]["episodes"] == {"bedroom-sofa-pack-boxes": 2}
+    assert rep["sets"]["unseen"] is None  # nothing evaluated there yet
 
 
 # --- end to end (slow) ---------------------------------------------------------------------------

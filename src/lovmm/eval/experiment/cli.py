@@ -69,9 +69,8 @@ def estimate_hours(exp: xcfg.Experiment, cores: int, parallel: int) -> float:
     test = 0.0
     for s in exp.sets.values():
         tasks = [t for t in protocol.set_tasks(exp, s.tasks).split(",") if t]
-        n_models = len(protocol.models(exp, with_last=exp.test_last and s.name == "seen"))
         per = EST_SECONDS["tabletop_episode" if s.tasks.startswith("tabletop") else "household_episode"]
-        test += n_models * len(tasks) * s.episodes * per
+        test += sum(s.episodes_of(m.n) for m in protocol.set_models(exp, s.name)) * len(tasks) * per
     return (demos + train + (select + test) / cores) / 3600
 
 

@@ -50,6 +50,7 @@ class Method:
     label: str
     configs: list[str]  # repository-relative training configs, merged in order
     seeds: list[int]
+    n: list[int] | None = None  # the demo counts it trains on (None: every one of demos.train)
 
 
 @dataclass
@@ -61,6 +62,12 @@ class EvalSet:
     table: str = ""
     nav: str = "map"
     extra_step: bool = True
+    n: list[int] | None = None  # the demo counts whose trained models it tests (None: all; untrained always)
+    episodes_by_n: dict[int, int] = field(default_factory=dict)  # test episodes of the models of an n
+
+    def episodes_of(self, n: int) -> int:
+        """Test episodes per task of a model trained on ``n`` demos (0: untrained, ``episodes``)."""
+        return self.episodes_by_n.get(int(n), self.episodes)
 
 
 @dataclass
@@ -175,8 +182,12 @@ def load_method(name: str, spec: dict[str, Any], where: str) -> Method:
     seeds = spec.get("seeds", [0, 1])
     if not isinstance(seeds, list) or not seeds or not all(isinstance(s, int) and s >= 0 for s in seeds):
         raise ExperimentConfigError(f"{where}: methods.{name}.seeds must be a list of training seeds >= 0, got {seeds!r}")
+    n = spec.get("n")
+    if n is not None and (not isinstance(n, list) or not n or not all(isinstance(x, int) and x >= 1 for x in n)):
+        raise ExperimentConfigError(f"{where}: methods.{name}.n must be a list of demo counts of demos.train, got {n!r}")
+    _known_keys(spec, {"seeds", "config", "n"}, f"{where}: methods.{name}")
     return Method(name=name, label=str(data.get("label", name)), configs=[repo_path(c) for c in configs],
-                  seeds=[int(s) for s in seeds])
+                  seeds=[int(s) for s in seeds], n=None if n is None else [int(x) for x in n])
 
 
 def _letters(value: Any, key: str, where: str) -> str:
@@ -213,6 +224,10 @@ def load_experiment(path: str | Path, tiny: bool = False, sets: list[str] | None
     methods = {name: load_method(name, spec, where) for name, spec in methods_raw.items() if spec is not None}
     if not methods:
         raise ExperimentConfigError(f"{where}: every method is switched off")
+    for m in methods.values():
+        if m.n is not None and set(m.n) - set(n_list):
+            raise ExperimentConfigError(f"{where}: methods.{m.name}.n names {sorted(set(m.n) - set(n_list))}, "
+                                        f"not in demos.train {n_list}")
     reference = str(cfg.get("reference", next(iter(methods))))
     variants = [str(v) for v in (cfg.get("variants") or [])]
     for m in (reference, *variants):
@@ -239,9 +254,18 @@ def load_experiment(path: str | Path, tiny: bool = False, sets: list[str] | None
         episodes = int(spec.get("episodes", test.get("episodes", 50)))
         if episodes < 1:
             raise ExperimentConfigError(f"{where}: test.sets.{name}.episodes must be >= 1, got {episodes}")
+        set_n, by_n = spec.get("n"), spec.get("episodes_by_n") or {}
+        if set_n is not None and (not isinstance(set_n, list) or not set_n or set(set_n) - set(n_list)):
+            raise ExperimentConfigError(f"{where}: test.sets.{name}.n must be a list of demo counts of demos.train "
+                                        f"{n_list}, got {set_n!r}")
+        if not isinstance(by_n, dict) or set(by_n) - set(n_list) or not all(int(v) >= 1 for v in by_n.values()):
+            raise ExperimentConfigError(f"{where}: test.sets.{name}.episodes_by_n maps demo counts of demos.train "
+                                        f"{n_list} to episodes >= 1, got {by_n!r}")
         eval_sets[name] = EvalSet(name=name, tasks=str(spec["tasks"]), episodes=episodes, title=str(spec["title"]),
                                   table=str(spec.get("table", "")), nav=str(spec.get("nav", "map")),
-                                  extra_step=bool(spec.get("extra_step", True)))
+                                  extra_step=bool(spec.get("extra_step", True)),
+                                  n=None if set_n is None else [int(x) for x in set_n],
+                                  episodes_by_n={int(k): int(v) for k, v in by_n.items()})
     untrained = cfg.get("untrained", True)
     untrained_spec = None
     if untrained:
@@ -255,7 +279,9 @@ def load_experiment(path: str | Path, tiny: bool = False, sets: list[str] | None
         raise ExperimentConfigError(f"{where}: fit.args must be a list of lovmm fit arguments")
     logger = fit.get("logger", "configs/trainer/tensorboard.yaml")
     backend = str(cfg.get("backend", "local"))
-    resolved = {"config": cfg, "methods": {k: vars(v) for k, v in methods.items()}}
+    # (a method's n only when it has one: the digests of configs written before it are unchanged)
+    resolved = {"config": cfg, "methods": {k: {f: v for f, v in vars(m).items() if f != "n" or v is not None}
+                                           for k, m in methods.items()}}
     return Experiment(
         name=str(cfg.get("name", path.stem)), title=str(cfg.get("title", cfg.get("name", path.stem))),
         out=Path(out or cfg.get("out") or f"runs/experiments/{path.stem}"),

@@ -119,12 +119,14 @@ def _fit_args(exp: Experiment, method: str, seed: int, n: int) -> list[str]:
 
 
 def runs(exp: Experiment) -> list[Run]:
-    """Every training run, in the order of the config (method, then seed, then n)."""
+    """Every training run, in the order of the config (method, then seed, then n; a method's own ``n``
+    list, when it has one, picks which of ``demos.train`` it trains on)."""
     out = []
     for method, m in exp.methods.items():
         for seed in m.seeds:
             for n in exp.demos:
-                out.append(Run(method, seed, n, _content_of(exp, method, seed, n)))
+                if m.n is None or n in m.n:
+                    out.append(Run(method, seed, n, _content_of(exp, method, seed, n)))
     return out
 
 
@@ -264,6 +266,14 @@ def eval_folder(exp: Experiment, set_name: str, model: Model) -> Path:
     return folder.with_name(folder.name + "-last") if model.row.endswith(LAST) else folder
 
 
+def set_models(exp: Experiment, set_name: str) -> list[Model]:
+    """The models an evaluation set tests: every model (with each run's last.ckpt on ``seen`` when
+    ``test_last``), less the trained ones whose n the set's ``n`` list leaves out."""
+    s = exp.sets[set_name]
+    return [m for m in models(exp, with_last=exp.test_last and set_name == "seen")
+            if s.n is None or m.run is None or m.n in s.n]
+
+
 def test_jobs(exp: Experiment) -> list[Job]:
     """``lovmm eval`` of every model on every evaluation set (``lovmm eval`` resumes finished episodes)."""
     jobs = []
@@ -271,11 +281,11 @@ def test_jobs(exp: Experiment) -> list[Job]:
         tasks = set_tasks(exp, s.tasks)
         if not tasks:
             continue
-        for model in models(exp, with_last=exp.test_last and s.name == "seen"):
+        for model in set_models(exp, s.name):
             # each tested model its own name (a run's last.ckpt row too: `lovmm eval` keys episodes by it)
             label = model.row if model.run is None else f"{model.row}-seed{model.run.seed}"
             folder = eval_folder(exp, s.name, model)
-            args = ["eval", "--checkpoint", model.spec, "--tasks", tasks, "--episodes", str(s.episodes),
+            args = ["eval", "--checkpoint", model.spec, "--tasks", tasks, "--episodes", str(s.episodes_of(model.n)),
                     "--split", "test", "--method", label, "--n", str(model.n), "--threads", "1",
                     "--out", str(folder), "--no-progress", *_protocol_flags(exp),
                     *(["--nav", s.nav] if s.nav != "map" else []),

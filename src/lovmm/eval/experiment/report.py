@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from lovmm.eval.experiment.config import TABLE6_TITLE, Experiment
-from lovmm.eval.experiment.protocol import LAST, eval_folder, models, row_name, runs, selection_of
+from lovmm.eval.experiment.protocol import LAST, eval_folder, row_name, runs, selection_of, set_models
 from lovmm.eval.stats import common_episodes, seed_episode_bootstrap
 from lovmm.models.checkpoints import budget_used, find_checkpoint
 
@@ -20,17 +20,31 @@ FNR = "fnr+"  # the prefix of a Table VI row: the model with fixed navigation ro
 
 
 def load_records(exp: Experiment, set_name: str) -> list[dict[str, Any]]:
-    """The scored episode records of a set, with ``method`` (the row) and ``train_seed`` (-1: untrained)."""
+    """The scored episode records of a set, with ``method`` (the row), ``train_seed`` (-1: untrained)
+    and ``n_demos`` (the model's demos per task, 0: untrained)."""
     from lovmm.eval.tables import collect_episodes
 
     out = []
-    for model in models(exp, with_last=exp.test_last and set_name == "seen"):
+    for model in set_models(exp, set_name):
         folder = eval_folder(exp, set_name, model)
         if not folder.is_dir():
             continue
         seed = -1 if model.run is None else model.run.seed
-        out += [{**rec, "method": model.row, "train_seed": seed} for rec in collect_episodes([folder])]
+        out += [{**rec, "method": model.row, "train_seed": seed, "n_demos": model.n} for rec in collect_episodes([folder])]
     return out
+
+
+def set_common_episodes(exp: Experiment, set_name: str, records: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The episodes a set's table scores: those every row has (``common_episodes``), or, in a set with
+    ``episodes_by_n``, those every row of the same test-episode count has (the n = 100 rows keep their
+    100 episodes; a difference across counts pairs the episodes both rows have)."""
+    s = exp.sets[set_name]
+    if not s.episodes_by_n:
+        return common_episodes(records)
+    groups: dict[int, list[dict[str, Any]]] = {}
+    for r in records:
+        groups.setdefault(s.episodes_of(r.get("n_demos", 0)), []).append(r)
+    return [r for g in groups.values() for r in common_episodes(g)]
 
 
 def method_summary(records: list[dict[str, Any]], method: str) -> dict[str, Any] | None:
@@ -65,8 +79,9 @@ def summarise(records: list[dict[str, Any]], rows: list[str], compare: list[str]
 
 
 def _rows(exp: Experiment, set_name: str) -> list[str]:
-    trained = list(dict.fromkeys(m.row for m in models(exp) if m.run is not None))
-    lasts = [r + LAST for r in trained] if exp.test_last and set_name == "seen" else []
+    tested = set_models(exp, set_name)
+    trained = list(dict.fromkeys(m.row for m in tested if m.run is not None and not m.row.endswith(LAST)))
+    lasts = list(dict.fromkeys(m.row for m in tested if m.row.endswith(LAST)))
     return [*trained, *lasts, *(["untrained"] if exp.untrained else [])]
 
 
@@ -87,7 +102,7 @@ def set_title(exp: Experiment, table: str, title: str) -> str:
 
 def summarise_set(exp: Experiment, set_name: str, loaded: list[dict[str, Any]] | None = None) -> dict[str, Any] | None:
     """A set's table from its records (``loaded``: ``load_records`` of it, read once by the caller)."""
-    records = common_episodes(load_records(exp, set_name) if loaded is None else loaded)
+    records = set_common_episodes(exp, set_name, load_records(exp, set_name) if loaded is None else loaded)
     if not records:
         return None
     s = exp.sets[set_name]
@@ -206,7 +221,7 @@ def six_dof_checks(exp: Experiment, loaded: dict[str, list[dict[str, Any]]] | No
         if name.startswith("tabletop"):
             continue
         cells: dict[str, dict[str, list[float]]] = {}
-        for r in common_episodes(load_records(exp, name) if loaded is None else loaded[name]):
+        for r in set_common_episodes(exp, name, load_records(exp, name) if loaded is None else loaded[name]):
             letter = task_letter(r["task"])
             if letter in SIX_DOF and r.get("tsr_planar") is not None:
                 c = cells.setdefault(r["method"], {}).setdefault(letter, [0.0, 0.0, 0])
