@@ -16,6 +16,7 @@ from lovmm.eval.experiment.protocol import LAST, eval_folder, row_name, runs, se
 from lovmm.eval.stats import common_episodes, seed_episode_bootstrap
 from lovmm.models.checkpoints import budget_used, find_checkpoint
 
+PAPER_TABLE_EXPERIMENTS = ("table1", "paper_grid")  # their sets carry the paper's table numbers
 FNR = "fnr+"  # the prefix of a Table VI row: the model with fixed navigation routes
 
 
@@ -66,13 +67,26 @@ def method_summary(records: list[dict[str, Any]], method: str) -> dict[str, Any]
     return {"per_seed": per_seed, "mean": boot["mean"], "ci95": boot["ci95"], "train_seeds": boot["train_seeds"]}
 
 
+def _row_n(row: str) -> str | None:
+    """The demo count of a demo-count grid's row (``lovmm@n100`` and ``lovmm@n100@last``: "100"), else None."""
+    _, sep, rest = row.partition("@n")
+    return rest.split("@")[0] if sep else None
+
+
+def _paired(a: str, b: str) -> bool:
+    """Whether row ``a`` is differenced against row ``b``: another row, of the same n in a grid."""
+    na, nb = _row_n(a), _row_n(b)
+    return a != b and (na is None or nb is None or na == nb)
+
+
 def summarise(records: list[dict[str, Any]], rows: list[str], compare: list[str], title: str) -> dict[str, Any]:
-    """Per row its summary; each row of ``compare`` minus every other row (paired); the labels of each."""
+    """Per row its summary; each row of ``compare`` minus every other row (paired; in a demo-count grid,
+    every other row of the same n: Fig. 5 compares across n); the labels of each."""
     from lovmm.eval.labels import run_labels
 
     rows = [m for m in rows if any(r["method"] == m for r in records)]
     result: dict[str, Any] = {"title": title, "methods": {m: method_summary(records, m) for m in rows}}
-    result["differences"] = {a: {b: seed_episode_bootstrap(records, a, b) for b in rows if b != a}
+    result["differences"] = {a: {b: seed_episode_bootstrap(records, a, b) for b in rows if _paired(a, b)}
                              for a in compare if a in rows}
     result["labels"] = {m: run_labels(r for r in records if r["method"] == m) for m in rows}
     return result
@@ -90,8 +104,9 @@ def _compare(exp: Experiment) -> list[str]:
 
 
 def set_title(exp: Experiment, table: str, title: str) -> str:
-    """A set's title with the experiment's task letters; its paper table number only in the Table I experiment."""
-    if table and exp.name == "table1":
+    """A set's title with the experiment's task letters; its paper table number only in the experiments
+    that are the paper's benchmark (Table I v4's and the whole grid's)."""
+    if table and exp.name in PAPER_TABLE_EXPERIMENTS:
         title = f"{table}: {title}"
     if exp.seen != "ABCDEFGH":
         title = title.replace("A-H", ", ".join(exp.seen))
