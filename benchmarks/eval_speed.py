@@ -188,12 +188,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.before:
         b, a = report["before"], report["after"]
         report["speedup_median_episode"] = round(b["median_s_per_episode"] / a["median_s_per_episode"], 2)
-        report["same_outcomes"] = [(r["tsr"], r["steps"]) for r in b["episodes"]] == [
-            (r["tsr"], r["steps"]) for r in a["episodes"]]
         # every episode whose record differs: its TSR before and after (a physics change must be counted)
         report["differing_episodes"] = [
             {"task": rb["task"], "seed": rb["seed"], "tsr_before": rb["tsr"], "tsr_after": ra["tsr"]}
             for rb, ra in zip(b["episodes"], a["episodes"]) if (rb["tsr"], rb["steps"]) != (ra["tsr"], ra["steps"])]
+        report["same_outcomes"] = len(b["episodes"]) == len(a["episodes"]) and not report["differing_episodes"]
         report["mean_tsr"] = {"before": round(statistics.fmean(r["tsr"] for r in b["episodes"]), 4),
                               "after": round(statistics.fmean(r["tsr"] for r in a["episodes"]), 4)}
     if args.out:

@@ -222,15 +222,14 @@ def selection_summary(exp: Experiment) -> dict[str, Any]:
     return out
 
 
-SIX_DOF = ("G", "H", "O", "P")  # the 6-DoF tasks: reported under both success checks
-
-
 def six_dof_checks(exp: Experiment, loaded: dict[str, list[dict[str, Any]]] | None = None) -> dict[str, Any]:
     """Per household set and row, each 6-DoF task's TSR (%) under lovmm's seated check (the headline
     ``tsr``) and the planar, CLIPort-style check (``tsr_planar``), from the same episodes (the set's
     table's: its common episodes). ``loaded``: the sets' ``load_records``, read once by the caller."""
     from lovmm.eval.tasks import task_letter
+    from lovmm.task_table import TASK_TABLE
 
+    six_dof = {t.letter for t in TASK_TABLE if t.six_dof}  # G, H, O, P
     out: dict[str, Any] = {}
     for name in exp.sets:
         if name.startswith("tabletop"):
@@ -238,7 +237,7 @@ def six_dof_checks(exp: Experiment, loaded: dict[str, list[dict[str, Any]]] | No
         cells: dict[str, dict[str, list[float]]] = {}
         for r in set_common_episodes(exp, name, load_records(exp, name) if loaded is None else loaded[name]):
             letter = task_letter(r["task"])
-            if letter in SIX_DOF and r.get("tsr_planar") is not None:
+            if letter in six_dof and r.get("tsr_planar") is not None:
                 c = cells.setdefault(r["method"], {}).setdefault(letter, [0.0, 0.0, 0])
                 c[0], c[1], c[2] = c[0] + float(r["tsr"]), c[1] + float(r["tsr_planar"]), c[2] + 1
         if cells:
