@@ -1,6 +1,7 @@
-# DRAFT, NOT REGISTERED (issue 25): the paper's whole evaluation in one experiment. Table I at n = 1 and
-# 100 (n = 10 is Table I v4's column when nothing on its path changes; else add 10 to demos.train),
-# and, with the n = 100 models only, Table II (unseen I-P), Table IV (their tabletop versions),
+# DRAFT, NOT REGISTERED (issue 25): the paper's whole evaluation in one experiment. Table I at n = 1, 10
+# and 100 (at n = 10 the methods Table I v4 trained are borrowed from it: its runs, selection and test
+# episodes, under the same protocol, which `borrow` checks; the paper's heads are trained here at n = 10
+# too), and, with the n = 100 models only, Table II (unseen I-P), Table IV (their tabletop versions),
 # Table VI (fixed routes against the map) and Table III (the four ablations, trained at n = 100
 # only). Its registration note (benchmarks/results/) is written after Table I v4 reports, which
 # settles LOVMM's variant and the selection; it may change this file until then, never after.
@@ -9,7 +10,7 @@ name: paper_grid
 title: "The paper's evaluation: Table I at n = 1 and 100; Tables II, III, IV and VI with the n = 100 models"
 out: runs/experiments/paper_grid
 
-demos: {tasks: ABCDEFGH, train: [1, 100], val: 2}
+demos: {tasks: ABCDEFGH, train: [1, 10, 100], val: 2}
 unseen: IJKLMNOP
 fit: {budget_minutes: 10, wall_cap: 6, ckpt_every: 1000, expected_steps: 2500, batch_size: 8}
 select: {episodes: 10}
@@ -25,6 +26,11 @@ methods:
   lovmm-3dof: {seeds: [0, 1], n: [100]}
 reference: lovmm-se3fine
 variants: [lovmm]
+# Table I v4's n = 10 runs (5 seeds of LOVMM fine and CLIPort, 2 of Transporter6DoF) are this grid's n = 10
+# rows of those methods; run from a frozen worktree, give --out /work/main/runs/experiments/paper_grid and
+# the borrowed folder is looked up beside it (runs/experiments/table1 under the same root)
+borrow:
+  - {experiment: configs/experiments/table1.yaml, n: [10], sets: {seen: seen}}
 untrained: configs/tiny.yaml
 
 test:
@@ -39,6 +45,8 @@ goals:
   - {name: lovmm_n1_at_least_paper_53.4, set: seen, method: lovmm-se3fine@n1, mean_at_least: 53.4}
   - {name: lovmm_n100_at_least_paper_60.7, set: seen, method: lovmm-se3fine@n100, mean_at_least: 60.7}
   - {name: lovmm_n1_above_cliport_ci, set: seen, a: lovmm-se3fine@n1, b: cliport@n1, difference_ci_excludes_0: true}
+  - {name: lovmm_n10_at_least_paper_49.8, set: seen, method: lovmm-se3fine@n10, mean_at_least: 49.8}
+  - {name: lovmm_n10_above_cliport_ci, set: seen, a: lovmm-se3fine@n10, b: cliport@n10, difference_ci_excludes_0: true}
   - {name: lovmm_n100_above_cliport_ci, set: seen, a: lovmm-se3fine@n100, b: cliport@n100, difference_ci_excludes_0: true}
   - {name: table2_at_least_20, set: unseen, method: lovmm-se3fine@n100, mean_at_least: 20}
   - {name: table2_above_cliport_ci, set: unseen, a: lovmm-se3fine@n100, b: cliport@n100, difference_ci_excludes_0: true}
@@ -53,6 +61,7 @@ goals:
 tiny:
   out: runs/experiments/paper_grid-tiny
   demos: {tasks: F, train: [1, 2], val: 1}
+  borrow: []
   unseen: N
   fit: {budget_minutes: 5, ckpt_every: 1, max_steps: 2, expected_steps: 2, batch_size: 2}
   select: {episodes: 1}

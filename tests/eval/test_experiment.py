@@ -51,9 +51,9 @@ def write_config(tmp_path: Path, **over) -> Path:
     return path
 
 
-def fake_eval(folder: Path, method: str, tasks: dict[str, float], labels: dict, n: int = 4) -> None:
+def fake_eval(folder: Path, method: str, tasks: dict[str, float], labels: dict, n: int = 4, n_demos: int = 10) -> None:
     nav = "fnr" if labels.get("navigation") == "fnr" else "map"
-    atomic_write_json(folder / "run.json", {"method": method, "n": 10, "nav": nav, "split": "test",
+    atomic_write_json(folder / "run.json", {"method": method, "n": n_demos, "nav": nav, "split": "test",
                                             "checkpoint": str(folder)})
     for task, tsr in tasks.items():
         for e in range(n):
@@ -445,3 +445,97 @@ def test_a_job_is_new_when_the_job_it_follows_finished_again(tmp_path):
     assert next(j.key for j in protocol.test_jobs(exp) if j.name == "seen-lovmm-seed0") != test_key
     # the untrained model follows no job: its keys stay
     assert [j.key for j in protocol.test_jobs(exp) if "untrained" in j.name] == untrained and untrained
+
+
+# --- borrow: another experiment's runs as this one's rows --------------------------------------------
+
+
+def _borrowing(tmp_path: Path, **over):
+    """Table I-like "v4" at n = 10 (lovmm, cliport), and a grid at n = 1 and 10 that borrows its n = 10."""
+    (tmp_path / "v4").mkdir(exist_ok=True)
+    (tmp_path / "grid").mkdir(exist_ok=True)
+    other = write_config(tmp_path / "v4", name="v4", out=str(tmp_path / "v4" / "out"),
+                         test={"sets": {"tabletop-seen": None, "unseen": None, "unseen-fnr": None}})
+    grid = write_config(tmp_path / "grid", **xcfg.merge({
+        "name": "table1", "out": str(tmp_path / "grid" / "out"), "demos": {"train": [1, 10]},
+        "methods": {"lovmm-3dof": {"seeds": [0]}},
+        "test": {"sets": {"tabletop-seen": None, "unseen": None, "unseen-fnr": None}},
+        "borrow": [{"experiment": str(other), "n": [10], "sets": {"seen": "seen"}}]}, over))
+    return xcfg.load_experiment(grid), other
+
+
+def test_a_borrowed_column_is_reported_but_never_trained_or_tested_here(tmp_path):
+    exp, other = _borrowing(tmp_path)
+    own = [(r.method, r.seed, r.n) for r in protocol.runs(exp)]
+    assert own == [("lovmm", 0, 1), ("lovmm", 1, 1), ("cliport", 0, 1), ("cliport", 1, 1),
+                   ("lovmm-3dof", 0, 1), ("lovmm-3dof", 0, 10)]  # v4 has no 3-DoF run: trained here at n = 10
+    borrowed = protocol.borrowed_runs(exp)
+    assert [(r.method, r.seed, r.n) for r in borrowed] == [("lovmm", 0, 10), ("lovmm", 1, 10),
+                                                            ("cliport", 0, 10), ("cliport", 1, 10)]
+    v4 = xcfg.load_experiment(other)
+    assert [r.key for r in borrowed] == [r.key for r in protocol.runs(v4)]  # the same folders as v4's own
+    assert not any("@n10-seed" in j.name and "3dof" not in j.name for j in protocol.test_jobs(exp))
+    assert all(str(tmp_path / "v4") not in " ".join(j.argv) for j in protocol.fit_jobs(exp) + protocol.test_jobs(exp))
+    # v4 tested its runs (selected and last); the grid tested its own
+    for m in protocol.set_models(v4, "seen"):
+        if m.run is not None:
+            fake_eval(protocol.eval_folder(v4, "seen", m), f"{m.row}-seed{m.run.seed}", {"bedroom-sofa-pack-boxes": 0.75},
+                      HOUSE, n_demos=m.n)
+    for m in protocol.set_models(exp, "seen"):
+        if not protocol.is_borrowed(m):
+            name = m.row if m.run is None else f"{m.row}-seed{m.run.seed}"
+            fake_eval(protocol.eval_folder(exp, "seen", m), name, {"bedroom-sofa-pack-boxes": 0.25}, HOUSE, n_demos=m.n)
+    rep = report.build_report(exp, {"total": 1.0}, protocol_plan(exp), [], "lovmm experiment x")
+    seen = rep["sets"]["seen"]
+    assert seen["methods"]["lovmm@n10"]["mean"] == 75.0 and seen["methods"]["cliport@n10@last"]["mean"] == 75.0
+    assert seen["methods"]["lovmm@n1"]["mean"] == 25.0 and seen["methods"]["lovmm-3dof@n10"]["mean"] == 25.0
+    assert seen["differences"]["lovmm@n10"]["lovmm-3dof@n10"]["mean"] == pytest.approx(50.0)  # paired across the two
+    b = rep["borrowed"][0]
+    assert b["experiment"] == "v4" and b["n"] == [10] and b["methods"] == ["lovmm", "cliport"] and len(b["runs"]) == 4
+    md = report.markdown(rep)
+    assert "Borrowed: the rows of lovmm, cliport at n = 10 are experiment `v4`'s" in md
+    assert "## Against the paper's LOVMM, n = 10" in md and "| LOVMM (paper) | 19.7 |" in md
+    assert rep["paper"]["10"]["at_or_above"] == {"A": True} and rep["paper"]["1"]["at_or_above"] == {"A": False}
+    from lovmm.eval.experiment.cli import write_outputs
+
+    write_outputs(exp, rep, publish=False)
+    png = exp.root / "fig5_tsr_vs_demos.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    tables = (exp.root / "tables" / "tables.md").read_text()
+    assert "75.0" in tables and "25.0" in tables  # the phase tables hold the borrowed folders too
+
+
+def test_a_borrowed_run_made_from_another_checkout_is_found_by_its_folder(tmp_path):
+    exp, other = _borrowing(tmp_path)
+    v4 = xcfg.load_experiment(other)
+    run = protocol.runs(v4)[0]
+    moved = run.folder(v4, "train").with_name(f"n10-seed{run.seed}-0123abcd")
+    moved.mkdir(parents=True)
+    assert protocol.borrowed_runs(exp)[0].key == "0123abcd"
+    moved.with_name(f"n10-seed{run.seed}-4567ef01").mkdir()
+    with pytest.raises(xcfg.ExperimentConfigError, match="has 2 runs in"):
+        protocol.borrowed_runs(exp)
+
+
+@pytest.mark.parametrize("over, match", [
+    ({"fit": {"budget_minutes": 20}}, "budget_minutes differs"),
+    ({"select": {"episodes": 3}}, "select_episodes differs"),
+    ({"test": {"sets": {"seen": {"episodes": 5}}}}, "test n = 10 differently"),
+    ({"borrow": [{"experiment": "x.yaml", "n": [10], "sets": {"seen": "seen"}, "from": 1}]}, r"unknown key\(s\) from"),
+    ({"demos": {"train": [1, 100]}}, r"n = 10 must be in demos.train of both"),
+])
+def test_a_borrow_that_would_mix_protocols_is_one_clear_error(tmp_path, over, match):
+    if "borrow" in over:
+        over["borrow"][0]["experiment"] = str(tmp_path / "v4" / "exp.yaml")
+    with pytest.raises(xcfg.ExperimentConfigError, match=match):
+        _borrowing(tmp_path, **over)
+
+
+def test_a_relocated_out_relocates_the_borrowed_experiments_relative_out(tmp_path):
+    (tmp_path / "v4").mkdir()
+    other = write_config(tmp_path / "v4", name="v4", out="runs/experiments/v4")
+    grid = write_config(tmp_path, name="grid", out="runs/experiments/grid", demos={"train": [1, 10]},
+                        borrow=[{"experiment": str(other), "n": [10], "sets": {"seen": "seen"}}])
+    assert xcfg.load_experiment(grid).borrow[0].experiment.root == REPO / "runs/experiments/v4"
+    moved = xcfg.load_experiment(grid, out=str(tmp_path / "else" / "runs/experiments/grid"))
+    assert moved.borrow[0].experiment.root == tmp_path / "else" / "runs/experiments/v4"

@@ -76,6 +76,41 @@ def plot_tsr_vs_demos(
     return _save(fig, out)
 
 
+def plot_tsr_against_n(
+    series: dict[str, list[tuple[int, float, float, float]]], out: str | Path, title: str | None = None,
+    reference: dict[int, float] | None = None,
+) -> Path:
+    """Fig. 5 with intervals: per method, mean TSR (%) against demos per task with its 95 % interval
+    (``series``: label -> [(n, mean, low, high)]); ``reference``: the paper's LOVMM means by n, dashed."""
+    if not any(series.values()):
+        raise ValueError("no method has a mean TSR at any n to plot")
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(5.2, 3.6))
+    for label in sorted(series):
+        pts = sorted(series[label])
+        if not pts:
+            continue
+        ns, ms = [p[0] for p in pts], [p[1] for p in pts]
+        err = [[p[1] - p[2] for p in pts], [p[3] - p[1] for p in pts]]
+        ax.errorbar(ns, ms, yerr=err, marker="o", capsize=3, label=label)
+        for x, y in zip(ns, ms):
+            ax.annotate(f"{y:.1f}", (x, y), textcoords="offset points", xytext=(6, 4), fontsize=7)
+    if reference:
+        ref = sorted(reference.items())
+        ax.plot([r[0] for r in ref], [r[1] for r in ref], "k--", lw=1, label="LOVMM (paper)")
+    ax.set_xscale("log")
+    ns = sorted({p[0] for pts in series.values() for p in pts} | set(reference or {}))
+    ax.set_xticks(ns)
+    ax.set_xticklabels([str(n) for n in ns])
+    ax.set_xlabel("demonstrations per task (n)")
+    ax.set_ylabel("mean TSR over seen tasks (%)")
+    ax.set_ylim(0, 100)
+    ax.set_title(title or "TSR against demonstrations (95 % interval: seeds x episodes)", fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(fig, out)
+
+
 def _yaw_of(pose: np.ndarray) -> float:
     from lovmm.geometry import euler_from_quat
 

@@ -70,7 +70,8 @@ def estimate_hours(exp: xcfg.Experiment, cores: int, parallel: int) -> float:
     for s in exp.sets.values():
         tasks = [t for t in protocol.set_tasks(exp, s.tasks).split(",") if t]
         per = EST_SECONDS["tabletop_episode" if s.tasks.startswith("tabletop") else "household_episode"]
-        test += sum(s.episodes_of(m.n) for m in protocol.set_models(exp, s.name)) * len(tasks) * per
+        test += sum(s.episodes_of(m.n) for m in protocol.set_models(exp, s.name)
+                    if not protocol.is_borrowed(m)) * len(tasks) * per
     return (demos + train + (select + test) / cores) / 3600
 
 
@@ -86,16 +87,23 @@ def write_outputs(exp: xcfg.Experiment, rep: dict, publish: bool) -> Path:
     from lovmm.eval.cli import write_tables_and_chart
 
     out = exp.root
-    folders = sorted(p for p in (out / "eval").glob("*/*/*") if p.is_dir() and (p / "run.json").is_file())
-    folders += sorted(p for p in (out / "eval").glob("*/untrained") if (p / "run.json").is_file())
+    # every tested model's folder of every set (a borrowed run's in the experiment it came from)
+    folders = list(dict.fromkeys(f for name in exp.sets for m in protocol.set_models(exp, name)
+                                 if ((f := protocol.eval_folder(exp, name, m)) / "run.json").is_file()))
     if folders:
         write_tables_and_chart(folders, out / "tables")
-        if len(exp.demos) > 1:
-            from lovmm.eval.plots import plot_tsr_vs_demos
+    seen = (rep.get("sets") or {}).get("seen")
+    if len(exp.demos) > 1 and seen:
+        from lovmm.eval.plots import plot_tsr_against_n
 
-            seen = [p for p in folders if p.parts[-3] == "seen"]
-            if seen:
-                plot_tsr_vs_demos(seen, out / "fig5_tsr_vs_demos.png", title=f"{exp.title}: TSR against n")
+        series: dict[str, list[tuple[int, float, float, float]]] = {}
+        for row, ms in seen["methods"].items():
+            n = report.row_n(row)
+            if ms and n is not None and not row.endswith(protocol.LAST):
+                series.setdefault(report.label(rep, row.split("@n")[0]), []).append(
+                    (int(n), ms["mean"], ms["ci95"][0], ms["ci95"][1]))
+        paper = report.PAPER_LOVMM_MEAN if exp.name in report.PAPER_TABLE_EXPERIMENTS else None
+        plot_tsr_against_n(series, out / "fig5_tsr_vs_demos.png", title=f"{exp.title}: TSR against n", reference=paper)
     md = report.markdown(rep)
     atomic_write_json(out / f"{exp.name}.json", rep)
     atomic_write_bytes(out / f"{exp.name}.md", md.encode())

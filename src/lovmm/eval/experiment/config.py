@@ -19,7 +19,11 @@ from lovmm.errors import LovmmError
 REPO = Path(__file__).resolve().parents[4]
 SEEN, UNSEEN = "ABCDEFGH", "IJKLMNOP"
 TOP_KEYS = {"name", "title", "out", "demos", "fit", "select", "methods", "untrained", "reference", "variants",
-            "test", "goals", "tiny", "unseen", "parallel", "backend", "threads"}
+            "test", "goals", "tiny", "unseen", "parallel", "backend", "threads", "borrow"}
+BORROW_KEYS = {"experiment", "out", "n", "sets"}
+# what a borrowed column must share with the experiment that borrows it (the protocol of its runs)
+BORROW_SAME = ("budget_minutes", "seen", "val_demos", "batch_size", "select_episodes", "select_by", "embedder",
+               "extra_step", "data_config")
 
 # the evaluation sets a config may name, with the paper table each is in the Table I benchmark
 # (another experiment that reuses a set does not reuse its table number) and its title
@@ -71,6 +75,18 @@ class EvalSet:
 
 
 @dataclass
+class Borrow:
+    """Runs of another experiment that this one reports as its own rows without training or testing them
+    (e.g. the paper grid's n = 10 column from Table I v4): the methods both experiments have, at the
+    demo counts ``n``, with their evaluation sets mapped (``sets``: this set -> that one's)."""
+
+    experiment: Experiment
+    n: list[int]
+    sets: dict[str, str]
+    methods: list[str]
+
+
+@dataclass
 class Experiment:
     name: str
     title: str
@@ -104,6 +120,11 @@ class Experiment:
     threads: int
     source: Path
     resolved: dict[str, Any] = field(default_factory=dict)
+    borrow: list[Borrow] = field(default_factory=list)
+
+    def borrowed(self, method: str, n: int) -> Borrow | None:
+        """The borrow that supplies ``method`` at ``n`` (None: this experiment trains it)."""
+        return next((b for b in self.borrow if n in b.n and method in b.methods), None)
 
     @property
     def root(self) -> Path:
@@ -282,7 +303,7 @@ def load_experiment(path: str | Path, tiny: bool = False, sets: list[str] | None
     # (a method's n only when it has one: the digests of configs written before it are unchanged)
     resolved = {"config": cfg, "methods": {k: {f: v for f, v in vars(m).items() if f != "n" or v is not None}
                                            for k, m in methods.items()}}
-    return Experiment(
+    exp = Experiment(
         name=str(cfg.get("name", path.stem)), title=str(cfg.get("title", cfg.get("name", path.stem))),
         out=Path(out or cfg.get("out") or f"runs/experiments/{path.stem}"),
         seen=seen, unseen=unseen, demos=n_list, val_demos=int(demos.get("val", 2)),
@@ -297,6 +318,78 @@ def load_experiment(path: str | Path, tiny: bool = False, sets: list[str] | None
         parallel=None if cfg.get("parallel") is None else int(cfg["parallel"]), backend=backend,
         threads=int(cfg.get("threads", 1)), source=path, resolved=resolved,
     )
+    base = _relocated_repo(cfg.get("out") or f"runs/experiments/{path.stem}", out)
+    exp.borrow = [load_borrow(exp, spec, f"{where}: borrow[{i}]", base)
+                  for i, spec in enumerate(_borrow_list(cfg, where))]
+    return exp
+
+
+def _relocated_repo(config_out: str, given: str | None) -> Path:
+    """Where this experiment's relative outputs live: the repository, or, when ``--out`` moved its
+    ``runs/experiments/NAME`` to ``/elsewhere/runs/experiments/NAME``, ``/elsewhere`` (a borrowed
+    experiment's relative ``out`` is looked up there too: runs made from a frozen worktree stay findable)."""
+    if given is None or Path(config_out).is_absolute():
+        return REPO
+    g, c = Path(given).resolve().parts, Path(config_out).parts
+    return Path(*g[:-len(c)]) if len(g) > len(c) and tuple(g[-len(c):]) == tuple(c) else REPO
+
+
+def _borrow_list(cfg: dict[str, Any], where: str) -> list[Any]:
+    raw = cfg.get("borrow") or []
+    if not isinstance(raw, list):
+        raise ExperimentConfigError(f"{where}: borrow is a list of {{experiment: CONFIG, n: [10], sets: {{seen: seen}}}}")
+    return raw
+
+
+def load_borrow(exp: Experiment, spec: Any, where: str, base: Path = REPO) -> Borrow:
+    """One ``borrow`` entry, checked: the other experiment's runs at these n must have been trained,
+    chosen and tested as this one's would be (same budget, tasks, demos, selection, episodes)."""
+    if not isinstance(spec, dict) or "experiment" not in spec:
+        raise ExperimentConfigError(f"{where} must be a mapping with 'experiment' (a config path), 'n' and 'sets'")
+    _known_keys(spec, BORROW_KEYS, where)
+    file = Path(str(spec["experiment"]))
+    file = file if file.is_absolute() else REPO / file
+    if file.resolve() == Path(exp.source).resolve():
+        raise ExperimentConfigError(f"{where}: an experiment cannot borrow from itself")
+    other = load_experiment(file, out=spec.get("out"))
+    if not other.out.is_absolute():
+        other.out = base / other.out
+    if other.borrow:
+        raise ExperimentConfigError(f"{where}: {spec['experiment']} borrows runs itself; borrow from the experiment that ran them")
+    ns = spec.get("n")
+    ns = [ns] if isinstance(ns, int) else ns
+    if not isinstance(ns, list) or not ns or not all(isinstance(x, int) for x in ns):
+        raise ExperimentConfigError(f"{where}: n is a list of demo counts, got {spec.get('n')!r}")
+    for x in ns:
+        if x not in exp.demos or x not in other.demos:
+            raise ExperimentConfigError(f"{where}: n = {x} must be in demos.train of both experiments "
+                                        f"(here {exp.demos}, there {other.demos})")
+    for key in BORROW_SAME:
+        if getattr(exp, key) != getattr(other, key):
+            raise ExperimentConfigError(f"{where}: {key} differs ({getattr(exp, key)!r} here, {getattr(other, key)!r} in "
+                                        f"{spec['experiment']}); a borrowed column needs the same protocol")
+    sets = spec.get("sets") or {}
+    if not isinstance(sets, dict) or not sets:
+        raise ExperimentConfigError(f"{where}: sets maps this experiment's sets to the other's, e.g. {{seen: seen}}")
+    for mine, theirs in sets.items():
+        if mine not in exp.sets or theirs not in other.sets:
+            raise ExperimentConfigError(f"{where}: sets.{mine}: {theirs} needs set {mine!r} here and {theirs!r} there")
+        a, b = exp.sets[mine], other.sets[theirs]
+        for x in ns:
+            if (a.tasks, a.nav, a.extra_step, a.episodes_of(x)) != (b.tasks, b.nav, b.extra_step, b.episodes_of(x)):
+                raise ExperimentConfigError(
+                    f"{where}: sets.{mine} and {spec['experiment']}'s {theirs} test n = {x} differently (tasks, "
+                    f"navigation, extra step, episodes: {(a.tasks, a.nav, a.extra_step, a.episodes_of(x))} against "
+                    f"{(b.tasks, b.nav, b.extra_step, b.episodes_of(x))})")
+    methods = [m for m in exp.methods if m in other.methods]
+    for m in methods:
+        if exp.methods[m].configs != other.methods[m].configs:
+            raise ExperimentConfigError(f"{where}: method {m} trains on {exp.methods[m].configs} here and "
+                                        f"{other.methods[m].configs} in {spec['experiment']}")
+    if not methods:
+        raise ExperimentConfigError(f"{where}: {spec['experiment']} has none of this experiment's methods")
+    return Borrow(experiment=other, n=[int(x) for x in ns], sets={str(k): str(v) for k, v in sets.items()},
+                  methods=methods)
 
 
 STUDY_KEYS = {"study", "args", "tiny_args", "title"}

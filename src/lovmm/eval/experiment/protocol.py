@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lovmm.eval.experiment.config import REPO, Experiment
+from lovmm.eval.experiment.config import REPO, Borrow, Experiment, ExperimentConfigError
 from lovmm.eval.jobs import Job, JobError, content_key
 from lovmm.models.checkpoints import budget_used, find_checkpoint
 
@@ -30,13 +30,16 @@ class Run:
     seed: int
     n: int
     key: str  # the content key of its fit command and configs
+    # a run borrowed from another experiment (``borrow``): trained, chosen and tested there, reported here
+    borrow: Borrow | None = field(default=None, compare=False, hash=False)
 
     @property
     def label(self) -> str:
         return f"{self.method}-seed{self.seed}"
 
     def folder(self, exp: Experiment, phase: str, *sub: str) -> Path:
-        return exp.root / phase / Path(*sub) / self.method / f"n{self.n}-seed{self.seed}-{self.key[:8]}"
+        root = exp.root if self.borrow is None else self.borrow.experiment.root
+        return root / phase / Path(*sub) / self.method / f"n{self.n}-seed{self.seed}-{self.key[:8]}"
 
 
 def _text(path: Path) -> str:
@@ -119,14 +122,43 @@ def _fit_args(exp: Experiment, method: str, seed: int, n: int) -> list[str]:
 
 
 def runs(exp: Experiment) -> list[Run]:
-    """Every training run, in the order of the config (method, then seed, then n; a method's own ``n``
-    list, when it has one, picks which of ``demos.train`` it trains on)."""
+    """Every training run of this experiment, in the order of the config (method, then seed, then n; a
+    method's own ``n`` list, when it has one, picks which of ``demos.train`` it trains on), less the
+    ones it borrows (:func:`borrowed_runs`)."""
     out = []
     for method, m in exp.methods.items():
         for seed in m.seeds:
             for n in exp.demos:
-                if m.n is None or n in m.n:
+                if (m.n is None or n in m.n) and exp.borrowed(method, n) is None:
                     out.append(Run(method, seed, n, _content_of(exp, method, seed, n)))
+    return out
+
+
+def borrowed_runs(exp: Experiment) -> list[Run]:
+    """The runs ``borrow`` takes from other experiments: every seed the other experiment trained of each
+    shared method at the borrowed n. A run's folder there is the one its content key names; a run made
+    from another checkout (the key holds the configs' absolute paths) is found as the one folder
+    ``n{n}-seed{s}-<key>`` of that method and seed."""
+    out = []
+    for b in exp.borrow:
+        other = b.experiment
+        for method in b.methods:
+            m = other.methods[method]
+            for seed in m.seeds:
+                for n in b.n:
+                    if m.n is not None and n not in m.n:
+                        continue
+                    key = _content_of(other, method, seed, n)
+                    parent = other.root / "train" / method
+                    if not (parent / f"n{n}-seed{seed}-{key[:8]}").is_dir():
+                        found = sorted(p.name for p in parent.glob(f"n{n}-seed{seed}-*") if p.is_dir()
+                                       and len(p.name.rsplit("-", 1)[1]) == 8)
+                        if len(found) > 1:
+                            raise ExperimentConfigError(
+                                f"borrow from {other.name}: {method} seed {seed} n = {n} has {len(found)} runs in "
+                                f"{parent} ({', '.join(found)}); keep the one its report used")
+                        key = found[0].rsplit("-", 1)[1] if found else key
+                    out.append(Run(method, seed, n, key, borrow=b))
     return out
 
 
@@ -248,9 +280,10 @@ def row_name(exp: Experiment, method: str, n: int) -> str:
 
 def models(exp: Experiment, with_last: bool = False) -> list[Model]:
     """Every tested model: each run's selected checkpoint, each run's last.ckpt (``with_last``), untrained."""
-    out = [Model(row_name(exp, r.method, r.n), str(r.folder(exp, "select") / "best.ckpt"), r, r.n) for r in runs(exp)]
+    every = runs(exp) + borrowed_runs(exp)
+    out = [Model(row_name(exp, r.method, r.n), str(r.folder(exp, "select") / "best.ckpt"), r, r.n) for r in every]
     if with_last:
-        for r in runs(exp):
+        for r in every:
             last = find_checkpoint(r.folder(exp, "train") / "checkpoints", "last")
             spec = str(last) if last is not None else str(r.folder(exp, "train") / "checkpoints" / "last.ckpt")
             out.append(Model(row_name(exp, r.method, r.n) + LAST, spec, r, r.n))
@@ -260,8 +293,11 @@ def models(exp: Experiment, with_last: bool = False) -> list[Model]:
 
 
 def eval_folder(exp: Experiment, set_name: str, model: Model) -> Path:
+    """Where a model's episodes of a set are (a borrowed run's: the other experiment's mapped set)."""
     if model.run is None:
         return exp.root / "eval" / set_name / model.row
+    if model.run.borrow is not None:
+        set_name = model.run.borrow.sets[set_name]
     folder = model.run.folder(exp, "eval", set_name)
     return folder.with_name(folder.name + "-last") if model.row.endswith(LAST) else folder
 
@@ -271,7 +307,13 @@ def set_models(exp: Experiment, set_name: str) -> list[Model]:
     ``test_last``), less the trained ones whose n the set's ``n`` list leaves out."""
     s = exp.sets[set_name]
     return [m for m in models(exp, with_last=exp.test_last and set_name == "seen")
-            if s.n is None or m.run is None or m.n in s.n]
+            if (s.n is None or m.run is None or m.n in s.n)
+            and (m.run is None or m.run.borrow is None or set_name in m.run.borrow.sets)]
+
+
+def is_borrowed(model: Model) -> bool:
+    """Whether a model's episodes come from another experiment (nothing of it runs here)."""
+    return model.run is not None and model.run.borrow is not None
 
 
 def test_jobs(exp: Experiment) -> list[Job]:
@@ -281,7 +323,7 @@ def test_jobs(exp: Experiment) -> list[Job]:
         tasks = set_tasks(exp, s.tasks)
         if not tasks:
             continue
-        for model in set_models(exp, s.name):
+        for model in (m for m in set_models(exp, s.name) if not is_borrowed(m)):
             # each tested model its own name (a run's last.ckpt row too: `lovmm eval` keys episodes by it)
             label = model.row if model.run is None else f"{model.row}-seed{model.run.seed}"
             folder = eval_folder(exp, s.name, model)

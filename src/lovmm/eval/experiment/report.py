@@ -12,11 +12,27 @@ from pathlib import Path
 from typing import Any
 
 from lovmm.eval.experiment.config import TABLE6_TITLE, Experiment
-from lovmm.eval.experiment.protocol import LAST, eval_folder, row_name, runs, selection_of, set_models
+from lovmm.eval.experiment.protocol import (
+    LAST,
+    borrowed_runs,
+    eval_folder,
+    row_name,
+    runs,
+    selection_of,
+    set_models,
+)
 from lovmm.eval.stats import common_episodes, seed_episode_bootstrap
 from lovmm.models.checkpoints import budget_used, find_checkpoint
 
 PAPER_TABLE_EXPERIMENTS = ("table1", "paper_grid")  # their sets carry the paper's table numbers
+# the paper's Table I, LOVMM, TSR % per seen task A-H at n = 1, 10 and 100 demos per task (its means:
+# 53.4, 49.8, 60.7), for the report's comparison with the paper
+PAPER_LOVMM_TABLE1: dict[int, dict[str, float]] = {
+    1: dict(zip("ABCDEFGH", (52.7, 91.3, 68.0, 5.6, 63.0, 43.1, 59.0, 44.3))),
+    10: dict(zip("ABCDEFGH", (19.7, 80.6, 73.1, 1.7, 34.0, 82.9, 34.0, 72.7))),
+    100: dict(zip("ABCDEFGH", (53.5, 83.9, 64.6, 6.3, 69.0, 82.5, 62.0, 63.9))),
+}
+PAPER_LOVMM_MEAN = {1: 53.4, 10: 49.8, 100: 60.7}
 FNR = "fnr+"  # the prefix of a Table VI row: the model with fixed navigation routes
 
 
@@ -67,7 +83,7 @@ def method_summary(records: list[dict[str, Any]], method: str) -> dict[str, Any]
     return {"per_seed": per_seed, "mean": boot["mean"], "ci95": boot["ci95"], "train_seeds": boot["train_seeds"]}
 
 
-def _row_n(row: str) -> str | None:
+def row_n(row: str) -> str | None:
     """The demo count of a demo-count grid's row (``lovmm@n100`` and ``lovmm@n100@last``: "100"), else None."""
     _, sep, rest = row.partition("@n")
     return rest.split("@")[0] if sep else None
@@ -75,7 +91,7 @@ def _row_n(row: str) -> str | None:
 
 def _paired(a: str, b: str) -> bool:
     """Whether row ``a`` is differenced against row ``b``: another row, of the same n in a grid."""
-    na, nb = _row_n(a), _row_n(b)
+    na, nb = row_n(a), row_n(b)
     return a != b and (na is None or nb is None or na == nb)
 
 
@@ -191,7 +207,7 @@ def check_goals(exp: Experiment, report: dict[str, Any]) -> dict[str, Any]:
 def training_summary(exp: Experiment) -> dict[str, Any]:
     """Per run: the steps its last checkpoint reached and the CPU minutes it used."""
     out: dict[str, Any] = {}
-    for run in runs(exp):
+    for run in runs(exp) + borrowed_runs(exp):
         last = find_checkpoint(run.folder(exp, "train") / "checkpoints", "last")
         if last is not None:
             used, steps = budget_used(last)
@@ -206,7 +222,7 @@ def _score(entry: dict[str, Any]) -> float | None:
 def selection_summary(exp: Experiment) -> dict[str, Any]:
     """Per row and training seed: the chosen checkpoint, every checkpoint's selection score and last.ckpt's."""
     out: dict[str, Any] = {}
-    for run in runs(exp):
+    for run in runs(exp) + borrowed_runs(exp):
         sel = selection_of(exp, run)
         if sel is None:
             continue
@@ -246,6 +262,41 @@ def six_dof_checks(exp: Experiment, loaded: dict[str, list[dict[str, Any]]] | No
     return out
 
 
+def borrowed_summary(exp: Experiment) -> list[dict[str, Any]]:
+    """What each ``borrow`` took: the other experiment, its folder, the n, the sets and the runs."""
+    out = []
+    for b in exp.borrow:
+        mine = [r for r in borrowed_runs(exp) if r.borrow is b]
+        out.append({"experiment": b.experiment.name, "config": str(b.experiment.source), "out": str(b.experiment.root),
+                    "config_digest": b.experiment.digest(), "n": b.n, "sets": b.sets, "methods": b.methods,
+                    "runs": [f"{r.label}-n{r.n}" for r in mine],
+                    "trained": [f"{r.label}-n{r.n}" for r in mine if find_checkpoint(r.folder(exp, "train") / "checkpoints", "last")]})
+    return out
+
+
+def paper_comparison(exp: Experiment, seen: dict[str, Any] | None) -> dict[str, Any]:
+    """The reference row's per-task TSR against the paper's LOVMM at each n (the paper's benchmark only)."""
+    from lovmm.eval.tasks import task_letter
+
+    if not seen or exp.name not in PAPER_TABLE_EXPERIMENTS:
+        return {}
+    out: dict[str, Any] = {}
+    for n in exp.demos:
+        ms = (seen.get("methods") or {}).get(row_name(exp, exp.reference, n))
+        if not ms or n not in PAPER_LOVMM_TABLE1:
+            continue
+        per_task: dict[str, list[float]] = {}
+        for p in ms["per_seed"].values():
+            for task, v in p["tasks"].items():
+                per_task.setdefault(task_letter(task), []).append(v)
+        ours = {x: round(sum(v) / len(v), 2) for x, v in sorted(per_task.items())}
+        paper = PAPER_LOVMM_TABLE1[n]
+        out[str(n)] = {"row": row_name(exp, exp.reference, n), "ours": ours, "paper": paper,
+                       "mean": ms["mean"], "ci95": ms["ci95"], "paper_mean": PAPER_LOVMM_MEAN[n],
+                       "at_or_above": {x: v >= paper[x] for x, v in ours.items() if x in paper}}
+    return out
+
+
 def build_report(exp: Experiment, seconds: dict[str, float], commands: list[str], ran: list[str],
                  command: str) -> dict[str, Any]:
     """The report dict (``<name>.json``)."""
@@ -268,8 +319,10 @@ def build_report(exp: Experiment, seconds: dict[str, float], commands: list[str]
         "training": training_summary(exp), "selection": selection_summary(exp), "sets": sets,
         "household_vs_tabletop": household_vs_tabletop(sets.get("seen"), sets.get("tabletop-seen")),
         "six_dof_checks": six_dof_checks(exp, loaded),
+        "borrowed": borrowed_summary(exp),
         "seconds": seconds, "commands": commands, "ran_now": ran, "command": command,
     }
+    report["paper"] = paper_comparison(exp, sets.get("seen"))
     report["goals"] = check_goals(exp, report)
     return report
 
@@ -325,9 +378,24 @@ def markdown(report: dict[str, Any]) -> str:
     lines = [(f"# {report['title']} ({report['budget_minutes']:g} CPU min of training per run, "
               f"n = {', '.join(map(str, n))} household demos per seen task)"), "",
              f"Config `{report['config']}` (digest {report['config_digest']}); CPU: {report['cpu_model']}.", ""]
+    for b in report.get("borrowed") or []:
+        lines += [(f"Borrowed: the rows of {', '.join(b['methods'])} at n = {', '.join(map(str, b['n']))} are experiment "
+                   f"`{b['experiment']}`'s (config `{b['config']}`, digest {b['config_digest']}, folder `{b['out']}`): "
+                   f"trained, chosen and tested there under the same protocol, sets "
+                   f"{', '.join(f'{k} = its {v}' for k, v in b['sets'].items())}; "
+                   f"{len(b['trained'])} of its {len(b['runs'])} runs found."), ""]
     for s in report["sets"].values():
         if s:
             lines += _set_markdown(report, s)
+    for n, c in (report.get("paper") or {}).items():
+        letters = list(c["paper"])
+        lines += [f"## Against the paper's LOVMM, n = {n} (TSR %, seeds averaged)", "",
+                  "| | " + " | ".join(f"Task-{x}" for x in letters) + " | mean |", "|:---|" + "---:|" * (len(letters) + 1),
+                  f"| {label(report, c['row'])} | " + " | ".join(
+                      _num(c["ours"].get(x)) + ("" if c["at_or_above"].get(x, True) else " ↓") for x in letters)
+                  + f" | **{c['mean']:.1f}** ({c['ci95'][0]:.1f} to {c['ci95'][1]:.1f}) |",
+                  "| LOVMM (paper) | " + " | ".join(_num(c["paper"][x]) for x in letters) + f" | {c['paper_mean']:.1f} |",
+                  "", "↓: below the paper's cell.", ""]
     hvt = report.get("household_vs_tabletop") or {}
     if hvt:
         letters = sorted({k for rows in hvt.values() for k in rows})
