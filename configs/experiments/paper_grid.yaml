@@ -33,13 +33,16 @@ borrow:
   - {experiment: configs/experiments/table1.yaml, n: [10], sets: {seen: seen}}
 untrained: configs/tiny.yaml
 
+# Table I's methods on Tables II, IV and VI (the ablations are Table III's, on the seen tasks only);
+# each run's last.ckpt is scored on validation beside the chosen checkpoint (the selection table), not
+# tested: that would double the seen set's 35,000 test episodes (Table I v4 tested it at n = 10)
 test:
-  test_last: true
+  test_last: false
   sets:
     seen: {episodes: 50, episodes_by_n: {100: 100}}
-    unseen: {episodes: 50, n: [100]}
-    tabletop: {episodes: 50, n: [100]}
-    unseen-fnr: {episodes: 50, n: [100]}
+    unseen: {episodes: 50, n: [100], methods: &table1 [lovmm-se3fine, lovmm, cliport, transporter6dof]}
+    tabletop: {episodes: 50, n: [100], methods: *table1}
+    unseen-fnr: {episodes: 50, n: [100], methods: *table1}
 
 goals:
   - {name: lovmm_n1_at_least_paper_53.4, set: seen, method: lovmm-se3fine@n1, mean_at_least: 53.4}

@@ -103,6 +103,8 @@ def test_the_shipped_experiment_configs_load_and_plan(capsys):
     ({"methods": {"lovmm": {"seeds": [0], "demos": 3}}}, r"methods.lovmm: unknown key\(s\) demos"),
     ({"test": {"sets": {"seen": {"episodes": 4, "n": [5]}}}}, "test.sets.seen.n must be a list of demo counts"),
     ({"test": {"sets": {"seen": {"episodes": 4, "episodes_by_n": {10: 0}}}}}, "episodes_by_n maps demo counts"),
+    ({"test": {"sets": {"unseen": {"episodes": 4, "methods": ["lovm"]}}}}, r"test.sets.unseen.methods must be a list of methods"),
+    ({"test": {"sets": {"unseen": {"episodes": 4, "epsiodes": 3}}}}, r"test.sets.unseen: unknown key\(s\) epsiodes"),
 ])
 def test_a_bad_config_is_one_clear_error(tmp_path, over, match):
     with pytest.raises(xcfg.ExperimentConfigError, match=match):
@@ -539,3 +541,10 @@ def test_a_relocated_out_relocates_the_borrowed_experiments_relative_out(tmp_pat
     assert xcfg.load_experiment(grid).borrow[0].experiment.root == REPO / "runs/experiments/v4"
     moved = xcfg.load_experiment(grid, out=str(tmp_path / "else" / "runs/experiments/grid"))
     assert moved.borrow[0].experiment.root == tmp_path / "else" / "runs/experiments/v4"
+
+
+def test_a_set_with_a_methods_list_tests_only_those_methods(tmp_path):
+    exp = xcfg.load_experiment(write_config(tmp_path, test={"sets": {"unseen": {"episodes": 4, "methods": ["cliport"]}}}))
+    assert {m.row for m in protocol.set_models(exp, "unseen")} == {"cliport", "untrained"}
+    assert {m.row for m in protocol.set_models(exp, "seen")} >= {"lovmm", "cliport"}
+    assert not [j for j in protocol.test_jobs(exp) if j.name.startswith("unseen-lovmm")]

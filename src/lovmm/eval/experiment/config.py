@@ -41,6 +41,7 @@ KNOWN_SETS: dict[str, dict[str, Any]] = {
                                              "checkpoints and test episodes; the demonstrations hold the step)"),
                       "tasks": "seen", "extra_step": False},
 }
+SET_KEYS = {"episodes", "n", "episodes_by_n", "methods", "table", "title", "tasks", "nav", "extra_step"}
 TABLE6_TITLE = ("Table VI", "unseen OVMM tasks I-P, FNR (fixed navigation routes) against LOVMM with the vision-language map")
 
 
@@ -68,6 +69,7 @@ class EvalSet:
     extra_step: bool = True
     n: list[int] | None = None  # the demo counts whose trained models it tests (None: all; untrained always)
     episodes_by_n: dict[int, int] = field(default_factory=dict)  # test episodes of the models of an n
+    methods: list[str] | None = None  # the trained methods it tests (None: all; untrained always)
 
     def episodes_of(self, n: int) -> int:
         """Test episodes per task of a model trained on ``n`` demos (0: untrained, ``episodes``)."""
@@ -282,11 +284,18 @@ def load_experiment(path: str | Path, tiny: bool = False, sets: list[str] | None
         if not isinstance(by_n, dict) or set(by_n) - set(n_list) or not all(int(v) >= 1 for v in by_n.values()):
             raise ExperimentConfigError(f"{where}: test.sets.{name}.episodes_by_n maps demo counts of demos.train "
                                         f"{n_list} to episodes >= 1, got {by_n!r}")
+        set_methods = spec.get("methods")
+        if set_methods is not None and (not isinstance(set_methods, list) or not set_methods
+                                        or set(set_methods) - set(methods_raw)):  # (a switched-off one: no row)
+            raise ExperimentConfigError(f"{where}: test.sets.{name}.methods must be a list of methods "
+                                        f"({', '.join(methods)}), got {set_methods!r}")
+        _known_keys(spec, SET_KEYS, f"{where}: test.sets.{name}")
         eval_sets[name] = EvalSet(name=name, tasks=str(spec["tasks"]), episodes=episodes, title=str(spec["title"]),
                                   table=str(spec.get("table", "")), nav=str(spec.get("nav", "map")),
                                   extra_step=bool(spec.get("extra_step", True)),
                                   n=None if set_n is None else [int(x) for x in set_n],
-                                  episodes_by_n={int(k): int(v) for k, v in by_n.items()})
+                                  episodes_by_n={int(k): int(v) for k, v in by_n.items()},
+                                  methods=None if set_methods is None else [str(m) for m in set_methods])
     untrained = cfg.get("untrained", True)
     untrained_spec = None
     if untrained:

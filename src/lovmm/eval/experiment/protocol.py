@@ -304,10 +304,12 @@ def eval_folder(exp: Experiment, set_name: str, model: Model) -> Path:
 
 def set_models(exp: Experiment, set_name: str) -> list[Model]:
     """The models an evaluation set tests: every model (with each run's last.ckpt on ``seen`` when
-    ``test_last``), less the trained ones whose n the set's ``n`` list leaves out."""
+    ``test_last``), less the trained ones whose n the set's ``n`` list or whose method its ``methods``
+    list leaves out."""
     s = exp.sets[set_name]
     return [m for m in models(exp, with_last=exp.test_last and set_name == "seen")
             if (s.n is None or m.run is None or m.n in s.n)
+            and (s.methods is None or m.run is None or m.run.method in s.methods)
             and (m.run is None or m.run.borrow is None or set_name in m.run.borrow.sets)]
 
 
