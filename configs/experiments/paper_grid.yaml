@@ -1,13 +1,12 @@
-# DRAFT, NOT REGISTERED (issue 25): the paper's whole evaluation in one experiment. Table I at n = 1, 10
-# and 100 (at n = 10 the methods Table I v4 trained are borrowed from it: its runs, selection and test
-# episodes, under the same protocol, which `borrow` checks; the paper's heads are trained here at n = 10
-# too), and, with the n = 100 models only, Table II (unseen I-P), Table IV (their tabletop versions),
-# Table VI (fixed routes against the map) and Table III (the four ablations, trained at n = 100
-# only). Its registration note (benchmarks/results/) is written after Table I v4 reports, which
-# settles LOVMM's variant and the selection; it may change this file until then, never after.
+# Registered in benchmarks/results/paper_grid_preregistration.md (issue 25) before its runs; not
+# changed after. The paper's whole evaluation in one experiment: Table I at n = 1, 10 and 100 (at
+# n = 10 the methods Table I v4 trained are borrowed from it: its runs, selections and test episodes,
+# under the same protocol, which `borrow` checks; the paper's heads are trained here at n = 10 too),
+# and, with the n = 100 models, Table II (unseen I-P), Table IV (their tabletop versions), Table VI
+# (fixed routes against the map) and Table III (the four ablations, trained at n = 100 only).
 #   lovmm experiment configs/experiments/paper_grid.yaml --dry-run
 name: paper_grid
-title: "The paper's evaluation: Table I at n = 1 and 100; Tables II, III, IV and VI with the n = 100 models"
+title: "The paper's evaluation: Table I at n = 1, 10 and 100; Tables II, III, IV and VI with the n = 100 models"
 out: runs/experiments/paper_grid
 
 demos: {tasks: ABCDEFGH, train: [1, 10, 100], val: 2}
@@ -35,7 +34,7 @@ untrained: configs/tiny.yaml
 
 # Table I's methods on Tables II, IV and VI (the ablations are Table III's, on the seen tasks only);
 # each run's last.ckpt is scored on validation beside the chosen checkpoint (the selection table), not
-# tested: that would double the seen set's 35,000 test episodes (Table I v4 tested it at n = 10)
+# tested: that would double the seen set's 21,200 test episodes (Table I v4 tested it at n = 10)
 test:
   test_last: false
   sets:
