@@ -317,6 +317,28 @@ def test_table6_pairs_the_fnr_runs_with_the_reference_on_the_map(tmp_path):
     md = report.markdown(rep)
     assert "## Table VI: unseen OVMM tasks I, J, FNR" in md
     assert "| FNR + CLIPort (tiny baseline config) | 0.0 | 0.0 | **0.0** |" in md
+    per_task = t6["per_task_differences"]["lovmm"]
+    assert per_task["fnr+lovmm"]["I"]["mean"] == pytest.approx(25.0) and per_task["fnr+cliport"]["J"]["mean"] == pytest.approx(50.0)
+    assert "### Table VI per task: LOVMM (tiny) with the map minus each FNR row" in md
+
+
+def test_a_grids_table6_is_its_fnr_models_against_the_reference_of_the_same_n(tmp_path):
+    """In a grid whose FNR set tests the n = 100 models, the map row is the reference at n = 100, not
+    its first n (which has no unseen episodes)."""
+    exp = xcfg.load_experiment(write_config(
+        tmp_path, demos={"tasks": "A", "train": [1, 100]}, unseen="I", untrained=False,
+        test={"test_last": False, "sets": {"seen": {"episodes": 4}, "tabletop-seen": None,
+                                           "unseen": {"episodes": 4, "n": [100]}, "unseen-fnr": {"episodes": 4, "n": [100]}}}))
+    task = "guestroom-bed-table-organize-bottles"
+    fnr = {**HOUSE, "embedder": "none", "navigation": "fnr"}
+    for m in protocol.set_models(exp, "unseen"):
+        fake_eval(protocol.eval_folder(exp, "unseen", m), f"{m.row}-seed{m.run.seed}", {task: 0.5}, HOUSE, n_demos=100)
+    for m in protocol.set_models(exp, "unseen-fnr"):
+        fake_eval(protocol.eval_folder(exp, "unseen-fnr", m), f"{m.row}-seed{m.run.seed}", {task: 0.25}, fnr, n_demos=100)
+    t6 = report.build_report(exp, {}, [], [], "x")["sets"]["table6"]
+    assert list(t6["methods"]) == ["lovmm@n100", "fnr+lovmm@n100", "fnr+cliport@n100"]
+    assert t6["differences"]["lovmm@n100"]["fnr+cliport@n100"]["mean"] == pytest.approx(25.0)
+    assert t6["per_task_differences"]["lovmm@n100"]["fnr+lovmm@n100"]["I"]["mean"] == pytest.approx(25.0)
 
 
 def test_the_selection_and_the_last_checkpoint_are_reported_beside_the_chosen_one(tmp_path):

@@ -147,14 +147,26 @@ def summarise_table6(exp: Experiment, loaded: dict[str, list[dict[str, Any]]] | 
     if "unseen-fnr" not in exp.sets:
         return None
     loaded = loaded if loaded is not None else {n: load_records(exp, n) for n in ("unseen-fnr", "unseen") if n in exp.sets}
+    from lovmm.eval.tasks import task_letter
+
     fnr = [{**r, "method": FNR + r["method"]} for r in loaded["unseen-fnr"]]
     if not fnr:
         return None
-    ref = _compare(exp)[:1]
+    # the reference with the map at each n the FNR set tests (a grid's Table VI is its n = 100 models')
+    ref = [row_name(exp, exp.reference, n) for n in (exp.sets["unseen-fnr"].n or exp.demos)]
     unseen = [r for r in loaded["unseen"] if r["method"] in ref] if "unseen" in exp.sets else []
     records = common_episodes(fnr + unseen)
     rows = [*ref, *(FNR + m for m in _rows(exp, "unseen-fnr"))]
-    return summarise(records, rows, ref, set_title(exp, *TABLE6_TITLE))
+    out = summarise(records, rows, ref, set_title(exp, *TABLE6_TITLE))
+    # per task, the map row minus each FNR row of its n, paired by episode (the paper's per-task claim)
+    by_task: dict[str, list[dict[str, Any]]] = {}
+    for r in records:
+        by_task.setdefault(task_letter(r["task"]), []).append(r)
+    out["per_task_differences"] = {
+        a: {b: {x: seed_episode_bootstrap(rs, a, b) for x, rs in sorted(by_task.items())}
+            for b in out["methods"] if b.startswith(FNR) and _paired(a, b)}
+        for a in ref if a in out["methods"]}
+    return out
 
 
 def household_vs_tabletop(seen: dict[str, Any] | None, tabletop: dict[str, Any] | None) -> dict[str, Any]:
@@ -387,6 +399,18 @@ def markdown(report: dict[str, Any]) -> str:
     for s in report["sets"].values():
         if s:
             lines += _set_markdown(report, s)
+    t6 = (report.get("sets") or {}).get("table6") or {}
+    for a, diffs in (t6.get("per_task_differences") or {}).items():
+        letters = sorted({x for by in diffs.values() for x in by})
+        if not diffs or not letters:
+            continue
+        lines += [f"### Table VI per task: {label(report, a)} with the map minus each FNR row (TSR points, 95 % CI)", "",
+                  "| FNR row | " + " | ".join(f"Task-{x}" for x in letters) + " |", "|:---|" + ":---:|" * len(letters)]
+        for b, by in diffs.items():
+            lines.append(f"| {label(report, b)} | " + " | ".join(
+                "–" if not by.get(x) else f"{by[x]['mean']:+.1f} ({by[x]['ci95'][0]:.1f} to {by[x]['ci95'][1]:.1f})"
+                for x in letters) + " |")
+        lines.append("")
     for n, c in (report.get("paper") or {}).items():
         letters = list(c["paper"])
         lines += [f"## Against the paper's LOVMM, n = {n} (TSR %, seeds averaged)", "",
