@@ -236,6 +236,21 @@ def test_content_key_covers_the_config_files(tmp_path):
     assert content_key(["fit", "--config", str(c)]) != k1
 
 
+def test_a_run_has_the_same_key_in_a_checkout_at_another_path(tmp_path, monkeypatch):
+    """The key hashes the config paths as written and the bytes read from the checkout: a clone or
+    worktree elsewhere finds the same finished runs; a changed config byte is still a new run."""
+    exp = xcfg.load_experiment(write_config(tmp_path))
+    here = [r.key for r in protocol.runs(exp)]
+    clone = tmp_path / "elsewhere" / "lovmm"
+    for run_cfg in {c for m in exp.methods.values() for c in m.configs} | {exp.data_config, exp.logger}:
+        (clone / run_cfg).parent.mkdir(parents=True, exist_ok=True)
+        (clone / run_cfg).write_bytes((REPO / run_cfg).read_bytes())
+    monkeypatch.setattr(protocol, "REPO", clone)
+    assert [r.key for r in protocol.runs(exp)] == here
+    (clone / exp.data_config).write_bytes((REPO / exp.data_config).read_bytes() + b"# changed\n")
+    assert not set(here) & {r.key for r in protocol.runs(exp)}
+
+
 # --- the report -----------------------------------------------------------------------------------
 
 
@@ -570,3 +585,24 @@ def test_a_set_with_a_methods_list_tests_only_those_methods(tmp_path):
     assert {m.row for m in protocol.set_models(exp, "unseen")} == {"cliport", "untrained"}
     assert {m.row for m in protocol.set_models(exp, "seen")} >= {"lovmm", "cliport"}
     assert not [j for j in protocol.test_jobs(exp) if j.name.startswith("unseen-lovmm")]
+
+
+def test_status_counts_the_jobs_and_episodes_done_and_names_what_runs(tmp_path):
+    from lovmm.eval.experiment.cli import status_lines
+
+    exp = xcfg.load_experiment(write_config(tmp_path))
+    fit = protocol.fit_jobs(exp)[0]
+    atomic_write_json(fit.done, {"key": fit.key})
+    test = protocol.test_jobs(exp)[0]
+    out = Path(test.args[test.args.index("--out") + 1])
+    for e in range(3):
+        atomic_write_json(out / "episodes" / "bedroom-sofa-pack-boxes" / f"{e:06d}.json", {"tsr": 1.0})
+    test.log.parent.mkdir(parents=True, exist_ok=True)
+    test.log.write_text("running\n")
+    lines = status_lines(exp, parallel=2)
+    want = sum(int(j.args[j.args.index("--episodes") + 1]) * len(j.args[j.args.index("--tasks") + 1].split(","))
+               for j in protocol.test_jobs(exp))
+    assert lines[1] == "demos: 0/4 job(s) done" and lines[2] == "fit: 1/4 job(s) done"
+    assert lines[4].startswith(f"test: 0/{len(protocol.test_jobs(exp))} job(s) done; 3/{want:,} episodes; running now: {test.name}")
+    assert lines[-1].startswith("left: about ") and "2 job(s) at once" in lines[-1]
+    assert experiment_main([str(write_config(tmp_path)), "--status"]) == 0

@@ -56,14 +56,19 @@ def _config_files(args: list[str]) -> list[Path]:
     return out
 
 
-def content_key(args: list[str], ignore_prefixes: tuple[str, ...] = ("--ckpt_path=",)) -> str:
-    """A short hash of a command and of the bytes of the config files it names (resume by content)."""
+def content_key(args: list[str], ignore_prefixes: tuple[str, ...] = ("--ckpt_path=",), root: Path | None = None) -> str:
+    """A short hash of a command and of the bytes of the config files it names (resume by content).
+
+    ``root``: where the command's relative config paths are read from (the checkout the jobs run in;
+    default the working directory). The paths are hashed as written, so the same command and configs
+    give the same key in any clone or worktree of the repository, wherever it lies."""
     h = hashlib.sha256()
     for a in args:
         if not a.startswith(ignore_prefixes):
             h.update(a.encode() + b"\0")
     for path in _config_files(list(args)):
-        h.update(path.read_bytes() if path.is_file() else f"<missing {path}>".encode())
+        full = path if root is None or path.is_absolute() else root / path
+        h.update(full.read_bytes() if full.is_file() else f"<missing {path}>".encode())
     return h.hexdigest()[:16]
 
 

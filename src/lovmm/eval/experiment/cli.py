@@ -54,7 +54,62 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--parallel", type=int, default=None, help="jobs at once (default: the config's, else the CPU cores)")
     p.add_argument("--publish", action="store_true", help="also write <name>.json/.md into benchmarks/results/")
     p.add_argument("--dry-run", action="store_true", help="print every phase's commands and the time estimate; run nothing")
+    p.add_argument("--status", action="store_true",
+                   help="where a (running or stopped) experiment stands: jobs and episodes done per phase, what runs "
+                        "now, a rough time left; runs nothing")
     return p
+
+
+def _arg(args: list[str], flag: str) -> str:
+    return args[args.index(flag) + 1]
+
+
+def _episodes_of(job_args: list[str]) -> tuple[Path, int]:
+    """A ``lovmm eval`` job's output folder and the episodes it will have written when done."""
+    tasks = [t for t in _arg(job_args, "--tasks").split(",") if t]
+    return Path(_arg(job_args, "--out")), len(tasks) * int(_arg(job_args, "--episodes"))
+
+
+def status_lines(exp: xcfg.Experiment, parallel: int, now: float | None = None) -> list[str]:
+    """``--status``: per phase the jobs done, for selection and test the episodes written (a running
+    ``lovmm eval`` writes one file per finished episode), the jobs whose log moved in the last 10
+    minutes, and a rough time left from ``EST_SECONDS``."""
+    now = time.time() if now is None else now
+    lines = [f"experiment {exp.name} (out {exp.root}): status at {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(now))}"]
+    left_s = 0.0
+    phases = {"demos": protocol.demo_jobs(exp), "fit": protocol.fit_jobs(exp),
+              "select": protocol.select_jobs(exp), "test": protocol.test_jobs(exp)}
+    for phase, jobs in phases.items():
+        if not jobs:
+            continue
+        done = [j for j in jobs if j.finished()]
+        todo = [j for j in jobs if not j.finished()]
+        running = [j.name for j in todo if j.log.is_file() and now - j.log.stat().st_mtime < 600]
+        line = f"{phase}: {len(done)}/{len(jobs)} job(s) done"
+        if phase in ("select", "test"):
+            have = want = 0
+            for j in jobs:
+                out, n = _episodes_of(j.args)
+                if phase == "select":  # every checkpoint of the run, each on the same validation episodes
+                    ckpt_dir = Path(_arg(j.args, "--select"))
+                    # (the checkpoints `lovmm eval --select` scores: every .ckpt but links and best.ckpt)
+                    n *= max(1, sum(1 for c in ckpt_dir.rglob("*.ckpt") if not c.is_symlink() and c.name != "best.ckpt"))
+                got = n if j.finished() else min(n, sum(1 for _ in out.rglob("episodes/*/*.json")) if out.is_dir() else 0)
+                have, want = have + got, want + n
+                per = EST_SECONDS["tabletop_episode" if "tabletop" in j.name else "household_episode"]
+                left_s += (n - got) * per
+            line += f"; {have:,}/{want:,} episodes"
+        elif phase == "fit":
+            left_s += len(todo) * (exp.budget_minutes * 60 + EST_SECONDS["fit_start"])
+        else:
+            left_s += len(todo) * (max(exp.demos) + exp.val_demos) * EST_SECONDS["household_demo"]
+        if running:
+            line += f"; running now: {', '.join(running)}"
+        lines.append(line)
+    lines.append(f"left: about {left_s / max(1, parallel) / 3600:.1f} h with {parallel} job(s) at once "
+                 f"(rough: {EST_SECONDS} s per unit, quiet machine; a phase's jobs not yet planned, such as the "
+                 "selection of a fit still running, are counted when their inputs exist)")
+    return lines
 
 
 def estimate_hours(exp: xcfg.Experiment, cores: int, parallel: int) -> float:
@@ -139,6 +194,9 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
     backend = args.backend or exp.backend
     pool = Pool(backend, parallel=parallel, threads=exp.threads, cwd=xcfg.REPO, dry=args.dry_run,
                 ray_address=args.ray_address)
+    if args.status:
+        print("\n".join(status_lines(exp, parallel)), flush=True)
+        return 0
     t0 = time.time()
     n_runs = len(protocol.runs(exp))
     print(f"experiment {exp.name}: {len(exp.methods)} method(s), {n_runs} training run(s) of "

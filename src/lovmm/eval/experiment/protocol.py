@@ -163,12 +163,10 @@ def borrowed_runs(exp: Experiment) -> list[Run]:
 
 
 def _content_of(exp: Experiment, method: str, seed: int, n: int) -> str:
-    """The content key of a run: its fit command (outside the output folder) and its configs' bytes."""
+    """The content key of a run: its fit command (outside the output folder) and its configs' bytes
+    (read from this checkout; the key is the same in any clone or worktree at any path)."""
     args = [a.replace(str(exp.root), "<out>") for a in _fit_args(exp, method, seed, n)]
-    absolute = []
-    for prev, a in zip(["", *args], args):
-        absolute.append(str(REPO / a) if prev == "--config" and not Path(a).is_absolute() else a)
-    return content_key(absolute)
+    return content_key(args, root=REPO)
 
 
 def fit_jobs(exp: Experiment, fresh: bool = False) -> list[Job]:
@@ -216,7 +214,7 @@ def select_jobs(exp: Experiment) -> list[Job]:
                 "--split", "val", "--episodes", str(exp.select_episodes), "--method", run.label,
                 "--n", str(run.n), "--threads", "1", "--out", str(sel), "--no-progress", *_protocol_flags(exp)]
         # a fit topped up later (its done marker rewritten) makes this selection a new job
-        key = content_key([*args, _text(run.folder(exp, "train") / "done.json")])
+        key = content_key([*args, _text(run.folder(exp, "train") / "done.json")], root=REPO)
         jobs.append(Job(f"{run.label}-n{run.n}", args, exp.root / "logs" / f"select-{run.label}-n{run.n}.log",
                         sel / "done.json", key=key))
     return jobs
@@ -338,5 +336,5 @@ def test_jobs(exp: Experiment) -> list[Job]:
             # a new selection of the run (another chosen checkpoint behind best.ckpt) makes this a new job
             upstream = "" if model.run is None else _text(model.run.folder(exp, "select") / "selection.json")
             jobs.append(Job(name, args, exp.root / "logs" / f"test-{name}.log", folder / "done.json",
-                            key=content_key([*args, upstream])))
+                            key=content_key([*args, upstream], root=REPO)))
     return jobs
