@@ -70,7 +70,7 @@ def model(exp, row, seed=None):
 # --- configs ---------------------------------------------------------------------------------------
 
 
-def test_the_shipped_experiment_configs_load_and_plan(capsys):
+def test_the_shipped_experiment_configs_load_and_plan(capsys, tmp_path):
     for name in ("table1", "table3", "demos_grid"):
         path = REPO / "configs" / "experiments" / f"{name}.yaml"
         for tiny in (False, True):
@@ -80,7 +80,9 @@ def test_the_shipped_experiment_configs_load_and_plan(capsys):
     assert [len(m.seeds) for m in exp.methods.values()] == [5, 5, 2] and exp.select_episodes == 10
     grid = xcfg.load_experiment(REPO / "configs" / "experiments" / "demos_grid.yaml")
     assert grid.demos == [1, 10, 100] and {r.n for r in protocol.runs(grid)} == {1, 10, 100}
-    assert experiment_main([str(REPO / "configs" / "experiments" / "table1.yaml"), "--dry-run"]) == 0
+    # (an empty --out: the dry run lists the jobs still to run, and the checkout's own runs/ may hold some)
+    assert experiment_main([str(REPO / "configs" / "experiments" / "table1.yaml"), "--dry-run",
+                            "--out", str(tmp_path / "table1")]) == 0
     out = capsys.readouterr().out
     for phrase in ("## demos: 16 job(s)", "## fit: 12 job(s)", "## select: 12 job(s)", "## test: ",
                    "lovmm fit --config configs/tiny.yaml --config configs/plugins/se3_local_fine.yaml",
