@@ -92,6 +92,11 @@ def unbuildable_line(records: list[dict[str, Any]]) -> str | None:
     return f"{len(bad)} unbuildable seed(s) left out of the means and tables (layout cannot be built): {shown}"
 
 
+def checkpoints_to_select(ckpt_dir: Path) -> list[Path]:
+    """The checkpoints ``--select`` scores under a run folder: every ``.ckpt`` but links and best.ckpt."""
+    return sorted(p for p in Path(ckpt_dir).rglob("*.ckpt") if not p.is_symlink() and p.name != "best.ckpt")
+
+
 def select_checkpoint(
     ckpt_dir: str | Path, tasks: list[str], episodes: int, out: str | Path, split: str = "val",
     workers: int = 1, device: str = "auto", progress: bool = True, method: str | None = None,
@@ -105,7 +110,7 @@ def select_checkpoint(
     ckpt_dir, out = Path(ckpt_dir), Path(out)
     if not ckpt_dir.is_dir():
         raise EvalError(f"--select {ckpt_dir} is not a folder; give the run folder that holds the .ckpt files")
-    ckpts = sorted(p for p in ckpt_dir.rglob("*.ckpt") if not p.is_symlink() and p.name != "best.ckpt")
+    ckpts = checkpoints_to_select(ckpt_dir)
     if not ckpts:
         raise EvalError(f"no .ckpt files under {ckpt_dir}; train with `lovmm fit` first")
     scores = []

@@ -74,6 +74,8 @@ def status_lines(exp: xcfg.Experiment, parallel: int, now: float | None = None) 
     """``--status``: per phase the jobs done, for selection and test the episodes written (a running
     ``lovmm eval`` writes one file per finished episode), the jobs whose log moved in the last 10
     minutes, and a rough time left from ``EST_SECONDS``."""
+    from lovmm.eval.cli import checkpoints_to_select
+
     now = time.time() if now is None else now
     lines = [f"experiment {exp.name} (out {exp.root}): status at {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime(now))}"]
     left_s = 0.0
@@ -82,19 +84,17 @@ def status_lines(exp: xcfg.Experiment, parallel: int, now: float | None = None) 
     for phase, jobs in phases.items():
         if not jobs:
             continue
-        done = [j for j in jobs if j.finished()]
-        todo = [j for j in jobs if not j.finished()]
+        finished = {j.name: j.finished() for j in jobs}  # (each reads its done marker once)
+        todo = [j for j in jobs if not finished[j.name]]
         running = [j.name for j in todo if j.log.is_file() and now - j.log.stat().st_mtime < 600]
-        line = f"{phase}: {len(done)}/{len(jobs)} job(s) done"
+        line = f"{phase}: {len(jobs) - len(todo)}/{len(jobs)} job(s) done"
         if phase in ("select", "test"):
             have = want = 0
             for j in jobs:
                 out, n = _episodes_of(j.args)
                 if phase == "select":  # every checkpoint of the run, each on the same validation episodes
-                    ckpt_dir = Path(_arg(j.args, "--select"))
-                    # (the checkpoints `lovmm eval --select` scores: every .ckpt but links and best.ckpt)
-                    n *= max(1, sum(1 for c in ckpt_dir.rglob("*.ckpt") if not c.is_symlink() and c.name != "best.ckpt"))
-                got = n if j.finished() else min(n, sum(1 for _ in out.rglob("episodes/*/*.json")) if out.is_dir() else 0)
+                    n *= max(1, len(checkpoints_to_select(Path(_arg(j.args, "--select")))))
+                got = n if finished[j.name] else min(n, sum(1 for _ in out.rglob("episodes/*/*.json")) if out.is_dir() else 0)
                 have, want = have + got, want + n
                 per = EST_SECONDS["tabletop_episode" if "tabletop" in j.name else "household_episode"]
                 left_s += (n - got) * per
@@ -192,11 +192,11 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
     cores = os.cpu_count() or 1
     parallel = args.parallel or exp.parallel or cores
     backend = args.backend or exp.backend
-    pool = Pool(backend, parallel=parallel, threads=exp.threads, cwd=xcfg.REPO, dry=args.dry_run,
-                ray_address=args.ray_address)
     if args.status:
         print("\n".join(status_lines(exp, parallel)), flush=True)
         return 0
+    pool = Pool(backend, parallel=parallel, threads=exp.threads, cwd=xcfg.REPO, dry=args.dry_run,
+                ray_address=args.ray_address)
     t0 = time.time()
     n_runs = len(protocol.runs(exp))
     print(f"experiment {exp.name}: {len(exp.methods)} method(s), {n_runs} training run(s) of "

@@ -136,9 +136,9 @@ def runs(exp: Experiment) -> list[Run]:
 
 def borrowed_runs(exp: Experiment) -> list[Run]:
     """The runs ``borrow`` takes from other experiments: every seed the other experiment trained of each
-    shared method at the borrowed n. A run's folder there is the one its content key names; a run made
-    from another checkout (the key holds the configs' absolute paths) is found as the one folder
-    ``n{n}-seed{s}-<key>`` of that method and seed."""
+    shared method at the borrowed n. A run's folder there is the one its content key names; a run keyed
+    by an older lovmm (whose keys held the checkout's absolute path, e.g. Table I v4's) is found as the
+    one folder ``n{n}-seed{s}-<key>`` of that method and seed."""
     out = []
     for b in exp.borrow:
         other = b.experiment

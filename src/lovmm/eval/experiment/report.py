@@ -277,8 +277,9 @@ def six_dof_checks(exp: Experiment, loaded: dict[str, list[dict[str, Any]]] | No
 def borrowed_summary(exp: Experiment) -> list[dict[str, Any]]:
     """What each ``borrow`` took: the other experiment, its folder, the n, the sets and the runs."""
     out = []
+    every = borrowed_runs(exp)
     for b in exp.borrow:
-        mine = [r for r in borrowed_runs(exp) if r.borrow is b]
+        mine = [r for r in every if r.borrow is b]
         out.append({"experiment": b.experiment.name, "config": str(b.experiment.source), "out": str(b.experiment.root),
                     "config_digest": b.experiment.digest(), "n": b.n, "sets": b.sets, "methods": b.methods,
                     "runs": [f"{r.label}-n{r.n}" for r in mine],
