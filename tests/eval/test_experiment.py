@@ -292,6 +292,26 @@ def test_the_report_reads_the_evaluation_folders(tmp_path):
     assert sum("--nav fnr" in c for c in rep["commands"]) == 5
 
 
+def test_each_set_gets_its_own_tables_folder_so_sets_on_the_same_episodes_are_not_merged(tmp_path):
+    """seen and seen-no-extra test the same checkpoints on the same episodes: each set's tables folder
+    holds its own records (one merged folder would keep one set's copy of each episode)."""
+    from lovmm.eval.experiment.cli import write_outputs
+
+    exp = xcfg.load_experiment(write_config(tmp_path, test={"test_last": False, "sets": {
+        "seen": {"episodes": 4}, "seen-no-extra": {"episodes": 4}, "tabletop-seen": None, "unseen": None,
+        "unseen-fnr": None}}))
+    m = model(exp, "lovmm", 0)
+    fake_eval(protocol.eval_folder(exp, "seen", m), "lovmm-seed0", {"bedroom-sofa-pack-boxes": 0.75}, HOUSE)
+    fake_eval(protocol.eval_folder(exp, "seen-no-extra", m), "lovmm-seed0", {"bedroom-sofa-pack-boxes": 0.25}, HOUSE)
+    rep = report.build_report(exp, {"total": 1.0}, [], [], "x")
+    write_outputs(exp, rep, publish=False)
+    assert "75.0" in (exp.root / "tables" / "seen" / "tables.md").read_text()
+    no_extra = (exp.root / "tables" / "seen-no-extra" / "tables.md").read_text()
+    assert "25.0" in no_extra and "75.0" not in no_extra
+    assert (exp.root / "tables" / "seen-no-extra" / "phases.png").read_bytes()[:4] == b"\x89PNG"
+    assert not (exp.root / "tables" / "tables.md").exists()
+
+
 def test_the_6dof_tasks_are_reported_under_both_success_checks(tmp_path):
     exp = xcfg.load_experiment(write_config(tmp_path, demos={"tasks": "GH"}))
     for method, seed in (("lovmm", 0), ("lovmm", 1)):
@@ -542,7 +562,7 @@ def test_a_borrowed_column_is_reported_but_never_trained_or_tested_here(tmp_path
     write_outputs(exp, rep, publish=False)
     png = exp.root / "fig5_tsr_vs_demos.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    tables = (exp.root / "tables" / "tables.md").read_text()
+    tables = (exp.root / "tables" / "seen" / "tables.md").read_text()
     assert "75.0" in tables and "25.0" in tables  # the phase tables hold the borrowed folders too
 
 

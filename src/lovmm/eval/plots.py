@@ -39,43 +39,6 @@ def _save(fig: Any, path: str | Path, dpi: int = 110) -> Path:
     return Path(path)
 
 
-def plot_tsr_vs_demos(
-    folders: Iterable[str | Path], out: str | Path, kind: str | None = None, title: str | None = None
-) -> Path:
-    """Average TSR (%) against demonstrations per task, one line per method (the paper's Fig. 5)."""
-    from lovmm.eval.tables import ResultsError, average_tsr, method_label
-
-    folders = list(folders)
-    avg = average_tsr(folders, kind=kind)
-    series: dict[str, list[tuple[int, float]]] = {}
-    for key, value in avg.items():
-        if key.n is None or key.n <= 0:
-            continue
-        series.setdefault(method_label(key.method, key.nav), []).append((key.n, 100.0 * value))
-    if not series:
-        raise ResultsError(
-            "no results with a number of demonstrations (n) to plot; evaluate runs trained with n = 1, 10, 100"
-        )
-    plt = _plt()
-    fig, ax = plt.subplots(figsize=(4.8, 3.4))
-    for label in sorted(series):
-        pts = sorted(series[label])
-        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label)
-        for x, y in pts:
-            ax.annotate(f"{y:.1f}", (x, y), textcoords="offset points", xytext=(0, 5), ha="center", fontsize=7)
-    ax.set_xscale("log")
-    ns = sorted({n for pts in series.values() for n, _ in pts})
-    ax.set_xticks(ns)
-    ax.set_xticklabels([str(n) for n in ns])
-    ax.set_xlabel("demonstrations per task (n)")
-    ax.set_ylabel("average TSR (%)")
-    ax.set_ylim(bottom=0)
-    ax.set_title(title or "Average task success rate vs demonstrations")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    return _save(fig, out)
-
-
 def plot_tsr_against_n(
     series: dict[str, list[tuple[int, float, float, float]]], out: str | Path, title: str | None = None,
     reference: dict[int, float] | None = None,

@@ -137,16 +137,20 @@ def plan(exp: xcfg.Experiment) -> list[str]:
 
 
 def write_outputs(exp: xcfg.Experiment, rep: dict, publish: bool) -> Path:
-    """``<out>/<name>.json/.md``, the tables of every evaluation folder, Fig. 5 for a demo-count grid."""
+    """``<out>/<name>.json/.md``, ``<out>/tables/<set>/`` (the paper-shaped and phase tables of each
+    test set's evaluation folders), Fig. 5 for a demo-count grid."""
     from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
     from lovmm.eval.cli import write_tables_and_chart
 
     out = exp.root
-    # every tested model's folder of every set (a borrowed run's in the experiment it came from)
-    folders = list(dict.fromkeys(f for name in exp.sets for m in protocol.set_models(exp, name)
-                                 if ((f := protocol.eval_folder(exp, name, m)) / "run.json").is_file()))
-    if folders:
-        write_tables_and_chart(folders, out / "tables")
+    # per set, every tested model's folder (a borrowed run's in the experiment it came from): one tables
+    # folder per set, since two sets may test the same checkpoints on the same episodes (with and
+    # without the extra step), which one merged table would hold once
+    for name in exp.sets:
+        folders = list(dict.fromkeys(f for m in protocol.set_models(exp, name)
+                                     if ((f := protocol.eval_folder(exp, name, m)) / "run.json").is_file()))
+        if folders:
+            write_tables_and_chart(folders, out / "tables" / name)
     seen = (rep.get("sets") or {}).get("seen")
     if len(exp.demos) > 1 and seen:
         from lovmm.eval.plots import plot_tsr_against_n
