@@ -8,6 +8,7 @@ Examples::
     lovmm eval --checkpoint untrained:configs/tiny.yaml --tasks sofa-pack-boxes --episodes 20 --out results/untrained
     lovmm eval --select runs/lovmm/ --tasks seen --split val --episodes 10 --out results/select
     lovmm eval --tables results/lovmm results/fnr-cliport results/oracle --out results/tables
+    lovmm eval --review results/lovmm --strips 2 --out results/lovmm-review   # why episodes failed, with strips
 
 Spread over a cluster (a SLURM job array, or any scheduler): shard K of N runs every N-th
 episode into its own folder, and ``--tables`` assembles the shards into the tables of one run::
@@ -52,7 +53,10 @@ def build_parser() -> argparse.ArgumentParser:
     what.add_argument("--checkpoint", help="a .ckpt file, 'oracle', or 'untrained:CONFIG[+CONFIG2]'")
     what.add_argument("--select", metavar="CKPT_DIR", help="evaluate every checkpoint under a run folder; link the best")
     what.add_argument("--tables", nargs="+", metavar="RESULT_DIR", help="only assemble tables from result folders")
-    p.add_argument("--tasks", default="seen", help="seen | unseen | tabletop | tabletop-seen | NAME,... | letters A-P")
+    what.add_argument("--review", nargs="+", metavar="RESULT_DIR",
+                      help="why episodes failed: each failed episode's class per method and task, and --strips of them")
+    p.add_argument("--tasks", default=None,
+                   help="seen | unseen | tabletop | tabletop-seen | NAME,... | letters A-P (default seen; with --review: all)")
     p.add_argument("--episodes", type=int, default=100, help="episodes per task (default 100, as the paper)")
     p.add_argument("--split", default="test", choices=SPLITS, help="seeds of this split (val for selection)")
     p.add_argument("--nav", default="map", choices=EVAL_NAV_MODES, help="OVMM navigation: the map, or fixed routes (FNR)")
@@ -67,6 +71,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "one --out folder per shard, assembled with --tables")
     p.add_argument("--threads", type=int, default=None, help="torch threads (default: auto, one per core nothing else is running on)")
     p.add_argument("--out", required=True, help="result folder (episodes/, run.json, tables/)")
+    p.add_argument("--strips", type=int, default=2,
+                   help="with --review: failed episodes per method and task to run again and draw (default 2; 0: none)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -160,11 +166,20 @@ def run(args: argparse.Namespace) -> int:
         if line:
             print(f"lovmm eval: {line}")
         return 0
+    if args.review:
+        from lovmm.eval.review import review
+
+        tasks = None if args.tasks is None else resolve_tasks(args.tasks)
+        result = review(args.review, out, strips=args.strips, tasks=tasks, device=args.device,
+                        progress=not args.no_progress)
+        print((out / "review.md").read_text())
+        print(f"lovmm eval: reviewed {result['episodes']} episodes, drew {len(result['strips'])} strips; in {out}")
+        return 0
     if args.shard is not None and args.select:
         raise EvalError("--shard splits the episodes of one --checkpoint; --select evaluates every checkpoint "
                         "of a run, so give one of the two")
     shard = parse_shard(args.shard)
-    tasks = resolve_tasks(args.tasks)
+    tasks = resolve_tasks(args.tasks or "seen")
     import torch
 
     from lovmm.threads import auto_threads
