@@ -85,7 +85,9 @@ def test_review_reruns_a_failed_episode_and_draws_its_strip(tmp_path, capsys):
     (strip,) = result["strips"]
     assert strip["reproduced"] and strip["seed"] == record["seed"] and strip["letter"] == "F"
     assert (out / strip["png"]).read_bytes()[:4] == b"\x89PNG"
-    assert f"]({strip['png']})" in (out / "review.md").read_text()
+    md = (out / "review.md").read_text()
+    assert f"]({strip['png']})" in md and f"Command: `lovmm eval --review {folder} --strips 1" in md
+    assert "manipulation = untrained" in md and result["labels"][0]["manipulation"] == "untrained"
     # an episode record that the code no longer gives is drawn and said not to reproduce
     path = next(folder.rglob("episodes/*/*.json"))
     changed = json.loads(path.read_text())

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
@@ -171,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
 
         tasks = None if args.tasks is None else resolve_tasks(args.tasks)
         result = review(args.review, out, strips=args.strips, tasks=tasks, device=args.device,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, command=args.command_line)
         print((out / "review.md").read_text())
         print(f"lovmm eval: reviewed {result['episodes']} episodes, drew {len(result['strips'])} strips; in {out}")
         return 0
@@ -213,6 +214,7 @@ def run(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``lovmm eval`` (argv without the verb)."""
     args = build_parser().parse_args(argv)
+    args.command_line = "lovmm eval " + shlex.join(sys.argv[1:] if argv is None else argv)
     return exit_on_user_error(run, args, "lovmm eval")
 
 

@@ -129,9 +129,16 @@ def summarise_failures(records: Iterable[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def markdown(summary: dict[str, Any], strips: list[dict[str, Any]]) -> str:
+def markdown(summary: dict[str, Any], strips: list[dict[str, Any]], command: str | None = None,
+             labels: list[dict[str, Any]] | None = None) -> str:
     """review.md: per method a table of tasks by failure class (% of the task's episodes), then the strips."""
-    lines = ["# Why episodes failed", "",
+    lines = ["# Why episodes failed", ""]
+    if command:
+        lines += [f"Command: `{command}`", ""]
+    for lab in labels or []:
+        lines += ["Labels of the reviewed episodes (what was oracle or ground truth): "
+                  + "; ".join(f"{k} = {v}" for k, v in sorted(lab.items())), ""]
+    lines += [
              ("Each failed episode (TSR < 1) in its first class: the phase it ended in (parse, localise, navigate), "
              "never picked (no pick lifted anything), not seated (a 6-DoF task the planar check counts as done), "
              "partial (0 < TSR < 1 when the step budget ran out), nothing matched (TSR 0 after picks and places). "
@@ -226,7 +233,7 @@ def rerun_strip(record: dict[str, Any], out: Path, device: str = "cpu", policies
 
 
 def review(folders: Iterable[str | Path], out: str | Path, strips: int = 2, tasks: list[str] | None = None,
-           device: str = "cpu", progress: bool = True) -> dict[str, Any]:
+           device: str = "cpu", progress: bool = True, command: str | None = None) -> dict[str, Any]:
     """review.json and review.md under ``out``: the failure classes of every failed episode under
     ``folders`` (restricted to ``tasks`` when given), and ``strips`` strips per method and OVMM task."""
     from tqdm import tqdm
@@ -250,8 +257,9 @@ def review(folders: Iterable[str | Path], out: str | Path, strips: int = 2, task
     drawn, policies = [], {}
     for rec in tqdm(chosen, desc="review strips", unit="ep", disable=not progress):
         drawn.append(rerun_strip(rec, out, device=device, policies=policies))
-    result = {"folders": [str(f) for f in folders], "episodes": len(records), "classes": list(CLASSES),
-              "summary": summary, "strips": drawn}
+    labels = [dict(lab) for lab in {tuple(sorted((r.get("labels") or {}).items())) for r in records}]
+    result = {"command": command, "folders": [str(f) for f in folders], "episodes": len(records),
+              "labels": labels, "classes": list(CLASSES), "summary": summary, "strips": drawn}
     atomic_write_json(out / "review.json", result)
-    atomic_write_bytes(out / "review.md", markdown(summary, drawn).encode())
+    atomic_write_bytes(out / "review.md", markdown(summary, drawn, command, labels).encode())
     return result
