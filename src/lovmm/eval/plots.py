@@ -177,10 +177,11 @@ def plot_affordance(
 
 
 def plot_episode_strip(
-    frames: Any, out: str | Path, title: str = "", max_frames: int = 8
+    frames: Any, out: str | Path, title: str = "", max_frames: int = 8, step_kinds: Sequence[str | None] | None = None
 ) -> Path:
     """One column per step: the pick observation with the chosen pick (red) and, below it for a
-    cross-workspace task, the place observation with the chosen place (green)."""
+    cross-workspace task, the place observation with the chosen place (green). ``step_kinds``: each
+    step's record ``kind``; an ``extra`` step (the paper's additional pick and place) is titled so."""
     plt = _plt()
     n = min(len(frames.pick_obs), max_frames)
     if n == 0:
@@ -200,7 +201,9 @@ def plot_episode_strip(
         place_px = action_pixel(action, "place_px", "place_pose", place_img)
         _draw_pose(place_ax, place_px, _yaw_of(action["place_pose"]), "lime", "")
         ok = frames.results[i] if i < len(frames.results) else None
-        ax.set_title(f"step {i + 1}" + ("" if ok is None else (" ✓" if ok else " ✗")), fontsize=8)
+        kind = step_kinds[i] if step_kinds is not None and i < len(step_kinds) else None
+        ax.set_title(f"step {i + 1}" + (" (extra)" if kind == "extra" else "") + ("" if ok is None else (" ✓" if ok else " ✗")),
+                     fontsize=8)
         for a in axes[:, i]:
             a.set_xticks([])
             a.set_yticks([])

@@ -224,7 +224,7 @@ def rerun_strip(record: dict[str, Any], out: Path, device: str = "cpu", policies
     else:
         title = (f"{method} {letter} seed {int(record['seed'])}: {got['class']}, TSR {float(new['tsr']):.2f}"
                  + ("" if reproduced else " (differs from the record)") + f"\n{record.get('instruction', '')}")
-        plot_episode_strip(frames, png, title=title)
+        plot_episode_strip(frames, png, title=title, max_frames=12, step_kinds=[st.get("kind") for st in new.get("steps") or []])
     return {"method": method, "letter": letter, "task": str(record["task"]), "seed": int(record["seed"]),
             "class": got["class"], "tsr": float(record["tsr"]), "rerun_tsr": float(new["tsr"]),
             "reproduced": bool(reproduced), "instruction": record.get("instruction", ""),
