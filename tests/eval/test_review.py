@@ -91,6 +91,9 @@ def test_review_reruns_a_failed_episode_and_draws_its_strip(tmp_path, capsys):
     # an episode record that the code no longer gives is drawn and said not to reproduce
     path = next(folder.rglob("episodes/*/*.json"))
     changed = json.loads(path.read_text())
+    changed["steps"][0]["pick_pose"] = [v + 1e-8 for v in changed["steps"][0]["pick_pose"]]  # float noise: the same
+    atomic_write_json(path, changed)
+    assert review([folder], tmp_path / "noise", strips=1, progress=False)["strips"][0]["reproduced"]
     changed["steps"][0]["pick_pose"] = [9.0] * 7
     atomic_write_json(path, changed)
     result = review([folder], tmp_path / "again", strips=1, progress=False)

@@ -168,7 +168,12 @@ def run(args: argparse.Namespace) -> int:
             print(f"lovmm eval: {line}")
         return 0
     if args.review:
+        import torch
+
         from lovmm.eval.review import review
+        from lovmm.threads import auto_threads
+
+        torch.set_num_threads(args.threads or auto_threads())
 
         tasks = None if args.tasks is None else resolve_tasks(args.tasks)
         result = review(args.review, out, strips=args.strips, tasks=tasks, device=args.device,

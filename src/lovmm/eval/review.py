@@ -20,7 +20,8 @@ The strips (``--strips K``: K failed episodes per method and task, the most comm
 household and tabletop)
 come from running the episode again with the checkpoint, split, seed, navigation, extra step, view,
 embedder and step budget that its record and ``run.json`` name: the same code gives the same
-episode, and ``reproduced`` says whether the new record's TSR and every step's poses equal the
+episode, and ``reproduced`` says whether the new record's TSR, step outcomes and every step's poses
+(within 1e-6: a thread count other than the evaluation's sums floats in another order) equal the
 stored ones (a strip whose episode did not reproduce is drawn, and said to differ).
 Only what the evaluator recorded is read; nothing here changes what an agent does.
 """
@@ -188,8 +189,27 @@ def choose_strips(records: list[dict[str, Any]], per_task: int) -> list[dict[str
     return chosen
 
 
-def _step_signature(record: dict[str, Any]) -> list[Any]:
-    return [[s.get("pick_pose"), s.get("place_pose"), s.get("ok")] for s in record.get("steps") or []]
+POSE_ATOL = 1e-6  # a pose equal within this: the float noise of another thread count's reductions
+
+
+def same_episode(a: dict[str, Any], b: dict[str, Any]) -> bool:
+    """Whether two records of one episode agree: TSR, the number of steps, each step's outcome, and
+    each step's pick and place pose within ``POSE_ATOL``."""
+    import numpy as np
+
+    sa, sb = a.get("steps") or [], b.get("steps") or []
+    if a.get("tsr") != b.get("tsr") or len(sa) != len(sb):
+        return False
+    for x, y in zip(sa, sb):
+        if x.get("ok") != y.get("ok"):
+            return False
+        for key in ("pick_pose", "place_pose"):
+            px, py = x.get(key), y.get(key)
+            if (px is None) != (py is None):
+                return False
+            if px is not None and not np.allclose(np.asarray(px, float), np.asarray(py, float), rtol=0.0, atol=POSE_ATOL):
+                return False
+    return True
 
 
 def rerun_strip(record: dict[str, Any], out: Path, device: str = "cpu", policies: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -218,7 +238,7 @@ def rerun_strip(record: dict[str, Any], out: Path, device: str = "cpu", policies
     method = base_method(record.get("method") or "unknown")
     letter = _letter(record)
     png = out / "strips" / method / f"{letter}-seed{int(record['seed'])}.png"
-    reproduced = new.get("tsr") == record.get("tsr") and _step_signature(new) == _step_signature(record)
+    reproduced = same_episode(new, record)
     if frames is None or not frames.pick_obs:
         png = None
     else:
