@@ -609,6 +609,27 @@ def test_a_set_with_a_methods_list_tests_only_those_methods(tmp_path):
     assert not [j for j in protocol.test_jobs(exp) if j.name.startswith("unseen-lovmm")]
 
 
+def test_wall_time_per_phase_is_the_union_of_the_finished_jobs_runs(tmp_path):
+    """Two jobs running side by side count once, the gap between two sessions not at all, and a
+    job without a done marker not at all."""
+    from lovmm.eval.experiment.cli import phase_walls, status_lines
+    from lovmm.eval.jobs import done_times, wall_seconds
+
+    assert wall_seconds([(0, 10), (5, 12), (100, 110), (101, 105)]) == 22.0
+    assert wall_seconds([]) == 0.0
+    exp = xcfg.load_experiment(write_config(tmp_path))
+    fits = protocol.fit_jobs(exp)
+    for job, (end, secs) in zip(fits[:3], (("2026-12-24T08:00:00Z", 600), ("2026-12-24T08:05:00Z", 600),
+                                           ("2026-12-25T09:00:00Z", 1800))):
+        atomic_write_json(job.done, {"key": job.key, "seconds": secs, "finished": end})
+    assert len(done_times(fits)) == 3
+    walls = phase_walls(exp)
+    assert walls == {"fit": {"wall_h": round((900 + 1800) / 3600, 3), "job_h": round(3000 / 3600, 3), "jobs": 3}}
+    assert "; wall 0.75 h while its finished jobs ran (their own 0.83 h)" in status_lines(exp, parallel=2)[2]
+    md = report._wall_lines(walls)
+    assert "| fit | 3 | 0.75 | 0.83 |" in md
+
+
 def test_status_counts_the_jobs_and_episodes_done_and_names_what_runs(tmp_path):
     from lovmm.eval.experiment.cli import status_lines
 

@@ -101,6 +101,36 @@ class Job:
             return False
 
 
+def done_times(jobs: list[Job]) -> list[tuple[float, float]]:
+    """(start, end) in epoch seconds of each finished job's successful run, from its done marker
+    (``finished`` less ``seconds``); jobs without both fields are left out."""
+    import calendar
+
+    spans = []
+    for job in jobs:
+        if not job.finished():
+            continue
+        try:
+            done = json.loads(job.done.read_text())
+            end = calendar.timegm(time.strptime(done["finished"], "%Y-%m-%dT%H:%M:%SZ"))
+            spans.append((end - float(done["seconds"]), float(end)))
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+    return spans
+
+
+def wall_seconds(spans: list[tuple[float, float]]) -> float:
+    """The length of the union of (start, end) spans: the wall time during which at least one of a
+    phase's jobs ran (parallel jobs counted once, the gaps between sessions not at all)."""
+    total, end = 0.0, float("-inf")
+    for a, b in sorted(spans):
+        if b <= end:
+            continue
+        total += b - max(a, end)
+        end = b
+    return total
+
+
 def _run_subprocess(argv: list[str], log: str, env: dict[str, str] | None, cwd: str) -> int:
     """Run one command with its output appended to ``log``; its exit status (a Ray task runs this too)."""
     Path(log).parent.mkdir(parents=True, exist_ok=True)

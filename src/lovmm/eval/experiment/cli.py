@@ -27,7 +27,7 @@ from pathlib import Path
 
 from lovmm.eval.experiment import config as xcfg
 from lovmm.eval.experiment import protocol, report
-from lovmm.eval.jobs import BACKENDS, JobError, Pool, shard_of, shown
+from lovmm.eval.jobs import BACKENDS, JobError, Pool, done_times, shard_of, shown, wall_seconds
 
 PHASES = ("demos", "fit", "select", "test", "report")
 # rough seconds per unit on one core of a quiet machine, for the printed estimate only; a household
@@ -103,6 +103,10 @@ def status_lines(exp: xcfg.Experiment, parallel: int, now: float | None = None) 
             left_s += len(todo) * (exp.budget_minutes * 60 + EST_SECONDS["fit_start"])
         else:
             left_s += len(todo) * (max(exp.demos) + exp.val_demos) * EST_SECONDS["household_demo"]
+        spans = done_times([j for j in jobs if finished[j.name]])
+        if spans:
+            line += (f"; wall {wall_seconds(spans) / 3600:.2f} h while its finished jobs ran "
+                     f"(their own {sum(b - a for a, b in spans) / 3600:.2f} h)")
         if running:
             line += f"; running now: {', '.join(running)}"
         lines.append(line)
@@ -110,6 +114,20 @@ def status_lines(exp: xcfg.Experiment, parallel: int, now: float | None = None) 
                  f"(rough: {EST_SECONDS} s per unit, quiet machine; a phase's jobs not yet planned, such as the "
                  "selection of a fit still running, are counted when their inputs exist)")
     return lines
+
+
+def phase_walls(exp: xcfg.Experiment) -> dict[str, dict[str, float]]:
+    """Per phase, from the done markers of its finished jobs (every session's runs, interrupted
+    attempts left out): ``wall_h``, the hours during which at least one of them ran, ``job_h``,
+    their own hours summed, and ``jobs``, how many."""
+    out = {}
+    for phase, jobs in (("demos", protocol.demo_jobs(exp)), ("fit", protocol.fit_jobs(exp)),
+                        ("select", protocol.select_jobs(exp)), ("test", protocol.test_jobs(exp))):
+        spans = done_times(jobs)
+        if spans:
+            out[phase] = {"wall_h": round(wall_seconds(spans) / 3600, 3),
+                          "job_h": round(sum(b - a for a, b in spans) / 3600, 3), "jobs": len(spans)}
+    return out
 
 
 def estimate_hours(exp: xcfg.Experiment, cores: int, parallel: int) -> float:
@@ -230,6 +248,7 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
     print("## report", flush=True)
     rep = report.build_report(exp, pool.seconds | {"total": round(time.time() - t0, 1)}, plan(exp), pool.ran,
                               "lovmm experiment " + shlex.join(argv))
+    rep["wall_per_phase"] = phase_walls(exp)
     md = write_outputs(exp, rep, args.publish)
     print(md.read_text())
     print(f"experiment {exp.name}: report {md}", flush=True)

@@ -461,6 +461,20 @@ def markdown(report: dict[str, Any]) -> str:
                              f"{_num(r.get('last_' + key))} | {every} |")
         lines += ["", f"Rows `{LAST}` test each run's last.ckpt on the same test episodes.", ""]
     lines += ["## Goals (from the config)", "", "```json", json.dumps(report.get("goals", {}), indent=1), "```", "",
-              "## Seconds per job", "", "```json", json.dumps(report.get("seconds", {}), indent=1), "```", "",
+              *_wall_lines(report.get("wall_per_phase") or {}),
+              "## Seconds per job (this invocation)", "", "```json", json.dumps(report.get("seconds", {}), indent=1), "```", "",
               "## Commands", "", "```bash", *report.get("commands", []), "```", ""]
     return "\n".join(lines)
+
+
+def _wall_lines(walls: dict[str, dict[str, float]]) -> list[str]:
+    """The wall time per phase over every session, from the finished jobs' done markers."""
+    if not walls:
+        return []
+    lines = ["## Wall time per phase (every session; the finished jobs' own runs)", "",
+             "| phase | jobs | wall h (at least one job running) | job h (summed) |", "|:---|---:|---:|---:|"]
+    lines += [f"| {p} | {w['jobs']} | {w['wall_h']:.2f} | {w['job_h']:.2f} |" for p, w in walls.items()]
+    total = sum(w["wall_h"] for w in walls.values())
+    return [*lines, (f"| all | {sum(w['jobs'] for w in walls.values())} | {total:.2f} | "
+                    f"{sum(w['job_h'] for w in walls.values()):.2f} |"), "",
+            "Interrupted attempts of a job (a session that ended while it ran) are not in these hours.", ""]
