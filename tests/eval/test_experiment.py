@@ -312,6 +312,19 @@ def test_each_set_gets_its_own_tables_folder_so_sets_on_the_same_episodes_are_no
     assert not (exp.root / "tables" / "tables.md").exists()
 
 
+def test_the_review_phase_writes_each_sets_failure_classes(tmp_path):
+    exp = xcfg.load_experiment(write_config(tmp_path))
+    for seed, v in ((0, 0.5), (1, 1.0)):
+        m = model(exp, "lovmm", seed)
+        fake_eval(protocol.eval_folder(exp, "seen", m), f"lovmm-seed{seed}", {"bedroom-sofa-pack-boxes": v}, HOUSE)
+    path = write_config(tmp_path)
+    assert experiment_main([str(path), "--phase", "review", "--strips", "0"]) == 0
+    md = (exp.root / "review" / "seen" / "review.md").read_text()
+    assert "## lovmm n=10" in md and "| A | 8 | 50.0 |" in md  # 4 episodes per seed, seed 0's all partial
+    assert "Command: `lovmm experiment table1 --phase review (set seen)`" in md
+    assert not (exp.root / "review" / "unseen").exists()  # nothing evaluated there
+
+
 def test_the_6dof_tasks_are_reported_under_both_success_checks(tmp_path):
     exp = xcfg.load_experiment(write_config(tmp_path, demos={"tasks": "GH"}))
     for method, seed in (("lovmm", 0), ("lovmm", 1)):

@@ -63,6 +63,8 @@ def test_the_summary_pools_seeds_and_keeps_last_apart():
     assert f["episodes"] == 3 and f["failed"] == 2
     assert f["classes"]["partial"] == 1 and f["classes"]["never picked"] == 1 and f["classes"]["nothing matched"] == 0
     assert f["missed_picks"] == 2 and f["failed_steps"] == 3 and f["missed_pick_share"] == pytest.approx(2 / 3, abs=1e-4)
+    by_n = summarise_failures([rec(n=1), rec(n=100), rec(n=100, nav="fnr")])
+    assert set(by_n) == {"lovmm n=1", "lovmm n=100", "FNR+lovmm n=100"}  # demo counts and routes apart
     md = markdown(s, [])
     assert "| F | 3 | 66.7 | – | – | – | 33.3 | – | 33.3 | – | 67 | brown bowl (1), a fixed surface (1) |" in md
 

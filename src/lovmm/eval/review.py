@@ -63,6 +63,15 @@ def missed_pick_reason(step: dict[str, Any]) -> str | None:
     return hit.group(1).strip() if hit else (reason or "unknown")
 
 
+def row_of(record: dict[str, Any]) -> str:
+    """The review's row of a record: its method without the seed, ``FNR+`` for fixed routes, and
+    ``n=N`` when the record names its demonstration count (``lovmm-se3fine n=100``)."""
+    row = base_method(record.get("method") or "unknown")
+    if record.get("nav") == "fnr":
+        row = f"FNR+{row}"
+    return row if record.get("n") is None else f"{row} n={record['n']}"
+
+
 def classify(record: dict[str, Any]) -> dict[str, Any] | None:
     """The failure class of one episode record (None when it is solved or unbuildable), with its
     missed picks (``missed``: steps whose pick lifted nothing; ``touched``: what those touched)."""
@@ -100,13 +109,11 @@ def _letter(record: dict[str, Any]) -> str:
 
 
 def summarise_failures(records: Iterable[dict[str, Any]]) -> dict[str, Any]:
-    """Per method (seeds pooled) and task letter: episodes, failed, the count of each class, the
+    """Per row (``row_of``: method and n, seeds pooled) and task letter: episodes, failed, the count of each class, the
     missed-pick share of the failed episodes' steps and what the missed picks touched."""
     rows: dict[str, dict[str, dict[str, Any]]] = defaultdict(dict)
     for rec in records:
-        method = base_method(rec.get("method") or "unknown")
-        if rec.get("nav") == "fnr":
-            method = f"FNR+{method}"
+        method = row_of(rec)
         cell = rows[method].setdefault(_letter(rec), {
             "task": str(rec["task"]), "episodes": 0, "failed": 0, "classes": dict.fromkeys(CLASSES, 0),
             "failed_steps": 0, "missed_picks": 0, "touched": Counter()})
@@ -170,13 +177,13 @@ def markdown(summary: dict[str, Any], strips: list[dict[str, Any]], command: str
 
 
 def choose_strips(records: list[dict[str, Any]], per_task: int) -> list[dict[str, Any]]:
-    """Per method and task, ``per_task`` failed records: one of each class in order of how common it
+    """Per row (method and n) and task, ``per_task`` failed records: one of each class in order of how common it
     is there, then the next of each, lowest seeds first."""
     groups: dict[tuple[str, str], dict[str, list[dict[str, Any]]]] = defaultdict(lambda: defaultdict(list))
     for rec in sorted(records, key=lambda r: (str(r.get("method")), str(r["task"]), int(r.get("seed") or 0))):
         got = classify(rec)
         if got is not None:
-            groups[(base_method(rec.get("method") or "unknown"), _letter(rec))][got["class"]].append(rec)
+            groups[(row_of(rec), _letter(rec))][got["class"]].append(rec)
     chosen = []
     for key in sorted(groups):
         by_class = sorted(groups[key].values(), key=len, reverse=True)
@@ -235,9 +242,9 @@ def rerun_strip(record: dict[str, Any], out: Path, device: str = "cpu", policies
                               max_steps=record.get("max_steps"), embedder=meta.get("embedder"),
                               extra_step=bool(True if extra is None else extra), view=meta.get("view"))
     got = classify(record) or {"class": "solved"}
-    method = base_method(record.get("method") or "unknown")
+    method = row_of(record)
     letter = _letter(record)
-    png = out / "strips" / method / f"{letter}-seed{int(record['seed'])}.png"
+    png = out / "strips" / method.replace(" ", "_").replace("=", "") / f"{letter}-seed{int(record['seed'])}.png"
     reproduced = same_episode(new, record)
     if frames is None or not frames.pick_obs:
         png = None

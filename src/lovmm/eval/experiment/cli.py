@@ -12,7 +12,8 @@ Phases: ``demos`` (``lovmm demos``), ``fit`` (``lovmm fit`` under a CPU time bud
 every ``fit.ckpt_every`` steps, logged to the configured Lightning logger, TensorBoard by default),
 ``select`` (validation episodes, or the validation loss), ``test`` (``lovmm eval`` of the selected and
 the last checkpoints on each set) and ``report`` (``<out>/<name>.json`` and ``.md``, the paper tables
-and their phase breakdowns in ``<out>/tables``). Rerun the same command after an interruption: a
+and their phase breakdowns in ``<out>/tables/<set>``). ``--phase review``, run only when asked for:
+why each set's episodes failed, with strips (``lovmm eval --review``, into ``<out>/review/<set>``). Rerun the same command after an interruption: a
 finished job is never run again; a changed config makes new runs.
 """
 
@@ -30,6 +31,7 @@ from lovmm.eval.experiment import protocol, report
 from lovmm.eval.jobs import BACKENDS, JobError, Pool, done_times, shard_of, shown, wall_seconds
 
 PHASES = ("demos", "fit", "select", "test", "report")
+EXTRA_PHASES = ("review",)  # run only when asked for (``--phase review``), never by ``all``
 # rough seconds per unit on one core of a quiet machine, for the printed estimate only; a household
 # episode is the A-P mean of benchmarks/eval_speed.py (learned tiny model, 0.95 s on an AMD EPYC
 # f25m1, 2026-12-24, benchmarks/results/eval_speed_all_tasks.json; 1.07 s before that day's changes)
@@ -47,7 +49,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key, e.g. fit.budget_minutes=5 or methods.cliport.seeds=[0,1] (repeatable)")
     p.add_argument("--out", default=None, help="output folder (default: the config's 'out')")
-    p.add_argument("--phase", default="all", choices=("all", *PHASES), help="run one phase only (default: all)")
+    p.add_argument("--phase", default="all", choices=("all", *PHASES, *EXTRA_PHASES),
+                   help="run one phase only (default: all = demos to report); 'review': why each set's episodes "
+                        "failed, with strips (lovmm eval --review per set, into <out>/review/<set>)")
+    p.add_argument("--strips", type=int, default=1, help="with --phase review: failed episodes per row and task to draw")
     p.add_argument("--shard", default=None, metavar="K/N", help="only the jobs i with i %% N == K-1 of each phase run")
     p.add_argument("--backend", default=None, choices=BACKENDS, help="job backend (default: the config's, else local)")
     p.add_argument("--ray-address", default=None, help="a running Ray cluster (default: a local one with --parallel CPUs)")
@@ -114,6 +119,28 @@ def status_lines(exp: xcfg.Experiment, parallel: int, now: float | None = None) 
                  f"(rough: {EST_SECONDS} s per unit, quiet machine; a phase's jobs not yet planned, such as the "
                  "selection of a fit still running, are counted when their inputs exist)")
     return lines
+
+
+def review_sets(exp: xcfg.Experiment, strips: int = 1) -> list[Path]:
+    """``lovmm eval --review`` of each test set's evaluation folders (a borrowed run's where it lies)
+    into ``<out>/review/<set>/``: every failed episode's class per row (method and n) and task, and
+    ``strips`` strips per row and task; the review.md files written."""
+    import torch
+
+    from lovmm.eval.review import review
+
+    torch.set_num_threads(1)  # the evaluation jobs' --threads 1, so the reruns sum their floats in the same order
+    written = []
+    for name in exp.sets:
+        folders = list(dict.fromkeys(f for m in protocol.set_models(exp, name)
+                                     if ((f := protocol.eval_folder(exp, name, m)) / "run.json").is_file()))
+        if not folders:
+            continue
+        out = exp.root / "review" / name
+        review(folders, out, strips=strips, progress=False,
+               command=f"lovmm experiment {exp.name} --phase review (set {name})")
+        written.append(out / "review.md")
+    return written
 
 
 def phase_walls(exp: xcfg.Experiment) -> dict[str, dict[str, float]]:
@@ -243,6 +270,9 @@ def run(args: argparse.Namespace, argv: list[str]) -> int:
             pool.run("select", shard_of(protocol.select_jobs(exp), args.shard))
     if "test" in want:
         pool.run("test", shard_of(protocol.test_jobs(exp), args.shard))
+    if "review" in want and not args.dry_run:
+        for md in review_sets(exp, strips=args.strips):
+            print(f"experiment {exp.name}: review {md}", flush=True)
     if "report" not in want or args.dry_run or args.shard:
         return 0
     print("## report", flush=True)
