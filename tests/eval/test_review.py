@@ -89,6 +89,7 @@ def test_review_reruns_a_failed_episode_and_draws_its_strip(tmp_path, capsys):
     assert (out / strip["png"]).read_bytes()[:4] == b"\x89PNG"
     md = (out / "review.md").read_text()
     assert f"]({strip['png']})" in md and f"Command: `lovmm eval --review {folder} --strips 1" in md
+    assert "pick lifted (the evaluator's record of the rerun): not recorded for this kind of episode" in md  # tabletop
     assert "manipulation = untrained" in md and result["labels"][0]["manipulation"] == "untrained"
     # an episode record that the code no longer gives is drawn and said not to reproduce
     path = next(folder.rglob("episodes/*/*.json"))

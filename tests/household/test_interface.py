@@ -43,7 +43,7 @@ def test_the_interface_gives_what_a_robot_has_and_refuses_the_rest() -> None:
         assert (robot.done, robot.max_steps, robot.n_steps, robot.holding) == (False, env.max_steps, 0, False)
         assert robot.observe().height.shape == env.observe().height.shape
         for name in ("tsr", "spec", "layout", "task", "world", "grid", "observed_workspace", "standing_pose",
-                     "lang", "subtasks", "segmentation", "view_frame", "workspace_frames"):
+                     "lang", "subtasks", "segmentation", "view_frame", "workspace_frames", "lifted_object"):
             with pytest.raises(GroundTruthAccess, match=f"'{name}'"):
                 getattr(robot, name)
             with pytest.raises(GroundTruthAccess):  # a probe with a default raises too
@@ -78,6 +78,7 @@ def test_a_learned_episode_runs_on_the_bare_interface_and_a_peek_at_ground_truth
         assert episode.frames and model.langs  # it localised, drove and acted
         assert episode.tsr is None  # nothing of the evaluator's reached it
         assert all(n["truth"] is None and n["observes"] is None for n in episode.navigation)
+        assert all(f.lifted is None for f in episode.frames)  # what a pick lifted is the evaluator's
 
     class _Peeking(OvmmAgent):
         def _choose(self, robot, pick_obs, place_obs, lang, **kw):
@@ -177,3 +178,20 @@ def test_the_oracle_demos_hold_the_extra_step() -> None:
     # an extra step is one image: the place workspace's, for both pick and place
     i = extra["step"]
     assert steps[i].pick_obs is steps[i].place_obs
+
+
+def test_the_record_names_what_each_pick_lifted_beside_the_step() -> None:
+    """The evaluator records the object each step's pick lifted (None when it lifted nothing): the
+    oracle's lifts are the phrase's objects; a pick on the bare floor lifts nothing."""
+    from lovmm.eval.episodes import build_policy
+    from lovmm.eval.ovmm import run_ovmm_episode
+
+    rec, _ = run_ovmm_episode(CROSS_TASK, "test", 0, build_policy("oracle"))
+    lifted = [s for s in rec["steps"] if s["pick_ok"]]
+    assert lifted and all(s["lifted"] and s["lifted"].split()[-1] in s["lang"] for s in lifted)  # "brown block(s)"
+    with OvmmEnv(CROSS_TASK, "test", 0) as env:
+        env.reset()
+        agent = OvmmAgent(model=_CentreModel())
+        episode = agent.run(env, grid=cached_scene_map(_spec("F").scene, agent.embedder), max_steps=1)
+        frame = episode.frames[0]
+        assert (frame.lifted is None) == (not frame.pick_ok)

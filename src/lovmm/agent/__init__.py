@@ -79,6 +79,8 @@ class StepFrame:
     # which acts in poses (the pictures then draw a pose at its pixel)
     pick_px: tuple[int, int] | None = None
     place_px: tuple[int, int] | None = None
+    # the evaluator's record beside the step (never read by the agent): the object its pick lifted
+    lifted: str | None = None
 
 
 @dataclass
@@ -258,9 +260,10 @@ class OvmmAgent:
                 res = robot.step(pick_pose, place_pose)
                 pick_ok, place_ok = _step_outcome(res)
                 episode.frames.append(StepFrame(pick_obs, pick_obs, pick_pose, place_pose, res.ok, res.reason, lang,
-                                                "pick-place", pick_ok, place_ok, pick_px, place_px))
+                                                "pick-place", pick_ok, place_ok, pick_px, place_px, judge.lifted()))
             else:
                 res = robot.pick(pick_pose)
+                lifted = judge.lifted()
                 place_obs, place_ok, place_px = pick_obs, None, None
                 if res.ok:
                     arrived = self._go(robot, place_sub.workspace, episode, judge, -1)
@@ -281,7 +284,7 @@ class OvmmAgent:
                 else:  # the record keeps the place the model would have made
                     place_pose = self._place_on_pick_image(robot, pick_obs, lang, pick_px, place_pose)
                 episode.frames.append(StepFrame(pick_obs, place_obs, pick_pose, place_pose, res.ok, res.reason, lang,
-                                                "cross", place_ok is not None, place_ok, pick_px, place_px))
+                                                "cross", place_ok is not None, place_ok, pick_px, place_px, lifted))
             episode.n_steps += 1
             if not res.ok:
                 episode.failures.append(res.reason)
@@ -326,7 +329,7 @@ class OvmmAgent:
         pick_ok, place_ok = _step_outcome(res)
         entry.update(taken=True, ok=bool(res.ok), reason=str(res.reason or ""), tsr_after=judge.tsr)
         episode.frames.append(StepFrame(obs, obs, pick_pose, place_pose, res.ok, res.reason, lang, "extra",
-                                        pick_ok, place_ok, pick_px, place_px))
+                                        pick_ok, place_ok, pick_px, place_px, judge.lifted()))
         self.log(f"  extra pick-and-place at the place workspace: {'ok' if res.ok else 'failed'} ({res.reason})")
 
     def _place_on_pick_image(self, robot: Any, pick_obs: Observation, lang: str, pick_px: tuple[int, int] | None,

@@ -236,6 +236,10 @@ class GroundTruthObserver:
     def tsr(self) -> float:
         return float(self._env.tsr)
 
+    def lifted(self) -> str | None:
+        """The object the step just taken lifted (its name; None: nothing), for the step's record."""
+        return self._env.lifted_object
+
 
 class NoObserver:
     """The observer of an agent handed a bare ``RobotInterface``: no ground truth to record."""
@@ -251,6 +255,9 @@ class NoObserver:
 
     @property
     def tsr(self) -> float | None:
+        return None
+
+    def lifted(self) -> str | None:
         return None
 
 

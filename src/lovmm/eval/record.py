@@ -15,7 +15,8 @@ failure_reasons, localized, path_length_m, map, wall_s, phases``:
 - ``parse``: ``{"ok", "subtasks": [{workspace, manipulation, role}], "expected", "error"}``;
 - ``steps``: per step ``lang, kind`` (``pick-place``, ``cross``, ``extra``), ``pick_pose, place_pose,
   pick_px, place_px`` (the model's own pixels; None for the oracle), ``ok, reason, pick_ok, place_ok,
-  failed_phase``;
+  failed_phase``, and ``lifted``: the name of the object the step's pick lifted (None: nothing), the
+  evaluator's record beside the step (the agent never reads it);
 - ``navigation``: one entry per drive; ``extra_steps``: each extra step, taken or skipped, with why;
 - ``phases``: ``lovmm.eval.phases.episode_phases`` of the record;
 - ``map``: ``scene`` (built once per scene and embedder, ``eval.ovmm.cached_scene_map``), ``given``
@@ -88,7 +89,7 @@ def step_entries(frames: list[Any]) -> list[dict[str, Any]]:
     for f in frames:
         step = {"lang": f.lang, "kind": f.kind, "pick_pose": _pose_list(f.pick_pose), "place_pose": _pose_list(f.place_pose),
                 "pick_px": _px(f.pick_px), "place_px": _px(f.place_px), "ok": bool(f.ok), "reason": str(f.reason or ""),
-                "tsr": None, "pick_ok": f.pick_ok, "place_ok": f.place_ok}
+                "tsr": None, "pick_ok": f.pick_ok, "place_ok": f.place_ok, "lifted": getattr(f, "lifted", None)}
         step["failed_phase"] = step_failed_phase(step)
         steps.append(step)
     return steps

@@ -170,6 +170,10 @@ def markdown(summary: dict[str, Any], strips: list[dict[str, Any]], command: str
             same = "reproduced" if s["reproduced"] else "**did not reproduce** (the strip is of the new run)"
             lines += [f"### {s['method']} {s['letter']} seed {s['seed']}: {s['class']}, TSR {s['tsr']:.2f} ({same})", "",
                       f"Instruction: {s['instruction']}", "",
+                      "What each step's pick lifted (the evaluator's record of the rerun): " + ("; ".join(
+                          f"{i + 1}{' (extra)' if k == 'extra' else ''} {name or 'nothing'}"
+                          for i, (name, k) in enumerate(zip(s["lifted"], s.get("step_kinds") or [])))
+                          if s.get("lifted") is not None else "not recorded for this kind of episode"), "",
                       "Failure reasons: " + ("; ".join(s["failure_reasons"][:4]) or "none recorded (every step did what "
                                              "it meant to, and the goal was not met)"), "",
                       f"![{s['letter']} seed {s['seed']}]({s['png']})", ""]
@@ -256,7 +260,11 @@ def rerun_strip(record: dict[str, Any], out: Path, device: str = "cpu", policies
             "class": got["class"], "tsr": float(record["tsr"]), "rerun_tsr": float(new["tsr"]),
             "reproduced": bool(reproduced), "instruction": record.get("instruction", ""),
             "failure_reasons": [_STEP_PREFIX.sub("", str(r)) for r in record.get("failure_reasons") or []],
-            "png": None if png is None else str(png.relative_to(out)), "record": str(path)}
+            "png": None if png is None else str(png.relative_to(out)), "record": str(path),
+            # the rerun's evaluator record of what each pick lifted (records written before it existed lack it)
+            "lifted": ([st.get("lifted") for st in new["steps"]]
+                       if new.get("steps") and all("lifted" in st for st in new["steps"]) else None),
+            "step_kinds": [st.get("kind") for st in new.get("steps") or []]}
 
 
 def review(folders: Iterable[str | Path], out: str | Path, strips: int = 2, tasks: list[str] | None = None,

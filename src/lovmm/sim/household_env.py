@@ -363,6 +363,7 @@ class OvmmEnv(EpisodeStatus):
         poses.check_pose(place_pose, "place pose")
         if self.done:
             return StepResult.of_step(False, "the episode is over", task.tsr(), True)
+        self.robot.last_lifted = None  # what this step lifts (the evaluator's ``lifted_object``)
         frame = self._facing()
         if isinstance(frame, PrimitiveResult):
             return self._result(frame, pick_and_place=True)
@@ -382,6 +383,7 @@ class OvmmEnv(EpisodeStatus):
             return StepResult(False, "already holding an object; place it first", task.tsr(), self.done)
         if self.done:
             return StepResult(False, "the episode is over", task.tsr(), True)
+        self.robot.last_lifted = None
         frame = self._facing()
         if isinstance(frame, PrimitiveResult):
             return self._result(frame)
@@ -430,6 +432,19 @@ class OvmmEnv(EpisodeStatus):
         pick_world = poses.multiply(self.world.pose(body), grasp)
         frame = self.view_frame
         return frame.to_local(pick_world), frame.to_local(self._oracle_place_world)
+
+    @property
+    def lifted_object(self) -> str | None:
+        """The name of the object the last ``step`` or ``pick`` lifted (None: it lifted nothing).
+
+        The evaluator's ground truth, recorded beside a step (``GroundTruthObserver.lifted``); the
+        agent's ``RobotInterface`` does not give it (the gripper knows it holds something, not what).
+        """
+        body = None if self.robot is None else self.robot.last_lifted
+        if body is None:
+            return None
+        obj = self.world.objects.get(body)
+        return obj.name if obj is not None else f"body {body}"
 
     @property
     def held(self) -> int | None:

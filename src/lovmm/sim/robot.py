@@ -146,6 +146,7 @@ class MobileSuctionRobot:
             p.setJointMotorControl2(self.body, j, p.VELOCITY_CONTROL, force=0, physicsClientId=self.cid)
         self.base_pose = poses.check_pose(base_pose, "robot base pose")
         self.held: int | None = None
+        self.last_lifted: int | None = None  # the body the last pick attached (the evaluator's record; None: none)
         self._constraint: int | None = None
         self._held_rel: np.ndarray | None = None
         self.home()
@@ -237,6 +238,7 @@ class MobileSuctionRobot:
         pick_pose = poses.check_pose(pick_pose, "pick pose")
         if self.held is not None:
             return PrimitiveResult(False, "already holding an object; place it first", self.held)
+        self.last_lifted = None
         if not ws.contains_xy(pick_pose[:3]):
             return PrimitiveResult(False, _outside("pick", pick_pose, ws))
         pick_w = ws.to_world(pick_pose)
@@ -252,6 +254,7 @@ class MobileSuctionRobot:
             self.home()
             return PrimitiveResult(False, "pick contact is out of the arm's reach")
         self.attach(body, contact)
+        self.last_lifted = body
         lift = poses.make_pose(contact[:3] + np.array([0, 0, approach + 0.1]), contact[3:])
         if not self._move(lift):
             self.drop()
