@@ -99,7 +99,11 @@ def test_review_reruns_a_failed_episode_and_draws_its_strip(tmp_path, capsys):
     assert review([folder], tmp_path / "noise", strips=1, progress=False)["strips"][0]["reproduced"]
     changed["steps"][0]["pick_pose"] = [9.0] * 7
     atomic_write_json(path, changed)
+    stale = tmp_path / "again" / "strips" / "old" / "A-seed9.png"
+    stale.parent.mkdir(parents=True)
+    stale.write_bytes(b"an earlier review's strip")
     result = review([folder], tmp_path / "again", strips=1, progress=False)
+    assert not stale.exists()  # the folder holds only this review's strips
     assert result["strips"][0]["reproduced"] is False
     assert "did not reproduce" in (tmp_path / "again" / "review.md").read_text()
 

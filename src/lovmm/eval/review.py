@@ -270,7 +270,8 @@ def rerun_strip(record: dict[str, Any], out: Path, device: str = "cpu", policies
 def review(folders: Iterable[str | Path], out: str | Path, strips: int = 2, tasks: list[str] | None = None,
            device: str = "cpu", progress: bool = True, command: str | None = None) -> dict[str, Any]:
     """review.json and review.md under ``out``: the failure classes of every failed episode under
-    ``folders`` (restricted to ``tasks`` when given), and ``strips`` strips per method and OVMM task."""
+    ``folders`` (restricted to ``tasks`` when given), and ``strips`` strips per row and task in
+    ``out/strips`` (an earlier review's strips there are removed first, so none is another run's)."""
     from tqdm import tqdm
 
     from lovmm.core.atomic import atomic_write_bytes, atomic_write_json
@@ -289,6 +290,10 @@ def review(folders: Iterable[str | Path], out: str | Path, strips: int = 2, task
     out = Path(out)
     summary = summarise_failures(records)
     chosen = choose_strips(records, strips) if strips else []
+    if (out / "strips").is_dir():
+        import shutil
+
+        shutil.rmtree(out / "strips")
     drawn, policies = [], {}
     for rec in tqdm(chosen, desc="review strips", unit="ep", disable=not progress):
         drawn.append(rerun_strip(rec, out, device=device, policies=policies))
