@@ -13,8 +13,9 @@ every ``fit.ckpt_every`` steps, logged to the configured Lightning logger, Tenso
 ``select`` (validation episodes, or the validation loss), ``test`` (``lovmm eval`` of the selected and
 the last checkpoints on each set) and ``report`` (``<out>/<name>.json`` and ``.md``, the paper tables
 and their phase breakdowns in ``<out>/tables/<set>``). ``--phase review``, run only when asked for:
-why each set's episodes failed, with strips (``lovmm eval --review``, into ``<out>/review/<set>``). Rerun the same command after an interruption: a
-finished job is never run again; a changed config makes new runs.
+why each set's episodes failed, with strips (``lovmm eval --review``, into ``<out>/review/<set>``).
+Rerun the same command after an interruption: a finished job is never run again; a changed config
+makes new runs.
 """
 
 from __future__ import annotations
