@@ -133,8 +133,7 @@ def review_sets(exp: xcfg.Experiment, strips: int = 1) -> list[Path]:
     torch.set_num_threads(1)  # the evaluation jobs' --threads 1, so the reruns sum their floats in the same order
     written = []
     for name in exp.sets:
-        folders = list(dict.fromkeys(f for m in protocol.set_models(exp, name)
-                                     if ((f := protocol.eval_folder(exp, name, m)) / "run.json").is_file()))
+        folders = protocol.evaluated_folders(exp, name)
         if not folders:
             continue
         out = exp.root / "review" / name
@@ -193,8 +192,7 @@ def write_outputs(exp: xcfg.Experiment, rep: dict, publish: bool) -> Path:
     # folder per set, since two sets may test the same checkpoints on the same episodes (with and
     # without the extra step), which one merged table would hold once
     for name in exp.sets:
-        folders = list(dict.fromkeys(f for m in protocol.set_models(exp, name)
-                                     if ((f := protocol.eval_folder(exp, name, m)) / "run.json").is_file()))
+        folders = protocol.evaluated_folders(exp, name)
         if folders:
             write_tables_and_chart(folders, out / "tables" / name)
     seen = (rep.get("sets") or {}).get("seen")

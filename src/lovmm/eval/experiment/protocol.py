@@ -300,6 +300,13 @@ def eval_folder(exp: Experiment, set_name: str, model: Model) -> Path:
     return folder.with_name(folder.name + "-last") if model.row.endswith(LAST) else folder
 
 
+def evaluated_folders(exp: Experiment, set_name: str) -> list[Path]:
+    """The evaluation folders of a set's models that hold results (a ``run.json``), once each: a
+    borrowed run's where it lies."""
+    return list(dict.fromkeys(f for m in set_models(exp, set_name)
+                              if ((f := eval_folder(exp, set_name, m)) / "run.json").is_file()))
+
+
 def set_models(exp: Experiment, set_name: str) -> list[Model]:
     """The models an evaluation set tests: every model (with each run's last.ckpt on ``seen`` when
     ``test_last``), less the trained ones whose n the set's ``n`` list or whose method its ``methods``
