@@ -167,13 +167,13 @@ def run(args: argparse.Namespace) -> int:
         if line:
             print(f"lovmm eval: {line}")
         return 0
+    import torch
+
+    from lovmm.threads import auto_threads
+
+    torch.set_num_threads(args.threads or auto_threads())
     if args.review:
-        import torch
-
         from lovmm.eval.review import review
-        from lovmm.threads import auto_threads
-
-        torch.set_num_threads(args.threads or auto_threads())
 
         tasks = None if args.tasks is None else resolve_tasks(args.tasks)
         result = review(args.review, out, strips=args.strips, tasks=tasks, device=args.device,
@@ -186,11 +186,6 @@ def run(args: argparse.Namespace) -> int:
                         "of a run, so give one of the two")
     shard = parse_shard(args.shard)
     tasks = resolve_tasks(args.tasks or "seen")
-    import torch
-
-    from lovmm.threads import auto_threads
-
-    torch.set_num_threads(args.threads or auto_threads())
     if args.select:
         summary = select_checkpoint(
             args.select, tasks, args.episodes, out, split=args.split, workers=args.workers, device=args.device,

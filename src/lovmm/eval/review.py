@@ -100,7 +100,7 @@ def classify(record: dict[str, Any]) -> dict[str, Any] | None:
 
 def _is_six_dof(record: dict[str, Any]) -> bool:
     hit = NAME_INDEX.get(str(record.get("task")))
-    return bool(hit and getattr(hit[0], "six_dof", False))
+    return bool(hit and hit[0].six_dof)
 
 
 def _letter(record: dict[str, Any]) -> str:
@@ -250,12 +250,13 @@ def rerun_strip(record: dict[str, Any], out: Path, device: str = "cpu", policies
     letter = _letter(record)
     png = out / "strips" / method.replace(" ", "_").replace("=", "") / f"{letter}-seed{int(record['seed'])}.png"
     reproduced = same_episode(new, record)
+    kinds = [st.get("kind") for st in new.get("steps") or []]
     if frames is None or not frames.pick_obs:
         png = None
     else:
         title = (f"{method} {letter} seed {int(record['seed'])}: {got['class']}, TSR {float(new['tsr']):.2f}"
                  + ("" if reproduced else " (differs from the record)") + f"\n{record.get('instruction', '')}")
-        plot_episode_strip(frames, png, title=title, max_frames=12, step_kinds=[st.get("kind") for st in new.get("steps") or []])
+        plot_episode_strip(frames, png, title=title, max_frames=12, step_kinds=kinds)
     return {"method": method, "letter": letter, "task": str(record["task"]), "seed": int(record["seed"]),
             "class": got["class"], "tsr": float(record["tsr"]), "rerun_tsr": float(new["tsr"]),
             "reproduced": bool(reproduced), "instruction": record.get("instruction", ""),
@@ -264,7 +265,7 @@ def rerun_strip(record: dict[str, Any], out: Path, device: str = "cpu", policies
             # the rerun's evaluator record of what each pick lifted (records written before it existed lack it)
             "lifted": ([st.get("lifted") for st in new["steps"]]
                        if new.get("steps") and all("lifted" in st for st in new["steps"]) else None),
-            "step_kinds": [st.get("kind") for st in new.get("steps") or []]}
+            "step_kinds": kinds}
 
 
 def review(folders: Iterable[str | Path], out: str | Path, strips: int = 2, tasks: list[str] | None = None,

@@ -635,13 +635,3 @@ def write_tables(folders: Iterable[str | Path], out: str | Path) -> list[Path]:
     atomic_write_json(out / "phases.json", phases)
     written += [out / "tables.md", out / "results_long.csv", out / "phases.md", out / "phases.json"]
     return written
-
-
-def average_tsr(folders: Iterable[str | Path], kind: str | None = None) -> dict[RunKey, float]:
-    """Mean over tasks of the per-task mean TSR (0-1), per run; used by the Fig. 5 plot and selection."""
-    summary = summarise(collect_episodes(folders))
-    per_run: dict[RunKey, list[float]] = defaultdict(list)
-    for (key, kd, _), cell in summary.cells.items():
-        if kind is None or kd == kind:
-            per_run[key].append(cell.mean)
-    return {k: sum(v) / len(v) for k, v in per_run.items() if v}
