@@ -662,3 +662,32 @@ def test_status_counts_the_jobs_and_episodes_done_and_names_what_runs(tmp_path):
     assert lines[4].startswith(f"test: 0/{len(protocol.test_jobs(exp))} job(s) done; 3/{want:,} episodes; running now: {test.name}")
     assert lines[-1].startswith("left: about ") and "2 job(s) at once" in lines[-1]
     assert experiment_main([str(write_config(tmp_path)), "--status"]) == 0
+
+
+def test_a_report_before_the_test_phase_has_finished_says_it_is_partial_per_set(tmp_path):
+    """A report rebuilt while tests still run (to commit a table as it completes) names every set
+    whose test jobs are not all done, with its jobs and episodes; a finished set says nothing."""
+    exp = xcfg.load_experiment(write_config(tmp_path, test={"test_last": False, "sets": {
+        "seen": {"episodes": 4}, "tabletop-seen": None, "unseen": {"episodes": 4}, "unseen-fnr": None}}))
+    for seed in (0, 1):
+        fake_eval(protocol.eval_folder(exp, "seen", model(exp, "lovmm", seed)), f"lovmm-seed{seed}",
+                  {"bedroom-sofa-pack-boxes": 0.5}, HOUSE)
+    rep = report.build_report(exp, {}, [], [], "x")
+    seen_jobs = protocol.set_test_jobs(exp, "seen")
+    assert len(seen_jobs) == 5 and {j.name for j in seen_jobs} < {j.name for j in protocol.test_jobs(exp)}
+    # 2 of 5 models wrote 4 of their 8 episodes (2 tasks x 4); none is done
+    assert rep["progress"]["seen"] == {"jobs": 5, "done": 0, "episodes": 8, "planned": 40}
+    assert rep["progress"]["unseen"] == {"jobs": 5, "done": 0, "episodes": 0, "planned": 20}  # 4 runs + untrained, task I
+    md = report.markdown(rep)
+    assert "set `seen` 0 of 5 test jobs done, 8 of 40 episodes written" in md
+    assert md.count("**Partial**") == 3  # the head, the seen table, the goals
+    for j in seen_jobs:
+        atomic_write_json(j.done, {"key": j.key})
+    rep = report.build_report(exp, {}, [], [], "x")
+    assert rep["progress"]["seen"] == {"jobs": 5, "done": 5, "episodes": 40, "planned": 40}
+    md = report.markdown(rep)
+    seen_section = md[md.index("## Table I"):].split("\n## ")[0]
+    assert "Partial" not in seen_section and "set `unseen` 0 of 5 test jobs done" in md
+    for j in protocol.test_jobs(exp):
+        atomic_write_json(j.done, {"key": j.key})
+    assert "Partial" not in report.markdown(report.build_report(exp, {}, [], [], "x"))

@@ -66,16 +66,6 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def _arg(args: list[str], flag: str) -> str:
-    return args[args.index(flag) + 1]
-
-
-def _episodes_of(job_args: list[str]) -> tuple[Path, int]:
-    """A ``lovmm eval`` job's output folder and the episodes it will have written when done."""
-    tasks = [t for t in _arg(job_args, "--tasks").split(",") if t]
-    return Path(_arg(job_args, "--out")), len(tasks) * int(_arg(job_args, "--episodes"))
-
-
 def status_lines(exp: xcfg.Experiment, parallel: int, now: float | None = None) -> list[str]:
     """``--status``: per phase the jobs done, for selection and test the episodes written (a running
     ``lovmm eval`` writes one file per finished episode), the jobs whose log moved in the last 10
@@ -97,10 +87,10 @@ def status_lines(exp: xcfg.Experiment, parallel: int, now: float | None = None) 
         if phase in ("select", "test"):
             have = want = 0
             for j in jobs:
-                out, n = _episodes_of(j.args)
-                if phase == "select":  # every checkpoint of the run, each on the same validation episodes
-                    n *= max(1, len(checkpoints_to_select(Path(_arg(j.args, "--select")))))
-                got = n if finished[j.name] else min(n, sum(1 for _ in out.rglob("episodes/*/*.json")) if out.is_dir() else 0)
+                times = 1  # a selection job: every checkpoint of the run, each on the same validation episodes
+                if phase == "select":
+                    times = max(1, len(checkpoints_to_select(Path(j.args[j.args.index("--select") + 1]))))
+                got, n = protocol.eval_job_episodes(j, finished[j.name], times)
                 have, want = have + got, want + n
                 per = EST_SECONDS["tabletop_episode" if "tabletop" in j.name else "household_episode"]
                 left_s += (n - got) * per

@@ -325,23 +325,55 @@ def is_borrowed(model: Model) -> bool:
 
 def test_jobs(exp: Experiment) -> list[Job]:
     """``lovmm eval`` of every model on every evaluation set (``lovmm eval`` resumes finished episodes)."""
+    return [j for name in exp.sets for j in set_test_jobs(exp, name)]
+
+
+def set_test_jobs(exp: Experiment, set_name: str) -> list[Job]:
+    """The ``lovmm eval`` jobs of one evaluation set: every model it tests that is not borrowed."""
+    s = exp.sets[set_name]
+    tasks = set_tasks(exp, s.tasks)
+    if not tasks:
+        return []
     jobs = []
-    for s in exp.sets.values():
-        tasks = set_tasks(exp, s.tasks)
-        if not tasks:
-            continue
-        for model in (m for m in set_models(exp, s.name) if not is_borrowed(m)):
-            # each tested model its own name (a run's last.ckpt row too: `lovmm eval` keys episodes by it)
-            label = model.row if model.run is None else f"{model.row}-seed{model.run.seed}"
-            folder = eval_folder(exp, s.name, model)
-            args = ["eval", "--checkpoint", model.spec, "--tasks", tasks, "--episodes", str(s.episodes_of(model.n)),
-                    "--split", "test", "--method", label, "--n", str(model.n), "--threads", "1",
-                    "--out", str(folder), "--no-progress", *_protocol_flags(exp),
-                    *(["--nav", s.nav] if s.nav != "map" else []),
-                    *(["--no-extra-step"] if not s.extra_step and exp.extra_step else [])]
-            name = f"{s.name}-{model.row}" + ("" if model.run is None else f"-seed{model.run.seed}")
-            # a new selection of the run (another chosen checkpoint behind best.ckpt) makes this a new job
-            upstream = "" if model.run is None else _text(model.run.folder(exp, "select") / "selection.json")
-            jobs.append(Job(name, args, exp.root / "logs" / f"test-{name}.log", folder / "done.json",
-                            key=content_key([*args, upstream], root=REPO)))
+    for model in (m for m in set_models(exp, s.name) if not is_borrowed(m)):
+        # each tested model its own name (a run's last.ckpt row too: `lovmm eval` keys episodes by it)
+        label = model.row if model.run is None else f"{model.row}-seed{model.run.seed}"
+        folder = eval_folder(exp, s.name, model)
+        args = ["eval", "--checkpoint", model.spec, "--tasks", tasks, "--episodes", str(s.episodes_of(model.n)),
+                "--split", "test", "--method", label, "--n", str(model.n), "--threads", "1",
+                "--out", str(folder), "--no-progress", *_protocol_flags(exp),
+                *(["--nav", s.nav] if s.nav != "map" else []),
+                *(["--no-extra-step"] if not s.extra_step and exp.extra_step else [])]
+        name = f"{s.name}-{model.row}" + ("" if model.run is None else f"-seed{model.run.seed}")
+        # a new selection of the run (another chosen checkpoint behind best.ckpt) makes this a new job
+        upstream = "" if model.run is None else _text(model.run.folder(exp, "select") / "selection.json")
+        jobs.append(Job(name, args, exp.root / "logs" / f"test-{name}.log", folder / "done.json",
+                        key=content_key([*args, upstream], root=REPO)))
     return jobs
+
+
+def eval_job_episodes(job: Job, finished: bool | None = None, times: int = 1) -> tuple[int, int]:
+    """A ``lovmm eval`` job's episodes written so far (a running one writes one file per finished
+    episode) and the episodes it writes in all (tasks x ``--episodes`` x ``times``: a selection job
+    runs them once per checkpoint)."""
+    args = job.args
+    tasks = [t for t in args[args.index("--tasks") + 1].split(",") if t]
+    want = len(tasks) * int(args[args.index("--episodes") + 1]) * times
+    if job.finished() if finished is None else finished:
+        return want, want
+    out = Path(args[args.index("--out") + 1])
+    return (min(want, sum(1 for _ in out.rglob("episodes/*/*.json"))) if out.is_dir() else 0), want
+
+
+def set_progress(exp: Experiment) -> dict[str, dict[str, int]]:
+    """Per evaluation set, how far its test jobs are: ``jobs`` and ``done`` (its own jobs, borrowed
+    models left out: they were tested in full where they come from), ``episodes`` written and
+    ``planned``. A set is complete when ``done == jobs``."""
+    out = {}
+    for name in exp.sets:
+        jobs = set_test_jobs(exp, name)
+        done = {j.name: j.finished() for j in jobs}
+        counts = [eval_job_episodes(j, done[j.name]) for j in jobs]
+        out[name] = {"jobs": len(jobs), "done": sum(done.values()),
+                     "episodes": sum(c[0] for c in counts), "planned": sum(c[1] for c in counts)}
+    return out

@@ -20,6 +20,7 @@ from lovmm.eval.experiment.protocol import (
     runs,
     selection_of,
     set_models,
+    set_progress,
 )
 from lovmm.eval.stats import common_episodes, seed_episode_bootstrap
 from lovmm.models.checkpoints import budget_used, find_checkpoint
@@ -332,7 +333,7 @@ def build_report(exp: Experiment, seconds: dict[str, float], commands: list[str]
         "training": training_summary(exp), "selection": selection_summary(exp), "sets": sets,
         "household_vs_tabletop": household_vs_tabletop(sets.get("seen"), sets.get("tabletop-seen")),
         "six_dof_checks": six_dof_checks(exp, loaded),
-        "borrowed": borrowed_summary(exp),
+        "borrowed": borrowed_summary(exp), "progress": set_progress(exp),
         "seconds": seconds, "commands": commands, "ran_now": ran, "command": command,
     }
     report["paper"] = paper_comparison(exp, sets.get("seen"))
@@ -360,11 +361,23 @@ def _num(v: float | None) -> str:
     return "–" if v is None else f"{v:.1f}"
 
 
-def _set_markdown(report: dict[str, Any], s: dict[str, Any]) -> list[str]:
+def _partial_note(report: dict[str, Any], names: list[str]) -> str:
+    """"" when the sets ``names`` have all their test jobs done, else a line saying how far they are."""
+    ps = [(n, (report.get("progress") or {}).get(n)) for n in names]
+    left = [(n, p) for n, p in ps if p and p["done"] < p["jobs"]]
+    if not left:
+        return ""
+    return ("**Partial** (the test phase has not finished; these numbers change): " + "; ".join(
+        f"set `{n}` {p['done']} of {p['jobs']} test jobs done, {p['episodes']:,} of {p['planned']:,} episodes written"
+        for n, p in left) + ". The table scores the episodes its rows have in common.")
+
+
+def _set_markdown(report: dict[str, Any], s: dict[str, Any], set_name: str) -> list[str]:
     from lovmm.eval.labels import caption_line
 
     seeds = sorted({k for m in s["methods"].values() if m for k in m["per_seed"]})
-    lines = [f"## {s['title']}", "",
+    partial = _partial_note(report, ["unseen-fnr", "unseen"] if set_name == "table6" else [set_name])
+    lines = [f"## {s['title']}", "", *([partial, ""] if partial else []),
              "| Method | " + " | ".join("no training" if k == "untrained" else f"seed {k}" for k in seeds)
              + " | mean | 95 % CI (seeds x episodes) |", "|:---|" + "---:|" * (len(seeds) + 1) + ":---:|"]
     for m, ms in s["methods"].items():
@@ -397,9 +410,12 @@ def markdown(report: dict[str, Any]) -> str:
                    f"trained, chosen and tested there under the same protocol, sets "
                    f"{', '.join(f'{k} = its {v}' for k, v in b['sets'].items())}; "
                    f"{len(b['trained'])} of its {len(b['runs'])} runs found."), ""]
-    for s in report["sets"].values():
+    partial = _partial_note(report, list(report.get("progress") or {}))
+    if partial:
+        lines += [partial.replace(" The table scores", " Each table scores"), ""]
+    for set_name, s in report["sets"].items():
         if s:
-            lines += _set_markdown(report, s)
+            lines += _set_markdown(report, s, set_name)
     t6 = (report.get("sets") or {}).get("table6") or {}
     for a, diffs in (t6.get("per_task_differences") or {}).items():
         letters = sorted({x for by in diffs.values() for x in by})
@@ -460,7 +476,7 @@ def markdown(report: dict[str, Any]) -> str:
                 lines.append(f"| {label(report, m)} seed {seed} | {r['chosen']} | {_num(r.get('chosen_' + key))} | "
                              f"{_num(r.get('last_' + key))} | {every} |")
         lines += ["", f"Rows `{LAST}` test each run's last.ckpt on the same test episodes.", ""]
-    lines += ["## Goals (from the config)", "", "```json", json.dumps(report.get("goals", {}), indent=1), "```", "",
+    lines += ["## Goals (from the config)", "", *([partial, ""] if partial else []), "```json", json.dumps(report.get("goals", {}), indent=1), "```", "",
               *_wall_lines(report.get("wall_per_phase") or {}),
               "## Seconds per job (this invocation)", "", "```json", json.dumps(report.get("seconds", {}), indent=1), "```", "",
               "## Commands", "", "```bash", *report.get("commands", []), "```", ""]
