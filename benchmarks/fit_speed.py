@@ -8,7 +8,10 @@ on the demo folders' tasks, in its own process, and its steps from step 10 to th
 CPU and wall seconds. ``--modes`` times the optimiser's two ways of stepping in one sitting
 (``in-backward``: Adam per parameter inside the backward pass, the memory-saving way; ``after``:
 one fused step after it, what models below ``LOVMMModule.step_in_backward_min_params`` do) and
-checks that both give the same weights. Prints one JSON document with the CPU model.
+checks that both give the same weights. ``--n-demos 1,100`` runs each config at each number of
+demos per task (the first n of each task's demos), and ``--preload`` reads and reduces every demo
+file before the first step, so that the timed steps are the steady state (a run's first epoch
+otherwise loads its files as it samples them). Prints one JSON document with the CPU model.
 """
 
 from __future__ import annotations
@@ -27,7 +30,8 @@ REPO = Path(__file__).resolve().parents[1]
 MODES = {"in-backward": 0, "after": 10**12}  # LOVMMModule.step_in_backward_min_params of each mode
 
 
-def worker(configs: list[str], demos: str, tasks: list[str], steps: int, min_params: int, weights: str) -> dict[str, Any]:
+def worker(configs: list[str], demos: str, tasks: list[str], steps: int, min_params: int, weights: str,
+           n_demos: int | None = None, preload: bool = False) -> dict[str, Any]:
     """One timed training run in this process."""
     import lightning as L
     import torch
@@ -40,6 +44,14 @@ def worker(configs: list[str], demos: str, tasks: list[str], steps: int, min_par
     clock: dict[str, float] = {}
 
     class Clock(L.Callback):
+        def on_train_start(self, trainer: Any, *args: Any) -> None:
+            if preload:  # every demo file read and reduced into the dataset's cache, before step 0
+                ds = trainer.datamodule.train_set
+                t0 = time.process_time()
+                for path in ds.files:
+                    ds._episode(path)
+                clock.update(preload_cpu_s=time.process_time() - t0, files=len(ds.files))
+
         def on_train_batch_end(self, trainer: Any, *args: Any) -> None:
             if trainer.global_step == 10:
                 clock.update(wall0=time.perf_counter(), cpu0=time.process_time())
@@ -51,7 +63,7 @@ def worker(configs: list[str], demos: str, tasks: list[str], steps: int, min_par
                 "--data.init_args.batch_size=8", f"--trainer.max_steps={steps}", "--trainer.val_check_interval=100000",
                 "--trainer.limit_val_batches=0", "--trainer.enable_progress_bar=false", "--trainer.logger=false",
                 f"--trainer.default_root_dir={tmp}", f"--checkpoint.dirpath={tmp}/ck", "--seed_everything=0",
-                "--data.init_args.seed=0"]
+                "--data.init_args.seed=0", *([f"--data.init_args.n_demos={n_demos}"] if n_demos else [])]
         cli = run_cli(argv, run=False)
         cli.trainer.callbacks.append(Clock())
         cli.trainer.fit(cli.model, cli.datamodule)
@@ -59,7 +71,8 @@ def worker(configs: list[str], demos: str, tasks: list[str], steps: int, min_par
     n = clock["step"] - 10
     return {"steps_timed": n, "steps_per_cpu_min": round(60 * n / (clock["cpu1"] - clock["cpu0"]), 1),
             "steps_per_wall_min": round(60 * n / (clock["wall1"] - clock["wall0"]), 1),
-            "trained_params_M": round(sum(p.numel() for p in cli.model.parameters() if p.requires_grad) / 1e6, 3)}
+            "trained_params_M": round(sum(p.numel() for p in cli.model.parameters() if p.requires_grad) / 1e6, 3),
+            **({"preload_cpu_s": round(clock["preload_cpu_s"], 1), "demo_files": clock["files"]} if preload else {})}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -70,6 +83,9 @@ def main(argv: list[str] | None = None) -> int:
                                          "configs/tiny.yaml+configs/baselines/cliport.yaml")
     ap.add_argument("--steps", type=int, default=110, help="training steps per run (the first 10 are not timed)")
     ap.add_argument("--modes", default="in-backward,after", help="comma list of: " + ", ".join(MODES))
+    ap.add_argument("--n-demos", default="", help="comma list of demos per task to run each config at "
+                                                  "(default: the config's); e.g. 1,100")
+    ap.add_argument("--preload", action="store_true", help="load every demo file before the first step (steady state)")
     ap.add_argument("--out", default=None, help="also write the JSON here")
     ap.add_argument("--worker", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -81,23 +97,29 @@ def main(argv: list[str] | None = None) -> int:
     if args.worker:
         spec = json.loads(args.worker)
         print(json.dumps(worker(spec["configs"], str(demos.resolve()), tasks, args.steps, spec["min_params"],
-                                spec["weights"])))
+                                spec["weights"], spec.get("n_demos"), args.preload)))
         return 0
     modes = [m for m in args.modes.split(",") if m]
     if any(m not in MODES for m in modes):
         raise SystemExit(f"fit_speed: --modes takes {', '.join(MODES)}, got {args.modes!r}")
     from lovmm.models.precision import cpu_info
 
+    try:
+        ns = [int(n) for n in args.n_demos.split(",") if n] or [None]
+    except ValueError:
+        raise SystemExit(f"fit_speed: --n-demos takes a comma list of integers, got {args.n_demos!r}") from None
     report: dict[str, Any] = {"cpu_model": cpu_info()["model"], "cores": os.cpu_count(), "torch_threads": 1,
-                              "demos": str(demos), "tasks": tasks, "steps": args.steps, "runs": {}}
+                              "demos": str(demos), "tasks": tasks, "steps": args.steps, "preload": args.preload,
+                              "runs": {}}
     with tempfile.TemporaryDirectory(prefix="fit-speed-w-") as tmp:
-        for config in args.configs.split(","):
+        for config, n in ((c, n) for c in args.configs.split(",") for n in ns):
             row: dict[str, Any] = {}
             for mode in modes:
                 weights = str(Path(tmp) / f"{len(report['runs'])}-{mode}.pt")
-                spec = {"configs": config.split("+"), "min_params": MODES[mode], "weights": weights}
+                spec = {"configs": config.split("+"), "min_params": MODES[mode], "weights": weights, "n_demos": n}
                 done = subprocess.run([sys.executable, __file__, "--demos", str(demos), "--tasks", ",".join(tasks),
-                                       "--steps", str(args.steps), "--worker", json.dumps(spec)],
+                                       "--steps", str(args.steps), "--worker", json.dumps(spec),
+                                       *(["--preload"] if args.preload else [])],
                                       cwd=REPO, capture_output=True, text=True, check=True)
                 row[mode] = json.loads(done.stdout.strip().splitlines()[-1])
             if len(modes) == 2:
@@ -106,7 +128,9 @@ def main(argv: list[str] | None = None) -> int:
                 a, b = (torch.load(str(Path(tmp) / f"{len(report['runs'])}-{m}.pt"), weights_only=True) for m in modes)
                 row["same_weights"] = all(torch.equal(a[k], b[k]) for k in a)
                 row["speedup_cpu"] = round(row[modes[1]]["steps_per_cpu_min"] / row[modes[0]]["steps_per_cpu_min"], 2)
-            report["runs"][config] = row
+            key = config if n is None else f"{config} n={n}"
+            repeat = sum(k.split(" #")[0] == key for k in report["runs"])  # a repeated config and n: its own row
+            report["runs"][key + (f" #{repeat + 1}" if repeat else "")] = row
     if args.out:
         from lovmm.core.atomic import atomic_write_json
 
