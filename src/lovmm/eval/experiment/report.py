@@ -410,9 +410,9 @@ def markdown(report: dict[str, Any]) -> str:
                    f"trained, chosen and tested there under the same protocol, sets "
                    f"{', '.join(f'{k} = its {v}' for k, v in b['sets'].items())}; "
                    f"{len(b['trained'])} of its {len(b['runs'])} runs found."), ""]
-    partial = _partial_note(report, list(report.get("progress") or {}))
+    partial = _partial_note(report, list(report.get("progress") or {})).replace(" The table scores", " Each table scores")
     if partial:
-        lines += [partial.replace(" The table scores", " Each table scores"), ""]
+        lines += [partial, ""]
     for set_name, s in report["sets"].items():
         if s:
             lines += _set_markdown(report, s, set_name)
