@@ -691,3 +691,25 @@ def test_a_report_before_the_test_phase_has_finished_says_it_is_partial_per_set(
     for j in protocol.test_jobs(exp):
         atomic_write_json(j.done, {"key": j.key})
     assert "Partial" not in report.markdown(report.build_report(exp, {}, [], [], "x"))
+
+
+def test_publishing_copies_fig5_and_each_sets_tables_beside_the_report(tmp_path):
+    from lovmm.eval.experiment.cli import publish_figures, write_outputs
+
+    exp = xcfg.load_experiment(write_config(tmp_path, test={"test_last": False, "sets": {
+        "seen": {"episodes": 4}, "tabletop-seen": None, "unseen": {"episodes": 4}, "unseen-fnr": None}}))
+    fake_eval(protocol.eval_folder(exp, "seen", model(exp, "lovmm", 0)), "lovmm-seed0",
+              {"bedroom-sofa-pack-boxes": 0.75}, HOUSE)
+    write_outputs(exp, report.build_report(exp, {}, [], [], "x"), publish=False)
+    (exp.root / "fig5_tsr_vs_demos.png").write_bytes(b"\x89PNG fig5")
+    results = tmp_path / "results"
+    stale = results / "table1_tables" / "seen" / "old.md"
+    stale.parent.mkdir(parents=True)
+    stale.write_text("from an earlier report")
+    written = publish_figures(exp, results)
+    assert (results / "table1_fig5_tsr_vs_demos.png").read_bytes() == b"\x89PNG fig5"
+    seen = results / "table1_tables" / "seen"
+    assert "75.0" in (seen / "tables.md").read_text() and (seen / "phases.png").read_bytes()[:4] == b"\x89PNG"
+    assert not stale.exists() and not list(seen.glob("*.csv")) and not list(seen.glob("*.json"))
+    assert not (results / "table1_tables" / "unseen").exists()  # nothing evaluated there
+    assert all(p.is_file() for p in written)

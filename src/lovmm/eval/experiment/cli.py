@@ -204,7 +204,35 @@ def write_outputs(exp: xcfg.Experiment, rep: dict, publish: bool) -> Path:
         results = xcfg.REPO / "benchmarks" / "results"
         atomic_write_json(results / f"{exp.name}.json", rep)
         atomic_write_bytes(results / f"{exp.name}.md", md.encode())
+        publish_figures(exp, results)
     return out / f"{exp.name}.md"
+
+
+def publish_figures(exp: xcfg.Experiment, results: Path) -> list[Path]:
+    """Beside the published report: Fig. 5 (``<name>_fig5_tsr_vs_demos.png``) and each set's paper
+    tables and phase breakdowns, Markdown and pictures (``<name>_tables/<set>/``; the per-episode CSV
+    and JSON stay in the experiment's folder). A set's old published files are replaced."""
+    import shutil
+
+    from lovmm.core.atomic import atomic_write_bytes
+
+    written = []
+    fig = exp.root / "fig5_tsr_vs_demos.png"
+    if fig.is_file():
+        written.append(results / f"{exp.name}_fig5_tsr_vs_demos.png")
+        atomic_write_bytes(written[-1], fig.read_bytes())
+    for name in exp.sets:
+        src = exp.root / "tables" / name
+        if not src.is_dir():
+            continue
+        dst = results / f"{exp.name}_tables" / name
+        if dst.is_dir():
+            shutil.rmtree(dst)
+        for f in sorted(src.glob("*")):
+            if f.suffix in (".md", ".png"):
+                written.append(dst / f.name)
+                atomic_write_bytes(written[-1], f.read_bytes())
+    return written
 
 
 def run_study(args: argparse.Namespace, extra: list[str]) -> int:
