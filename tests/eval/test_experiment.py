@@ -681,6 +681,7 @@ def test_a_report_before_the_test_phase_has_finished_says_it_is_partial_per_set(
     md = report.markdown(rep)
     assert "set `seen` 0 of 5 test jobs done, 8 of 40 episodes written" in md
     assert md.count("**Partial**") == 3  # the head, the seen table, the goals
+    assert md.count("Each table scores the episodes") == 2 and md.count("The table scores the episodes") == 1
     for j in seen_jobs:
         atomic_write_json(j.done, {"key": j.key})
     rep = report.build_report(exp, {}, [], [], "x")

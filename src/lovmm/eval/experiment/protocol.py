@@ -352,14 +352,14 @@ def set_test_jobs(exp: Experiment, set_name: str) -> list[Job]:
     return jobs
 
 
-def eval_job_episodes(job: Job, finished: bool | None = None, times: int = 1) -> tuple[int, int]:
+def eval_job_episodes(job: Job, finished: bool, times: int = 1) -> tuple[int, int]:
     """A ``lovmm eval`` job's episodes written so far (a running one writes one file per finished
     episode) and the episodes it writes in all (tasks x ``--episodes`` x ``times``: a selection job
-    runs them once per checkpoint)."""
+    runs them once per checkpoint); ``finished``: its done marker holds (``job.finished()``)."""
     args = job.args
     tasks = [t for t in args[args.index("--tasks") + 1].split(",") if t]
     want = len(tasks) * int(args[args.index("--episodes") + 1]) * times
-    if job.finished() if finished is None else finished:
+    if finished:
         return want, want
     out = Path(args[args.index("--out") + 1])
     return (min(want, sum(1 for _ in out.rglob("episodes/*/*.json"))) if out.is_dir() else 0), want

@@ -361,7 +361,7 @@ def _num(v: float | None) -> str:
     return "–" if v is None else f"{v:.1f}"
 
 
-def _partial_note(report: dict[str, Any], names: list[str]) -> str:
+def _partial_note(report: dict[str, Any], names: list[str], tables: str = "The table scores") -> str:
     """"" when the sets ``names`` have all their test jobs done, else a line saying how far they are."""
     ps = [(n, (report.get("progress") or {}).get(n)) for n in names]
     left = [(n, p) for n, p in ps if p and p["done"] < p["jobs"]]
@@ -369,7 +369,7 @@ def _partial_note(report: dict[str, Any], names: list[str]) -> str:
         return ""
     return ("**Partial** (the test phase has not finished; these numbers change): " + "; ".join(
         f"set `{n}` {p['done']} of {p['jobs']} test jobs done, {p['episodes']:,} of {p['planned']:,} episodes written"
-        for n, p in left) + ". The table scores the episodes its rows have in common.")
+        for n, p in left) + f". {tables} the episodes its rows have in common.")
 
 
 def _set_markdown(report: dict[str, Any], s: dict[str, Any], set_name: str) -> list[str]:
@@ -410,7 +410,7 @@ def markdown(report: dict[str, Any]) -> str:
                    f"trained, chosen and tested there under the same protocol, sets "
                    f"{', '.join(f'{k} = its {v}' for k, v in b['sets'].items())}; "
                    f"{len(b['trained'])} of its {len(b['runs'])} runs found."), ""]
-    partial = _partial_note(report, list(report.get("progress") or {})).replace(" The table scores", " Each table scores")
+    partial = _partial_note(report, list(report.get("progress") or {}), tables="Each table scores")
     if partial:
         lines += [partial, ""]
     for set_name, s in report["sets"].items():
