@@ -186,7 +186,34 @@ def test_a_run_the_wall_cap_stopped_is_topped_up_not_left_finished(tmp_path):
         atomic_write_json(job.done, {"key": job.key})
     assert protocol.short_fits(exp) == ["lovmm-seed1-n10 (4.00 of 10 CPU min, step 101)"]
     assert [j.finished() for j in protocol.fit_jobs(exp)] == [True, False]
-    assert report.training_summary(exp)["lovmm-seed1-n10"] == {"steps": 101, "cpu_minutes": 4.0}
+    assert report.training_summary(exp)["lovmm-seed1-n10"] == {"steps": 101, "cpu_minutes": 4.0,
+                                                                "cpus": {"not recorded": 4.0}}
+
+
+def test_the_training_table_names_the_cpu_each_run_trained_on_and_says_when_they_differ(tmp_path):
+    """A grid that spans sessions may train on two CPU models, whose CPU minutes buy different steps."""
+    import torch
+
+    exp = xcfg.load_experiment(write_config(tmp_path, methods={"cliport": None}))
+    zen3, zen5 = "AMD EPYC (family 25, model 1)", "AMD EPYC (family 26, model 2)"
+    attempts = ([{"cpu": zen5, "from_step": 0, "cpu_s": 600.0}],
+                [{"cpu": zen3, "from_step": 0, "cpu_s": 240.0}, {"cpu": zen5, "from_step": 900, "cpu_s": 360.0}])
+    for run, att in zip(protocol.runs(exp), attempts):
+        ckpts = run.folder(exp, "train") / "checkpoints"
+        ckpts.mkdir(parents=True)
+        torch.save({"global_step": 2000, "callbacks": {"CpuTimeBudget": {"used_s": 600.0, "attempts": att}}},
+                   ckpts / "last.ckpt")
+    training = report.training_summary(exp)
+    assert training["lovmm-seed0-n10"]["cpus"] == {zen5: 10.0}
+    assert training["lovmm-seed1-n10"]["cpus"] == {zen3: 4.0, zen5: 6.0}
+    rep = report.build_report(exp, {"total": 1.0}, [], [], "lovmm experiment x")
+    assert rep["training"] == training
+    md = report.markdown(rep)
+    assert f"| lovmm-seed0-n10 | 2000 | 10.0 | {zen5} |" in md
+    assert f"| lovmm-seed1-n10 | 2000 | 10.0 | {zen3} 4.0 min + {zen5} 6.0 min |" in md
+    assert "trained on 2 CPU models" in md
+    rep["training"] = {k: {**v, "cpus": {zen5: 10.0}} for k, v in training.items()}
+    assert "CPU models" not in report.markdown(rep)
 
 
 # --- the pool -------------------------------------------------------------------------------------
@@ -201,6 +228,9 @@ def test_the_pool_runs_each_job_once_and_names_a_failure(tmp_path):
     pool = Pool("local", parallel=2, cwd=REPO, quiet=True)
     jobs = _parse_jobs(tmp_path)
     assert len(pool.run("parse", jobs)) == 3 and all(j.finished() for j in jobs)
+    from lovmm.models.precision import cpu_label
+
+    assert json.loads(jobs[0].done.read_text())["cpu"] == cpu_label()  # the machine it ran on
     assert pool.run("parse", _parse_jobs(tmp_path)) == []  # finished before: nothing runs again
     bad = Job("bad", ["parse", "--parser", "no-such-parser", "x"], tmp_path / "logs" / "bad.log", tmp_path / "bad.json")
     with pytest.raises(JobError, match=r"parse failed: bad \(exit 2; .*bad\.log.*rerun the same command to resume"):

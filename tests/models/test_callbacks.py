@@ -60,6 +60,47 @@ def test_budget_stops_the_fit_and_resumes_counting(tmp_path):
     assert again.elapsed() >= 1.0
 
 
+def test_each_attempt_records_the_cpu_it_ran_on_and_its_share_of_the_budget(tmp_path):
+    from lovmm.models.checkpoints import budget_cpus
+    from lovmm.models.precision import cpu_label
+
+    budget = CpuTimeBudget(minutes=0.3 / 60)
+    trainer = _trainer(tmp_path, budget, max_steps=10_000)
+    trainer.fit(Burner(), _loader())
+    first = trainer.global_step
+    ckpt = tmp_path / "c.ckpt"
+    trainer.save_checkpoint(ckpt)
+    (att,) = torch.load(ckpt, weights_only=True)["callbacks"]["CpuTimeBudget"]["attempts"]
+    assert att["cpu"] == cpu_label() and att["from_step"] == 0 and att["cpu_s"] >= 0.3
+
+    again = CpuTimeBudget(minutes=0.6 / 60)
+    trainer2 = _trainer(tmp_path, again, max_steps=10_000)
+    trainer2.fit(Burner(), _loader(), ckpt_path=ckpt)
+    trainer2.save_checkpoint(tmp_path / "d.ckpt")
+    data = torch.load(tmp_path / "d.ckpt", weights_only=True)
+    a, b = data["callbacks"]["CpuTimeBudget"]["attempts"]
+    assert a == att and b["from_step"] == first and b["cpu_s"] > 0
+    assert budget_cpus(data) == {cpu_label(): pytest.approx((a["cpu_s"] + b["cpu_s"]) / 60, abs=0.01)}
+
+
+def test_a_checkpoint_from_before_attempts_were_kept_says_its_cpu_is_not_recorded():
+    from lovmm.models.checkpoints import budget_cpus
+
+    budget = CpuTimeBudget(minutes=10)
+    budget.load_state_dict({"used_s": 120.0, "minutes": 10})
+    assert budget.attempts == [{"cpu": None, "from_step": 0, "cpu_s": 120.0}]
+    assert budget_cpus({"callbacks": {"CpuTimeBudget": {"used_s": 120.0}}}) == {"not recorded": 2.0}
+    assert budget_cpus({"callbacks": {}}) == {}
+
+
+def test_cpu_label_names_family_and_model_beside_the_model_name():
+    from lovmm.models.precision import cpu_label
+
+    assert cpu_label({"model": "AMD EPYC", "family": 26, "model_number": 2}) == "AMD EPYC (family 26, model 2)"
+    assert cpu_label({"model": "AMD EPYC", "family": None, "model_number": None}) == "AMD EPYC"
+    assert cpu_label({"model": None}) == "unknown CPU"
+
+
 def test_budget_must_be_positive():
     with pytest.raises(ValueError, match="minutes must be > 0"):
         CpuTimeBudget(minutes=0)

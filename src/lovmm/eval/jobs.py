@@ -131,13 +131,17 @@ def wall_seconds(spans: list[tuple[float, float]]) -> float:
     return total
 
 
-def _run_subprocess(argv: list[str], log: str, env: dict[str, str] | None, cwd: str) -> int:
-    """Run one command with its output appended to ``log``; its exit status (a Ray task runs this too)."""
+def _run_subprocess(argv: list[str], log: str, env: dict[str, str] | None, cwd: str) -> tuple[int, str]:
+    """Run one command with its output appended to ``log``: its exit status and the CPU it ran on (a
+    Ray task runs this, on whichever node Ray chose)."""
+    from lovmm.models.precision import cpu_label
+
     Path(log).parent.mkdir(parents=True, exist_ok=True)
     with open(log, "a") as f:
         f.write(f"$ {shown(argv)}\n")
         f.flush()
-        return subprocess.run(argv, stdout=f, stderr=subprocess.STDOUT, cwd=cwd, env=env, check=False).returncode
+        rc = subprocess.run(argv, stdout=f, stderr=subprocess.STDOUT, cwd=cwd, env=env, check=False).returncode
+    return rc, cpu_label()
 
 
 def _tail(log: Path) -> str:
@@ -183,8 +187,10 @@ class Pool:
                            + "; rerun the same command to resume")
         return todo
 
-    def _finish(self, phase: str, job: Job, rc: int, seconds: float, failed: list[str]) -> None:
+    def _finish(self, phase: str, job: Job, rc: int, seconds: float, failed: list[str], cpu: str | None = None) -> None:
+        """Record a job's end; ``cpu``: the machine it ran on (default: this one, the local backend's)."""
         from lovmm.core.atomic import atomic_write_json
+        from lovmm.models.precision import cpu_label
 
         self.seconds[f"{phase} {job.name}"] = round(self.seconds.get(f"{phase} {job.name}", 0.0) + seconds, 1)
         self.ran.append(shown(job.argv))
@@ -192,7 +198,8 @@ class Pool:
             failed.append(f"{job.name} (exit {rc}; {job.log}: {_tail(job.log)})")
             return
         atomic_write_json(job.done, {"key": job.key, "command": shown(job.argv), "seconds": round(seconds, 1),
-                                     "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+                                     "finished": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+                                     "cpu": cpu or cpu_label()})  # the machine it ran on (a grid spans sessions)
 
     def _local(self, phase: str, todo: list[Job], failed: list[str]) -> None:
         pending, running = list(todo), []
@@ -230,7 +237,8 @@ class Pool:
         while waiting:
             ready, waiting = ray.wait(waiting, num_returns=1)
             job, t0 = started[ready[0]]
-            self._finish(phase, job, int(ray.get(ready[0])), time.time() - t0, failed)
+            rc, cpu = ray.get(ready[0])
+            self._finish(phase, job, int(rc), time.time() - t0, failed, cpu=cpu)
 
 
 def shard_of(jobs: list[Any], shard: str | None) -> list[Any]:

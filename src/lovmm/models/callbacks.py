@@ -10,7 +10,9 @@ compute than one that does not; CPU seconds are what "the same budget per run" m
 The CPU time is the process's own (``time.process_time``: every thread of this process, user and
 system; data-loader worker processes are not counted, ``num_workers: 0`` is the default). It is
 stored in the checkpoint, so a run resumed from its ``last.ckpt`` goes on counting from where it
-stopped.
+stopped. So is the CPU each attempt ran on (``attempts``: its ``cpu_label``, the step it started
+from and the CPU seconds it used): a CPU minute buys different work on different CPU models, and a
+run resumed in another session may have trained on two.
 """
 
 from __future__ import annotations
@@ -29,7 +31,9 @@ class CpuTimeBudget(Callback):
             raise ValueError(f"CpuTimeBudget: minutes must be > 0, got {minutes!r}")
         self.minutes = float(minutes)
         self.used_s = 0.0  # CPU seconds of earlier (interrupted) runs, from the checkpoint
+        self.attempts: list[dict[str, Any]] = []  # earlier attempts: {"cpu", "from_step", "cpu_s"}
         self._start: float | None = None
+        self._from_step = 0
 
     @property
     def state_key(self) -> str:
@@ -41,6 +45,7 @@ class CpuTimeBudget(Callback):
 
     def on_train_start(self, trainer: Any, pl_module: Any) -> None:
         self._start = time.process_time()
+        self._from_step = int(trainer.global_step)
 
     def on_train_batch_end(self, trainer: Any, pl_module: Any, outputs: Any, batch: Any, batch_idx: int) -> None:
         if self.elapsed() >= self.minutes * 60.0 and not trainer.should_stop:
@@ -67,11 +72,20 @@ class CpuTimeBudget(Callback):
             if getattr(cb, "save_last", False) and cb.dirpath:
                 trainer.save_checkpoint(os.path.join(cb.dirpath, cb.CHECKPOINT_NAME_LAST + cb.FILE_EXTENSION))
 
-    def state_dict(self) -> dict[str, float]:
-        return {"used_s": self.elapsed(), "minutes": self.minutes}
+    def state_dict(self) -> dict[str, Any]:
+        from lovmm.models.precision import cpu_label
+
+        now = [] if self._start is None else [
+            {"cpu": cpu_label(), "from_step": self._from_step, "cpu_s": round(time.process_time() - self._start, 2)}]
+        return {"used_s": self.elapsed(), "minutes": self.minutes, "attempts": [*self.attempts, *now]}
 
     def load_state_dict(self, state_dict: dict[str, Any]) -> None:
         self.used_s = float(state_dict.get("used_s", 0.0))
+        attempts = state_dict.get("attempts")
+        if isinstance(attempts, list):
+            self.attempts = [dict(a) for a in attempts if isinstance(a, dict)]
+        elif self.used_s > 0:  # a checkpoint from before attempts were kept: its CPU is not known
+            self.attempts = [{"cpu": None, "from_step": 0, "cpu_s": round(self.used_s, 2)}]
 
 
 class FinalLastCheckpoint(ModelCheckpoint):

@@ -52,8 +52,26 @@ def checkpoint_identity(ckpt: str | Path | dict[str, Any]) -> dict[str, Any]:
     return dict(found) if isinstance(found, dict) else {}
 
 
-def budget_used(ckpt: str | Path) -> tuple[float, int]:
-    """(CPU minutes, steps) a checkpoint records (``CpuTimeBudget``'s state; 0 minutes without one)."""
-    data = load_checkpoint(ckpt)
+def budget_used(ckpt: str | Path | dict[str, Any]) -> tuple[float, int]:
+    """(CPU minutes, steps) a checkpoint (a path or its loaded dict) records (``CpuTimeBudget``'s
+    state; 0 minutes without one)."""
+    data = ckpt if isinstance(ckpt, dict) else load_checkpoint(ckpt)
     used = float(((data.get("callbacks") or {}).get("CpuTimeBudget") or {}).get("used_s", 0.0)) / 60
     return used, int(data.get("global_step", 0))
+
+
+def budget_cpus(ckpt: str | Path | dict[str, Any]) -> dict[str, float]:
+    """CPU minutes of a run per CPU it trained on (``CpuTimeBudget``'s ``attempts``, summed by
+    ``cpu_label``; ``"not recorded"`` for a checkpoint saved before lovmm kept them; empty without
+    the callback)."""
+    data = ckpt if isinstance(ckpt, dict) else load_checkpoint(ckpt)
+    state = (data.get("callbacks") or {}).get("CpuTimeBudget") or {}
+    attempts = state.get("attempts")
+    if not isinstance(attempts, list):
+        used = float(state.get("used_s", 0.0))
+        return {"not recorded": round(used / 60, 2)} if used > 0 else {}
+    out: dict[str, float] = {}
+    for a in attempts:
+        cpu = str(a.get("cpu") or "not recorded")
+        out[cpu] = round(out.get(cpu, 0.0) + float(a.get("cpu_s", 0.0)) / 60, 2)
+    return out

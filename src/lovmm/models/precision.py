@@ -82,6 +82,17 @@ def cpu_info() -> dict:
     }
 
 
+def cpu_label(info: dict | None = None) -> str:
+    """One line naming this CPU as a benchmark should: the model name with ``/proc/cpuinfo``'s family
+    and model numbers (two CPUs can share a model name: "AMD EPYC" is Zen 3 at family 25 model 1 and
+    Zen 5 at family 26 model 2, and their CPU minutes buy very different work), e.g.
+    ``"AMD EPYC (family 26, model 2)"``; ``"unknown CPU"`` where nothing says."""
+    info = cpu_info() if info is None else info
+    name = info.get("model") or "unknown CPU"
+    fam, num = info.get("family"), info.get("model_number")
+    return name if fam is None or num is None else f"{name} (family {fam}, model {num})"
+
+
 def has_amx_bf16() -> bool:
     """Whether this CPU has AMX-BF16 tiles (and torch can use oneDNN for them)."""
     import torch
@@ -145,5 +156,5 @@ def resolve_precision(precision: str, device_type: str = "cpu", what: str = "pre
     return chosen
 
 
-__all__ = ["FLAGS", "PRECISIONS", "check_precision", "cpu_info", "has_amx_bf16", "measured_cpu_precision",
+__all__ = ["FLAGS", "PRECISIONS", "check_precision", "cpu_info", "cpu_label", "has_amx_bf16", "measured_cpu_precision",
            "resolve_precision"]

@@ -23,7 +23,7 @@ from lovmm.eval.experiment.protocol import (
     set_progress,
 )
 from lovmm.eval.stats import common_episodes, seed_episode_bootstrap
-from lovmm.models.checkpoints import budget_used, find_checkpoint
+from lovmm.models.checkpoints import budget_cpus, budget_used, find_checkpoint, load_checkpoint
 
 PAPER_TABLE_EXPERIMENTS = ("table1", "paper_grid")  # their sets carry the paper's table numbers
 # the paper's Table I, LOVMM, TSR % per seen task A-H at n = 1, 10 and 100 demos per task (its means:
@@ -218,14 +218,22 @@ def check_goals(exp: Experiment, report: dict[str, Any]) -> dict[str, Any]:
 
 
 def training_summary(exp: Experiment) -> dict[str, Any]:
-    """Per run: the steps its last checkpoint reached and the CPU minutes it used."""
+    """Per run: the steps its last checkpoint reached, the CPU minutes it used and on which CPU
+    (``cpus``: minutes per ``cpu_label``; a CPU minute buys different steps on different CPU models)."""
     out: dict[str, Any] = {}
     for run in runs(exp) + borrowed_runs(exp):
         last = find_checkpoint(run.folder(exp, "train") / "checkpoints", "last")
         if last is not None:
-            used, steps = budget_used(last)
-            out[f"{run.label}-n{run.n}"] = {"steps": steps, "cpu_minutes": round(used, 2)}
+            data = load_checkpoint(last)
+            used, steps = budget_used(data)
+            out[f"{run.label}-n{run.n}"] = {"steps": steps, "cpu_minutes": round(used, 2), "cpus": budget_cpus(data)}
     return out
+
+
+def _cpus_cell(cpus: dict[str, float]) -> str:
+    if len(cpus) <= 1:
+        return next(iter(cpus), "not recorded")
+    return " + ".join(f"{cpu} {m:.1f} min" for cpu, m in cpus.items())
 
 
 def _score(entry: dict[str, Any]) -> float | None:
@@ -316,7 +324,7 @@ def build_report(exp: Experiment, seconds: dict[str, float], commands: list[str]
     """The report dict (``<name>.json``)."""
     import os
 
-    from lovmm.models.precision import cpu_info
+    from lovmm.models.precision import cpu_label
 
     loaded = {name: load_records(exp, name) for name in exp.sets}  # every set's episode files, read once
     sets = {name: summarise_set(exp, name, loaded[name]) for name in exp.sets}
@@ -329,7 +337,7 @@ def build_report(exp: Experiment, seconds: dict[str, float], commands: list[str]
         "demos": exp.demos, "val_demos": exp.val_demos,
         "set_episodes": {k: v.episodes for k, v in exp.sets.items()}, "select_episodes": exp.select_episodes,
         "select_by": exp.select_by, "ckpt_every": exp.ckpt_every, "embedder": exp.embedder,
-        "extra_step": exp.extra_step, "cores": os.cpu_count() or 1, "cpu_model": cpu_info()["model"] or "unknown",
+        "extra_step": exp.extra_step, "cores": os.cpu_count() or 1, "cpu_model": cpu_label(),
         "training": training_summary(exp), "selection": selection_summary(exp), "sets": sets,
         "household_vs_tabletop": household_vs_tabletop(sets.get("seen"), sets.get("tabletop-seen")),
         "six_dof_checks": six_dof_checks(exp, loaded),
@@ -403,7 +411,7 @@ def markdown(report: dict[str, Any]) -> str:
     n = report["demos"]
     lines = [(f"# {report['title']} ({report['budget_minutes']:g} CPU min of training per run, "
               f"n = {', '.join(map(str, n))} household demos per seen task)"), "",
-             f"Config `{report['config']}` (digest {report['config_digest']}); CPU: {report['cpu_model']}.", ""]
+             f"Config `{report['config']}` (digest {report['config_digest']}); this report written on {report['cpu_model']} (each run's own CPU: the training table).", ""]
     for b in report.get("borrowed") or []:
         lines += [(f"Borrowed: the rows of {', '.join(b['methods'])} at n = {', '.join(map(str, b['n']))} are experiment "
                    f"`{b['experiment']}`'s (config `{b['config']}`, digest {b['config_digest']}, folder `{b['out']}`): "
@@ -460,8 +468,15 @@ def markdown(report: dict[str, Any]) -> str:
                        "needing only to lie over its container, the kind of check CLIPort's benchmark makes "
                        "(`Task.is_match`: x-y and yaw), for the paper's cells."), ""]
     if report.get("training"):
-        lines += [f"## Training runs (CPU: {report['cpu_model']})", "", "| Run | steps | CPU minutes |", "|:---|---:|---:|"]
-        lines += [f"| {k} | {v['steps']} | {v['cpu_minutes']:.1f} |" for k, v in report["training"].items()]
+        lines += ["## Training runs (steps reached in each run's CPU minutes, and the CPU it trained on)", "",
+                  "| Run | steps | CPU minutes | CPU |", "|:---|---:|---:|:---|"]
+        lines += [f"| {k} | {v['steps']} | {v['cpu_minutes']:.1f} | {_cpus_cell(v.get('cpus') or {})} |"
+                  for k, v in report["training"].items()]
+        seen = sorted({c for v in report["training"].values() for c in (v.get("cpus") or {}) if c != "not recorded"})
+        if len(seen) > 1:
+            lines += ["", (f"The runs trained on {len(seen)} CPU models ({'; '.join(seen)}): the same CPU minutes buy "
+                           "different steps on each, so rows that trained on different CPUs differ in compute too "
+                           "(compare their steps).")]
         lines.append("")
     if report.get("selection"):
         by = report.get("select_by", "episodes")
