@@ -11,7 +11,10 @@ one fused step after it, what models below ``LOVMMModule.step_in_backward_min_pa
 checks that both give the same weights. ``--n-demos 1,100`` runs each config at each number of
 demos per task (the first n of each task's demos), and ``--preload`` reads and reduces every demo
 file before the first step, so that the timed steps are the steady state (a run's first epoch
-otherwise loads its files as it samples them). Prints one JSON document with the CPU model.
+otherwise loads its files as it samples them). Each run also gives its samples per step: an epoch of
+few samples (n = 1: 27 over the eight seen tasks) ends in a short batch, so at n = 1 a step holds 6.75
+samples on average and steps per CPU minute are not comparable across n without samples per CPU
+minute. Prints one JSON document with the CPU model (name, family and model number).
 """
 
 from __future__ import annotations
@@ -52,9 +55,11 @@ def worker(configs: list[str], demos: str, tasks: list[str], steps: int, min_par
                     ds._episode(path)
                 clock.update(preload_cpu_s=time.process_time() - t0, files=len(ds.files))
 
-        def on_train_batch_end(self, trainer: Any, *args: Any) -> None:
+        def on_train_batch_end(self, trainer: Any, pl_module: Any, outputs: Any, batch: Any, batch_idx: int) -> None:
             if trainer.global_step == 10:
-                clock.update(wall0=time.perf_counter(), cpu0=time.process_time())
+                clock.update(wall0=time.perf_counter(), cpu0=time.process_time(), samples=0)
+            elif trainer.global_step > 10:  # a step's samples: an epoch's last batch may be short (n = 1)
+                clock["samples"] += _batch_len(batch)
             clock.update(wall1=time.perf_counter(), cpu1=time.process_time(), step=trainer.global_step)
 
     with tempfile.TemporaryDirectory(prefix="fit-speed-") as tmp:
@@ -69,10 +74,22 @@ def worker(configs: list[str], demos: str, tasks: list[str], steps: int, min_par
         cli.trainer.fit(cli.model, cli.datamodule)
     torch.save({k: v.detach().clone() for k, v in cli.model.state_dict().items()}, weights)
     n = clock["step"] - 10
-    return {"steps_timed": n, "steps_per_cpu_min": round(60 * n / (clock["cpu1"] - clock["cpu0"]), 1),
+    cpu_s = clock["cpu1"] - clock["cpu0"]
+    return {"steps_timed": n, "steps_per_cpu_min": round(60 * n / cpu_s, 1),
+            "samples_per_step": round(clock["samples"] / n, 2), "samples_per_cpu_min": round(60 * clock["samples"] / cpu_s, 1),
             "steps_per_wall_min": round(60 * n / (clock["wall1"] - clock["wall0"]), 1),
             "trained_params_M": round(sum(p.numel() for p in cli.model.parameters() if p.requires_grad) / 1e6, 3),
             **({"preload_cpu_s": round(clock["preload_cpu_s"], 1), "demo_files": clock["files"]} if preload else {})}
+
+
+def _batch_len(batch: Any) -> int:
+    """The number of samples in a collated batch (its first tensor's leading size)."""
+    import torch
+
+    if isinstance(batch, torch.Tensor):
+        return int(batch.shape[0])
+    items = batch.values() if isinstance(batch, dict) else batch if isinstance(batch, (list, tuple)) else []
+    return next((n for n in (_batch_len(x) for x in items) if n), 0)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -102,13 +119,13 @@ def main(argv: list[str] | None = None) -> int:
     modes = [m for m in args.modes.split(",") if m]
     if any(m not in MODES for m in modes):
         raise SystemExit(f"fit_speed: --modes takes {', '.join(MODES)}, got {args.modes!r}")
-    from lovmm.models.precision import cpu_info
+    from lovmm.models.precision import cpu_info, cpu_label
 
     try:
         ns = [int(n) for n in args.n_demos.split(",") if n] or [None]
     except ValueError:
         raise SystemExit(f"fit_speed: --n-demos takes a comma list of integers, got {args.n_demos!r}") from None
-    report: dict[str, Any] = {"cpu_model": cpu_info()["model"], "cores": os.cpu_count(), "torch_threads": 1,
+    report: dict[str, Any] = {"cpu_model": cpu_info()["model"], "cpu": cpu_label(), "cores": os.cpu_count(), "torch_threads": 1,
                               "demos": str(demos), "tasks": tasks, "steps": args.steps, "preload": args.preload,
                               "runs": {}}
     with tempfile.TemporaryDirectory(prefix="fit-speed-w-") as tmp:
