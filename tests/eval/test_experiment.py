@@ -689,9 +689,20 @@ def test_status_counts_the_jobs_and_episodes_done_and_names_what_runs(tmp_path):
     want = sum(int(j.args[j.args.index("--episodes") + 1]) * len(j.args[j.args.index("--tasks") + 1].split(","))
                for j in protocol.test_jobs(exp))
     assert lines[1] == "demos: 0/4 job(s) done" and lines[2] == "fit: 1/4 job(s) done"
-    assert lines[4].startswith(f"test: 0/{len(protocol.test_jobs(exp))} job(s) done; 3/{want:,} episodes; running now: {test.name}")
+    assert lines[3] == "  fits trained on: not recorded (1)"  # a done marker from before lovmm named the CPU
+    assert lines[5].startswith(f"test: 0/{len(protocol.test_jobs(exp))} job(s) done; 3/{want:,} episodes; running now: {test.name}")
     assert lines[-1].startswith("left: about ") and "2 job(s) at once" in lines[-1]
     assert experiment_main([str(write_config(tmp_path)), "--status"]) == 0
+
+    # fits that trained on another CPU model than this machine's: the status says so
+    from lovmm.models.precision import cpu_label
+
+    atomic_write_json(fit.done, {"key": fit.key, "cpu": "Some CPU (family 1, model 2)"})
+    note = status_lines(exp, parallel=2)[3]
+    assert note.startswith("  fits trained on: Some CPU (family 1, model 2) (1); this machine is ")
+    assert "would get different steps from the same CPU minutes" in note
+    atomic_write_json(fit.done, {"key": fit.key, "cpu": cpu_label()})
+    assert status_lines(exp, parallel=2)[3] == f"  fits trained on: {cpu_label()} (1)"
 
 
 def test_a_report_before_the_test_phase_has_finished_says_it_is_partial_per_set(tmp_path):

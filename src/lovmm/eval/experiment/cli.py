@@ -21,11 +21,13 @@ makes new runs.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shlex
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from lovmm.eval.experiment import config as xcfg
 from lovmm.eval.experiment import protocol, report
@@ -97,6 +99,7 @@ def status_lines(exp: xcfg.Experiment, parallel: int, now: float | None = None) 
             line += f"; {have:,}/{want:,} episodes"
         elif phase == "fit":
             left_s += len(todo) * (exp.budget_minutes * 60 + EST_SECONDS["fit_start"])
+            cpu_note = _fit_cpus_note([j for j in jobs if finished[j.name]], bool(todo))
         else:
             left_s += len(todo) * (max(exp.demos) + exp.val_demos) * EST_SECONDS["household_demo"]
         spans = done_times([j for j in jobs if finished[j.name]])
@@ -106,10 +109,35 @@ def status_lines(exp: xcfg.Experiment, parallel: int, now: float | None = None) 
         if running:
             line += f"; running now: {', '.join(running)}"
         lines.append(line)
+        if phase == "fit" and cpu_note:
+            lines.append(cpu_note)
     lines.append(f"left: about {left_s / max(1, parallel) / 3600:.1f} h with {parallel} job(s) at once "
                  f"(rough: {EST_SECONDS} s per unit, quiet machine; a phase's jobs not yet planned, such as the "
                  "selection of a fit still running, are counted when their inputs exist)")
     return lines
+
+
+def _fit_cpus_note(done: list[Any], more_to_run: bool) -> str:
+    """The CPUs the finished fits ran on (their done markers), and a warning when fits still to run
+    would train on another CPU model here: the same CPU minutes buy different steps there."""
+    from lovmm.models.precision import cpu_label
+
+    counts: dict[str, int] = {}
+    for j in done:
+        try:
+            cpu = json.loads(j.done.read_text()).get("cpu") or "not recorded"
+        except (OSError, ValueError):
+            cpu = "not recorded"
+        counts[cpu] = counts.get(cpu, 0) + 1
+    if not counts:
+        return ""
+    here = cpu_label()
+    note = "  fits trained on: " + "; ".join(f"{cpu} ({k})" for cpu, k in counts.items())
+    known = [c for c in counts if c != "not recorded"]
+    if more_to_run and known and here not in known:
+        note += (f"; this machine is {here}: the fits still to run would get different steps from the same "
+                 "CPU minutes (the report's training table names each run's CPU)")
+    return note
 
 
 def review_sets(exp: xcfg.Experiment, strips: int = 1) -> list[Path]:
