@@ -187,7 +187,16 @@ def test_a_run_the_wall_cap_stopped_is_topped_up_not_left_finished(tmp_path):
     assert protocol.short_fits(exp) == ["lovmm-seed1-n10 (4.00 of 10 CPU min, step 101)"]
     assert [j.finished() for j in protocol.fit_jobs(exp)] == [True, False]
     assert report.training_summary(exp)["lovmm-seed1-n10"] == {"steps": 101, "cpu_minutes": 4.0,
-                                                                "cpus": {"not recorded": 4.0}}
+                                                                "cpus": {"not recorded": 4.0}, "method": "lovmm", "n": 10}
+
+
+def test_runs_of_one_config_whose_steps_are_far_apart_are_named():
+    t = {f"lovmm-seed{i}-n100": {"steps": st, "cpu_minutes": 10.0, "method": "lovmm", "n": 100}
+         for i, st in enumerate((4060, 2527, 2478))}
+    t["cliport-seed0-n100"] = {"steps": 3149, "cpu_minutes": 10.0, "method": "cliport", "n": 100}
+    t["cliport-seed1-n100"] = {"steps": 3500, "cpu_minutes": 10.0, "method": "cliport", "n": 100}
+    t["cliport-seed2-n100"] = {"steps": 900, "cpu_minutes": 2.5, "method": "cliport", "n": 100}  # still training
+    assert report.uneven_steps(t, 10.0) == ["lovmm n = 100: 2478 to 4060 steps"]
 
 
 def test_the_training_table_names_the_cpu_each_run_trained_on_and_says_when_they_differ(tmp_path):
@@ -212,6 +221,7 @@ def test_the_training_table_names_the_cpu_each_run_trained_on_and_says_when_they
     assert f"| lovmm-seed0-n10 | 2000 | 10.0 | {zen5} |" in md
     assert f"| lovmm-seed1-n10 | 2000 | 10.0 | {zen3} 4.0 min + {zen5} 6.0 min |" in md
     assert "trained on 2 CPU models" in md
+    assert "very different steps" not in md  # (both reached 2000)
     rep["training"] = {k: {**v, "cpus": {zen5: 10.0}} for k, v in training.items()}
     assert "CPU models" not in report.markdown(rep)
 

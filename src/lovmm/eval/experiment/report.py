@@ -226,8 +226,22 @@ def training_summary(exp: Experiment) -> dict[str, Any]:
         if last is not None:
             data = load_checkpoint(last)
             used, steps = budget_used(data)
-            out[f"{run.label}-n{run.n}"] = {"steps": steps, "cpu_minutes": round(used, 2), "cpus": budget_cpus(data)}
+            out[f"{run.label}-n{run.n}"] = {"steps": steps, "cpu_minutes": round(used, 2), "cpus": budget_cpus(data),
+                                            "method": run.method, "n": run.n}
     return out
+
+
+def uneven_steps(training: dict[str, Any], budget: float | None, ratio: float = 1.25) -> list[str]:
+    """Per method and n whose finished runs (their whole CPU budget used) reached steps more than
+    ``ratio`` apart: ``"lovmm n = 100: 2478 to 4060 steps"``. The same config on the same CPU model
+    can get that far apart when the machine's work per CPU second changes (a shared host)."""
+    groups: dict[tuple[str, int], list[int]] = {}
+    for v in training.values():
+        if "method" not in v or (budget and v["cpu_minutes"] < 0.99 * budget):
+            continue
+        groups.setdefault((v["method"], v["n"]), []).append(int(v["steps"]))
+    return [f"{m} n = {n}: {min(st)} to {max(st)} steps" for (m, n), st in groups.items()
+            if len(st) > 1 and min(st) > 0 and max(st) / min(st) > ratio]
 
 
 def _cpus_cell(cpus: dict[str, float]) -> str:
@@ -472,6 +486,12 @@ def markdown(report: dict[str, Any]) -> str:
                   "| Run | steps | CPU minutes | CPU |", "|:---|---:|---:|:---|"]
         lines += [f"| {k} | {v['steps']} | {v['cpu_minutes']:.1f} | {_cpus_cell(v.get('cpus') or {})} |"
                   for k, v in report["training"].items()]
+        uneven = uneven_steps(report["training"], report.get("budget_minutes"))
+        if uneven:
+            lines += ["", ("The same config reached very different steps in the same CPU minutes ("
+                           + "; ".join(uneven) + "): the machine's work per CPU second changed between its runs "
+                           "(a shared host's load, or another CPU), so these runs differ in compute as well as "
+                           "in seed.")]
         seen = sorted({c for v in report["training"].values() for c in (v.get("cpus") or {}) if c != "not recorded"})
         if len(seen) > 1:
             lines += ["", (f"The runs trained on {len(seen)} CPU models ({'; '.join(seen)}): the same CPU minutes buy "
