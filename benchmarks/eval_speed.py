@@ -178,9 +178,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.json_only:
         print(json.dumps(run_here(args)))
         return 0
-    from lovmm.models.precision import cpu_info
+    from lovmm.models.precision import cpu_info, cpu_label
 
-    report: dict[str, Any] = {"cpu_model": cpu_info()["model"], "cores": os.cpu_count(), "checkpoint": args.checkpoint,
+    report: dict[str, Any] = {"cpu_model": cpu_info()["model"], "cpu": cpu_label(), "cores": os.cpu_count(), "checkpoint": args.checkpoint,
                               "tasks": args.tasks, "episodes_per_task": args.episodes, "torch_threads": 1}
     if args.before:
         report["before"] = {"rev": args.before, **run_at(args.before, args)}
