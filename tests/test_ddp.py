@@ -20,6 +20,8 @@ import lightning as L
 import torch
 import yaml
 
+from lovmm.models import load_agent
+
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "configs" / "tiny.yaml"
 
@@ -98,4 +100,5 @@ def test_ddp_on_two_cpu_processes_keeps_the_ranks_in_step(tmp_path):
     assert ranks[0]["first_batch"] != ranks[1]["first_batch"]  # each rank trained on its own share of the data
     assert ranks[0]["end"] == ranks[1]["end"]  # gradients were all-reduced: the same weights on both ranks
     last = next((tmp_path / "runs").rglob("last.ckpt"))
-    assert state_digest(torch.load(last, weights_only=True)["state_dict"]) == ranks[0]["end"]
+    # the checkpoint holds rank 0's weights (the installed text encoder's put back from the package)
+    assert state_digest(load_agent(last).state_dict()) == ranks[0]["end"]

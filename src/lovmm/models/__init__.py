@@ -22,7 +22,7 @@ _LAZY = {
     "PlaceModule": "lovmm.models.modules",
     "SE3Module": "lovmm.models.modules",
     "LOVMMModule": "lovmm.models.modules",
-    "CheckpointMismatchError": "lovmm.models.modules",
+    "CheckpointMismatchError": "lovmm.models.checkpoints",
     "load_agent": "lovmm.models.loading",
     "model_from_configs": "lovmm.models.loading",
     "read_checkpoint": "lovmm.models.loading",

@@ -16,7 +16,8 @@ from typing import Any
 import torch
 
 from lovmm.config import ConfigError, merge_configs
-from lovmm.models.modules import CheckpointMismatchError, LOVMMModule, compare_state_dicts
+from lovmm.models.checkpoints import CheckpointMismatchError, restore_frozen
+from lovmm.models.modules import LOVMMModule, compare_state_dicts
 from lovmm.models.precision import check_precision
 from lovmm.models.weights import weights_from_checkpoint
 
@@ -28,7 +29,7 @@ def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
         raise FileNotFoundError(f"checkpoint {path} does not exist; give the .ckpt a `lovmm fit` run wrote")
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # unreadable or pickled-object checkpoints: one line, no traceback
+    except Exception as exc:  # noqa: BLE001 - unreadable or pickled-object checkpoints: one line, no traceback
         raise CheckpointMismatchError(
             f"cannot read checkpoint {path} ({type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}); "
             "it must be a Lightning checkpoint saved by lovmm (tensors and plain values only)"
@@ -64,9 +65,11 @@ def load_agent(
             f"{ckpt_path} is not a LOVMMModule checkpoint ({what}); load it with the module that wrote it"
         )
     kwargs = {k: v for k, v in hparams.items() if k in accepted}
-    # every weight, pretrained trunks included, is in the checkpoint: build empty, then load
+    # every weight, pretrained trunks included, is in the checkpoint (except an installed frozen text
+    # encoder's, which the model builds itself and restore_frozen checks): build empty, then load
     with weights_from_checkpoint():
         model = LOVMMModule(**kwargs)
+    restore_frozen(model, ckpt, str(ckpt_path))
     sd = ckpt["state_dict"]
     compare_state_dicts(
         model.state_dict(), sd, str(ckpt_path), "its hyper-parameters do not match its weights (was it edited?)"

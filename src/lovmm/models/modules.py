@@ -45,7 +45,7 @@ from torchmetrics import MeanMetric
 
 from lovmm import geometry
 from lovmm.data.resolution import block_factor, pixel_to_full, pose_to_full_frame, reduce_observation
-from lovmm.errors import LovmmError
+from lovmm.models.checkpoints import CheckpointMismatchError, leave_out_frozen, restore_frozen
 from lovmm.models.optim import adam, step_in_backward, step_in_backward_allowed
 from lovmm.models.precision import check_precision, resolve_precision
 from lovmm.models.preprocess import check_image
@@ -61,10 +61,6 @@ from lovmm.models.streams import (
 )
 
 log = logging.getLogger(__name__)
-
-
-class CheckpointMismatchError(LovmmError, ValueError):
-    """A checkpoint whose weights belong to another architecture than the model's."""
 
 
 def yaw_to_bin(yaw: torch.Tensor, n_rotations: int) -> torch.Tensor:
@@ -209,8 +205,10 @@ class _ManipulationModule(L.LightningModule):
 
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         checkpoint["lovmm_module"] = type(self).__name__  # which module rebuilds it (load_agent)
+        leave_out_frozen(self, checkpoint)  # the installed text encoder's weights: recorded by source and sha256
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        restore_frozen(self, checkpoint, "this checkpoint")
         sd = checkpoint.get("state_dict")
         if isinstance(sd, Mapping):
             compare_state_dicts(self.state_dict(), sd, "this checkpoint")
