@@ -70,13 +70,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 from lovmm.eval.studies import command, load_data
+from lovmm.models.precision import cpu_label
 
 # The held-out phrasing sets 1-9 (see the module docstring): per set, the workspace's benchmark name ->
 # the phrase, with when it was written; a data file (``data/held_out_phrasings.json``), not changed after.
@@ -380,7 +380,7 @@ def main(argv: list[str] | None = None) -> int:
         embedders[name] = MAP_EMBEDDERS.build(spec)
     meta = {
         "command": command("localisation", argv if argv is not None else sys.argv[1:]),
-        "note": args.note, "threads": args.threads, "cpu": platform.processor() or platform.machine(),
+        "note": args.note, "threads": args.threads, "cpu": cpu_label(),
         "embedders": {n: {"spec": e.spec(), **e.info()} for n, e in embedders.items()},
         "oracle": {n: bool(e.info().get("oracle")) for n, e in embedders.items()},
         "success": "the standing pose the query gives observes the task's workspace (scene ground truth)",

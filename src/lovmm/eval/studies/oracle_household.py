@@ -169,9 +169,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _cpu() -> str:
-    from lovmm.models.precision import cpu_info
+    """The CPU's name with its family and model (``cpu_label``: "AMD EPYC" alone is Zen 3 or Zen 5 here)."""
+    from lovmm.models.precision import cpu_label
 
-    return cpu_info()["model"] or "unknown"
+    return cpu_label()
 
 
 if __name__ == "__main__":

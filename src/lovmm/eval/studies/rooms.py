@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import subprocess
 import sys
 import time
@@ -32,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from lovmm.eval.studies import command
+from lovmm.models.precision import cpu_label
 
 
 def floor_plan(scene: str) -> list[tuple[str, np.ndarray]]:
@@ -128,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     result = {
         "meta": {"command": command("rooms", argv if argv is not None else sys.argv[1:]),
                  "embedder": embedder_label(embedder), "commit": commit, "threads": args.threads,
-                 "cpu": platform.processor() or platform.machine(), "seconds": round(time.perf_counter() - t0, 1),
+                 "cpu": cpu_label(), "seconds": round(time.perf_counter() - t0, 1),
                  "about": "rooms found by the map (lovmm.mapping.rooms) against the scene floor plan; the room "
                           "vocabulary's weights were set while looking at these maps, so naming is not held out"},
         "summary": summary,
