@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from torch.utils.data import Dataset
 
 from lovmm.core.observation import Observation
 from lovmm.geometry import HEIGHT_RANGE, PIXEL_SIZE
@@ -53,3 +54,16 @@ def random_observation(shape: tuple[int, int] = TINY_SHAPE, seed: int = 0) -> Ob
         height=(rng.random(shape) * 0.05).astype(np.float32),
         bounds=tiny_bounds(shape),
     )
+
+
+class RandomSamples(Dataset):
+    """``n`` samples of :func:`random_batch`, one at a time (a DataLoader re-batches them)."""
+
+    def __init__(self, n: int) -> None:
+        self.batch = random_batch(n)
+
+    def __len__(self) -> int:
+        return len(self.batch["lang"])
+
+    def __getitem__(self, i: int) -> dict:
+        return {k: v[i] for k, v in self.batch.items()}

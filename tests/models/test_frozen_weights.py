@@ -6,24 +6,13 @@ import lightning as L
 import numpy as np
 import pytest
 import torch
-from model_fixtures import TINY_MODEL, TINY_SE3, TINY_STREAM, random_batch, random_observation
-from torch.utils.data import DataLoader, Dataset
+from model_fixtures import TINY_MODEL, TINY_SE3, TINY_STREAM, RandomSamples, random_observation
+from torch.utils.data import DataLoader
 
 from lovmm.models import CheckpointMismatchError, LOVMMModule, load_agent
 from lovmm.models.checkpoints import FROZEN_KEY, tensors_digest
 
 MINILM_STREAM = {**TINY_STREAM, "text": {"name": "minilm"}}
-
-
-class _Samples(Dataset):
-    def __init__(self, n: int) -> None:
-        self.batch = random_batch(n)
-
-    def __len__(self) -> int:
-        return len(self.batch["lang"])
-
-    def __getitem__(self, i: int) -> dict:
-        return {k: v[i] for k, v in self.batch.items()}
 
 
 def _trainer(**kw) -> L.Trainer:
@@ -35,7 +24,7 @@ def _trainer(**kw) -> L.Trainer:
 def minilm_ckpt(tmp_path_factory):
     model = LOVMMModule(stream=MINILM_STREAM, **TINY_MODEL, se3=TINY_SE3)
     trainer = _trainer(max_steps=1, limit_val_batches=0)
-    trainer.fit(model, DataLoader(_Samples(2), batch_size=2))
+    trainer.fit(model, DataLoader(RandomSamples(2), batch_size=2))
     path = tmp_path_factory.mktemp("frozen") / "agent.ckpt"
     trainer.save_checkpoint(path)
     return model, path
@@ -74,7 +63,7 @@ def test_resume_and_load_from_checkpoint_restore_them(minilm_ckpt, tmp_path) -> 
     # Lightning's resume path (trainer.fit(ckpt_path=...)) goes through on_load_checkpoint too
     fresh = LOVMMModule(stream=MINILM_STREAM, **TINY_MODEL, se3=TINY_SE3)
     trainer = _trainer(max_steps=2, limit_val_batches=0)
-    trainer.fit(fresh, DataLoader(_Samples(2), batch_size=2), ckpt_path=str(path))
+    trainer.fit(fresh, DataLoader(RandomSamples(2), batch_size=2), ckpt_path=str(path))
     assert trainer.global_step == 2
     trainer.save_checkpoint(tmp_path / "resumed.ckpt")
     assert FROZEN_KEY in torch.load(tmp_path / "resumed.ckpt", weights_only=True)

@@ -14,10 +14,11 @@ from model_fixtures import (
     TINY_SE3,
     TINY_SHAPE,
     TINY_STREAM,
+    RandomSamples,
     random_batch,
     random_observation,
 )
-from torch.utils.data import DataLoader, Dataset
+from torch.utils.data import DataLoader
 
 from lovmm import geometry
 from lovmm.models import CheckpointMismatchError, LOVMMModule, PickModule, PlaceModule, SE3Module, load_agent
@@ -179,19 +180,8 @@ def test_unknown_plugin_and_stream_key_fail_clearly() -> None:
         tiny_lovmm(stream={**TINY_STREAM, "semantic": {"name": "small-semantic", "widht": 3}})
 
 
-class _Samples(Dataset):
-    def __init__(self, n: int) -> None:
-        self.batch = random_batch(n)
-
-    def __len__(self) -> int:
-        return len(self.batch["lang"])
-
-    def __getitem__(self, i: int) -> dict:
-        return {k: v[i] for k, v in self.batch.items()}
-
-
 def _fit_and_save(model: L.LightningModule, path) -> None:
-    loader = DataLoader(_Samples(4), batch_size=2)
+    loader = DataLoader(RandomSamples(4), batch_size=2)
     trainer = L.Trainer(
         max_steps=1, limit_val_batches=1, logger=False, enable_checkpointing=False, enable_progress_bar=False,
         enable_model_summary=False, accelerator="cpu", devices=1,
@@ -224,7 +214,7 @@ def test_checkpoint_of_another_architecture_fails_with_one_line(tmp_path) -> Non
     trainer = L.Trainer(max_steps=2, logger=False, enable_checkpointing=False, enable_progress_bar=False,
                         enable_model_summary=False, accelerator="cpu", devices=1)
     with pytest.raises(CheckpointMismatchError):
-        trainer.fit(other, DataLoader(_Samples(2), batch_size=2), ckpt_path=str(ckpt))
+        trainer.fit(other, DataLoader(RandomSamples(2), batch_size=2), ckpt_path=str(ckpt))
     # a PickModule checkpoint is not an agent
     pick_ckpt = tmp_path / "pick.ckpt"
     _fit_and_save(PickModule(TINY_STREAM, image_shape=TINY_SHAPE), pick_ckpt)
@@ -292,7 +282,7 @@ def _fit_weights(step_in_backward: bool, min_params: int = 0, **trainer_kw) -> t
     trainer = L.Trainer(max_steps=3, limit_val_batches=0, logger=False, enable_checkpointing=False,
                         enable_progress_bar=False, enable_model_summary=False, accelerator="cpu", devices=1,
                         callbacks=[Probe()], **trainer_kw)
-    trainer.fit(model, DataLoader(_Samples(6), batch_size=2))
+    trainer.fit(model, DataLoader(RandomSamples(6), batch_size=2))
     return {k: v.clone() for k, v in model.state_dict().items()}, seen
 
 
