@@ -6,7 +6,7 @@ calls :func:`find_checkpoint`; every tool that asks which method a checkpoint is
 nothing guesses a method from a config's shape.
 
 A checkpoint leaves out the weights of frozen parts that an installed package provides (the
-MiniLM text encoder: 91 MB of a 95 MB checkpoint of the tiny config): :func:`leave_out_frozen`
+MiniLM text encoder: 91 MB of a 97 MB checkpoint of the tiny config): :func:`leave_out_frozen`
 drops them when a module saves and records their source and sha256 under :data:`FROZEN_KEY`;
 :func:`restore_frozen` puts the module's own copy back when it loads, after checking that it is
 the same weights (else one :class:`CheckpointMismatchError` line). Checkpoints saved before this
