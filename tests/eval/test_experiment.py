@@ -765,3 +765,21 @@ def test_publishing_copies_fig5_and_each_sets_tables_beside_the_report(tmp_path)
     assert not stale.exists() and not list(seen.glob("*.csv")) and not list(seen.glob("*.json"))
     assert not (results / "table1_tables" / "unseen").exists()  # nothing evaluated there
     assert all(p.is_file() for p in written)
+
+
+def test_each_methods_changes_win_over_the_data_config():
+    """A method's configs after its base come after the data config, so an ablation of the data
+    (no_aug: augmentations [none]) is not set back by configs/data/demos_household.yaml."""
+    from lovmm.config import merge_configs
+
+    exp = xcfg.load_experiment(xcfg.REPO / "configs" / "experiments" / "paper_grid.yaml")
+    seen = {}
+    for job in protocol.fit_jobs(exp):
+        configs = [job.args[i + 1] for i, a in enumerate(job.args) if a == "--config"]
+        method = next(a.split("=", 1)[1] for a in job.args if a.startswith("--method="))
+        merged = merge_configs(configs)
+        seen[method] = merged["data"]["init_args"]["augmentations"]
+        # the data config changes no model key of the method's own configs
+        assert merged["model"] == merge_configs(list(exp.methods[method].configs))["model"], method
+    assert seen["lovmm-no-aug"] == ["none"]
+    assert all(v == ["se2", "photometric"] for m, v in seen.items() if m != "lovmm-no-aug"), seen

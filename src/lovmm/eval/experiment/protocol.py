@@ -92,11 +92,34 @@ def demo_jobs(exp: Experiment) -> list[Job]:
 RUN_DIR = "{run_dir}"  # the run folder inside a fit command, filled in after its content key is known
 
 
+def _changes_data(config: str) -> bool:
+    """Whether a config file sets anything of the ``data`` section."""
+    import yaml
+
+    path = Path(config) if Path(config).is_absolute() else REPO / config
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except (OSError, yaml.YAMLError):
+        return False  # lovmm fit reports the unreadable config itself
+    return isinstance(doc, dict) and bool(doc.get("data"))
+
+
+def _with_data_config(configs: list[str], data_config: str) -> list[str]:
+    """A method's configs with the experiment's data config among them. After the base config (the
+    first) and before the method's changes when a change sets data (``no_aug.yaml``'s
+    ``augmentations: [none]``, which the data config would set back); else last, where it always was,
+    so the commands and content keys of the methods that leave the data alone stay as they were."""
+    configs = list(configs)
+    if any(_changes_data(c) for c in configs[1:]):
+        return [*configs[:1], data_config, *configs[1:]]
+    return [*configs, data_config]
+
+
 def _fit_args(exp: Experiment, method: str, seed: int, n: int) -> list[str]:
     m = exp.methods[method]
     hms = time.strftime("%H:%M:%S", time.gmtime(int(exp.budget_minutes * 60 * exp.wall_cap)))
     args = ["fit"]
-    for c in [*m.configs, exp.data_config, *([exp.logger] if exp.logger else [])]:
+    for c in [*_with_data_config(m.configs, exp.data_config), *([exp.logger] if exp.logger else [])]:
         args += ["--config", c]
     every = exp.ckpt_every
     args += [
