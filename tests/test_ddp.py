@@ -21,19 +21,10 @@ import torch
 import yaml
 
 from lovmm.models import load_agent
+from lovmm.models.checkpoints import tensors_digest as state_digest
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ROOT / "configs" / "tiny.yaml"
-
-
-def state_digest(state_dict: dict[str, torch.Tensor]) -> str:
-    """sha256 over the names, dtypes, shapes and bytes of every tensor, in name order."""
-    h = hashlib.sha256()
-    for name in sorted(state_dict):
-        t = state_dict[name].detach().cpu().contiguous()
-        h.update(f"{name}:{t.dtype}:{tuple(t.shape)}".encode())
-        h.update(t.view(torch.uint8).numpy().tobytes() if t.numel() else b"")
-    return h.hexdigest()
 
 
 class WeightDigest(L.Callback):

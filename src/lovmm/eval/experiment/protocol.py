@@ -93,15 +93,10 @@ RUN_DIR = "{run_dir}"  # the run folder inside a fit command, filled in after it
 
 
 def _changes_data(config: str) -> bool:
-    """Whether a config file sets anything of the ``data`` section."""
-    import yaml
+    """Whether a config file (a repository path, as ``Method.configs`` holds) sets anything of ``data``."""
+    from lovmm.config import load_yaml_config
 
-    path = Path(config) if Path(config).is_absolute() else REPO / config
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError):
-        return False  # lovmm fit reports the unreadable config itself
-    return isinstance(doc, dict) and bool(doc.get("data"))
+    return bool(load_yaml_config(Path(config) if Path(config).is_absolute() else REPO / config).get("data"))
 
 
 def _with_data_config(configs: list[str], data_config: str) -> list[str]:
