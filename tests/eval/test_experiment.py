@@ -783,3 +783,40 @@ def test_each_methods_changes_win_over_the_data_config():
         assert merged["model"] == merge_configs(list(exp.methods[method].configs))["model"], method
     assert seen["lovmm-no-aug"] == ["none"]
     assert all(v == ["se2", "photometric"] for m, v in seen.items() if m != "lovmm-no-aug"), seen
+
+
+def test_a_run_an_earlier_fit_command_wrote_is_reported_beside_the_current_one_and_never_rerun(tmp_path):
+    """The grid's no-augmentation runs trained with augmentation (the data config came last); the fixed
+    command has a new content key. The earlier runs' episodes are a labelled row, with what changed."""
+    exp = xcfg.load_experiment(write_config(tmp_path, methods={"cliport": None}))
+    current = next(r for r in protocol.runs(exp) if r.seed == 0)
+    old = protocol.Run(current.method, 0, current.n, "0ldf1t00")
+    for run, aug in ((current, ["none"]), (old, ["se2", "photometric"])):
+        d = run.folder(exp, "train")
+        atomic_write_json(d / "done.json", {"finished": "2026-12-24T14:12:17Z", "cpu": "x"})
+        (d / "lovmm" / "version_0").mkdir(parents=True)
+        (d / "lovmm" / "version_0" / "config.yaml").write_text(yaml.safe_dump(
+            {"data": {"init_args": {"augmentations": aug, "root": str(d / "demos")}}, "seed_everything": 0}))
+    # a folder without a done marker (a fit that never finished) is not an earlier run
+    (current.folder(exp, "train").with_name(f"n{current.n}-seed1-unfinish")).mkdir(parents=True)
+    assert protocol.earlier_runs(exp) == [old]
+    jobs_before = [j.name for j in protocol.test_jobs(exp)]
+    fake_eval(protocol.eval_folder(exp, "seen", model(exp, "lovmm", 0)), "lovmm-seed0",
+              {"bedroom-sofa-pack-boxes": 0.2}, HOUSE)
+    earlier = protocol.earlier_models(exp, "seen")
+    assert [m.row for m in earlier] == ["lovmm@earlier"]
+    fake_eval(protocol.eval_folder(exp, "seen", earlier[0]), "lovmm-seed0", {"bedroom-sofa-pack-boxes": 0.6}, HOUSE)
+    assert [j.name for j in protocol.test_jobs(exp)] == jobs_before  # nothing tests it here
+    rep = report.build_report(exp, {"total": 1.0}, [], [], "lovmm experiment x")
+    seen = rep["sets"]["seen"]
+    assert seen["methods"]["lovmm"]["mean"] == pytest.approx(20.0)
+    assert seen["methods"]["lovmm@earlier"]["mean"] == pytest.approx(60.0)
+    assert seen["differences"]["lovmm"]["lovmm@earlier"]["mean"] == pytest.approx(-40.0)
+    assert rep["goals"]["lovmm_mean_tsr_at_least_50"] is False  # the goals read the current row
+    (e,) = rep["earlier"]
+    assert e["key"] == "0ldf1t00" and e["current_key"] == current.key[:8]
+    assert e["config_differences"] == {"data.init_args.augmentations": {"earlier": ["se2", "photometric"],
+                                                                        "current": ["none"]}}
+    md = report.markdown(rep)
+    assert "| LOVMM (tiny), earlier fit command | 60.0 |" in md
+    assert '`data.init_args.augmentations`: ["se2", "photometric"] (current ["none"])' in md

@@ -220,7 +220,7 @@ def write_outputs(exp: xcfg.Experiment, rep: dict, publish: bool) -> Path:
         series: dict[str, list[tuple[int, float, float, float]]] = {}
         for row, ms in seen["methods"].items():
             n = report.row_n(row)
-            if ms and n is not None and not row.endswith(protocol.LAST):
+            if ms and n is not None and not row.endswith((protocol.LAST, protocol.EARLIER)):
                 series.setdefault(report.label(rep, row.split("@n")[0]), []).append(
                     (int(n), ms["mean"], ms["ci95"][0], ms["ci95"][1]))
         paper = report.PAPER_LOVMM_MEAN if exp.name in report.PAPER_TABLE_EXPERIMENTS else None

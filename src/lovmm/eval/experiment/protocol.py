@@ -20,6 +20,7 @@ from lovmm.eval.jobs import Job, JobError, content_key
 from lovmm.models.checkpoints import budget_used, find_checkpoint
 
 LAST = "@last"  # the suffix of a row tested with each run's last.ckpt beside its selected checkpoint
+EARLIER = "@earlier"  # the suffix of a row of runs that an earlier fit command of the same method, seed and n wrote
 
 
 @dataclass(frozen=True)
@@ -180,6 +181,47 @@ def borrowed_runs(exp: Experiment) -> list[Run]:
     return out
 
 
+def earlier_runs(exp: Experiment) -> list[Run]:
+    """The finished runs in this experiment's folder that its fit commands no longer write: for each
+    run, every other ``n{n}-seed{s}-<key>`` folder of its method with a done marker (an earlier version
+    of the protocol trained it; e.g. the grid's no-augmentation runs before the data-config order was
+    fixed). The report gives their episodes, where an evaluation wrote them, beside the current rows;
+    nothing runs them again."""
+    out = []
+    for run in runs(exp):
+        parent = exp.root / "train" / run.method
+        mine = f"n{run.n}-seed{run.seed}-{run.key[:8]}"
+        for p in sorted(parent.glob(f"n{run.n}-seed{run.seed}-*")):
+            key = p.name.rsplit("-", 1)[1]
+            if p.name != mine and len(key) == 8 and (p / "done.json").is_file():
+                out.append(Run(run.method, run.seed, run.n, key))
+    return out
+
+
+def saved_config_differences(exp: Experiment, earlier: Run, current: Run) -> dict[str, dict[str, Any]]:
+    """The keys (dotted) whose values differ between two runs' saved ``config.yaml`` (Lightning's copy
+    of the merged fit config), their own folders' paths left out; {} when either has none."""
+    import yaml
+
+    def flat(d: Any, prefix: str = "") -> dict[str, Any]:
+        if isinstance(d, dict):
+            return {k: v for key, val in d.items() for k, v in flat(val, f"{prefix}{key}.").items()}
+        return {prefix[:-1]: d}
+
+    def saved(run: Run) -> dict[str, Any] | None:
+        d = run.folder(exp, "train")
+        found = sorted(d.glob("*/version_*/config.yaml"))
+        if not found:
+            return None
+        text = found[-1].read_text().replace(str(d), "<run>")
+        return flat(yaml.safe_load(text) or {})
+
+    a, b = saved(earlier), saved(current)
+    if a is None or b is None:
+        return {}
+    return {k: {"earlier": a.get(k), "current": b.get(k)} for k in sorted(set(a) | set(b)) if a.get(k) != b.get(k)}
+
+
 def _content_of(exp: Experiment, method: str, seed: int, n: int) -> str:
     """The content key of a run: its fit command (outside the output folder) and its configs' bytes
     (read from this checkout; the key is the same in any clone or worktree at any path)."""
@@ -334,6 +376,15 @@ def set_models(exp: Experiment, set_name: str) -> list[Model]:
             if (s.n is None or m.run is None or m.n in s.n)
             and (s.methods is None or m.run is None or m.run.method in s.methods)
             and (m.run is None or m.run.borrow is None or set_name in m.run.borrow.sets)]
+
+
+def earlier_models(exp: Experiment, set_name: str) -> list[Model]:
+    """The selected checkpoints of :func:`earlier_runs` whose method and n the set tests (rows
+    ``<row>@earlier``); reported where their episodes are, never tested by this experiment."""
+    s = exp.sets[set_name]
+    return [Model(row_name(exp, r.method, r.n) + EARLIER, str(r.folder(exp, "select") / "best.ckpt"), r, r.n)
+            for r in earlier_runs(exp)
+            if (s.n is None or r.n in s.n) and (s.methods is None or r.method in s.methods)]
 
 
 def is_borrowed(model: Model) -> bool:

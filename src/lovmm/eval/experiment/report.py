@@ -13,11 +13,16 @@ from typing import Any
 
 from lovmm.eval.experiment.config import TABLE6_TITLE, Experiment
 from lovmm.eval.experiment.protocol import (
+    EARLIER,
     LAST,
+    Run,
     borrowed_runs,
+    earlier_models,
+    earlier_runs,
     eval_folder,
     row_name,
     runs,
+    saved_config_differences,
     selection_of,
     set_models,
     set_progress,
@@ -43,7 +48,7 @@ def load_records(exp: Experiment, set_name: str) -> list[dict[str, Any]]:
     from lovmm.eval.tables import collect_episodes
 
     out = []
-    for model in set_models(exp, set_name):
+    for model in set_models(exp, set_name) + earlier_models(exp, set_name):
         folder = eval_folder(exp, set_name, model)
         if not folder.is_dir():
             continue
@@ -113,7 +118,8 @@ def _rows(exp: Experiment, set_name: str) -> list[str]:
     tested = set_models(exp, set_name)
     trained = list(dict.fromkeys(m.row for m in tested if m.run is not None and not m.row.endswith(LAST)))
     lasts = list(dict.fromkeys(m.row for m in tested if m.row.endswith(LAST)))
-    return [*trained, *lasts, *(["untrained"] if exp.untrained else [])]
+    earlier = list(dict.fromkeys(m.row for m in earlier_models(exp, set_name)))
+    return [*trained, *earlier, *lasts, *(["untrained"] if exp.untrained else [])]
 
 
 def _compare(exp: Experiment) -> list[str]:
@@ -221,13 +227,15 @@ def training_summary(exp: Experiment) -> dict[str, Any]:
     """Per run: the steps its last checkpoint reached, the CPU minutes it used and on which CPU
     (``cpus``: minutes per ``cpu_label``; a CPU minute buys different steps on different CPU models)."""
     out: dict[str, Any] = {}
-    for run in runs(exp) + borrowed_runs(exp):
+    earlier = earlier_runs(exp)
+    for run in runs(exp) + borrowed_runs(exp) + earlier:
         last = find_checkpoint(run.folder(exp, "train") / "checkpoints", "last")
         if last is not None:
             data = load_checkpoint(last)
             used, steps = budget_used(data)
-            out[f"{run.label}-n{run.n}"] = {"steps": steps, "cpu_minutes": round(used, 2), "cpus": budget_cpus(data),
-                                            "method": run.method, "n": run.n}
+            name = f"{run.label}-n{run.n}" + (f"-earlier-{run.key}" if run in earlier else "")
+            out[name] = {"steps": steps, "cpu_minutes": round(used, 2), "cpus": budget_cpus(data),
+                                            "method": run.method + (EARLIER if run in earlier else ""), "n": run.n}
     return out
 
 
@@ -257,14 +265,16 @@ def _score(entry: dict[str, Any]) -> float | None:
 def selection_summary(exp: Experiment) -> dict[str, Any]:
     """Per row and training seed: the chosen checkpoint, every checkpoint's selection score and last.ckpt's."""
     out: dict[str, Any] = {}
-    for run in runs(exp) + borrowed_runs(exp):
+    earlier = earlier_runs(exp)
+    for run in runs(exp) + borrowed_runs(exp) + earlier:
         sel = selection_of(exp, run)
         if sel is None:
             continue
         last = next((s for s in sel["scores"] if Path(s["checkpoint"]).name.startswith("last")), None)
         key = "val_loss" if sel.get("by") == "val_loss" else "val_tsr"
         pick = (lambda e: e.get("val_loss")) if key == "val_loss" else _score
-        out.setdefault(row_name(exp, run.method, run.n), {})[str(run.seed)] = {
+        row = row_name(exp, run.method, run.n) + (EARLIER if run in earlier else "")
+        out.setdefault(row, {})[str(run.seed)] = {
             "chosen": Path(sel["best"]["checkpoint"]).name, f"chosen_{key}": pick(sel["best"]),
             f"last_{key}": None if last is None else pick(last),
             "scores": {Path(x["checkpoint"]).name: pick(x) for x in sel["scores"]},
@@ -307,6 +317,20 @@ def borrowed_summary(exp: Experiment) -> list[dict[str, Any]]:
                     "config_digest": b.experiment.digest(), "n": b.n, "sets": b.sets, "methods": b.methods,
                     "runs": [f"{r.label}-n{r.n}" for r in mine],
                     "trained": [f"{r.label}-n{r.n}" for r in mine if find_checkpoint(r.folder(exp, "train") / "checkpoints", "last")]})
+    return out
+
+
+def earlier_summary(exp: Experiment) -> list[dict[str, Any]]:
+    """Each earlier run (:func:`earlier_runs`): its row, folder key, the current run's key, when it
+    finished, and how its saved fit config differs from the current run's."""
+    current = {(r.method, r.seed, r.n): r for r in runs(exp)}
+    out = []
+    for r in earlier_runs(exp):
+        now: Run = current[(r.method, r.seed, r.n)]
+        done = json.loads((r.folder(exp, "train") / "done.json").read_text())
+        out.append({"row": row_name(exp, r.method, r.n) + EARLIER, "seed": r.seed, "key": r.key, "current_key": now.key[:8],
+                    "finished": done.get("finished"), "cpu": done.get("cpu"),
+                    "config_differences": saved_config_differences(exp, r, now)})
     return out
 
 
@@ -355,7 +379,7 @@ def build_report(exp: Experiment, seconds: dict[str, float], commands: list[str]
         "training": training_summary(exp), "selection": selection_summary(exp), "sets": sets,
         "household_vs_tabletop": household_vs_tabletop(sets.get("seen"), sets.get("tabletop-seen")),
         "six_dof_checks": six_dof_checks(exp, loaded),
-        "borrowed": borrowed_summary(exp), "progress": set_progress(exp),
+        "borrowed": borrowed_summary(exp), "earlier": earlier_summary(exp), "progress": set_progress(exp),
         "seconds": seconds, "commands": commands, "ran_now": ran, "command": command,
     }
     report["paper"] = paper_comparison(exp, sets.get("seen"))
@@ -373,6 +397,8 @@ def label(exp_or_report: Any, row: str) -> str:
         return "FNR + " + label(exp_or_report, row[len(FNR):])
     if row.endswith(LAST):
         return label(exp_or_report, row[:-len(LAST)]) + ", last.ckpt"
+    if row.endswith(EARLIER):
+        return label(exp_or_report, row[:-len(EARLIER)]) + ", earlier fit command"
     method, _, n = row.partition("@n")
     if row == "untrained":
         return "Untrained"
@@ -435,6 +461,7 @@ def markdown(report: dict[str, Any]) -> str:
     partial = _partial_note(report, list(report.get("progress") or {}), tables="Each table scores")
     if partial:
         lines += [partial, ""]
+    lines += _earlier_lines(report)
     for set_name, s in report["sets"].items():
         if s:
             lines += _set_markdown(report, s, set_name)
@@ -516,6 +543,23 @@ def markdown(report: dict[str, Any]) -> str:
               "## Seconds per job (this invocation)", "", "```json", json.dumps(report.get("seconds", {}), indent=1), "```", "",
               "## Commands", "", "```bash", *report.get("commands", []), "```", ""]
     return "\n".join(lines)
+
+
+def _earlier_lines(report: dict[str, Any]) -> list[str]:
+    """What the rows "earlier fit command" are: each such run, and how its saved config differs."""
+    earlier = report.get("earlier") or []
+    if not earlier:
+        return []
+    lines = [("Rows marked \"earlier fit command\" are finished runs in this experiment's folder that its "
+              "current fit commands no longer write (same method, seed and n; another content key). They are "
+              "reported beside the current rows and never rerun; the goals use the current rows. Their saved "
+              "fit config against the current run's:"), ""]
+    for e in earlier:
+        diffs = "; ".join(f"`{k}`: {json.dumps(v['earlier'])} (current {json.dumps(v['current'])})"
+                          for k, v in e["config_differences"].items()) or "no saved config to compare"
+        lines.append(f"- {label(report, e['row'])} seed {e['seed']} (run `{e['key']}`, current `{e['current_key']}`, "
+                     f"finished {e['finished']}): {diffs}")
+    return [*lines, ""]
 
 
 def _wall_lines(walls: dict[str, dict[str, float]]) -> list[str]:
