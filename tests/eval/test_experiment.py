@@ -578,7 +578,7 @@ def _borrowing(tmp_path: Path, **over):
     return xcfg.load_experiment(grid), other
 
 
-def test_a_borrowed_column_is_reported_but_never_trained_or_tested_here(tmp_path):
+def test_a_borrowed_column_is_reported_but_never_trained_or_tested_here(tmp_path, monkeypatch):
     exp, other = _borrowing(tmp_path)
     own = [(r.method, r.seed, r.n) for r in protocol.runs(exp)]
     assert own == [("lovmm", 0, 1), ("lovmm", 1, 1), ("cliport", 0, 1), ("cliport", 1, 1),
@@ -610,11 +610,22 @@ def test_a_borrowed_column_is_reported_but_never_trained_or_tested_here(tmp_path
     assert "Borrowed: the rows of lovmm, cliport at n = 10 are experiment `v4`'s" in md
     assert "## Against the paper's LOVMM, n = 10" in md and "| LOVMM (paper) | 19.7 |" in md
     assert rep["paper"]["10"]["at_or_above"] == {"A": True} and rep["paper"]["1"]["at_or_above"] == {"A": False}
+    from lovmm.eval import plots
     from lovmm.eval.experiment.cli import write_outputs
 
+    drawn = {}
+    real = plots.plot_tsr_against_n
+    monkeypatch.setattr(plots, "plot_tsr_against_n", lambda series, *a, **k: drawn.update(series) or real(series, *a, **k))
     write_outputs(exp, rep, publish=False)
     png = exp.root / "fig5_tsr_vs_demos.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert {k: sorted(p[0] for p in v) for k, v in drawn.items()} == {
+        "LOVMM (tiny)": [1, 10], "CLIPort (tiny baseline config)": [1, 10], "LOVMM 3-DoF ablation (tiny)": [1, 10]}
+    # Fig. 5 is about n: a method tested at one n only (a grid's Table III ablation) is not drawn
+    rep["sets"]["seen"]["methods"].pop("lovmm-3dof@n1")
+    drawn.clear()
+    write_outputs(exp, rep, publish=False)
+    assert sorted(drawn) == ["CLIPort (tiny baseline config)", "LOVMM (tiny)"]
     tables = (exp.root / "tables" / "seen" / "tables.md").read_text()
     assert "75.0" in tables and "25.0" in tables  # the phase tables hold the borrowed folders too
 

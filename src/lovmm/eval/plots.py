@@ -48,7 +48,7 @@ def plot_tsr_against_n(
     if not any(series.values()):
         raise ValueError("no method has a mean TSR at any n to plot")
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(5.2, 3.6))
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
     for label in sorted(series):
         pts = sorted(series[label])
         if not pts:
@@ -70,7 +70,8 @@ def plot_tsr_against_n(
     ax.set_ylim(0, 100)
     ax.set_title(title or "TSR against demonstrations (95 % interval: seeds x episodes)", fontsize=9)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7)
+    # below the axes, so a long method label never covers a point
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=1, frameon=False)
     return _save(fig, out)
 
 

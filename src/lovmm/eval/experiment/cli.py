@@ -223,8 +223,10 @@ def write_outputs(exp: xcfg.Experiment, rep: dict, publish: bool) -> Path:
             if ms and n is not None and not row.endswith((protocol.LAST, protocol.EARLIER)):
                 series.setdefault(report.label(rep, row.split("@n")[0]), []).append(
                     (int(n), ms["mean"], ms["ci95"][0], ms["ci95"][1]))
+        # Fig. 5 is about n: a method tested at one n only (a grid's Table III ablations) is left out
+        series = {k: v for k, v in series.items() if len(v) > 1} or series
         paper = report.PAPER_LOVMM_MEAN if exp.name in report.PAPER_TABLE_EXPERIMENTS else None
-        plot_tsr_against_n(series, out / "fig5_tsr_vs_demos.png", title=f"{exp.title}: TSR against n", reference=paper)
+        plot_tsr_against_n(series, out / "fig5_tsr_vs_demos.png", title=f"{exp.name}: mean TSR against demos per task (95 % interval: seeds x episodes)", reference=paper)
     md = report.markdown(rep)
     atomic_write_json(out / f"{exp.name}.json", rep)
     atomic_write_bytes(out / f"{exp.name}.md", md.encode())
