@@ -235,7 +235,7 @@ def training_summary(exp: Experiment) -> dict[str, Any]:
             used, steps = budget_used(data)
             name = f"{run.label}-n{run.n}" + (f"-earlier-{run.key}" if run in earlier else "")
             out[name] = {"steps": steps, "cpu_minutes": round(used, 2), "cpus": budget_cpus(data),
-                                            "method": run.method + (EARLIER if run in earlier else ""), "n": run.n}
+                         "method": run.method + (EARLIER if run in earlier else ""), "n": run.n}
     return out
 
 
