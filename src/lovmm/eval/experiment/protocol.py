@@ -153,6 +153,13 @@ def runs(exp: Experiment) -> list[Run]:
     return out
 
 
+def run_folder_keys(parent: Path, seed: int, n: int) -> list[str]:
+    """The 8-character content keys of the run folders ``n{n}-seed{seed}-<key>`` under a method's
+    ``train`` folder, sorted."""
+    return sorted(k for p in parent.glob(f"n{n}-seed{seed}-*")
+                  if p.is_dir() and len(k := p.name.rsplit("-", 1)[1]) == 8)
+
+
 def borrowed_runs(exp: Experiment) -> list[Run]:
     """The runs ``borrow`` takes from other experiments: every seed the other experiment trained of each
     shared method at the borrowed n. A run's folder there is the one its content key names; a run keyed
@@ -170,13 +177,12 @@ def borrowed_runs(exp: Experiment) -> list[Run]:
                     key = _content_of(other, method, seed, n)
                     parent = other.root / "train" / method
                     if not (parent / f"n{n}-seed{seed}-{key[:8]}").is_dir():
-                        found = sorted(p.name for p in parent.glob(f"n{n}-seed{seed}-*") if p.is_dir()
-                                       and len(p.name.rsplit("-", 1)[1]) == 8)
+                        found = run_folder_keys(parent, seed, n)
                         if len(found) > 1:
                             raise ExperimentConfigError(
                                 f"borrow from {other.name}: {method} seed {seed} n = {n} has {len(found)} runs in "
-                                f"{parent} ({', '.join(found)}); keep the one its report used")
-                        key = found[0].rsplit("-", 1)[1] if found else key
+                                f"{parent} ({', '.join(f'n{n}-seed{seed}-{k}' for k in found)}); keep the one its report used")
+                        key = found[0] if found else key
                     out.append(Run(method, seed, n, key, borrow=b))
     return out
 
@@ -190,11 +196,8 @@ def earlier_runs(exp: Experiment) -> list[Run]:
     out = []
     for run in runs(exp):
         parent = exp.root / "train" / run.method
-        mine = f"n{run.n}-seed{run.seed}-{run.key[:8]}"
-        for p in sorted(parent.glob(f"n{run.n}-seed{run.seed}-*")):
-            key = p.name.rsplit("-", 1)[1]
-            if p.name != mine and len(key) == 8 and (p / "done.json").is_file():
-                out.append(Run(run.method, run.seed, run.n, key))
+        out += [Run(run.method, run.seed, run.n, key) for key in run_folder_keys(parent, run.seed, run.n)
+                if key != run.key[:8] and (parent / f"n{run.n}-seed{run.seed}-{key}" / "done.json").is_file()]
     return out
 
 
@@ -371,20 +374,23 @@ def set_models(exp: Experiment, set_name: str) -> list[Model]:
     """The models an evaluation set tests: every model (with each run's last.ckpt on ``seen`` when
     ``test_last``), less the trained ones whose n the set's ``n`` list or whose method its ``methods``
     list leaves out."""
+    return [m for m in models(exp, with_last=exp.test_last and set_name == "seen") if _in_set(exp, set_name, m)]
+
+
+def _in_set(exp: Experiment, set_name: str, m: Model) -> bool:
+    """Whether a set tests a model: untrained always; a run when the set's ``n`` and ``methods`` lists
+    (where it has them) include it and, when borrowed, its borrow maps the set."""
     s = exp.sets[set_name]
-    return [m for m in models(exp, with_last=exp.test_last and set_name == "seen")
-            if (s.n is None or m.run is None or m.n in s.n)
-            and (s.methods is None or m.run is None or m.run.method in s.methods)
-            and (m.run is None or m.run.borrow is None or set_name in m.run.borrow.sets)]
+    return m.run is None or ((s.n is None or m.n in s.n) and (s.methods is None or m.run.method in s.methods)
+                             and (m.run.borrow is None or set_name in m.run.borrow.sets))
 
 
 def earlier_models(exp: Experiment, set_name: str) -> list[Model]:
     """The selected checkpoints of :func:`earlier_runs` whose method and n the set tests (rows
     ``<row>@earlier``); reported where their episodes are, never tested by this experiment."""
-    s = exp.sets[set_name]
-    return [Model(row_name(exp, r.method, r.n) + EARLIER, str(r.folder(exp, "select") / "best.ckpt"), r, r.n)
-            for r in earlier_runs(exp)
-            if (s.n is None or r.n in s.n) and (s.methods is None or r.method in s.methods)]
+    every = [Model(row_name(exp, r.method, r.n) + EARLIER, str(r.folder(exp, "select") / "best.ckpt"), r, r.n)
+             for r in earlier_runs(exp)]
+    return [m for m in every if _in_set(exp, set_name, m)]
 
 
 def is_borrowed(model: Model) -> bool:
