@@ -80,3 +80,29 @@ def test_write_tables_files_and_errors(tmp_path, make_result_run):
         build_tables([tmp_path / "tables"])
     with pytest.raises(ResultsError, match="does not exist"):
         build_tables([tmp_path / "nope"])
+
+
+@pytest.mark.parametrize(
+    ("method", "nav", "label"),
+    [
+        ("lovmm", "map", "LOVMM"),
+        ("cliport-seed3", "map", "CLIPort (seed3)"),
+        ("lovmm-3dof@n100-seed0", "map", "LOVMM (3-DoF), seed 0"),
+        ("lovmm-no-aug@n100-seed1", "fnr", "FNR+LOVMM (no aug), seed 1"),
+        ("lovmm-se3fine@n1-seed2", "map", "LOVMM (se3fine), seed 2"),
+        ("cliport@n1-seed0", "map", "CLIPort, seed 0"),
+        ("transporter6dof@n100-odd", "map", "Transporter6DoF (n100-odd)"),
+    ],
+)
+def test_method_labels_of_experiment_runs(method, nav, label):
+    from lovmm.eval.tables import method_label
+
+    assert method_label(method, nav) == label
+
+
+def test_experiment_run_names_sort_by_their_method(tmp_path, make_result_run):
+    # "<method>@n<N>-seed<S>" sorts like its plain method: CLIPort before Transporter6DoF (paper order)
+    c = make_result_run(tmp_path, "c", "cliport@n1-seed0", 1, "map", {"bedroom-sofa-pack-boxes": [1.0]})
+    t = make_result_run(tmp_path, "t", "transporter6dof-seed0", 1, "map", {"bedroom-sofa-pack-boxes": [0.0]})
+    md = _tables([c, t])["table1_seen_ovmm"].to_markdown()
+    assert md.index("CLIPort, seed 0") < md.index("Transporter6DoF (seed0)")

@@ -112,7 +112,7 @@ class Summary:
 
 def _run_order(k: RunKey) -> tuple:
     order = list(METHOD_LABELS)
-    base = k.method.split("-")[0]
+    base = k.method.partition("@")[0].split("-")[0]
     return (
         0 if k.nav == "fnr" else 1,
         order.index(base) if base in order else len(order),
@@ -122,11 +122,20 @@ def _run_order(k: RunKey) -> tuple:
 
 
 def method_label(method: str, nav: str = "map") -> str:
-    """The paper's display name of a method (``cliport`` -> ``CLIPort``; FNR runs get ``FNR+``)."""
-    base, _, rest = method.partition("-")
+    """The paper's display name of a method (``cliport`` -> ``CLIPort``; FNR runs get ``FNR+``).
+
+    An experiment names its runs ``<method>@n<N>-seed<S>`` (``lovmm-3dof@n100-seed0`` ->
+    ``LOVMM (3-DoF), seed 0``; the n has its own column or suffix); a variant after the first
+    hyphen that is a known ablation takes its paper label, any other is kept in brackets.
+    """
+    name, at, run = method.partition("@")
+    base, _, rest = name.partition("-")
     label = METHOD_LABELS.get(base, base)
     if rest:
-        label = f"{label} ({rest})"
+        label = METHOD_LABELS.get(rest.replace("-", "_"), f"{label} ({rest})")
+    if at:
+        seed = next((part[4:] for part in run.split("-") if part.startswith("seed") and part[4:].isdigit()), None)
+        label = f"{label}, seed {seed}" if seed is not None else f"{label} ({run})"
     return f"FNR+{label}" if nav == "fnr" else label
 
 
