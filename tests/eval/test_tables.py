@@ -106,3 +106,14 @@ def test_experiment_run_names_sort_by_their_method(tmp_path, make_result_run):
     t = make_result_run(tmp_path, "t", "transporter6dof-seed0", 1, "map", {"bedroom-sofa-pack-boxes": [0.0]})
     md = _tables([c, t])["table1_seen_ovmm"].to_markdown()
     assert md.index("CLIPort, seed 0") < md.index("Transporter6DoF (seed0)")
+
+
+def test_fig5_value_labels_are_spread_apart_and_kept_on_the_axes():
+    from lovmm.eval.plots import spread_labels
+
+    # the grid's n = 1 means lay within 7 points: labels 4.5 apart, the lowest at its value
+    assert spread_labels([25.6, 28.5, 28.7, 31.9], gap=4.5, lo=1.0, hi=99.0) == pytest.approx([25.6, 30.1, 34.6, 39.1])
+    # far apart: each label at its value
+    assert spread_labels([10.0, 50.0, 90.0], gap=4.5, lo=1.0, hi=99.0) == [10.0, 50.0, 90.0]
+    # a stack near the top is pushed down so the highest stays at 99
+    assert spread_labels([97.0, 98.0, 99.5], gap=4.5, lo=1.0, hi=99.0) == pytest.approx([90.0, 94.5, 99.0])

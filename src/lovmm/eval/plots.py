@@ -39,6 +39,18 @@ def _save(fig: Any, path: str | Path, dpi: int = 110) -> Path:
     return Path(path)
 
 
+def spread_labels(values: Sequence[float], gap: float, lo: float, hi: float) -> list[float]:
+    """Label heights for sorted ``values``: each at least ``gap`` above the one before, kept in
+    [``lo``, ``hi``] (pushed down from ``hi`` when the stack would run over), as near their values as that allows."""
+    out: list[float] = []
+    for v in values:
+        out.append(max(min(max(v, lo), hi), out[-1] + gap) if out else min(max(v, lo), hi))
+    for i in range(len(out) - 1, -1, -1):
+        top = hi if i == len(out) - 1 else out[i + 1] - gap
+        out[i] = min(out[i], top)
+    return out
+
+
 def plot_tsr_against_n(
     series: dict[str, list[tuple[int, float, float, float]]], out: str | Path, title: str | None = None,
     reference: dict[int, float] | None = None,
@@ -49,15 +61,25 @@ def plot_tsr_against_n(
         raise ValueError("no method has a mean TSR at any n to plot")
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    values: dict[int, list[tuple[float, Any]]] = {}
     for label in sorted(series):
         pts = sorted(series[label])
         if not pts:
             continue
         ns, ms = [p[0] for p in pts], [p[1] for p in pts]
         err = [[p[1] - p[2] for p in pts], [p[3] - p[1] for p in pts]]
-        ax.errorbar(ns, ms, yerr=err, marker="o", capsize=3, label=label)
+        line = ax.errorbar(ns, ms, yerr=err, marker="o", capsize=3, label=label)
         for x, y in zip(ns, ms):
-            ax.annotate(f"{y:.1f}", (x, y), textcoords="offset points", xytext=(6, 4), fontsize=7)
+            values.setdefault(x, []).append((y, line[0].get_color()))
+    # each n's value labels, in their line's colour, spread apart so close means stay readable
+    for x, ys in values.items():
+        ys.sort(key=lambda v: v[0])
+        for (y, colour), at in zip(ys, spread_labels([v[0] for v in ys], gap=4.5, lo=1.0, hi=99.0)):
+            ax.annotate(
+                f"{y:.1f}", (x, y), xytext=(x * 1.12, at), textcoords="data", fontsize=7, color=colour, va="center",
+                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85},
+                arrowprops={"arrowstyle": "-", "color": colour, "lw": 0.5} if abs(at - y) > 1.0 else None,
+            )
     if reference:
         ref = sorted(reference.items())
         ax.plot([r[0] for r in ref], [r[1] for r in ref], "k--", lw=1, label="LOVMM (paper)")
@@ -65,6 +87,7 @@ def plot_tsr_against_n(
     ns = sorted({p[0] for pts in series.values() for p in pts} | set(reference or {}))
     ax.set_xticks(ns)
     ax.set_xticklabels([str(n) for n in ns])
+    ax.set_xlim(ns[0] / 1.4, ns[-1] * 1.8)  # room for the value labels right of the last n
     ax.set_xlabel("demonstrations per task (n)")
     ax.set_ylabel("mean TSR over seen tasks (%)")
     ax.set_ylim(0, 100)
