@@ -22,6 +22,7 @@ VERBS: dict[str, tuple[str, str, str]] = {
     "parse": ("lovmm.lang.cli", "main", "parse an instruction into subtasks"),
     "run": ("lovmm.run", "main", "run one instruction end to end in a household scene"),
     "eval": ("lovmm.eval.cli", "main", "evaluate a checkpoint on tasks, write TSR tables"),
+    "checkpoints": ("lovmm.models.checkpoint_cli", "main", "slim older checkpoints (leave out the installed frozen text encoder)"),
     "experiment": ("lovmm.eval.experiment.cli", "main", "run one of the paper's experiments from its config (configs/experiments/)"),
     "quickstart": ("lovmm.quickstart", "main", "the README's main job: demos, train, eval, OVMM run, report"),
 }

@@ -100,3 +100,67 @@ def test_encoders_without_installed_weights_stay_in_the_checkpoint(tmp_path) -> 
     ckpt = {"state_dict": model.state_dict()}
     model.on_save_checkpoint(ckpt)
     assert FROZEN_KEY not in ckpt and set(ckpt["state_dict"]) == set(model.state_dict())
+
+
+def _full_checkpoint(model, path, tmp_path, name="full.ckpt", text_change=None):
+    """A checkpoint as lovmm fit saved it before frozen weights were left out (every weight in it)."""
+    ckpt = torch.load(path, weights_only=True)
+    del ckpt[FROZEN_KEY]
+    text = {k: v.clone() for k, v in model.state_dict().items() if k.startswith("text.")}
+    if text_change is not None:
+        text_change(text)
+    ckpt["state_dict"].update(text)
+    out = tmp_path / name
+    torch.save(ckpt, out)
+    return out
+
+
+def test_lovmm_checkpoints_slim_rewrites_an_older_checkpoint_that_still_loads_the_same(minilm_ckpt, tmp_path, capsys) -> None:
+    from lovmm.cli import main
+
+    model, path = minilm_ckpt
+    run = tmp_path / "run" / "checkpoints"
+    run.mkdir(parents=True)
+    full = _full_checkpoint(model, path, run, "last.ckpt")
+    (tmp_path / "best.ckpt").symlink_to(full)  # a selection's link: followed, the run rewritten once
+    size = full.stat().st_size
+    assert main(["checkpoints", "slim", str(tmp_path), str(tmp_path / "best.ckpt"), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "1 of 1 checkpoint(s) slimmed" in out
+    ckpt = torch.load(full, weights_only=True)
+    assert not any(k.startswith("text.") for k in ckpt["state_dict"])
+    assert ckpt[FROZEN_KEY]["text"]["sha256"] == tensors_digest(model.text.state_dict())
+    assert full.stat().st_size < size / 5
+    assert tensors_digest(load_agent(full).state_dict()) == tensors_digest(model.state_dict())
+    assert not list(run.glob("*.tmp*")) and sorted(p.name for p in run.iterdir()) == ["last.ckpt"]
+    # slimming again changes nothing
+    assert main(["checkpoints", "slim", str(full), "--no-progress"]) == 0
+    assert "0 of 1 checkpoint(s) slimmed" in capsys.readouterr().out
+
+
+def test_slim_keeps_text_weights_that_are_not_the_installed_ones(minilm_ckpt, tmp_path) -> None:
+    from lovmm.models.loading import slim_checkpoint
+
+    model, path = minilm_ckpt
+
+    def nudge(text):
+        first = min(text)
+        text[first] += 1.0
+
+    full = _full_checkpoint(model, path, tmp_path, "other.ckpt", text_change=nudge)
+    before = torch.load(full, weights_only=True)["state_dict"]
+    b, a, parts = slim_checkpoint(full)
+    assert parts == [] and a == b  # not rewritten: those weights exist nowhere else
+    after = torch.load(full, weights_only=True)
+    assert FROZEN_KEY not in after and tensors_digest(after["state_dict"]) == tensors_digest(before)
+
+
+def test_slim_errors_are_one_line(tmp_path, capsys) -> None:
+    from lovmm.cli import main
+
+    assert main(["checkpoints", "slim", str(tmp_path / "missing.ckpt")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "neither a .ckpt file nor a folder" in err
+    (tmp_path / "bad.ckpt").write_bytes(b"not a checkpoint")
+    assert main(["checkpoints", "slim", str(tmp_path), "--no-progress"]) == 1
+    assert "skipped: cannot read checkpoint" in capsys.readouterr().err

@@ -44,7 +44,7 @@ def tensors_digest(state_dict: Mapping[str, Any]) -> str:
     return h.hexdigest()
 
 
-def _installed_parts(module: Any) -> Iterator[tuple[str, Any, dict[str, str]]]:
+def installed_parts(module: Any) -> Iterator[tuple[str, Any, dict[str, str]]]:
     """(prefix, submodule, {"source", "sha256"}) of each part whose weights an installed package gives
     (a submodule whose ``installed_weights()`` is not None); a part inside another is not listed again."""
     taken: list[str] = []
@@ -65,7 +65,7 @@ def leave_out_frozen(module: Any, checkpoint: dict[str, Any]) -> None:
     if not isinstance(sd, dict):
         return
     left: dict[str, Any] = {}
-    for prefix, _, info in _installed_parts(module):
+    for prefix, _, info in installed_parts(module):
         keys = [k for k in sd if k.startswith(prefix + ".")]
         if keys:
             for k in keys:
@@ -83,7 +83,7 @@ def restore_frozen(module: Any, checkpoint: dict[str, Any], source: str) -> None
     sd = checkpoint.get("state_dict")
     if not left or not isinstance(sd, dict):
         return
-    parts = {prefix: (sub, info) for prefix, sub, info in _installed_parts(module)}
+    parts = {prefix: (sub, info) for prefix, sub, info in installed_parts(module)}
     for prefix, rec in left.items():
         if prefix not in parts:
             raise CheckpointMismatchError(

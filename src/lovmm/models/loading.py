@@ -9,6 +9,7 @@ simulator's observations at any integer multiple of its ``image_shape`` (see
 from __future__ import annotations
 
 import inspect
+import io
 import os
 from pathlib import Path
 from typing import Any
@@ -39,17 +40,9 @@ def read_checkpoint(path: str | os.PathLike) -> dict[str, Any]:
     return ckpt
 
 
-def load_agent(
-    ckpt_path: str | os.PathLike, map_location: str | torch.device = "cpu", precision: str | None = None
-) -> LOVMMModule:
-    """Rebuild the LOVMMModule a checkpoint was trained as and load its weights (eval mode).
-
-    ``precision``: ``"32"``, ``"bf16-mixed"`` or ``"auto"`` for act() (see
-    ``LOVMMModule.act_precision``); None keeps the model's own ``precision`` hyper-parameter.
-    """
-    if precision is not None:
-        check_precision(precision)
-    ckpt = read_checkpoint(ckpt_path)
+def _empty_module(ckpt: dict[str, Any], ckpt_path: str | os.PathLike) -> LOVMMModule:
+    """The LOVMMModule a checkpoint's hyper-parameters describe, built without weights (one
+    CheckpointMismatchError line for a checkpoint another module wrote)."""
     module = ckpt.get("lovmm_module", "LOVMMModule")
     if module != "LOVMMModule":
         raise CheckpointMismatchError(
@@ -68,7 +61,59 @@ def load_agent(
     # every weight, pretrained trunks included, is in the checkpoint (except an installed frozen text
     # encoder's, which the model builds itself and restore_frozen checks): build empty, then load
     with weights_from_checkpoint():
-        model = LOVMMModule(**kwargs)
+        return LOVMMModule(**kwargs)
+
+
+def slim_checkpoint(ckpt_path: str | os.PathLike) -> tuple[int, int, list[str]]:
+    """Rewrite a checkpoint saved before checkpoints left out installed frozen weights, without them.
+
+    Each installed frozen part (the MiniLM text encoder) whose weights in the checkpoint are exactly
+    the installed package's (sha256 over names, dtypes, shapes and bytes) is dropped and recorded
+    under ``FROZEN_KEY``, as ``lovmm fit`` now saves; a part holding other weights is kept whole, so
+    nothing is lost. The file is replaced through a temporary file (never half-written).
+    Returns (bytes before, bytes after, the parts left out); a checkpoint with nothing to leave out
+    (already slim, or no installed part) is not rewritten.
+    """
+    from lovmm.core.atomic import atomic_write_bytes
+    from lovmm.models.checkpoints import FROZEN_KEY, installed_parts, tensors_digest
+
+    path = Path(ckpt_path)
+    before = path.stat().st_size if path.is_file() else 0
+    ckpt = read_checkpoint(path)
+    model = _empty_module(ckpt, path)
+    sd = ckpt["state_dict"]
+    left: dict[str, Any] = dict(ckpt.get(FROZEN_KEY) or {})
+    for prefix, _, info in installed_parts(model):
+        keys = [k for k in sd if k.startswith(prefix + ".")]
+        if not keys or prefix in left:
+            continue
+        if tensors_digest({k[len(prefix) + 1 :]: sd[k] for k in keys}) != info["sha256"]:
+            continue  # trained or other weights: they stay in the checkpoint
+        for k in keys:
+            del sd[k]
+        left[prefix] = {"source": str(info["source"]), "sha256": str(info["sha256"]), "tensors": len(keys)}
+    parts = sorted(set(left) - set(ckpt.get(FROZEN_KEY) or {}))
+    if not parts:
+        return before, before, []
+    ckpt[FROZEN_KEY] = left
+    buf = io.BytesIO()
+    torch.save(ckpt, buf)
+    atomic_write_bytes(path, buf.getvalue())
+    return before, path.stat().st_size, parts
+
+
+def load_agent(
+    ckpt_path: str | os.PathLike, map_location: str | torch.device = "cpu", precision: str | None = None
+) -> LOVMMModule:
+    """Rebuild the LOVMMModule a checkpoint was trained as and load its weights (eval mode).
+
+    ``precision``: ``"32"``, ``"bf16-mixed"`` or ``"auto"`` for act() (see
+    ``LOVMMModule.act_precision``); None keeps the model's own ``precision`` hyper-parameter.
+    """
+    if precision is not None:
+        check_precision(precision)
+    ckpt = read_checkpoint(ckpt_path)
+    model = _empty_module(ckpt, ckpt_path)
     restore_frozen(model, ckpt, str(ckpt_path))
     sd = ckpt["state_dict"]
     compare_state_dicts(
