@@ -86,7 +86,9 @@ def test_write_tables_files_and_errors(tmp_path, make_result_run):
     ("method", "nav", "label"),
     [
         ("lovmm", "map", "LOVMM"),
-        ("cliport-seed3", "map", "CLIPort (seed3)"),
+        ("cliport-seed3", "map", "CLIPort, seed 3"),
+        ("lovmm-se3fine-seed4", "map", "LOVMM (se3fine), seed 4"),
+        ("lovmm-seedless", "map", "LOVMM (seedless)"),
         ("lovmm-3dof@n100-seed0", "map", "LOVMM (3-DoF), seed 0"),
         ("lovmm-no-aug@n100-seed1", "fnr", "FNR+LOVMM (no aug), seed 1"),
         ("lovmm-se3fine@n1-seed2", "map", "LOVMM (se3fine), seed 2"),
@@ -105,7 +107,7 @@ def test_experiment_run_names_sort_by_their_method(tmp_path, make_result_run):
     c = make_result_run(tmp_path, "c", "cliport@n1-seed0", 1, "map", {"bedroom-sofa-pack-boxes": [1.0]})
     t = make_result_run(tmp_path, "t", "transporter6dof-seed0", 1, "map", {"bedroom-sofa-pack-boxes": [0.0]})
     md = _tables([c, t])["table1_seen_ovmm"].to_markdown()
-    assert md.index("CLIPort, seed 0") < md.index("Transporter6DoF (seed0)")
+    assert md.index("CLIPort, seed 0") < md.index("Transporter6DoF, seed 0")
 
 
 def test_fig5_value_labels_are_spread_apart_and_kept_on_the_axes():

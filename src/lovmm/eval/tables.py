@@ -27,6 +27,7 @@ import csv
 import io
 import json
 import math
+import re
 from collections import defaultdict
 from collections.abc import Iterable
 from dataclasses import dataclass, field
@@ -124,18 +125,23 @@ def _run_order(k: RunKey) -> tuple:
 def method_label(method: str, nav: str = "map") -> str:
     """The paper's display name of a method (``cliport`` -> ``CLIPort``; FNR runs get ``FNR+``).
 
-    An experiment names its runs ``<method>@n<N>-seed<S>`` (``lovmm-3dof@n100-seed0`` ->
-    ``LOVMM (3-DoF), seed 0``; the n has its own column or suffix); a variant after the first
-    hyphen that is a known ablation takes its paper label, any other is kept in brackets.
+    An experiment names its runs ``<method>@n<N>-seed<S>`` or ``<method>-seed<S>``
+    (``lovmm-3dof@n100-seed0`` -> ``LOVMM (3-DoF), seed 0``; the n has its own column or suffix);
+    a variant after the first hyphen that is a known ablation takes its paper label, any other is
+    kept in brackets.
     """
     name, at, run = method.partition("@")
-    base, _, rest = name.partition("-")
+    parts = name.split("-")
+    seed = parts.pop()[4:] if len(parts) > 1 and re.fullmatch(r"seed\d+", parts[-1]) else None
+    base, rest = parts[0], "-".join(parts[1:])
     label = METHOD_LABELS.get(base, base)
     if rest:
         label = METHOD_LABELS.get(rest.replace("-", "_"), f"{label} ({rest})")
     if at:
-        seed = next((part[4:] for part in run.split("-") if part.startswith("seed") and part[4:].isdigit()), None)
+        seed = next((part[4:] for part in run.split("-") if re.fullmatch(r"seed\d+", part)), None)
         label = f"{label}, seed {seed}" if seed is not None else f"{label} ({run})"
+    elif seed is not None:
+        label = f"{label}, seed {seed}"
     return f"FNR+{label}" if nav == "fnr" else label
 
 
