@@ -28,8 +28,10 @@ def _checkpoints(paths: list[str]) -> list[Path]:
         else:
             raise FileNotFoundError(f"{p} is neither a .ckpt file nor a folder; give checkpoints or run folders")
     out: list[Path] = []
+    seen: set[Path] = set()
     for p in found:
-        if p.resolve() not in {q.resolve() for q in out}:
+        if p.resolve() not in seen:
+            seen.add(p.resolve())
             out.append(p)
     return out
 
