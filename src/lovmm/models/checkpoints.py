@@ -58,15 +58,20 @@ def installed_parts(module: Any) -> Iterator[tuple[str, Any, dict[str, str]]]:
             yield name, sub, info
 
 
-def leave_out_frozen(module: Any, checkpoint: dict[str, Any]) -> None:
+def leave_out_frozen(module: Any, checkpoint: dict[str, Any], only_installed_copies: bool = False) -> None:
     """Drop from ``checkpoint["state_dict"]`` the weights of ``module``'s installed frozen parts and
-    record what they were (source, sha256, tensor count) under ``checkpoint[FROZEN_KEY]``."""
+    record what they were (source, sha256, tensor count) under ``checkpoint[FROZEN_KEY]``.
+
+    ``only_installed_copies``: drop a part only when the checkpoint's weights of it are exactly the
+    installed package's (sha256), for a checkpoint not saved by ``module`` itself (slimming)."""
     sd = checkpoint.get("state_dict")
     if not isinstance(sd, dict):
         return
     left: dict[str, Any] = {}
     for prefix, _, info in installed_parts(module):
         keys = [k for k in sd if k.startswith(prefix + ".")]
+        if keys and only_installed_copies and tensors_digest({k[len(prefix) + 1 :]: sd[k] for k in keys}) != info["sha256"]:
+            continue  # trained or other weights: they stay in the checkpoint
         if keys:
             for k in keys:
                 del sd[k]

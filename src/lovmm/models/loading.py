@@ -75,27 +75,18 @@ def slim_checkpoint(ckpt_path: str | os.PathLike) -> tuple[int, int, list[str]]:
     (already slim, or no installed part) is not rewritten.
     """
     from lovmm.core.atomic import atomic_write_bytes
-    from lovmm.models.checkpoints import FROZEN_KEY, installed_parts, tensors_digest
+    from lovmm.models.checkpoints import FROZEN_KEY, leave_out_frozen
 
     path = Path(ckpt_path)
     before = path.stat().st_size if path.is_file() else 0
     ckpt = read_checkpoint(path)
     model = _empty_module(ckpt, path)
-    sd = ckpt["state_dict"]
-    left: dict[str, Any] = dict(ckpt.get(FROZEN_KEY) or {})
-    for prefix, _, info in installed_parts(model):
-        keys = [k for k in sd if k.startswith(prefix + ".")]
-        if not keys or prefix in left:
-            continue
-        if tensors_digest({k[len(prefix) + 1 :]: sd[k] for k in keys}) != info["sha256"]:
-            continue  # trained or other weights: they stay in the checkpoint
-        for k in keys:
-            del sd[k]
-        left[prefix] = {"source": str(info["source"]), "sha256": str(info["sha256"]), "tensors": len(keys)}
-    parts = sorted(set(left) - set(ckpt.get(FROZEN_KEY) or {}))
+    if ckpt.get(FROZEN_KEY):
+        return before, before, []  # already saved without them
+    leave_out_frozen(model, ckpt, only_installed_copies=True)
+    parts = sorted(ckpt.get(FROZEN_KEY) or {})
     if not parts:
         return before, before, []
-    ckpt[FROZEN_KEY] = left
     buf = io.BytesIO()
     torch.save(ckpt, buf)
     atomic_write_bytes(path, buf.getvalue())
